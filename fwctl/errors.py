@@ -1,0 +1,43 @@
+"""Errors that fwctl reports to a user as one line (the CLI prints them, never a traceback).
+
+Library code raises these; only :mod:`fwctl.cli` turns them into messages and exit codes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class FwctlError(Exception):
+    """Base class of every error meant for the user. ``str(err)`` is the one-line message."""
+
+    exit_code = 2
+
+    def __init__(self, message: str, *, path: str | Path | None = None):
+        self.path = None if path is None else str(path)
+        self.message = message
+        super().__init__(f"{self.path}: {message}" if self.path else message)
+
+
+class AircraftFileError(FwctlError):
+    """An aircraft TOML file is missing, malformed or physically invalid."""
+
+
+class ConfigError(FwctlError):
+    """A configuration file (weights, scenario, waypoints) is invalid."""
+
+
+class ArtifactError(FwctlError):
+    """An MCAP artifact is truncated, foreign or lacks what the caller needs."""
+
+
+class LogError(FwctlError):
+    """A flight log cannot be read, or lacks the topics a command needs."""
+
+
+class InfeasibleError(FwctlError):
+    """A requested flight condition or trajectory is outside the aircraft's envelope."""
+
+
+class SolverError(FwctlError):
+    """A numerical solve (trim, QP, NLP) failed in a way the caller cannot recover from."""
