@@ -1,0 +1,86 @@
+"""Topic names and flat field lists of every fwctl MCAP artifact.
+
+One place defines what ``fwctl plan`` and ``fwctl sim`` write and what ``fwctl score`` and
+``fwctl sysid`` read. Flat ``fwctl.*`` schemas carry one number per field, with the unit in the
+field name, so that every field is a ready Foxglove Plot series. Frames: positions and velocities
+NED (m, m/s), quaternions body(FRD)-to-NED stored w-first, body rates FRD (rad/s), wind NED
+"towards" (velocity of the air mass).
+"""
+
+from __future__ import annotations
+
+# --- Foxglove well-known schemas (panels understand these) -------------------------------------
+TF = "/tf"  # foxglove.FrameTransform, static world(ENU) -> ned
+AIRCRAFT_POSE = "/aircraft/pose"  # foxglove.PoseInFrame, frame "ned"
+REFERENCE_PATH = "/reference/path"  # foxglove.PosesInFrame, whole planned path, frame "ned"
+FLOWN_PATH = "/aircraft/path"  # foxglove.PosesInFrame, flown path so far (decimated)
+HORIZON = "/nmpc/horizon"  # foxglove.SceneUpdate, NMPC prediction as a LINE_STRIP
+LOCATION = "/aircraft/location"  # foxglove.LocationFix (when a geodetic origin is known)
+LOG = "/log"  # foxglove.Log
+
+# --- flat fwctl.* schemas ------------------------------------------------------------------------
+STATE = "/fwctl/state"
+STATE_SCHEMA = "fwctl.State"
+STATE_FIELDS = (
+    "north_m", "east_m", "down_m",
+    "vn_m_s", "ve_m_s", "vd_m_s",
+    "qw", "qx", "qy", "qz",
+    "p_rad_s", "q_rad_s", "r_rad_s",
+    "airspeed_m_s", "alpha_rad", "beta_rad",
+    "roll_rad", "pitch_rad", "yaw_rad",
+    "fx_m_s2", "fy_m_s2", "fz_m_s2",  # specific force, body FRD (what an ideal IMU measures)
+    "p_dot_rad_s2", "q_dot_rad_s2", "r_dot_rad_s2",
+)
+
+REFERENCE = "/fwctl/reference"
+REFERENCE_SCHEMA = "fwctl.Reference"
+REFERENCE_FIELDS = (
+    "s_m",
+    "north_m", "east_m", "down_m",
+    "vn_m_s", "ve_m_s", "vd_m_s",
+    "qw", "qx", "qy", "qz",
+    "p_rad_s", "q_rad_s", "r_rad_s",
+    "airspeed_m_s", "alpha_rad", "beta_rad", "bank_rad",
+    "delta_t", "delta_e_rad", "delta_a_rad", "delta_r_rad",
+)
+
+INPUT = "/fwctl/input"  # what the plant received (after actuator limits/lag)
+INPUT_SCHEMA = "fwctl.Input"
+INPUT_FIELDS = ("delta_t", "delta_e_rad", "delta_a_rad", "delta_r_rad")
+
+COMMAND = "/fwctl/command"  # what the controller asked for
+COMMAND_SCHEMA = "fwctl.Command"
+COMMAND_FIELDS = INPUT_FIELDS + ("p_sp_rad_s", "q_sp_rad_s", "r_sp_rad_s", "thrust_sp")
+
+WIND = "/fwctl/wind"
+WIND_SCHEMA = "fwctl.Wind"
+WIND_FIELDS = ("wn_m_s", "we_m_s", "wd_m_s", "est_wn_m_s", "est_we_m_s", "est_wd_m_s")
+
+SOLVER = "/fwctl/solver"
+SOLVER_SCHEMA = "fwctl.SolverStats"
+SOLVER_FIELDS = (
+    "solve_time_s", "sqp_iterations", "qp_iterations", "status", "cost",
+    "primal_residual", "stationarity", "fallback",
+)
+
+# Noisy sensor view of the flight (what a real log would hold); sysid reads this.
+SENSORS = "/fwctl/sensors"
+SENSORS_SCHEMA = "fwctl.Sensors"
+SENSORS_FIELDS = (
+    "qw", "qx", "qy", "qz",
+    "gyro_x_rad_s", "gyro_y_rad_s", "gyro_z_rad_s",
+    "accel_x_m_s2", "accel_y_m_s2", "accel_z_m_s2",
+    "north_m", "east_m", "down_m", "vn_m_s", "ve_m_s", "vd_m_s",
+    "airspeed_m_s", "wind_n_m_s", "wind_e_m_s", "wind_d_m_s", "rho_kg_m3",
+    "delta_t", "delta_e_rad", "delta_a_rad", "delta_r_rad",
+)
+
+# --- plan artifacts ------------------------------------------------------------------------------
+PLAN_GEOMETRY = "/plan/geometry"  # fwctl.PlanGeometry: one message, control points + segment data
+PLAN_FEASIBILITY = "/plan/feasibility"  # fwctl.Feasibility: one message
+PLAN_REFERENCE = "/plan/reference"  # fwctl.Reference rows, dense samples along the plan
+
+# --- metadata / attachments ----------------------------------------------------------------------
+METADATA_RUN = "fwctl.run"  # command line, fwctl version, kind (plan|sim|sysid), aircraft name
+ATTACHMENT_AIRCRAFT = "aircraft.toml"
+ATTACHMENT_SCENARIO = "scenario.toml"
