@@ -1,0 +1,577 @@
+"""Aircraft files: TOML read with :mod:`tomllib` into frozen, validated dataclasses.
+
+An aircraft file (``aircraft_params/<name>.toml``) holds the mass properties, geometry,
+aerodynamic coefficients (Beard & McLain build-up), propulsion model, actuator limits, flight
+envelope and the sign/scale map between the internal surface deflections and the PX4 and
+ArduPilot actuator conventions. Every key carries its unit in its name (``mass_kg``,
+``max_deg``); aerodynamic derivatives are per radian with non-dimensional rates
+(p̂ = b p / 2V_a, q̂ = c q / 2V_a, r̂ = b r / 2V_a). Coefficients that a file omits are zero;
+keys the schema does not know are errors (a misspelt coefficient must not silently become 0).
+
+Internal deflection signs follow Beard & McLain: +δe trailing edge down (nose-down moment,
+C_mδe < 0), +δa gives a positive (right-wing-down) rolling moment when C_lδa > 0, +δr gives a
+nose-left moment when C_nδr < 0.
+
+:func:`load_aircraft` accepts a file stem of ``aircraft_params/`` (``"aerosonde"``) or a path.
+:meth:`Aircraft.param_vector` gives the ordered numeric parameter vector (``PARAM_NAMES``) that
+the CasADi model takes as an input, so one compiled build serves every aircraft.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from fwctl.errors import AircraftFileError
+
+SCHEMA_VERSION = 1
+AIRCRAFT_DIR = Path(__file__).resolve().parent.parent / "aircraft_params"
+
+
+# --------------------------------------------------------------------------------------------
+# Sections
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Provenance:
+    """Where the numbers came from (required: ``source``)."""
+
+    source: str
+    notes: str = ""
+    url: str = ""
+    method: str = ""
+    base_aircraft: str = ""
+    source_log: str = ""
+    segments_s: tuple[tuple[float, float], ...] = ()
+    r_squared: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class MassProperties:
+    """Mass (kg) and inertia about the CG in body FRD axes (kg m²); J = [[Jx,0,-Jxz],[0,Jy,0],[-Jxz,0,Jz]]."""
+
+    mass_kg: float
+    Jx_kg_m2: float
+    Jy_kg_m2: float
+    Jz_kg_m2: float
+    Jxz_kg_m2: float = 0.0
+
+    @property
+    def inertia(self) -> np.ndarray:
+        return np.array([[self.Jx_kg_m2, 0.0, -self.Jxz_kg_m2],
+                         [0.0, self.Jy_kg_m2, 0.0],
+                         [-self.Jxz_kg_m2, 0.0, self.Jz_kg_m2]])
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Reference wing area S (m²), span b (m) and mean aerodynamic chord c (m)."""
+
+    wing_area_m2: float
+    span_m: float
+    chord_m: float
+
+    @property
+    def aspect_ratio(self) -> float:
+        return self.span_m**2 / self.wing_area_m2
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Air density ρ (kg/m³) and gravity g (m/s²) the model uses."""
+
+    rho_kg_m3: float = 1.225
+    gravity_m_s2: float = 9.81
+
+
+@dataclass(frozen=True)
+class Aero:
+    """Aerodynamic coefficients (per rad; rates non-dimensional). Omitted terms are zero.
+
+    Drag: C_D = C_D_0 + C_D_alpha α + C_D_alpha2 α² + C_D_beta β + C_D_beta2 β² + C_D_q q̂
+    + C_D_delta_e δe + C_D_delta_e2 δe² + k (C_L_0 + C_L_alpha α)², with k = 1/(π e AR) when
+    ``oswald_efficiency`` > 0 (the polar) and 0 otherwise.
+    """
+
+    C_L_0: float = 0.0
+    C_L_alpha: float = 0.0
+    C_L_q: float = 0.0
+    C_L_delta_e: float = 0.0
+    C_D_0: float = 0.0
+    C_D_alpha: float = 0.0
+    C_D_alpha2: float = 0.0
+    C_D_beta: float = 0.0
+    C_D_beta2: float = 0.0
+    C_D_q: float = 0.0
+    C_D_delta_e: float = 0.0
+    C_D_delta_e2: float = 0.0
+    oswald_efficiency: float = 0.0
+    C_m_0: float = 0.0
+    C_m_alpha: float = 0.0
+    C_m_q: float = 0.0
+    C_m_delta_e: float = 0.0
+    C_Y_0: float = 0.0
+    C_Y_beta: float = 0.0
+    C_Y_p: float = 0.0
+    C_Y_r: float = 0.0
+    C_Y_delta_a: float = 0.0
+    C_Y_delta_r: float = 0.0
+    C_l_0: float = 0.0
+    C_l_beta: float = 0.0
+    C_l_p: float = 0.0
+    C_l_r: float = 0.0
+    C_l_delta_a: float = 0.0
+    C_l_delta_r: float = 0.0
+    C_n_0: float = 0.0
+    C_n_beta: float = 0.0
+    C_n_p: float = 0.0
+    C_n_r: float = 0.0
+    C_n_delta_a: float = 0.0
+    C_n_delta_r: float = 0.0
+
+
+@dataclass(frozen=True)
+class Stall:
+    """Beard & McLain stall blending of C_L and C_D (σ with rate M about ±α0)."""
+
+    enabled: bool = False
+    blend_rate: float = 50.0
+    alpha0_rad: float = 0.47
+
+
+@dataclass(frozen=True)
+class Propulsion:
+    """Thrust along body x. ``model = "linear"``: T = δt · max_thrust_N.
+    ``model = "beard_mclain"``: DC motor + propeller (Beard & McLain 2nd ed. §4.3), the motor
+    voltage is δt · max_voltage_V and the propeller speed solves the torque balance."""
+
+    model: str = "linear"
+    max_thrust_N: float = 0.0
+    prop_diameter_m: float = 0.0
+    KV_V_s_rad: float = 0.0
+    KQ_N_m_A: float = 0.0
+    resistance_ohm: float = 0.0
+    no_load_current_A: float = 0.0
+    max_voltage_V: float = 0.0
+    C_Q2: float = 0.0
+    C_Q1: float = 0.0
+    C_Q0: float = 0.0
+    C_T2: float = 0.0
+    C_T1: float = 0.0
+    C_T0: float = 0.0
+    torque_on_roll: bool = True
+
+
+@dataclass(frozen=True)
+class Actuators:
+    """Actuator limits and dynamics. A surface with ``*_max_deg = 0`` is absent (e.g. no rudder)."""
+
+    throttle_min: float = 0.0
+    throttle_max: float = 1.0
+    elevator_max_deg: float = 30.0
+    aileron_max_deg: float = 30.0
+    rudder_max_deg: float = 30.0
+    surface_rate_max_deg_s: float = 300.0
+    throttle_rate_max_per_s: float = 5.0
+    surface_time_constant_s: float = 0.02
+    throttle_time_constant_s: float = 0.05
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Flight envelope: the NMPC bounds and the planner's feasibility limits come from here."""
+
+    airspeed_min_m_s: float
+    airspeed_max_m_s: float
+    alpha_stall_deg: float
+    bank_max_deg: float
+    load_factor_max: float
+    climb_rate_max_m_s: float
+    sink_rate_max_m_s: float
+    body_rate_max_rad_s: float = 10.0
+    cruise_airspeed_m_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class ActuatorMap:
+    """Sign/scale map from internal deflections (rad, Beard & McLain signs) to a convention.
+
+    PX4 normalised controls: roll = aileron_sign·δa/δa_max, pitch = elevator_sign·δe/δe_max,
+    yaw = rudder_sign·δr/δr_max (PX4: +roll right wing down, +pitch nose up, +yaw nose right).
+    ArduPilot servo PWM: pwm = trim ± range·(sign·δ/δ_max) per channel (``*_channel``, 1-based).
+    """
+
+    aileron_sign: float = 1.0
+    elevator_sign: float = -1.0
+    rudder_sign: float = -1.0
+    aileron_channel: int = 0
+    elevator_channel: int = 0
+    rudder_channel: int = 0
+    throttle_channel: int = 0
+    pwm_trim_us: float = 1500.0
+    pwm_range_us: float = 500.0
+    pwm_throttle_min_us: float = 1000.0
+    pwm_throttle_max_us: float = 2000.0
+
+
+@dataclass(frozen=True)
+class ActuatorMaps:
+    px4: ActuatorMap = field(default_factory=ActuatorMap)
+    ardupilot: ActuatorMap = field(default_factory=ActuatorMap)
+
+
+@dataclass(frozen=True)
+class Aircraft:
+    """One aircraft file, validated. ``path`` is where it was read from (None if built in code)."""
+
+    name: str
+    description: str
+    provenance: Provenance
+    mass: MassProperties
+    geometry: Geometry
+    environment: Environment
+    aero: Aero
+    stall: Stall
+    propulsion: Propulsion
+    actuators: Actuators
+    envelope: Envelope
+    actuator_map: ActuatorMaps
+    schema_version: int = SCHEMA_VERSION
+    path: str | None = None
+
+    # ---- derived -----------------------------------------------------------------------------
+    @property
+    def has_rudder(self) -> bool:
+        return self.actuators.rudder_max_deg > 0.0
+
+    @property
+    def input_lower(self) -> np.ndarray:
+        """Lower input bounds in layout order (δt, δe rad, δa rad, δr rad)."""
+        a = self.actuators
+        return np.array([a.throttle_min, -math.radians(a.elevator_max_deg),
+                         -math.radians(a.aileron_max_deg), -math.radians(a.rudder_max_deg)])
+
+    @property
+    def input_upper(self) -> np.ndarray:
+        a = self.actuators
+        return np.array([a.throttle_max, math.radians(a.elevator_max_deg),
+                         math.radians(a.aileron_max_deg), math.radians(a.rudder_max_deg)])
+
+    @property
+    def alpha_stall_rad(self) -> float:
+        return math.radians(self.envelope.alpha_stall_deg)
+
+    def param_vector(self) -> np.ndarray:
+        """The numeric parameter vector of the CasADi model, ordered as :data:`PARAM_NAMES`."""
+        return np.array([_PARAM_GETTERS[n](self) for n in PARAM_NAMES], dtype=float)
+
+    def with_aero(self, **coefficients: float) -> Aircraft:
+        """A copy with some aerodynamic coefficients replaced (sysid, perturbed plants)."""
+        return replace(self, aero=replace(self.aero, **coefficients), path=None)
+
+    def scaled(self, *, aero: float = 1.0, mass: float = 1.0, inertia: float = 1.0,
+               coefficients: typing.Iterable[str] | None = None) -> Aircraft:
+        """A perturbed copy: chosen coefficients (default: all) times ``aero``, mass and inertia scaled."""
+        names = [f.name for f in fields(Aero) if f.name != "oswald_efficiency"] if coefficients is None \
+            else list(coefficients)
+        new_aero = replace(self.aero, **{n: getattr(self.aero, n) * aero for n in names})
+        m = self.mass
+        new_mass = replace(m, mass_kg=m.mass_kg * mass, Jx_kg_m2=m.Jx_kg_m2 * inertia,
+                           Jy_kg_m2=m.Jy_kg_m2 * inertia, Jz_kg_m2=m.Jz_kg_m2 * inertia,
+                           Jxz_kg_m2=m.Jxz_kg_m2 * inertia)
+        return replace(self, aero=new_aero, mass=new_mass, path=None)
+
+
+# --------------------------------------------------------------------------------------------
+# The parameter vector (one CasADi build for every aircraft)
+# --------------------------------------------------------------------------------------------
+def _induced_k(ac: Aircraft) -> float:
+    e = ac.aero.oswald_efficiency
+    return 0.0 if e <= 0.0 else 1.0 / (math.pi * e * ac.geometry.aspect_ratio)
+
+
+_PARAM_GETTERS: dict[str, typing.Callable[[Aircraft], float]] = {
+    "mass_kg": lambda a: a.mass.mass_kg,
+    "Jx_kg_m2": lambda a: a.mass.Jx_kg_m2,
+    "Jy_kg_m2": lambda a: a.mass.Jy_kg_m2,
+    "Jz_kg_m2": lambda a: a.mass.Jz_kg_m2,
+    "Jxz_kg_m2": lambda a: a.mass.Jxz_kg_m2,
+    "wing_area_m2": lambda a: a.geometry.wing_area_m2,
+    "span_m": lambda a: a.geometry.span_m,
+    "chord_m": lambda a: a.geometry.chord_m,
+    "rho_kg_m3": lambda a: a.environment.rho_kg_m3,
+    "gravity_m_s2": lambda a: a.environment.gravity_m_s2,
+}
+for _f in fields(Aero):
+    if _f.name != "oswald_efficiency":
+        _PARAM_GETTERS[_f.name] = (lambda n: (lambda a: getattr(a.aero, n)))(_f.name)
+_PARAM_GETTERS.update({
+    "induced_drag_k": _induced_k,
+    "stall_enabled": lambda a: 1.0 if a.stall.enabled else 0.0,
+    "stall_blend_rate": lambda a: a.stall.blend_rate,
+    "stall_alpha0_rad": lambda a: a.stall.alpha0_rad,
+    "prop_is_motor": lambda a: 1.0 if a.propulsion.model == "beard_mclain" else 0.0,
+    "max_thrust_N": lambda a: a.propulsion.max_thrust_N,
+    "prop_diameter_m": lambda a: a.propulsion.prop_diameter_m,
+    "KV_V_s_rad": lambda a: a.propulsion.KV_V_s_rad,
+    "KQ_N_m_A": lambda a: a.propulsion.KQ_N_m_A,
+    "resistance_ohm": lambda a: a.propulsion.resistance_ohm,
+    "no_load_current_A": lambda a: a.propulsion.no_load_current_A,
+    "max_voltage_V": lambda a: a.propulsion.max_voltage_V,
+    "C_Q2": lambda a: a.propulsion.C_Q2,
+    "C_Q1": lambda a: a.propulsion.C_Q1,
+    "C_Q0": lambda a: a.propulsion.C_Q0,
+    "C_T2": lambda a: a.propulsion.C_T2,
+    "C_T1": lambda a: a.propulsion.C_T1,
+    "C_T0": lambda a: a.propulsion.C_T0,
+    "prop_torque_on_roll": lambda a: 1.0 if a.propulsion.torque_on_roll else 0.0,
+})
+PARAM_NAMES: tuple[str, ...] = tuple(_PARAM_GETTERS)
+AERO_COEFFICIENTS: tuple[str, ...] = tuple(f.name for f in fields(Aero) if f.name != "oswald_efficiency")
+
+
+# --------------------------------------------------------------------------------------------
+# Loading and validation
+# --------------------------------------------------------------------------------------------
+_SECTIONS: dict[str, type] = {
+    "provenance": Provenance,
+    "mass": MassProperties,
+    "geometry": Geometry,
+    "environment": Environment,
+    "aero": Aero,
+    "stall": Stall,
+    "propulsion": Propulsion,
+    "actuators": Actuators,
+    "envelope": Envelope,
+    "actuator_map": ActuatorMaps,
+}
+_REQUIRED_SECTIONS = ("provenance", "mass", "geometry", "aero", "propulsion", "envelope")
+_TOP_KEYS = {"schema_version", "name", "description"} | set(_SECTIONS)
+
+
+def resolve_aircraft_path(name_or_path: str | Path) -> Path:
+    """A file stem of ``aircraft_params/`` or a path to a TOML file."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists() or len(p.parts) > 1:
+        if not p.is_file():
+            raise AircraftFileError("no such aircraft file", path=p)
+        return p
+    candidate = AIRCRAFT_DIR / f"{p.name}.toml"
+    if not candidate.is_file():
+        known = ", ".join(sorted(q.stem for q in AIRCRAFT_DIR.glob("*.toml")))
+        raise AircraftFileError(f"unknown aircraft '{name_or_path}' (known: {known}; or give a path)")
+    return candidate
+
+
+def list_aircraft() -> list[str]:
+    return sorted(q.stem for q in AIRCRAFT_DIR.glob("*.toml"))
+
+
+def load_aircraft(name_or_path: str | Path) -> Aircraft:
+    """Read and validate an aircraft file; errors name the file and the key."""
+    path = resolve_aircraft_path(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise AircraftFileError(f"not valid TOML: {exc}", path=path) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise AircraftFileError(f"cannot read: {exc}", path=path) from None
+    return aircraft_from_dict(data, path=path, default_name=path.stem)
+
+
+def aircraft_from_dict(data: dict, *, path: str | Path | None = None, default_name: str = "aircraft") -> Aircraft:
+    def fail(msg: str):
+        raise AircraftFileError(msg, path=path)
+
+    unknown = sorted(set(data) - _TOP_KEYS)
+    if unknown:
+        fail(f"unknown key '{unknown[0]}' (allowed top-level keys: {', '.join(sorted(_TOP_KEYS))})")
+    version = data.get("schema_version")
+    if version is None:
+        fail("missing key 'schema_version'")
+    if version != SCHEMA_VERSION:
+        fail(f"schema_version = {version!r} is not supported (this fwctl reads {SCHEMA_VERSION})")
+    for sec in _REQUIRED_SECTIONS:
+        if sec not in data:
+            fail(f"missing table [{sec}]")
+    built = {}
+    for sec, cls in _SECTIONS.items():
+        table = data.get(sec, {})
+        if not isinstance(table, dict):
+            fail(f"'{sec}' must be a table")
+        built[sec] = _build(cls, table, sec, fail)
+    name = data.get("name", default_name)
+    desc = data.get("description", "")
+    if not isinstance(name, str) or not isinstance(desc, str):
+        fail("'name' and 'description' must be strings")
+    ac = Aircraft(name=name, description=desc, path=None if path is None else str(path), **built)
+    _check_physics(ac, fail)
+    return ac
+
+
+def _build(cls: type, table: dict, where: str, fail):
+    hints = typing.get_type_hints(cls)
+    known = {f.name: f for f in fields(cls)}
+    for key in table:
+        if key not in known:
+            fail(f"unknown key '{where}.{key}'")
+    kwargs = {}
+    for name, f in known.items():
+        key = f"{where}.{name}"
+        if name not in table:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                fail(f"missing key '{key}'")
+            continue
+        kwargs[name] = _convert(hints[name], table[name], key, fail)
+    return cls(**kwargs)
+
+
+def _convert(tp, value, key: str, fail):
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            fail(f"'{key}' must be a table")
+        return _build(tp, value, key, fail)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            fail(f"'{key}' must be a number, got {type(value).__name__}")
+        if not math.isfinite(value):
+            fail(f"'{key}' must be finite, got {value}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            fail(f"'{key}' must be an integer, got {type(value).__name__}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            fail(f"'{key}' must be true or false, got {type(value).__name__}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            fail(f"'{key}' must be a string, got {type(value).__name__}")
+        return value
+    if origin is dict:
+        if not isinstance(value, dict):
+            fail(f"'{key}' must be a table")
+        return {str(k): _convert(float, v, f"{key}.{k}", fail) for k, v in value.items()}
+    if origin is tuple:  # tuple[tuple[float, float], ...]
+        if not isinstance(value, list) or not all(isinstance(v, list) and len(v) == 2 for v in value):
+            fail(f"'{key}' must be a list of [start, end] pairs")
+        return tuple((_convert(float, a, key, fail), _convert(float, b, key, fail)) for a, b in value)
+    raise TypeError(f"unsupported field type {tp} for {key}")  # programming error
+
+
+def _check_physics(ac: Aircraft, fail) -> None:
+    m = ac.mass
+    if m.mass_kg <= 0:
+        fail(f"'mass.mass_kg' must be positive, got {m.mass_kg}")
+    eig = np.linalg.eigvalsh(m.inertia)
+    if eig.min() <= 0:
+        fail(f"inertia is not positive definite (eigenvalues {np.round(eig, 6).tolist()} kg m²; "
+             "check mass.Jx/Jy/Jz/Jxz_kg_m2)")
+    # The rigid-body triangle inequality of the principal moments is not enforced: published
+    # data sets (the X8's) violate it and are still the best numbers there are.
+    g = ac.geometry
+    for k in ("wing_area_m2", "span_m", "chord_m"):
+        if getattr(g, k) <= 0:
+            fail(f"'geometry.{k}' must be positive, got {getattr(g, k)}")
+    if ac.environment.rho_kg_m3 <= 0:
+        fail("'environment.rho_kg_m3' must be positive")
+    a = ac.actuators
+    if not (a.throttle_min < a.throttle_max):
+        fail(f"limits out of order: actuators.throttle_min ({a.throttle_min}) >= throttle_max ({a.throttle_max})")
+    if a.throttle_min < 0 or a.throttle_max > 1:
+        fail("actuators.throttle_min/max must lie in [0, 1]")
+    for k in ("elevator_max_deg", "aileron_max_deg", "rudder_max_deg"):
+        if not (0 <= getattr(a, k) <= 90):
+            fail(f"'actuators.{k}' must lie in [0, 90], got {getattr(a, k)}")
+    if a.elevator_max_deg == 0 or a.aileron_max_deg == 0:
+        fail("actuators: elevator and aileron (or elevon) deflections are required (max_deg > 0)")
+    env = ac.envelope
+    if not (0 < env.airspeed_min_m_s < env.airspeed_max_m_s):
+        fail(f"limits out of order: envelope.airspeed_min_m_s ({env.airspeed_min_m_s}) must be positive and "
+             f"below airspeed_max_m_s ({env.airspeed_max_m_s})")
+    if env.cruise_airspeed_m_s and not (env.airspeed_min_m_s <= env.cruise_airspeed_m_s <= env.airspeed_max_m_s):
+        fail("envelope.cruise_airspeed_m_s must lie within [airspeed_min_m_s, airspeed_max_m_s]")
+    if not (0 < env.alpha_stall_deg < 45):
+        fail(f"'envelope.alpha_stall_deg' must lie in (0, 45), got {env.alpha_stall_deg}")
+    if not (0 < env.bank_max_deg < 90):
+        fail(f"'envelope.bank_max_deg' must lie in (0, 90), got {env.bank_max_deg}")
+    if env.load_factor_max <= 1:
+        fail(f"'envelope.load_factor_max' must exceed 1, got {env.load_factor_max}")
+    for k in ("climb_rate_max_m_s", "sink_rate_max_m_s", "body_rate_max_rad_s"):
+        if getattr(env, k) <= 0:
+            fail(f"'envelope.{k}' must be positive")
+    p = ac.propulsion
+    if p.model == "linear":
+        if p.max_thrust_N <= 0:
+            fail("'propulsion.max_thrust_N' must be positive for model = \"linear\"")
+    elif p.model == "beard_mclain":
+        for k in ("prop_diameter_m", "KV_V_s_rad", "KQ_N_m_A", "resistance_ohm", "max_voltage_V"):
+            if getattr(p, k) <= 0:
+                fail(f"'propulsion.{k}' must be positive for model = \"beard_mclain\"")
+    else:
+        fail(f"'propulsion.model' must be \"linear\" or \"beard_mclain\", got {p.model!r}")
+    if ac.stall.enabled and (ac.stall.blend_rate <= 0 or ac.stall.alpha0_rad <= 0):
+        fail("stall.blend_rate and stall.alpha0_rad must be positive")
+    if ac.aero.oswald_efficiency < 0 or ac.aero.oswald_efficiency > 1.5:
+        fail("'aero.oswald_efficiency' must lie in [0, 1.5] (0 = no polar term)")
+
+
+# --------------------------------------------------------------------------------------------
+# Writing (sysid output)
+# --------------------------------------------------------------------------------------------
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int,)) and not isinstance(v, bool):
+        return str(v)
+    if isinstance(v, float):
+        return repr(float(v))
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+    if isinstance(v, (tuple, list)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(type(v))
+
+
+def aircraft_to_toml(ac: Aircraft, *, header: str = "") -> str:
+    """Serialise to TOML text that :func:`load_aircraft` reads back to an equal :class:`Aircraft`."""
+    lines = [f"# {line}" for line in header.splitlines()] if header else []
+    lines += [f"schema_version = {ac.schema_version}", f"name = {_toml_value(ac.name)}",
+              f"description = {_toml_value(ac.description)}"]
+
+    def emit(table_name: str, obj) -> None:
+        scalars, subtables = [], []
+        for f in fields(obj):
+            v = getattr(obj, f.name)
+            if dataclasses.is_dataclass(v):
+                subtables.append((f"{table_name}.{f.name}", v))
+            elif isinstance(v, dict):
+                if v:
+                    subtables.append((f"{table_name}.{f.name}", v))
+            else:
+                if isinstance(v, tuple) and not v:
+                    continue
+                if isinstance(v, tuple):
+                    v = [list(x) for x in v]
+                scalars.append(f"{f.name} = {_toml_value(v)}")
+        lines.append("")
+        lines.append(f"[{table_name}]")
+        lines.extend(scalars)
+        for name, sub in subtables:
+            if isinstance(sub, dict):
+                lines.append("")
+                lines.append(f"[{name}]")
+                lines.extend(f"{k} = {_toml_value(float(x))}" for k, x in sub.items())
+            else:
+                emit(name, sub)
+
+    for sec in _SECTIONS:
+        emit(sec, getattr(ac, sec))
+    return "\n".join(lines) + "\n"
