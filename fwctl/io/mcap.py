@@ -1,0 +1,794 @@
+"""Write and read fwctl MCAP artifacts (plan.mcap, flight.mcap, sysid.mcap).
+
+Every artifact is an MCAP file with JSON messages and JSON schemas, ZSTD-compressed ~1 MiB
+chunks, profile ``""`` and library ``"fwctl <version>"``. Topic names and flat field lists live in
+:mod:`fwctl.io.topics`; Foxglove well-known schemas in :mod:`fwctl.io.foxglove`.
+
+Time: ``log_time`` and ``publish_time`` are flight time ``t_s`` (s, >= 0) in integer
+nanoseconds. Flat ``fwctl.*`` rows also carry ``t_s`` as a field so that it survives exactly.
+
+Numbers: a browser cannot parse NaN or Infinity in JSON, so non-finite values are written as
+``null`` (the schema still says ``"number"``; a Foxglove plot shows a gap) and the reader turns
+``null`` back into NaN in :meth:`Artifact.table`.
+
+Atomicity: :class:`ArtifactWriter` writes ``<path>.partial`` and renames it onto ``path`` only
+after the MCAP summary and footer are written, so a file at ``path`` is always complete.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import operator
+import os
+import shlex
+import signal
+import struct
+import sys
+import threading
+import warnings
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import numpy as np
+from mcap.decoder import DecoderFactory
+from mcap.exceptions import McapError
+from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.writer import CompressionType, Writer
+
+from fwctl import __version__
+from fwctl.errors import ArtifactError
+from fwctl.io import foxglove, topics
+
+LIBRARY_PREFIX = "fwctl"
+LIBRARY = f"{LIBRARY_PREFIX} {__version__}"
+MESSAGE_ENCODING = "json"
+SCHEMA_ENCODING = "jsonschema"
+DEFAULT_CHUNK_SIZE = 1 << 20  # bytes of uncompressed chunk content (~1 MiB)
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+# Run metadata keys (under topics.METADATA_RUN).
+RUN_COMMAND_LINE = "command_line"
+RUN_FWCTL_VERSION = "fwctl_version"
+RUN_KIND = "kind"
+
+
+class TruncatedArtifactWarning(UserWarning):
+    """An artifact was cut short; only the complete chunks before the cut were read."""
+
+
+# --- JSON helpers --------------------------------------------------------------------------------
+
+
+def _numpy_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating):
+        return float(obj)
+    raise TypeError(f"object of type {type(obj).__name__} is not JSON serializable")
+
+
+_ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"), default=_numpy_default)
+
+
+def _finite_or_none(value: Any) -> Any:
+    """``value`` with numpy types made plain and non-finite floats replaced by None."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, Mapping):
+        return {str(k): _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_none(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _finite_or_none(value.tolist())
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return _finite_or_none(value.item())
+    return value
+
+
+def encode_json(message: Any) -> bytes:
+    """Compact JSON of ``message`` with non-finite numbers as ``null`` (never NaN/Infinity).
+
+    numpy arrays and scalars are accepted. The final dump uses ``allow_nan=False`` so that no
+    non-standard token can reach the file.
+    """
+    try:
+        text = _ENCODER.encode(message)
+    except ValueError:  # a non-finite float somewhere: sanitise and try again
+        text = _ENCODER.encode(_finite_or_none(message))
+    return text.encode("utf-8")
+
+
+class JsonDecoderFactory(DecoderFactory):
+    """mcap DecoderFactory for ``json`` message encoding (the mcap package ships none).
+
+    Use with ``mcap.reader.make_reader(f, decoder_factories=[JsonDecoderFactory()])``; decoded
+    messages are plain dicts (JSON ``null`` stays None).
+    """
+
+    def decoder_for(self, message_encoding: str,
+                    schema: Schema | None) -> Callable[[bytes], Any] | None:
+        if message_encoding != MESSAGE_ENCODING:
+            return None
+        return json.loads
+
+
+# --- schemas -------------------------------------------------------------------------------------
+
+
+def flat_schema(schema_name: str, fields: Sequence[str]) -> dict[str, Any]:
+    """JSON schema of a flat fwctl.* row: ``t_s`` (s) then one number per field, in order."""
+    if "t_s" in fields:
+        raise ValueError(f"{schema_name}: 't_s' is added to every row; do not list it in fields")
+    if len(set(fields)) != len(fields):
+        raise ValueError(f"{schema_name}: duplicate field names in {tuple(fields)}")
+    properties: dict[str, Any] = {"t_s": {"type": "number", "description": "flight time (s)"}}
+    for name in fields:
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"{schema_name}: field names must be non-empty strings")
+        properties[name] = {"type": "number"}
+    return {"title": schema_name, "type": "object", "properties": properties}
+
+
+def infer_schema(schema_name: str, message: Any) -> dict[str, Any]:
+    """A Foxglove-compatible JSON schema describing ``message`` (a dict).
+
+    Numbers (int or float, including None for non-finite values) become ``"number"``; nested
+    dicts become objects; lists hold numbers, strings, booleans or objects (the union of the keys
+    of all list elements). Lists of lists cannot be shown by Foxglove and raise ValueError: write
+    them as lists of objects, e.g. ``[{"x": .., "y": .., "z": ..}]``.
+    """
+
+    def node(value: Any, where: str) -> dict[str, Any]:
+        if isinstance(value, (bool, np.bool_)):
+            return {"type": "boolean"}
+        if value is None or isinstance(value, (int, float, np.integer, np.floating)):
+            return {"type": "number"}
+        if isinstance(value, str):
+            return {"type": "string"}
+        if isinstance(value, Mapping):
+            return {"type": "object",
+                    "properties": {str(k): node(v, f"{where}.{k}") for k, v in value.items()}}
+        if isinstance(value, np.ndarray):
+            if value.ndim != 1:
+                raise ValueError(f"{schema_name}: {where} is a {value.ndim}-d array; Foxglove "
+                                 "allows no arrays of arrays (use a list of objects)")
+            return {"type": "array", "items": {"type": "number"}}
+        if isinstance(value, (list, tuple)):
+            items = [node(v, f"{where}[]") for v in value]
+            if not items:
+                return {"type": "array", "items": {"type": "number"}}
+            kinds = {item["type"] for item in items}
+            if "array" in kinds:
+                raise ValueError(f"{schema_name}: {where} is a list of lists; Foxglove allows no "
+                                 "arrays of arrays (use a list of objects)")
+            if len(kinds) != 1:
+                raise ValueError(f"{schema_name}: {where} mixes element types {sorted(kinds)}")
+            if kinds == {"object"}:
+                merged: dict[str, Any] = {}
+                for item in items:
+                    merged.update(item["properties"])
+                return {"type": "array", "items": {"type": "object", "properties": merged}}
+            return {"type": "array", "items": items[0]}
+        raise ValueError(f"{schema_name}: {where} has a value of type {type(value).__name__} "
+                         "that JSON cannot hold")
+
+    if not isinstance(message, Mapping):
+        raise ValueError(f"{schema_name}: a message must be a dict, got {type(message).__name__}")
+    schema = node(message, "$")
+    schema["title"] = schema_name
+    return schema
+
+
+def _is_flat(schema: Mapping[str, Any] | None) -> bool:
+    if not schema or schema.get("type") != "object":
+        return False
+    props = schema.get("properties")
+    return isinstance(props, Mapping) and bool(props) and all(
+        isinstance(p, Mapping) and p.get("type") == "number" for p in props.values())
+
+
+# --- SIGINT deferral -------------------------------------------------------------------------
+
+
+class _InterruptDeferral:
+    """Holds back SIGINT while the MCAP writer is in the middle of a record.
+
+    A KeyboardInterrupt raised half-way through ``Writer.add_message`` could leave a half-built
+    record in the open chunk, and ``close()`` in the interrupt handler would then seal a corrupt
+    chunk. While any ArtifactWriter is open in the main thread and SIGINT has Python's default
+    handler, this guard replaces it; an interrupt that arrives inside a write is raised as soon
+    as the write is complete. Outside writes, SIGINT behaves exactly as before.
+    """
+
+    def __init__(self) -> None:
+        self.users = 0
+        self.depth = 0
+        self.pending = False
+        self.installed = False
+
+    def acquire(self) -> None:
+        if self.users == 0 and threading.current_thread() is threading.main_thread():
+            if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+                signal.signal(signal.SIGINT, self._handler)
+                self.installed = True
+        self.users += 1
+
+    def release(self) -> None:
+        self.users = max(0, self.users - 1)
+        if self.users == 0 and self.installed:
+            if (threading.current_thread() is threading.main_thread()
+                    and signal.getsignal(signal.SIGINT) == self._handler):
+                signal.signal(signal.SIGINT, signal.default_int_handler)
+            self.installed = False
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        if self.depth:
+            self.pending = True
+            return
+        signal.default_int_handler(signum, frame)
+
+    def raise_pending(self) -> None:
+        if self.pending and not self.depth:
+            self.pending = False
+            raise KeyboardInterrupt
+
+
+_GUARD = _InterruptDeferral()
+
+
+def _command_line() -> str:
+    return shlex.join(sys.argv) if sys.argv else ""
+
+
+# --- writer --------------------------------------------------------------------------------------
+
+
+class ArtifactWriter:
+    """Writes one fwctl MCAP artifact atomically.
+
+    Parameters
+    ----------
+    path:
+        Destination file. Data goes to ``<path>.partial``; :meth:`close` renames it onto
+        ``path`` once the file is complete, :meth:`abort` deletes it.
+    kind:
+        What produced the file (``"plan"``, ``"sim"``, ``"sysid"``); stored in the run metadata.
+    metadata:
+        Extra run metadata (str -> str), e.g. ``{"aircraft": "..."}``; stored under
+        :data:`fwctl.io.topics.METADATA_RUN` with the command line, fwctl version and kind. A
+        ``command_line`` entry replaces the one taken from ``sys.argv``.
+    chunk_size:
+        Uncompressed chunk size in bytes before a chunk is compressed (ZSTD) and written.
+
+    Use as a context manager: leaving the block normally or through KeyboardInterrupt closes the
+    file (a valid MCAP of what was written); any other exception aborts (no file) and propagates.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, kind: str,
+                 metadata: Mapping[str, str] | None = None,
+                 chunk_size: int = DEFAULT_CHUNK_SIZE):
+        if not isinstance(kind, str) or not kind:
+            raise ValueError("kind must be a non-empty string such as 'plan', 'sim' or 'sysid'")
+        self.path = Path(path)
+        self.partial_path = Path(f"{os.fspath(path)}.partial")
+        self.kind = kind
+        run = {RUN_COMMAND_LINE: _command_line(), RUN_FWCTL_VERSION: __version__, RUN_KIND: kind}
+        for key, value in (metadata or {}).items():
+            if key in (RUN_FWCTL_VERSION, RUN_KIND) and value != run[key]:
+                raise ValueError(f"run metadata {key!r} is set by the writer ({run[key]!r}), "
+                                 f"got {value!r}")
+            run[key] = value
+        _check_str_dict(topics.METADATA_RUN, run)
+
+        self._schemas: dict[str, tuple[int, dict[str, Any]]] = {}  # name -> (id, schema)
+        self._channels: dict[str, tuple[int, str]] = {}  # topic -> (channel id, schema name)
+        # topic -> (channel id, fields, keys incl. t_s, JSON template, schema name)
+        self._rows: dict[str, tuple[int, tuple[str, ...], tuple[str, ...], str, str]] = {}
+        self._attachment_names: set[str] = set()
+        self._state = "open"
+        try:
+            self._file: BinaryIO = open(self.partial_path, "wb")
+        except OSError as exc:
+            raise ArtifactError(f"cannot create artifact: {exc.strerror or exc}",
+                                path=self.path) from exc
+        _GUARD.acquire()
+        try:
+            self._writer = Writer(self._file, chunk_size=int(chunk_size),
+                                  compression=CompressionType.ZSTD)
+            self._writer.start(profile="", library=LIBRARY)
+            self._writer.add_metadata(topics.METADATA_RUN, run)
+        except BaseException:
+            self._discard()
+            raise
+
+    # -- context manager --
+
+    def __enter__(self) -> ArtifactWriter:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: Any) -> bool:
+        if exc_type is None or issubclass(exc_type, KeyboardInterrupt):
+            self.close()
+        else:
+            self.abort()
+        return False
+
+    # -- state --
+
+    @property
+    def closed(self) -> bool:
+        """True once the file was closed or aborted."""
+        return self._state != "open"
+
+    def _check_open(self) -> None:
+        if self._state != "open":
+            raise RuntimeError(f"{self.path}: artifact writer is already {self._state}")
+
+    # -- registration --
+
+    def _schema_id(self, name: str, schema: Mapping[str, Any] | None,
+                   message: Any = None) -> int:
+        known = self._schemas.get(name)
+        if known is not None:
+            if schema is not None and dict(schema) != known[1]:
+                raise ValueError(f"schema {name!r} was already registered with another "
+                                 "definition")
+            return known[0]
+        if foxglove.is_foxglove_schema(name):
+            if schema is not None and dict(schema) != foxglove.foxglove_schema(name):
+                raise ValueError(f"{name} is a Foxglove well-known schema; do not redefine it")
+            definition = foxglove.foxglove_schema(name)
+        elif schema is not None:
+            definition = json.loads(json.dumps(schema))
+        else:
+            definition = infer_schema(name, message)
+        problems = foxglove.foxglove_schema_problems(definition)
+        if problems:
+            raise ValueError(f"schema {name!r} is not usable by Foxglove: {problems[0]}")
+        schema_id = self._guarded(self._writer.register_schema, name, SCHEMA_ENCODING,
+                                  json.dumps(definition, separators=(",", ":")).encode())
+        self._schemas[name] = (schema_id, definition)
+        return schema_id
+
+    def _channel_id(self, topic: str, schema_name: str, schema: Mapping[str, Any] | None,
+                    message: Any = None) -> int:
+        known = self._channels.get(topic)
+        if known is not None:
+            if known[1] != schema_name:
+                raise ValueError(f"topic {topic!r} already carries schema {known[1]!r}, "
+                                 f"not {schema_name!r}")
+            return known[0]
+        if not isinstance(topic, str) or not topic:
+            raise ValueError("topic must be a non-empty string")
+        schema_id = self._schema_id(schema_name, schema, message)
+        channel_id = self._guarded(self._writer.register_channel, topic, MESSAGE_ENCODING,
+                                   schema_id)
+        self._channels[topic] = (channel_id, schema_name)
+        return channel_id
+
+    def _guarded(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """Call a writer method with SIGINT held back until it returns."""
+        _GUARD.depth += 1
+        try:
+            result = fn(*args)
+        finally:
+            _GUARD.depth -= 1
+        if _GUARD.pending:
+            _GUARD.raise_pending()
+        return result
+
+    # -- writing --
+
+    def write_row(self, topic: str, schema_name: str, fields: tuple[str, ...],
+                  values: Sequence[float] | np.ndarray, t_s: float) -> None:
+        """Write one flat ``fwctl.*`` row: ``values[i]`` is field ``fields[i]`` (units in the
+        field names), at flight time ``t_s`` (s, >= 0). Non-finite values are stored as null."""
+        self._check_open()
+        row = self._rows.get(topic)
+        if row is None or row[4] != schema_name or (
+                row[1] is not fields and row[1] != tuple(fields)):
+            row = self._register_row(topic, schema_name, fields)
+        channel_id, _, keys, template, _ = row
+        if isinstance(values, np.ndarray):
+            vals = values.astype(float, copy=False).reshape(-1).tolist()
+        else:
+            vals = [float(v) for v in values]
+        if len(vals) + 1 != len(keys):
+            raise ValueError(f"{topic}: {len(vals)} values for {len(keys) - 1} fields")
+        t = float(t_s)
+        log_time = _log_time(t)
+        if math.isfinite(sum(vals)):
+            # Fast path: all values finite, so "%.17g" (exact for float64) is valid JSON.
+            text = template % (t, *vals)
+        else:
+            vals.insert(0, t)
+            text = _ENCODER.encode(dict(zip(keys, [v if math.isfinite(v) else None
+                                                   for v in vals])))
+        _GUARD.depth += 1
+        try:
+            self._writer.add_message(channel_id, log_time, text.encode(), log_time)
+        finally:
+            _GUARD.depth -= 1
+        if _GUARD.pending:
+            _GUARD.raise_pending()
+
+    def _register_row(self, topic: str, schema_name: str,
+                      fields: Sequence[str]) -> tuple[int, tuple[str, ...], tuple[str, ...], str, str]:
+        fields = tuple(fields)
+        schema = flat_schema(schema_name, fields)
+        known = self._schemas.get(schema_name)
+        if known is not None and known[1] != schema:
+            raise ValueError(f"schema {schema_name!r} was already registered with other fields")
+        if topic in self._channels and self._channels[topic][1] != schema_name:
+            raise ValueError(f"topic {topic!r} already carries schema "
+                             f"{self._channels[topic][1]!r}, not {schema_name!r}")
+        if topic in self._rows and self._rows[topic][1] != fields:
+            raise ValueError(f"topic {topic!r} was written with fields {self._rows[topic][1]}")
+        channel_id = self._channel_id(topic, schema_name, schema)
+        keys = ("t_s",) + fields
+        template = "{" + ",".join(
+            json.dumps(k).replace("%", "%%") + (":%r" if k == "t_s" else ":%.17g") for k in keys
+        ) + "}"
+        row = (channel_id, fields, keys, template, schema_name)
+        self._rows[topic] = row
+        return row
+
+    def write_message(self, topic: str, schema_name: str, message: Mapping[str, Any],
+                      t_s: float, *, schema: Mapping[str, Any] | None = None) -> None:
+        """Write one JSON message at flight time ``t_s`` (s, >= 0).
+
+        ``schema_name`` is a Foxglove well-known name (its schema comes from
+        :mod:`fwctl.io.foxglove`) or an fwctl name; for the latter give ``schema`` or let the
+        schema be inferred from the first message (see :func:`infer_schema`). Each schema is
+        registered once per name. Non-finite numbers are stored as null.
+        """
+        self._check_open()
+        log_time = _log_time(float(t_s))
+        channel_id = self._channel_id(topic, schema_name, schema, message)
+        data = encode_json(message)
+        self._guarded(self._writer.add_message, channel_id, log_time, data, log_time)
+
+    def attach(self, name: str, data: bytes, media_type: str) -> None:
+        """Attach a file (e.g. the aircraft TOML) so the artifact reproduces its run."""
+        self._check_open()
+        if name in self._attachment_names:
+            raise ValueError(f"attachment {name!r} was already added")
+        if not isinstance(data, (bytes, bytearray, memoryview)):
+            raise TypeError(f"attachment {name!r}: data must be bytes")
+        self._guarded(self._writer.add_attachment, 0, 0, name, media_type, bytes(data))
+        self._attachment_names.add(name)
+
+    def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        """Add a metadata record (str -> str). Records of the same name are merged on reading,
+        later keys winning, so this may also extend :data:`topics.METADATA_RUN`."""
+        self._check_open()
+        values = dict(data)
+        _check_str_dict(name, values)
+        self._guarded(self._writer.add_metadata, name, values)
+
+    # -- finishing --
+
+    def close(self) -> Path | None:
+        """Finish the MCAP (summary, footer) and rename it onto ``path``; returns ``path``.
+
+        Idempotent, and safe to call from a KeyboardInterrupt handler: SIGINT is held back
+        while a record is being written, so the file is always sealed after whole records.
+        Returns None if the writer was aborted. If finishing fails, nothing is left on disk.
+        """
+        if self._state == "closed":
+            return self.path
+        if self._state == "aborted":
+            return None
+        _GUARD.depth += 1
+        try:
+            self._writer.finish()
+            self._file.close()
+            os.replace(self.partial_path, self.path)
+            self._state = "closed"
+        except BaseException:
+            self._discard()
+            raise
+        finally:
+            _GUARD.depth -= 1
+            if self._state == "closed":
+                _GUARD.release()
+        _GUARD.raise_pending()
+        return self.path
+
+    def abort(self) -> None:
+        """Stop writing and delete the partial file (nothing appears at ``path``)."""
+        if self._state == "open":
+            self._discard()
+
+    def _discard(self) -> None:
+        was_open = self._state == "open"
+        self._state = "aborted"
+        try:
+            if not self._file.closed:
+                self._file.close()
+        finally:
+            try:
+                os.unlink(self.partial_path)
+            except FileNotFoundError:
+                pass
+            if was_open:
+                _GUARD.release()
+
+
+def _log_time(t: float) -> int:
+    if not (t >= 0.0 and math.isfinite(t)):
+        raise ValueError(f"flight time must be finite and >= 0 s, got {t!r}")
+    return int(t * 1e9 + 0.5)
+
+
+def _check_str_dict(name: str, data: Mapping[str, Any]) -> None:
+    for key, value in data.items():
+        if not isinstance(key, str) or not isinstance(value, str):
+            raise TypeError(f"metadata {name!r}: keys and values must be str, got "
+                            f"{key!r}: {value!r}")
+
+
+# --- reader --------------------------------------------------------------------------------------
+
+
+class Artifact:
+    """An fwctl MCAP artifact read into memory (message payloads are decoded on demand).
+
+    Attributes: ``path``; ``library`` (writer library string); ``metadata`` (name -> str dict);
+    ``attachments`` (name -> bytes); ``topics`` (topic -> schema name); ``schemas`` (schema name
+    -> JSON schema); ``truncated`` (True when the file was cut and only complete chunks were read).
+    """
+
+    def __init__(self, path: Path, library: str, metadata: dict[str, dict[str, str]],
+                 attachments: dict[str, bytes], topics_: dict[str, str],
+                 schemas: dict[str, dict[str, Any]], raw: dict[str, list[tuple[int, bytes]]],
+                 truncated: bool):
+        self.path = path
+        self.library = library
+        self.metadata = metadata
+        self.attachments = attachments
+        self.topics = topics_
+        self.schemas = schemas
+        self.truncated = truncated
+        self._raw = raw
+        self._decoded: dict[str, list[Any]] = {}
+
+    def __repr__(self) -> str:
+        return f"Artifact({str(self.path)!r}, {len(self.topics)} topics)"
+
+    @property
+    def kind(self) -> str | None:
+        """The producing command (``plan``, ``sim``, ``sysid``) from the run metadata."""
+        return self.metadata.get(topics.METADATA_RUN, {}).get(RUN_KIND)
+
+    def has(self, topic: str) -> bool:
+        """True if the artifact holds messages on ``topic``."""
+        return topic in self.topics
+
+    def require(self, *required: str) -> Artifact:
+        """Raise ArtifactError naming the file and every missing topic; returns self."""
+        missing = [t for t in required if t not in self.topics]
+        if missing:
+            have = ", ".join(sorted(self.topics)) or "none"
+            raise ArtifactError(f"missing topic{'s' if len(missing) > 1 else ''} "
+                                f"{', '.join(missing)} (the file has: {have})", path=self.path)
+        return self
+
+    def count(self, topic: str) -> int:
+        """Number of messages on ``topic``."""
+        self.require(topic)
+        return len(self._raw[topic])
+
+    def times(self, topic: str) -> np.ndarray:
+        """Flight times (s) of the messages on ``topic``, from their log_time."""
+        self.require(topic)
+        return np.array([t for t, _ in self._raw[topic]], dtype=np.int64) / 1e9
+
+    def _decode(self, topic: str) -> list[Any]:
+        self.require(topic)
+        cached = self._decoded.get(topic)
+        if cached is None:
+            raw = self._raw[topic]
+            try:
+                cached = json.loads(b"[" + b",".join(data for _, data in raw) + b"]")
+            except (ValueError, UnicodeDecodeError) as exc:
+                raise ArtifactError(f"topic {topic}: a message is not valid JSON ({exc})",
+                                    path=self.path) from exc
+            self._decoded[topic] = cached
+        return cached
+
+    def messages(self, topic: str) -> list[tuple[float, dict[str, Any]]]:
+        """``[(t_s, message_dict), ...]`` in time order; JSON null stays None."""
+        decoded = self._decode(topic)
+        return [(t / 1e9, msg) for (t, _), msg in zip(self._raw[topic], decoded)]
+
+    def table(self, topic: str) -> dict[str, np.ndarray]:
+        """Columns of a flat ``fwctl.*`` topic: field -> float array (``t_s`` included, s).
+
+        JSON null (a non-finite value when written) becomes NaN. Raises ArtifactError for topics
+        whose schema is not flat (e.g. Foxglove messages: use :meth:`messages`).
+        """
+        self.require(topic)
+        schema = self.schemas.get(self.topics[topic])
+        if not _is_flat(schema):
+            raise ArtifactError(f"topic {topic} has schema {self.topics[topic]}, not a flat "
+                                "table of numbers", path=self.path)
+        fields = tuple(schema["properties"])
+        decoded = self._decode(topic)
+        if not decoded:
+            return {f: np.zeros(0) for f in fields}
+        getter = operator.itemgetter(*fields)
+        try:
+            try:
+                rows = [getter(d) for d in decoded]
+            except KeyError:  # a row without some field: treat it as null
+                rows = [[d.get(f) for f in fields] for d in decoded]
+            array = np.array(rows, dtype=float)
+        except (AttributeError, TypeError, ValueError) as exc:
+            raise ArtifactError(f"topic {topic}: rows do not match schema "
+                                f"{self.topics[topic]} ({exc})", path=self.path) from exc
+        array = array.reshape(len(decoded), len(fields))
+        out = {f: np.ascontiguousarray(array[:, i]) for i, f in enumerate(fields)}
+        if "t_s" not in out:
+            out["t_s"] = self.times(topic)
+        return out
+
+
+def read_artifact(path: str | os.PathLike[str], *, allow_truncated: bool = True) -> Artifact:
+    """Read an fwctl MCAP artifact.
+
+    Raises ArtifactError (one line naming the file) if it is missing, not an MCAP file, not
+    written by fwctl, or holds non-JSON channels. A file cut short (e.g. a copy interrupted) is
+    read up to its last complete chunk with a :class:`TruncatedArtifactWarning`, unless
+    ``allow_truncated`` is False or nothing at all can be recovered; then ArtifactError.
+    """
+    p = Path(path)
+    try:
+        f = open(p, "rb")
+    except FileNotFoundError:
+        raise ArtifactError("no such file", path=p) from None
+    except IsADirectoryError:
+        raise ArtifactError("is a directory, not an MCAP file", path=p) from None
+    except OSError as exc:
+        raise ArtifactError(f"cannot open: {exc.strerror or exc}", path=p) from exc
+    with f:
+        size = os.fstat(f.fileno()).st_size
+        head = f.read(len(MCAP_MAGIC))
+        if head != MCAP_MAGIC:
+            raise ArtifactError("not an MCAP file", path=p)
+        f.seek(0)
+        return _read_stream(p, f, size, allow_truncated)
+
+
+_READ_ERRORS = (McapError, struct.error, ValueError, EOFError, UnicodeDecodeError, KeyError,
+                IndexError, OverflowError, MemoryError)
+
+
+def _read_stream(p: Path, f: BinaryIO, size: int, allow_truncated: bool) -> Artifact:
+    import zstandard  # the mcap reader's chunk codec; its errors mean a damaged chunk
+
+    errors = _READ_ERRORS + (zstandard.ZstdError,)
+    records = StreamReader(f, emit_chunks=True, validate_crcs=False,
+                           record_size_limit=max(size, 1)).records
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    raw: dict[int, list[tuple[int, bytes]]] = {}
+    metadata: dict[str, dict[str, str]] = {}
+    attachments: dict[str, bytes] = {}
+    library: str | None = None
+    damage: str | None = None
+    chunks = 0
+
+    def take(record: Any) -> None:
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, Message):
+            raw.setdefault(record.channel_id, []).append((record.log_time, record.data))
+
+    while True:
+        try:
+            record = next(records)
+        except StopIteration:
+            break
+        except errors as exc:
+            damage = _describe_damage(exc)
+            break
+        if library is None:
+            if not isinstance(record, Header):
+                raise ArtifactError("damaged MCAP file: no header record", path=p)
+            library = record.library
+            if not (library == LIBRARY_PREFIX or library.startswith(LIBRARY_PREFIX + " ")):
+                raise ArtifactError(f"MCAP file not written by fwctl (library "
+                                    f"{library!r}); fwctl reads only its own artifacts", path=p)
+            continue
+        if isinstance(record, Chunk):
+            try:
+                inner = breakup_chunk(record, validate_crc=True)
+            except errors as exc:
+                damage = _describe_damage(exc)
+                break
+            for item in inner:
+                take(item)
+            chunks += 1
+        elif isinstance(record, Metadata):
+            metadata.setdefault(record.name, {}).update(record.metadata)
+        elif isinstance(record, Attachment):
+            attachments[record.name] = record.data
+        elif isinstance(record, Footer):
+            break
+        else:
+            take(record)
+
+    if library is None:
+        raise ArtifactError(f"damaged MCAP file ({damage or 'empty'})", path=p)
+
+    topic_schema: dict[str, str] = {}
+    schema_defs: dict[str, dict[str, Any]] = {}
+    raw_by_topic: dict[str, list[tuple[int, bytes]]] = {}
+    decoders = JsonDecoderFactory()
+    for channel_id, channel in channels.items():
+        schema = schemas.get(channel.schema_id)
+        if decoders.decoder_for(channel.message_encoding, schema) is None:
+            raise ArtifactError(f"topic {channel.topic} uses message encoding "
+                                f"{channel.message_encoding!r}; fwctl artifacts are JSON", path=p)
+        name = schema.name if schema is not None else ""
+        if schema is not None and name not in schema_defs:
+            if schema.encoding != SCHEMA_ENCODING:
+                raise ArtifactError(f"schema {name} has encoding {schema.encoding!r}, "
+                                    f"expected {SCHEMA_ENCODING!r}", path=p)
+            try:
+                schema_defs[name] = json.loads(schema.data)
+            except (ValueError, UnicodeDecodeError) as exc:
+                raise ArtifactError(f"schema {name} is not valid JSON", path=p) from exc
+        messages = raw.get(channel_id, [])
+        if any(messages[i][0] > messages[i + 1][0] for i in range(len(messages) - 1)):
+            messages.sort(key=lambda m: m[0])
+        if channel.topic in raw_by_topic:
+            raise ArtifactError(f"topic {channel.topic} appears on two channels", path=p)
+        topic_schema[channel.topic] = name
+        raw_by_topic[channel.topic] = messages
+
+    if damage is not None:
+        if not allow_truncated:
+            raise ArtifactError(f"truncated or damaged MCAP file ({damage})", path=p)
+        if not raw_by_topic:
+            raise ArtifactError(f"truncated or damaged MCAP file ({damage}); no complete "
+                                "chunk to recover", path=p)
+        n = sum(len(m) for m in raw_by_topic.values())
+        warnings.warn(f"{p}: truncated or damaged MCAP file ({damage}); read the {chunks} "
+                      f"complete chunk{'s' if chunks != 1 else ''} ({n} messages) before the "
+                      "damage", TruncatedArtifactWarning, stacklevel=3)
+
+    return Artifact(p, library, metadata, attachments, topic_schema, schema_defs, raw_by_topic,
+                    truncated=damage is not None)
+
+
+def _describe_damage(exc: BaseException) -> str:
+    from mcap.exceptions import EndOfFile
+
+    if isinstance(exc, EndOfFile):
+        return "file ends before its MCAP footer"
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+def write_rows(writer: ArtifactWriter, topic: str, schema_name: str, fields: tuple[str, ...],
+               t_s: Iterable[float], values: np.ndarray) -> None:
+    """Write ``values[k]`` (one row per sample, columns = ``fields``) at times ``t_s[k]`` (s)."""
+    array = np.asarray(values, dtype=float)
+    times = np.asarray(list(t_s) if not isinstance(t_s, np.ndarray) else t_s, dtype=float)
+    if array.ndim != 2 or array.shape != (times.size, len(fields)):
+        raise ValueError(f"{topic}: values must have shape ({times.size}, {len(fields)}), "
+                         f"got {array.shape}")
+    for t, row in zip(times.tolist(), array.tolist()):
+        writer.write_row(topic, schema_name, fields, row, t)
