@@ -1,0 +1,871 @@
+"""Geometric flat-output paths: piecewise Bernstein polynomials from a convex QP.
+
+Frames and units: positions are NED (x north, y east, z down) in metres. A path is a chain of
+Bernstein segments p_i(τ), τ ∈ [0, 1], over a global parameter σ (metres of "parametric
+duration"; segment i spans T_i of σ). σ is only approximately arc length; the path builds a
+table s(σ) by Gauss–Legendre quadrature and evaluates everything a controller needs in arc
+length s (m), with |dp/ds| = 1.
+
+:func:`plan_geometry` solves min Σ_i ∫ ‖dᵏp/dσᵏ‖² dσ (k = ``min_derivative``) subject to
+passing through the waypoints at the joints, Cʳ continuity at the joints (periodic for closed
+paths) and optional linear corridor constraints on the control points (convex hull property).
+With equalities only the KKT system is solved directly; with inequalities the equality
+constraints are eliminated (null space) and the reduced QP is solved by DAQP.
+
+:class:`TimeLaw` maps time t (s) to arc length s (m) for a reference speed (m/s along the
+path, i.e. planned ground speed in still air).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import scipy.linalg
+
+from fwctl.errors import ConfigError, InfeasibleError, SolverError
+from fwctl.plan.bernstein import BernsteinBasis
+
+MAX_ORDER = 4  # highest derivative a path evaluates (snap); the flatness inversion needs it
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
+_ARC_SUBDIVISIONS = 8  # arc-length table entries per segment
+_PATH_FORMAT = "fwctl.bernstein_path"
+_PATH_FORMAT_VERSION = 1
+
+
+# =================================================================================================
+# The path object
+# =================================================================================================
+class BernsteinPath:
+    """A piecewise Bernstein curve in NED (m), evaluated in σ or in arc length s (m).
+
+    Parameters
+    ----------
+    control_points:
+        Array (n_segments, degree + 1, 3) of NED control points, metres.
+    durations:
+        Parametric duration T_i (> 0) of each segment in σ units (metres).
+    closed:
+        The last segment ends where the first begins; s wraps modulo :attr:`length_m`.
+    jumps:
+        ``[(s_m, offset_ned), ...]`` piecewise-constant position offsets (see :meth:`with_jumps`).
+    """
+
+    def __init__(self, control_points, durations, *, closed: bool, jumps=()):
+        ctrl = np.array(control_points, dtype=float)
+        dur = np.array(durations, dtype=float).ravel()
+        if ctrl.ndim != 3 or ctrl.shape[2] != 3 or ctrl.shape[1] < 2:
+            raise ValueError(f"control points must have shape (segments, degree+1, 3), got {ctrl.shape}")
+        if dur.shape != (ctrl.shape[0],) or not np.all(np.isfinite(dur)) or np.any(dur <= 0):
+            raise ValueError("segment durations must be finite, positive, one per segment")
+        if not np.all(np.isfinite(ctrl)):
+            raise ValueError("control points must be finite")
+        ctrl.setflags(write=False)
+        dur.setflags(write=False)
+        self._ctrl = ctrl
+        self._dur = dur
+        self.closed = bool(closed)
+        self.degree = ctrl.shape[1] - 1
+        self._basis = BernsteinBasis(self.degree)
+        self._sigma_knots = np.concatenate(([0.0], np.cumsum(dur)))
+        n_seg = ctrl.shape[0]
+        # σ-derivative control points of every order, scaled by T_i^-r: list of (N, m-r+1, 3)
+        self._dctrl = []
+        for r in range(MAX_ORDER + 1):
+            if r <= self.degree:
+                d = self._basis.derivative_control_points(np.moveaxis(ctrl, 1, 0), r)
+                d = np.moveaxis(d, 0, 1) / dur[:, None, None] ** r
+            else:
+                d = np.zeros((n_seg, 1, 3))
+            self._dctrl.append(np.ascontiguousarray(d))
+        self._build_arc_table()
+        jl = []
+        for s_j, off in jumps:
+            off = np.asarray(off, dtype=float).reshape(3)
+            s_j = float(s_j)
+            if not (np.isfinite(s_j) and np.all(np.isfinite(off))):
+                raise ValueError("jump positions and offsets must be finite")
+            if self.closed:
+                s_j = s_j % self.length_m
+            elif not 0.0 <= s_j <= self.length_m:
+                raise ValueError(f"jump at s={s_j} m is outside the path [0, {self.length_m}] m")
+            jl.append((s_j, off))
+        jl.sort(key=lambda x: x[0])
+        self._jumps = tuple(jl)
+        self._jump_s = np.array([j[0] for j in jl], float)
+        self._jump_cum = np.cumsum(np.array([j[1] for j in jl], float).reshape(-1, 3), axis=0)
+
+    # --- basic properties ------------------------------------------------------------------------
+    @property
+    def control_points(self) -> np.ndarray:
+        """(n_segments, degree+1, 3) NED control points, metres (read-only view)."""
+        return self._ctrl
+
+    @property
+    def durations(self) -> np.ndarray:
+        """Parametric duration of each segment (σ units, m), read-only."""
+        return self._dur
+
+    @property
+    def n_segments(self) -> int:
+        return self._ctrl.shape[0]
+
+    @property
+    def sigma_length(self) -> float:
+        """Total parametric length Σ T_i (m of σ)."""
+        return float(self._sigma_knots[-1])
+
+    @property
+    def length_m(self) -> float:
+        """Arc length of the whole path, metres."""
+        return float(self._s_table[-1])
+
+    @property
+    def joint_s(self) -> np.ndarray:
+        """Arc length (m) at each segment boundary, length n_segments + 1 (first 0, last L)."""
+        return self._s_table[:: _ARC_SUBDIVISIONS].copy()
+
+    @property
+    def jumps(self) -> tuple:
+        """The injected ``(s_m, offset_ned)`` discontinuities, sorted by s."""
+        return self._jumps
+
+    # --- σ evaluation ----------------------------------------------------------------------------
+    def _locate(self, sigma: np.ndarray):
+        seg = np.searchsorted(self._sigma_knots, sigma, side="right") - 1
+        seg = np.clip(seg, 0, self.n_segments - 1)
+        tau = (sigma - self._sigma_knots[seg]) / self._dur[seg]
+        return seg, tau
+
+    def _eval_seg(self, seg: np.ndarray, tau: np.ndarray, orders) -> list[np.ndarray]:
+        m = self.degree
+        t = tau[:, None]
+        powers_t = t ** np.arange(m + 1)
+        powers_u = (1.0 - t) ** np.arange(m + 1)
+        out = []
+        for r in orders:
+            if r > m:
+                out.append(np.zeros((tau.size, 3)))
+                continue
+            n = m - r
+            i = np.arange(n + 1)
+            binom = np.array([math.comb(n, k) for k in i], float)
+            b = binom * powers_t[:, : n + 1] * powers_u[:, n - i]
+            out.append(np.einsum("pj,pjd->pd", b, self._dctrl[r][seg]))
+        return out
+
+    def wrap_sigma(self, sigma) -> np.ndarray:
+        """σ wrapped into [0, σ_total) for closed paths, clipped to [0, σ_total] for open ones."""
+        sig = np.asarray(sigma, dtype=float)
+        if self.closed:
+            return np.mod(sig, self.sigma_length)
+        return np.clip(sig, 0.0, self.sigma_length)
+
+    def eval_sigma(self, sigma, order: int = 0) -> tuple[np.ndarray, ...]:
+        """(p, dp/dσ, …, dᵒʳᵈᵉʳp/dσᵒʳᵈᵉʳ) at parametric σ (NED m, m/mʳ); each σ.shape + (3,).
+
+        σ wraps for closed paths and is clipped to the ends for open ones.
+        """
+        if not 0 <= order <= MAX_ORDER:
+            raise ValueError(f"order must be in [0, {MAX_ORDER}], got {order}")
+        sig = np.asarray(sigma, dtype=float)
+        flat = self.wrap_sigma(sig.ravel())
+        seg, tau = self._locate(flat)
+        vals = self._eval_seg(seg, tau, range(order + 1))
+        return tuple(v.reshape(sig.shape + (3,)) for v in vals)
+
+    def _speed_sigma(self, sigma_flat: np.ndarray) -> np.ndarray:
+        seg, tau = self._locate(sigma_flat)
+        (v,) = self._eval_seg(seg, tau, (1,))
+        return np.linalg.norm(v, axis=1)
+
+    # --- arc length ------------------------------------------------------------------------------
+    def _build_arc_table(self) -> None:
+        k = _ARC_SUBDIVISIONS
+        grid = np.concatenate(
+            [self._sigma_knots[i] + self._dur[i] * np.arange(k) / k for i in range(self.n_segments)]
+            + [self._sigma_knots[-1:]]
+        )
+        self._sig_table = grid
+        a, b = grid[:-1], grid[1:]
+        half = 0.5 * (b - a)
+        nodes = (0.5 * (a + b))[:, None] + half[:, None] * _GL_NODES
+        # evaluate each node on the segment that owns its sub-interval (avoids knot ambiguity)
+        seg = np.repeat(np.arange(self.n_segments), k)
+        tau = (nodes - self._sigma_knots[seg][:, None]) / self._dur[seg][:, None]
+        (v,) = self._eval_seg(np.repeat(seg, _GL_NODES.size), tau.ravel(), (1,))
+        speed = np.linalg.norm(v, axis=1).reshape(nodes.shape)
+        if np.any(speed <= 1e-9 * max(1.0, float(np.max(speed)))):
+            raise SolverError("planned path has a point of zero parametric speed (cusp)")
+        inc = half * (speed @ _GL_WEIGHTS)
+        self._s_table = np.concatenate(([0.0], np.cumsum(inc)))
+        self._seg_table = seg
+        # dσ/ds at table entries (for a Hermite initial guess of σ(s))
+        sp = np.empty(grid.size)
+        sig_end = grid.copy()
+        seg_pt = np.append(seg, self.n_segments - 1)
+        tau_pt = (sig_end - self._sigma_knots[seg_pt]) / self._dur[seg_pt]
+        (vp,) = self._eval_seg(seg_pt, tau_pt, (1,))
+        sp[:] = np.linalg.norm(vp, axis=1)
+        self._dsig_ds_table = 1.0 / sp
+
+    def _arc_from_table(self, idx: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+        """s(σ) for σ inside table interval idx (GL quadrature from the interval start)."""
+        a = self._sig_table[idx]
+        half = 0.5 * (sigma - a)
+        nodes = (0.5 * (a + sigma))[:, None] + half[:, None] * _GL_NODES
+        seg = self._seg_table[idx]
+        tau = (nodes - self._sigma_knots[seg][:, None]) / self._dur[seg][:, None]
+        (v,) = self._eval_seg(np.repeat(seg, _GL_NODES.size), tau.ravel(), (1,))
+        speed = np.linalg.norm(v, axis=1).reshape(nodes.shape)
+        return self._s_table[idx] + half * (speed @ _GL_WEIGHTS)
+
+    def wrap_s(self, s) -> np.ndarray:
+        """Arc length wrapped into [0, L) (closed) or clipped to [0, L] (open), metres."""
+        s = np.asarray(s, dtype=float)
+        if self.closed:
+            return np.mod(s, self.length_m)
+        return np.clip(s, 0.0, self.length_m)
+
+    def s_of_sigma(self, sigma) -> np.ndarray:
+        """Arc length s (m) at parametric σ (wrapped/clipped like :meth:`eval_sigma`)."""
+        sig = np.asarray(sigma, dtype=float)
+        flat = self.wrap_sigma(sig.ravel())
+        idx = np.clip(np.searchsorted(self._sig_table, flat, side="right") - 1, 0, self._seg_table.size - 1)
+        return self._arc_from_table(idx, flat).reshape(sig.shape)
+
+    def sigma_of_s(self, s) -> np.ndarray:
+        """Parametric σ at arc length s (m): Hermite guess from the table, then Newton steps
+        on s(σ) − s = 0 with exact quadrature (converges to ~1e-12 m)."""
+        s_arr = np.asarray(s, dtype=float)
+        flat = self.wrap_s(s_arr.ravel())
+        n_int = self._seg_table.size
+        idx = np.clip(np.searchsorted(self._s_table, flat, side="right") - 1, 0, n_int - 1)
+        s0, s1 = self._s_table[idx], self._s_table[idx + 1]
+        g0, g1 = self._sig_table[idx], self._sig_table[idx + 1]
+        h = s1 - s0
+        u = (flat - s0) / h
+        m0, m1 = self._dsig_ds_table[idx] * h, self._dsig_ds_table[idx + 1] * h
+        u2, u3 = u * u, u * u * u
+        sig = ((2 * u3 - 3 * u2 + 1) * g0 + (u3 - 2 * u2 + u) * m0 + (-2 * u3 + 3 * u2) * g1
+               + (u3 - u2) * m1)
+        sig = np.clip(sig, g0, g1)
+        tol = 1e-12 * max(1.0, self.length_m)
+        for _ in range(6):
+            err = self._arc_from_table(idx, sig) - flat
+            sig = np.clip(sig - err / self._speed_sigma(sig), g0, g1)
+            if np.max(np.abs(err), initial=0.0) < tol:
+                break
+        return sig.reshape(s_arr.shape)
+
+    # --- arc-length evaluation -------------------------------------------------------------------
+    def eval_s(self, s, order: int = 4) -> tuple[np.ndarray, ...]:
+        """(p, dp/ds, d²p/ds², d³p/ds³, d⁴p/ds⁴)[:order+1] at arc length s (m), NED.
+
+        Units m, 1, 1/m, 1/m², 1/m³; each output has shape s.shape + (3,). |dp/ds| = 1 up to
+        the arc-length inversion accuracy. The s-derivatives follow exactly from the
+        σ-derivatives by the chain rule (Faà di Bruno with the inverse-function derivatives of
+        s(σ)). Closed paths wrap s modulo :attr:`length_m`. Open paths continue beyond the
+        ends along the end tangent (straight line; higher derivatives zero there). Positions
+        include the offsets of :meth:`with_jumps`; derivatives do not.
+        """
+        if not 0 <= order <= MAX_ORDER:
+            raise ValueError(f"order must be in [0, {MAX_ORDER}], got {order}")
+        s_arr = np.asarray(s, dtype=float)
+        raw = s_arr.ravel()
+        flat = self.wrap_s(raw)
+        sig = self.sigma_of_s(flat)
+        seg, tau = self._locate(sig)
+        need = max(order, 1)
+        d = self._eval_seg(seg, tau, range(need + 1))
+        v = d[1]
+        g = np.linalg.norm(v, axis=1)
+        sig1 = 1.0 / g
+        out = [d[0].copy()]
+        if order >= 1:
+            out.append(v * sig1[:, None])
+        if order >= 2:
+            a = d[2]
+            g1 = np.einsum("pd,pd->p", v, a) / g
+            sig2 = -g1 * sig1**3
+            out.append(a * (sig1**2)[:, None] + v * sig2[:, None])
+        if order >= 3:
+            j = d[3]
+            g2 = (np.einsum("pd,pd->p", a, a) + np.einsum("pd,pd->p", v, j) - g1**2) / g
+            sig3 = (3 * g1**2 - g * g2) * sig1**5
+            out.append(j * (sig1**3)[:, None] + a * (3 * sig1 * sig2)[:, None] + v * sig3[:, None])
+        if order >= 4:
+            q = d[4]
+            g3 = (3 * np.einsum("pd,pd->p", a, j) + np.einsum("pd,pd->p", v, q) - 3 * g1 * g2) / g
+            sig4 = (-15 * g1**3 + 10 * g * g1 * g2 - g**2 * g3) * sig1**7
+            out.append(q * (sig1**4)[:, None] + j * (6 * sig1**2 * sig2)[:, None]
+                       + a * (3 * sig2**2 + 4 * sig1 * sig3)[:, None] + v * sig4[:, None])
+        if not self.closed:
+            beyond = raw - flat
+            outside = beyond != 0.0
+            if np.any(outside):
+                t_dir = v[outside] * sig1[outside, None]
+                out[0][outside] += beyond[outside, None] * t_dir
+                for k in range(2, len(out)):
+                    out[k][outside] = 0.0
+        if self._jumps:
+            cnt = np.searchsorted(self._jump_s, flat, side="right")
+            has = cnt > 0
+            out[0][has] += self._jump_cum[cnt[has] - 1]
+        return tuple(o.reshape(s_arr.shape + (3,)) for o in out)
+
+    def position(self, s) -> np.ndarray:
+        """NED position (m) at arc length s (m), shape s.shape + (3,)."""
+        return self.eval_s(s, 0)[0]
+
+    def tangent(self, s) -> np.ndarray:
+        """Unit tangent dp/ds (NED) at arc length s (m)."""
+        return self.eval_s(s, 1)[1]
+
+    def curvature(self, s) -> np.ndarray:
+        """Curvature κ = |p' × p''| / |p'|³ (1/m) at arc length s (m)."""
+        _, d1, d2 = self.eval_s(s, 2)
+        c = np.cross(d1, d2)
+        return np.linalg.norm(c, axis=-1) / np.linalg.norm(d1, axis=-1) ** 3
+
+    def torsion(self, s) -> np.ndarray:
+        """Torsion τ = (p' × p'')·p''' / |p' × p''|² (1/m) at s (m); 0 where κ vanishes.
+
+        Sign convention is the right-handed Frenet frame in NED coordinates."""
+        _, d1, d2, d3 = self.eval_s(s, 3)
+        c = np.cross(d1, d2)
+        c2 = np.einsum("...d,...d->...", c, c)
+        num = np.einsum("...d,...d->...", c, d3)
+        tiny = 1e-18 * np.maximum(1.0, np.einsum("...d,...d->...", d2, d2))
+        return np.where(c2 > tiny, num / np.where(c2 > tiny, c2, 1.0), 0.0)
+
+    def sample(self, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """Evenly spaced ``(s, p)`` along the whole path (s in m, p NED m); ends included."""
+        if not spacing_m > 0:
+            raise ValueError("sample spacing must be positive")
+        n = max(2, int(math.ceil(self.length_m / spacing_m)) + 1)
+        s = np.linspace(0.0, self.length_m, n)
+        return s, self.position(s)
+
+    # --- projection ------------------------------------------------------------------------------
+    def project(self, p_ned, s_guess, *, max_step_m: float | None = None, iterations: int = 30):
+        """Arc length of the path point nearest to ``p_ned`` (NED m), by local Newton from s_guess.
+
+        Solves (p(s) − x)·t(s) = 0 with f' = 1 + (p(s) − x)·p''(s); steps are limited to
+        ``max_step_m`` (default a quarter of the shortest segment) and fall back to a gradient
+        step where f' is not positive, so the result is the local minimum of the distance near
+        s_guess. ``p_ned`` may be (3,) or (n, 3) with s_guess scalar or (n,). Open paths clamp
+        to [0, L]; closed paths return s_guess plus the correction (not wrapped).
+        """
+        x = np.asarray(p_ned, dtype=float)
+        single = x.ndim == 1
+        x = np.atleast_2d(x)
+        s = np.broadcast_to(np.asarray(s_guess, dtype=float), (x.shape[0],)).copy()
+        if max_step_m is None:
+            max_step_m = 0.25 * float(np.min(np.diff(self.joint_s)))
+        for _ in range(iterations):
+            p, d1, d2 = self.eval_s(s, 2)
+            e = p - x
+            f = np.einsum("pd,pd->p", e, d1)
+            fp = np.einsum("pd,pd->p", d1, d1) + np.einsum("pd,pd->p", e, d2)
+            step = np.where(fp > 0.1, -f / np.where(fp > 0.1, fp, 1.0), -f)
+            step = np.clip(step, -max_step_m, max_step_m)
+            s_new = s + step
+            if not self.closed:
+                s_new = np.clip(s_new, 0.0, self.length_m)
+            done = np.max(np.abs(s_new - s)) < 1e-10 * max(1.0, self.length_m)
+            s = s_new
+            if done:
+                break
+        return float(s[0]) if single else s
+
+    # --- robustness experiments ------------------------------------------------------------------
+    def with_jumps(self, jumps) -> "BernsteinPath":
+        """A copy whose positions jump by ``offset_ned`` (m, NED) at each arc length ``s_m``.
+
+        ``jumps`` is a list of ``(s_m, offset_ned (3,))``. For s past a jump the offsets are
+        summed (piecewise-constant); derivatives, tangent, curvature and length are unchanged.
+        This models the "infeasible reference" experiment of the seed paper, where
+        discontinuities are injected into the prescribed motion so that the reference cannot be
+        tracked while satisfying the dynamics. On a closed path the accumulated offset drops
+        back at s = 0 (one more jump there unless the offsets sum to zero).
+        """
+        return BernsteinPath(self._ctrl, self._dur, closed=self.closed,
+                             jumps=list(self._jumps) + [(float(sj), o) for sj, o in jumps])
+
+    # --- serialisation ---------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """JSON-safe description (flat lists of floats) that :meth:`from_dict` restores exactly."""
+        return {
+            "format": _PATH_FORMAT,
+            "version": _PATH_FORMAT_VERSION,
+            "frame": "ned",
+            "degree": int(self.degree),
+            "n_segments": int(self.n_segments),
+            "closed": bool(self.closed),
+            "durations_m": [float(x) for x in self._dur],
+            "control_points_ned_m": [float(x) for x in self._ctrl.ravel()],
+            "jump_s_m": [float(j[0]) for j in self._jumps],
+            "jump_offsets_ned_m": [float(x) for j in self._jumps for x in j[1]],
+            "length_m": self.length_m,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "BernsteinPath":
+        """Inverse of :meth:`to_dict`; raises ArtifactError on a foreign or malformed dict."""
+        from fwctl.errors import ArtifactError
+
+        try:
+            if data.get("format") != _PATH_FORMAT or data.get("version") != _PATH_FORMAT_VERSION:
+                raise ArtifactError(f"not a {_PATH_FORMAT} v{_PATH_FORMAT_VERSION} description")
+            deg, n = int(data["degree"]), int(data["n_segments"])
+            ctrl = np.array(data["control_points_ned_m"], dtype=float).reshape(n, deg + 1, 3)
+            offs = np.array(data["jump_offsets_ned_m"], dtype=float).reshape(-1, 3)
+            js = [float(x) for x in data["jump_s_m"]]
+            if len(js) != offs.shape[0]:
+                raise ArtifactError("jump_s_m and jump_offsets_ned_m differ in length")
+            return cls(ctrl, data["durations_m"], closed=bool(data["closed"]), jumps=list(zip(js, offs)))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ArtifactError(f"malformed {_PATH_FORMAT} description: {exc}") from exc
+
+    def __repr__(self) -> str:
+        return (f"BernsteinPath(n_segments={self.n_segments}, degree={self.degree}, "
+                f"closed={self.closed}, length_m={self.length_m:.3f})")
+
+
+# =================================================================================================
+# The QP planner
+# =================================================================================================
+@dataclass(frozen=True)
+class Corridor:
+    """Linear (convex-hull) bounds on every control point, hence on the whole curve.
+
+    half_width_m: scalar or one value per segment; each control point of segment i stays within
+        ±w of the chord w_i→w_{i+1} along two directions perpendicular to it (the horizontal
+        normal and the normal in the vertical plane): a square tube of half-side w.
+    down_min_m / down_max_m: bounds on the NED down coordinate (m); altitude above home is −down.
+    """
+
+    half_width_m: float | Sequence[float] | None = None
+    down_min_m: float | None = None
+    down_max_m: float | None = None
+
+
+def _chord_frame(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    down = np.array([0.0, 0.0, 1.0])
+    n1 = np.cross(down, u)
+    if np.linalg.norm(n1) < 1e-6:
+        n1 = np.array([0.0, 1.0, 0.0])
+    n1 /= np.linalg.norm(n1)
+    n2 = np.cross(u, n1)
+    return n1, n2 / np.linalg.norm(n2)
+
+
+def plan_geometry(
+    waypoints,
+    *,
+    closed: bool = False,
+    degree: int = 7,
+    min_derivative: int = 4,
+    continuity: int = 3,
+    segment_lengths=None,
+    corridor: Corridor | None = None,
+    start_tangent=None,
+    end_tangent=None,
+    joint_derivatives=None,
+    regularization: float = 1e-6,
+) -> BernsteinPath:
+    """Minimum-derivative Bernstein path through NED waypoints (m).
+
+    Minimises Σ_i ∫ ‖dᵏp/dσᵏ‖² dσ + ε L̄^(4−2k) Σ_i ∫ ‖d²p/dσ²‖² dσ (k = ``min_derivative``;
+    the tiny ε-term, L̄ the mean segment length, only fixes the otherwise free low-order
+    polynomials when there are too few waypoints) subject to p = waypoint at every joint and
+    continuity of dʳp/dσʳ, r = 1..``continuity``, at interior joints (every joint when closed).
+
+    The equality constraints are eliminated exactly: each segment is written in terms of its
+    end derivatives (orders 0..continuity, shared by neighbouring segments) and its remaining
+    interior control points, so waypoint passage and continuity hold by construction and the
+    unconstrained problem is one symmetric positive-definite solve (Jacobi-scaled Cholesky)
+    with three right-hand sides (N, E, D).
+
+    waypoints: (n, 3) NED, metres; n ≥ 2 (≥ 3 when closed). Consecutive duplicates are refused.
+    segment_lengths: parametric durations T_i (m of σ); default the chord lengths, so σ is
+        close to arc length.
+    corridor: optional :class:`Corridor` (inequalities, solved with DAQP).
+    start_tangent / end_tangent: optional direction (3,) NED of the path at the first / last
+        waypoint of an open path; imposed as dp/dσ = unit vector (σ ≈ arc length).
+    joint_derivatives: optional array (n_joints, q, 3) fixing dʳp/dσʳ (r = 1..q ≤ continuity)
+        at every joint (Hermite data, e.g. from an analytic curve); all-NaN vectors stay free.
+        n_joints = n for closed paths, n for open ones (joint i is waypoint i).
+    Raises ConfigError for bad input, InfeasibleError when the corridor cannot be met, and
+    SolverError when the linear algebra fails.
+    """
+    wp = np.asarray(waypoints, dtype=float)
+    if wp.ndim != 2 or wp.shape[1] != 3:
+        raise ConfigError(f"waypoints must have shape (n, 3), got {wp.shape}")
+    if not np.all(np.isfinite(wp)):
+        raise ConfigError("waypoints contain non-finite numbers")
+    closed = bool(closed)
+    if closed and wp.shape[0] >= 2 and np.allclose(wp[0], wp[-1], atol=1e-9, rtol=0):
+        wp = wp[:-1]  # a closed list may repeat its first waypoint at the end
+    n_wp = wp.shape[0]
+    if n_wp < (3 if closed else 2):
+        raise ConfigError(f"a {'closed' if closed else 'open'} path needs at least "
+                          f"{3 if closed else 2} distinct waypoints, got {n_wp}")
+    m, k, c_ord = int(degree), int(min_derivative), int(continuity)
+    if not 1 <= k <= m:
+        raise ConfigError(f"min_derivative must be in [1, degree={m}], got {k}")
+    if c_ord < 0 or m < 2 * c_ord + 1:
+        raise ConfigError(f"continuity C{c_ord} needs degree >= {2 * c_ord + 1}, got {m}")
+    nxt = np.roll(wp, -1, axis=0) if closed else wp[1:]
+    chords = np.linalg.norm(nxt - wp[: nxt.shape[0]], axis=1)
+    n_seg = chords.size
+    if np.any(chords <= 1e-9):
+        i = int(np.argmax(chords <= 1e-9))
+        raise ConfigError(f"waypoints {i} and {(i + 1) % n_wp} coincide")
+    if segment_lengths is None:
+        T = chords.copy()
+    else:
+        T = np.asarray(segment_lengths, dtype=float).ravel()
+        if T.shape != (n_seg,) or not np.all(np.isfinite(T)) or np.any(T <= 0):
+            raise ConfigError(f"segment_lengths must be {n_seg} positive finite numbers")
+    scale = float(np.mean(T))
+    Th = T / scale  # normalised durations (σ̂ = σ / L̄) keep the numbers O(1)
+    basis = BernsteinBasis(m)
+    nc = m + 1
+    n_joints = n_seg if closed else n_seg + 1
+    n_int = m - 2 * c_ord - 1  # interior control points per segment
+    nd = c_ord + 1  # joint data per joint: derivatives 0..C
+
+    # --- variable layout: joint data (n_joints × nd), then interior points (n_seg × n_int) --------
+    n_var = n_joints * nd + n_seg * n_int
+
+    def jvar(joint: int, r: int) -> int:
+        return joint * nd + r
+
+    # segment map c = E_i z_i with z_i = [left derivs 0..C, interior, right derivs 0..C] (σ̂-derivs)
+    Lm = np.array([basis.derivative_matrix(r)[0, :nd] for r in range(nd)])
+    Rm = np.array([basis.derivative_matrix(r)[-1, nc - nd:] for r in range(nd)])
+    Linv = scipy.linalg.solve_triangular(Lm, np.eye(nd), lower=True)
+    Rinv = np.linalg.inv(Rm)
+    seg_vars, seg_maps = [], []
+    for i in range(n_seg):
+        sc = Th[i] ** np.arange(nd)
+        E = np.zeros((nc, 2 * nd + n_int))
+        E[:nd, :nd] = Linv * sc
+        E[nd:nd + n_int, nd:nd + n_int] = np.eye(n_int)
+        E[nc - nd:, nd + n_int:] = Rinv * sc
+        left = [jvar(i, r) for r in range(nd)]
+        right = [jvar((i + 1) % n_joints, r) for r in range(nd)]
+        interior = [n_joints * nd + i * n_int + q for q in range(n_int)]
+        seg_vars.append(np.array(left + interior + right))
+        seg_maps.append(E)
+    seg_maps_arr = np.stack(seg_maps)
+
+    # --- cost ------------------------------------------------------------------------------------
+    gk = basis.gram(k)
+    g2 = basis.gram(2) if k != 2 and regularization > 0 else None
+    Q = np.zeros((n_var, n_var))
+    for i in range(n_seg):
+        h = Th[i] ** (1 - 2 * k) * gk
+        if g2 is not None:
+            h = h + regularization * Th[i] ** (-3) * g2
+        E = seg_maps[i]
+        idx = seg_vars[i]
+        Q[np.ix_(idx, idx)] += E.T @ h @ E
+
+    # --- fixed variables: positions, and any prescribed derivatives ------------------------------
+    fixed = np.zeros(n_var, bool)
+    value = np.zeros((n_var, 3))
+    for j in range(n_joints):
+        fixed[jvar(j, 0)] = True
+        value[jvar(j, 0)] = wp[j]
+
+    def fix(joint: int, r: int, vec: np.ndarray, what: str):
+        if r > c_ord:
+            raise ConfigError(f"{what}: derivative order {r} exceeds continuity C{c_ord}")
+        fixed[jvar(joint, r)] = True
+        value[jvar(joint, r)] = vec * scale**r
+
+    if joint_derivatives is not None:
+        jd = np.asarray(joint_derivatives, dtype=float)
+        if jd.ndim != 3 or jd.shape[0] != n_joints or jd.shape[2] != 3 or not 1 <= jd.shape[1] <= c_ord:
+            raise ConfigError(f"joint_derivatives must have shape ({n_joints}, q <= {c_ord}, 3), got {jd.shape}")
+        for j in range(n_joints):
+            for r in range(1, jd.shape[1] + 1):
+                vec = jd[j, r - 1]
+                if np.all(np.isnan(vec)):
+                    continue
+                if not np.all(np.isfinite(vec)):
+                    raise ConfigError("joint_derivatives vectors must be all-NaN or all-finite")
+                fix(j, r, vec, "joint_derivatives")
+    for name, vec, joint in (("start_tangent", start_tangent, 0), ("end_tangent", end_tangent, n_joints - 1)):
+        if vec is None:
+            continue
+        if closed:
+            raise ConfigError(f"{name} applies to open paths only")
+        u = np.asarray(vec, dtype=float).reshape(3)
+        nu = float(np.linalg.norm(u))
+        if not (np.isfinite(nu) and nu > 0):
+            raise ConfigError(f"{name} must be a finite non-zero vector")
+        fix(joint, 1, u / nu, name)
+
+    free = ~fixed
+    Qff = Q[np.ix_(free, free)]
+    rhs = -Q[np.ix_(free, fixed)] @ value[fixed]  # (n_free, 3)
+    dscale = 1.0 / np.sqrt(np.maximum(np.diag(Qff), 1e-300))
+    Qs = Qff * dscale[:, None] * dscale[None, :]
+    try:
+        cho = scipy.linalg.cho_factor(Qs, lower=True)
+    except np.linalg.LinAlgError as exc:
+        raise SolverError("planning QP is not strictly convex (too few waypoints for this "
+                          "min_derivative, or regularization = 0)") from exc
+    ys = scipy.linalg.cho_solve(cho, rhs * dscale[:, None])
+    z = value.copy()
+    z[free] = ys * dscale[:, None]
+
+    if corridor is not None and (corridor.half_width_m is not None or corridor.down_min_m is not None
+                                 or corridor.down_max_m is not None):
+        z = _solve_corridor(Qs, cho, dscale, z, free, seg_vars, seg_maps_arr, wp, n_wp, corridor)
+    if not np.all(np.isfinite(z)):
+        raise SolverError("planning QP produced non-finite control points")
+    ctrl = np.stack([seg_maps[i] @ z[seg_vars[i]] for i in range(n_seg)])  # (n_seg, nc, 3)
+    return BernsteinPath(ctrl, T, closed=closed)
+
+
+def _solve_corridor(Qs, cho, dscale, z0, free, seg_vars, seg_maps, wp, n_wp, corridor: Corridor):
+    """Re-solve with corridor inequalities on the control points (DAQP, Jacobi-scaled)."""
+    import daqp
+
+    n_seg, nc, _ = seg_maps.shape
+    n_free = int(np.count_nonzero(free))
+    free_pos = -np.ones(free.size, dtype=int)
+    free_pos[free] = np.arange(n_free)
+    # control point q of segment i = Σ_v E[q, v] z[var_v]; split into free part and constant
+    rows, lo, hi = [], [], []
+
+    def point_row(i: int, q: int, weights: np.ndarray):
+        """Row on the stacked scaled free variables [y_N, y_E, y_D] and the constant term."""
+        g = np.zeros(3 * n_free)
+        const = 0.0
+        for col, var in enumerate(seg_vars[i]):
+            e = seg_maps[i, q, col]
+            if e == 0.0:
+                continue
+            if free[var]:
+                for ax in range(3):
+                    g[ax * n_free + free_pos[var]] += weights[ax] * e * dscale[free_pos[var]]
+            else:
+                const += e * float(weights @ z0[var])
+        return g, const
+
+    if corridor.half_width_m is not None:
+        w = np.broadcast_to(np.asarray(corridor.half_width_m, dtype=float), (n_seg,))
+        if not np.all(np.isfinite(w)) or np.any(w <= 0):
+            raise ConfigError("corridor half_width_m must be positive and finite")
+        for i in range(n_seg):
+            a, b = wp[i], wp[(i + 1) % n_wp]
+            u = (b - a) / np.linalg.norm(b - a)
+            for nvec in _chord_frame(u):
+                off = float(nvec @ a)
+                for q in range(1, nc - 1):  # end points are waypoints, on the chord
+                    g, const = point_row(i, q, nvec)
+                    rows.append(g)
+                    lo.append(off - w[i] - const)
+                    hi.append(off + w[i] - const)
+    if corridor.down_min_m is not None or corridor.down_max_m is not None:
+        dmin = -np.inf if corridor.down_min_m is None else float(corridor.down_min_m)
+        dmax = np.inf if corridor.down_max_m is None else float(corridor.down_max_m)
+        if not dmin < dmax:
+            raise ConfigError("corridor down_min_m must be below down_max_m")
+        if np.any(wp[:, 2] < dmin) or np.any(wp[:, 2] > dmax):
+            raise InfeasibleError("a waypoint lies outside the corridor's down bounds")
+        e_down = np.array([0.0, 0.0, 1.0])
+        for i in range(n_seg):
+            for q in range(1, nc - 1):
+                g, const = point_row(i, q, e_down)
+                rows.append(g)
+                lo.append(dmin - const)
+                hi.append(dmax - const)
+    G = np.ascontiguousarray(np.array(rows))
+    # scaled problem: min ½ yᵀ Qs y − bᵀ y per axis, with the unconstrained optimum y0
+    y0 = (z0[free] / dscale[:, None]).T.ravel()
+    H3 = np.ascontiguousarray(scipy.linalg.block_diag(Qs, Qs, Qs))
+    f3 = -(H3 @ y0)
+    big = 1e30
+    bu = np.ascontiguousarray(np.minimum(np.array(hi), big))
+    bl = np.ascontiguousarray(np.maximum(np.array(lo), -big))
+    y, _fval, flag, _info = daqp.solve(H3, np.ascontiguousarray(f3), G, bu, bl,
+                                       np.zeros(bu.size, dtype=np.int32))
+    if flag == -1:
+        raise InfeasibleError("corridor constraints cannot be met through these waypoints")
+    if flag < 0:
+        raise SolverError(f"corridor QP failed (DAQP exit flag {flag})")
+    z = z0.copy()
+    z[free] = np.asarray(y).reshape(3, n_free).T * dscale[:, None]
+    return z
+
+
+# =================================================================================================
+# Time law
+# =================================================================================================
+def _smootherstep(u):
+    """h(u) = 6u⁵ − 15u⁴ + 10u³ and its first two derivatives (C² blend from 0 to 1)."""
+    return (u**3 * (10 - 15 * u + 6 * u**2), 30 * u**2 * (1 - u) ** 2, 60 * u * (1 - u) * (1 - 2 * u))
+
+
+class TimeLaw:
+    """Arc length as a function of time, s(t) (m), for a reference speed along the path (m/s).
+
+    ``TimeLaw(speed_m_s)`` is the constant-speed law s(t) = s0 + V t. With ``knots_s_m`` and
+    one speed per knot, the speed V(s) blends between consecutive knots by a quintic
+    smootherstep (so V, dV/ds and d²V/ds² are continuous and the reference acceleration and
+    jerk are too); t(s) = ∫ ds / V(s) is tabulated by Gauss–Legendre quadrature and inverted
+    by Newton. For a closed path pass ``period_m`` = path length: the speed profile repeats
+    and s(t) keeps increasing (not wrapped). Past the last knot of an open profile the last
+    speed holds.
+    """
+
+    def __init__(self, speed_m_s=None, *, s0_m: float = 0.0, knots_s_m=None, speeds_m_s=None,
+                 period_m: float | None = None):
+        self.s0_m = float(s0_m)
+        if knots_s_m is None:
+            v = float(speed_m_s if speed_m_s is not None else np.nan)
+            if not (np.isfinite(v) and v > 0):
+                raise ConfigError(f"reference speed must be positive and finite, got {speed_m_s!r}")
+            self._knots = np.array([0.0])
+            self._v = np.array([v])
+        else:
+            ks = np.asarray(knots_s_m, dtype=float).ravel()
+            vs = np.asarray(speeds_m_s, dtype=float).ravel()
+            if ks.shape != vs.shape or ks.size < 1:
+                raise ConfigError("speed knots and speeds must have the same, non-zero length")
+            if not (np.all(np.isfinite(ks)) and np.all(np.isfinite(vs)) and np.all(vs > 0)):
+                raise ConfigError("speeds must be positive and finite at finite knots")
+            if np.any(np.diff(ks) <= 0):
+                raise ConfigError("speed knots must be strictly increasing in s")
+            self._knots, self._v = ks, vs
+        self.period_m = None if period_m is None else float(period_m)
+        if self.period_m is not None:
+            if not self.period_m > 0:
+                raise ConfigError("period_m must be positive")
+            if self._knots[0] < 0 or self._knots[-1] >= self.period_m:
+                raise ConfigError("speed knots must lie in [0, period_m)")
+            # close the profile: last knot blends into the first one, one period later
+            self._knots = np.append(self._knots, self._knots[0] + self.period_m)
+            self._v = np.append(self._v, self._v[0])
+        self._build()
+
+    @property
+    def constant(self) -> bool:
+        return self._knots.size == 1
+
+    def _build(self) -> None:
+        if self.constant:
+            return
+        a, b = self._knots[:-1], self._knots[1:]
+        half = 0.5 * (b - a)
+        nodes = (0.5 * (a + b))[:, None] + half[:, None] * _GL_NODES
+        inv = 1.0 / self._speed_profile(nodes.ravel())[0].reshape(nodes.shape)
+        self._t_knots = np.concatenate(([0.0], np.cumsum(half * (inv @ _GL_WEIGHTS))))
+
+    def _speed_profile(self, s: np.ndarray):
+        """V(s), dV/ds, d²V/ds² at s measured from the first knot's frame (m)."""
+        if self.constant:
+            v = np.full(s.shape, self._v[0])
+            return v, np.zeros_like(v), np.zeros_like(v)
+        ks, vs = self._knots, self._v
+        if self.period_m is not None:
+            s = ks[0] + np.mod(s - ks[0], self.period_m)
+        i = np.clip(np.searchsorted(ks, s, side="right") - 1, 0, ks.size - 2)
+        h = ks[i + 1] - ks[i]
+        u = np.clip((s - ks[i]) / h, 0.0, 1.0)
+        inside = (s >= ks[0]) & (s <= ks[-1]) if self.period_m is None else np.ones(s.shape, bool)
+        f0, f1, f2 = _smootherstep(u)
+        dv = vs[i + 1] - vs[i]
+        v = vs[i] + dv * f0
+        v1 = np.where(inside, dv * f1 / h, 0.0)
+        v2 = np.where(inside, dv * f2 / h**2, 0.0)
+        return v, v1, v2
+
+    def _t_of_s(self, s: np.ndarray) -> np.ndarray:
+        """Time (s) to reach s from the first knot (the profile's own origin)."""
+        ks = self._knots
+        laps = np.zeros_like(s)
+        if self.period_m is not None:
+            laps = np.floor((s - ks[0]) / self.period_m)
+            s = s - laps * self.period_m
+        before = s < ks[0]
+        after = s > ks[-1]
+        sc = np.clip(s, ks[0], ks[-1])
+        i = np.clip(np.searchsorted(ks, sc, side="right") - 1, 0, ks.size - 2)
+        a = ks[i]
+        half = 0.5 * (sc - a)
+        nodes = (0.5 * (a + sc))[:, None] + half[:, None] * _GL_NODES
+        inv = 1.0 / self._speed_profile(nodes.ravel())[0].reshape(nodes.shape)
+        t = self._t_knots[i] + half * (inv @ _GL_WEIGHTS)
+        t = t + np.where(before, (s - ks[0]) / self._v[0], 0.0) + np.where(after, (s - ks[-1]) / self._v[-1], 0.0)
+        if self.period_m is not None:
+            t = t + laps * self._t_knots[-1]
+        return t
+
+    def _s_of_t_profile(self, tp: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`_t_of_s` (Newton, dt/ds = 1/V)."""
+        ks = self._knots
+        if self.period_m is not None:
+            t_lap = self._t_knots[-1]
+            laps = np.floor(tp / t_lap)
+            tr = tp - laps * t_lap
+        else:
+            laps = np.zeros_like(tp)
+            tr = tp
+        s = np.interp(tr, self._t_knots, ks, left=np.nan, right=np.nan)
+        s = np.where(tr < 0, ks[0] + tr * self._v[0], s)
+        s = np.where(tr > self._t_knots[-1], ks[-1] + (tr - self._t_knots[-1]) * self._v[-1], s)
+        for _ in range(8):
+            err = self._t_of_s(s) - tr
+            s = s - err * self._speed_profile(s)[0]
+            if np.max(np.abs(err), initial=0.0) < 1e-12 * max(1.0, float(np.max(np.abs(tr), initial=0.0))):
+                break
+        if self.period_m is not None:
+            s = s + laps * self.period_m
+        return s
+
+    def lap_time_s(self) -> float | None:
+        """Time (s) for one period of a closed profile, None for an open one."""
+        if self.period_m is None:
+            return None
+        return float(self._t_knots[-1]) if not self.constant else self.period_m / self._v[0]
+
+    def t_of_s(self, s) -> np.ndarray:
+        """Time (s) at which the reference reaches arc length s (m)."""
+        s = np.asarray(s, dtype=float)
+        if self.constant:
+            return (s - self.s0_m) / self._v[0]
+        flat = s.ravel()
+        t = self._t_of_s(flat) - self._t_of_s(np.array([self.s0_m]))[0]
+        return t.reshape(s.shape)
+
+    def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(s, ds/dt, d²s/dt², d³s/dt³) at time t (s): m, m/s, m/s², m/s³."""
+        t = np.asarray(t, dtype=float)
+        if self.constant:
+            v = self._v[0]
+            return (self.s0_m + v * t, np.full(t.shape, v), np.zeros(t.shape), np.zeros(t.shape))
+        flat = t.ravel()
+        t_start = self._t_of_s(np.array([self.s0_m]))[0]
+        s = self._s_of_t_profile(flat + t_start)
+        v, v1, v2 = self._speed_profile(s)
+        acc = v * v1
+        jerk = v * (v1**2 + v * v2)
+        return tuple(x.reshape(t.shape) for x in (s, v, acc, jerk))
+
+    def s(self, t) -> np.ndarray:
+        """Arc length (m) at time t (s)."""
+        return self.evaluate(t)[0]
+
+    def speed(self, t) -> np.ndarray:
+        """Reference speed ds/dt (m/s) at time t (s)."""
+        return self.evaluate(t)[1]
