@@ -1,0 +1,377 @@
+"""Per-flight tracking metrics (DESIGN.md section 10, seed table "NMPC airspeed tracking and AoA
+performance").
+
+:func:`compute_metrics` turns a :class:`~fwctl.score.flight.Flight` into a dict of named
+:class:`Metric` values. Metric names carry their unit (``_m_s``, ``_deg``, ``_m``, ``_s``,
+``_ms``); a metric whose inputs are unknown (no reference, no path, no solver statistics, no
+stall angle, unknown actuator limit) is absent from the result rather than NaN.
+
+Time integrals and durations: actuator inputs are held between samples (zero-order hold, each
+sample lasts until the next one); α is a continuous state, so the time near stall is measured on
+the linear interpolation between samples (exact for a ramp). Intervals longer than
+:data:`GAP_FACTOR` times the median sample interval are data gaps and count for nothing. Means
+and RMS values are plain sample means over finite samples (uniform sampling in the sim).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from fwctl.errors import ConfigError
+from fwctl.score.flight import INPUT_NAMES, Flight
+
+SATURATION_TOL = 1e-3
+"""An input within this distance of a limit (its own unit: 1 for throttle, rad) is saturated."""
+
+GAP_FACTOR = 10.0
+"""A sample interval longer than this multiple of the median interval is a gap in the data."""
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One scored number: ``value`` in ``unit`` (``"-"`` for counts and ratios)."""
+
+    value: float
+    unit: str
+    description: str
+
+
+def _sat_name(input_name: str) -> str:
+    return f"saturation_time_{input_name}_s"
+
+
+METRIC_INFO: dict[str, tuple[str, str]] = {
+    "duration_s": ("s", "scored duration"),
+    "airspeed_error_mean_m_s": ("m/s", "mean |V_a - V_a,ref|"),
+    "airspeed_error_max_m_s": ("m/s", "max |V_a - V_a,ref|"),
+    "alpha_max_deg": ("deg", "maximum angle of attack"),
+    "time_near_stall_s": ("s", "time with alpha within the stall margin of alpha_stall"),
+    "beta_mean_abs_deg": ("deg", "mean |sideslip|"),
+    "beta_max_abs_deg": ("deg", "max |sideslip|"),
+    "position_rmse_m": ("m", "3D position RMSE to the reference point"),
+    "position_rmse_horizontal_m": ("m", "horizontal (north-east) position RMSE"),
+    "position_rmse_vertical_m": ("m", "vertical (down) position RMSE"),
+    "position_error_max_m": ("m", "max 3D distance to the reference point"),
+    "cross_track_rmse_m": ("m", "RMS distance to the nearest point of the reference path"),
+    "cross_track_max_m": ("m", "max distance to the nearest point of the reference path"),
+    "along_track_lag_m": ("m", "mean path distance from the aircraft's nearest path point to the "
+                               "reference point (positive: aircraft behind)"),
+    "attitude_error_mean_deg": ("deg", "mean geodesic angle between attitude and reference"),
+    "attitude_error_max_deg": ("deg", "max geodesic angle between attitude and reference"),
+    **{_sat_name(n): ("s", f"time with {n} within {SATURATION_TOL:g} of a limit") for n in INPUT_NAMES},
+    "throttle_integral_s": ("s", "integral of delta_t over time"),
+    "solver_time_median_ms": ("ms", "median NMPC solve wall time"),
+    "solver_time_p99_ms": ("ms", "99th percentile NMPC solve wall time"),
+    "sqp_iterations_mean": ("-", "mean SQP iterations per solve"),
+    "solver_fallbacks": ("-", "number of solves that fell back (failed)"),
+}
+"""Every metric :func:`compute_metrics` can produce: name -> (unit, description), in table order."""
+
+METRIC_ORDER: tuple[str, ...] = tuple(METRIC_INFO)
+
+
+def _metric(name: str, value: float) -> Metric:
+    unit, description = METRIC_INFO[name]
+    return Metric(float(value), unit, description)
+
+
+# --- time helpers -------------------------------------------------------------------------------
+
+def _interval_weights(t: np.ndarray) -> np.ndarray:
+    """Length (s) of each interval [t_i, t_{i+1}] (n-1,), gaps set to zero."""
+    dt = np.diff(t)
+    if dt.size == 0:
+        return dt
+    positive = dt[dt > 0]
+    if positive.size:
+        dt = np.where(dt > GAP_FACTOR * np.median(positive), 0.0, dt)
+    return dt
+
+
+def hold_time(t: np.ndarray, condition: np.ndarray) -> float:
+    """Time (s) during which a held (zero-order hold) boolean condition is true."""
+    dt = _interval_weights(t)
+    return float(np.sum(dt[np.asarray(condition[:-1], bool)]))
+
+
+def hold_integral(t: np.ndarray, values: np.ndarray) -> float:
+    """Zero-order-hold integral of ``values`` over ``t`` (NaN samples contribute nothing)."""
+    dt = _interval_weights(t)
+    v = np.asarray(values, float)[:-1]
+    ok = np.isfinite(v)
+    return float(np.sum(v[ok] * dt[ok]))
+
+
+def time_above(t: np.ndarray, x: np.ndarray, threshold: float) -> float:
+    """Time (s) with the linear interpolation of ``x`` at or above ``threshold``.
+
+    Intervals with a non-finite endpoint count for nothing.
+    """
+    dt = _interval_weights(t)
+    a, b = np.asarray(x, float)[:-1], np.asarray(x, float)[1:]
+    ok = np.isfinite(a) & np.isfinite(b)
+    a, b, dt = a[ok], b[ok], dt[ok]
+    both = (a >= threshold) & (b >= threshold)
+    frac = np.zeros_like(dt)
+    frac[both] = 1.0
+    down = (a >= threshold) & (b < threshold)
+    frac[down] = (a[down] - threshold) / (a[down] - b[down])
+    up = (a < threshold) & (b >= threshold)
+    frac[up] = (b[up] - threshold) / (b[up] - a[up])
+    return float(np.sum(frac * dt))
+
+
+# --- geometry -----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class PathProjection:
+    """Nearest points on a polyline: ``distance`` (n,) m, arc length ``s`` (n,) m and the
+    projected points (n, 3). NaN rows where the query point is not finite."""
+
+    distance: np.ndarray
+    s: np.ndarray
+    point: np.ndarray
+
+
+class PolylinePath:
+    """A reference path as a polyline of NED points (m, 3) with arc length ``s`` (m,).
+
+    Projection is exact (nearest point over all segments) and vectorised: a KD-tree on the
+    vertices proposes the k nearest vertices, their adjacent segments are projected, and rows
+    for which a nearer segment could still exist (the k-th vertex is closer than the best
+    distance plus half the longest segment) are re-queried with a larger k.
+    """
+
+    def __init__(self, points: np.ndarray, s: np.ndarray | None = None):
+        pts = np.asarray(points, float)
+        finite = np.all(np.isfinite(pts), axis=1)
+        pts = pts[finite]
+        if pts.shape[0] < 2:
+            raise ConfigError("a reference path needs at least 2 finite points")
+        self.points = pts
+        self.s = (np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+                  if s is None else np.asarray(s, float)[finite])
+        self._a = pts[:-1]
+        self._d = np.diff(pts, axis=0)
+        self._len2 = np.einsum("ij,ij->i", self._d, self._d)
+        self._half_max = 0.5 * float(np.sqrt(self._len2.max()))
+        self._tree = cKDTree(pts)
+        gap = float(np.linalg.norm(pts[-1] - pts[0]))
+        self.length = float(self.s[-1] - self.s[0])
+        self.closed = gap <= max(2.0 * self._half_max, 1e-9) and self.length > 4.0 * gap
+        if self.closed:
+            self.length += gap
+
+    def project(self, query: np.ndarray, *, s_hint: np.ndarray | None = None, k: int = 8) -> PathProjection:
+        """Nearest path point of each row of ``query`` (n, 3).
+
+        With ``s_hint`` (n,), among segments that are (within half the longest segment) as
+        near as the nearest one, the one whose arc length is closest to the hint wins: this
+        picks the right lap where a path passes the same place twice.
+        """
+        q_all = np.asarray(query, float)
+        n = q_all.shape[0]
+        dist_out = np.full(n, np.nan)
+        s_out = np.full(n, np.nan)
+        pt_out = np.full((n, 3), np.nan)
+        rows = np.flatnonzero(np.all(np.isfinite(q_all), axis=1))
+        m = self.points.shape[0]
+        kk = min(k, m)
+        hint_all = None if s_hint is None else np.asarray(s_hint, float)
+        while rows.size:
+            q = q_all[rows]
+            dv, iv = self._tree.query(q, k=kk)
+            dv = dv.reshape(len(rows), -1)
+            iv = iv.reshape(len(rows), -1)
+            cand = np.clip(np.concatenate([iv - 1, iv], axis=1), 0, m - 2)
+            a, d, l2 = self._a[cand], self._d[cand], self._len2[cand]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                u = np.einsum("ijk,ijk->ij", q[:, None, :] - a, d) / l2
+            u = np.clip(np.nan_to_num(u, nan=0.0), 0.0, 1.0)
+            proj = a + u[..., None] * d
+            dist = np.linalg.norm(q[:, None, :] - proj, axis=2)
+            s_cand = self.s[cand] + u * (self.s[cand + 1] - self.s[cand])
+            best = np.argmin(dist, axis=1)
+            d_best = dist[np.arange(len(rows)), best]
+            r = np.arange(len(rows))
+            if hint_all is not None:
+                best = self._pick_branch(dist, s_cand, best, d_best, hint_all[rows])
+                d_best = dist[r, best]
+            done = (kk >= m) | (dv[:, -1] > d_best + 2.0 * self._half_max)
+            idx = rows[done]
+            dist_out[idx] = d_best[done]
+            s_out[idx] = s_cand[r, best][done]
+            pt_out[idx] = proj[r, best][done]
+            rows = rows[~done]
+            kk = min(2 * kk, m)
+        return PathProjection(dist_out, s_out, pt_out)
+
+    def _pick_branch(self, dist, s_cand, best, d_best, hint):
+        """Choose between path branches that pass (almost) equally near a point.
+
+        A branch is a set of candidates within ``branch_gap`` of each other in arc length;
+        another branch is eligible when its distance is within the tolerance of the nearest one,
+        and wins when its arc length is closer to ``hint``. Within the chosen branch the nearest
+        candidate is kept, so the projection stays exact.
+        """
+        r = np.arange(dist.shape[0])
+        s_best = s_cand[r, best]
+        l_max = 2.0 * self._half_max
+        tol = (l_max + 0.5 * d_best)[:, None]
+        branch_gap = np.maximum(10.0 * l_max, 4.0 * (d_best + l_max))[:, None]
+        other = (np.abs(self._wrap(s_cand - s_best[:, None])) > branch_gap) & \
+                (dist <= d_best[:, None] + tol)
+        gap_hint = np.where(other, np.abs(self._wrap(s_cand - hint[:, None])), np.inf)
+        alt = np.argmin(gap_hint, axis=1)
+        use_alt = np.isfinite(hint) & np.isfinite(gap_hint[r, alt]) & \
+            (gap_hint[r, alt] < np.abs(self._wrap(s_best - hint)))
+        s_alt = s_cand[r, alt]
+        in_alt = np.abs(self._wrap(s_cand - s_alt[:, None])) <= branch_gap
+        best_alt = np.argmin(np.where(in_alt, dist, np.inf), axis=1)
+        return np.where(use_alt, best_alt, best)
+
+    def _wrap(self, ds: np.ndarray) -> np.ndarray:
+        """Arc-length difference wrapped to (-L/2, L/2] on a closed path; unchanged otherwise."""
+        if not self.closed:
+            return ds
+        return ds - self.length * np.round(ds / self.length)
+
+
+def quaternion_angle(q_wxyz: np.ndarray, q_ref_wxyz: np.ndarray) -> np.ndarray:
+    """Geodesic rotation angle (rad) between w-first quaternions (n, 4): the angle of q_ref⁻¹ q,
+    in [0, π], computed as 2·atan2(|vec|, |w|) (accurate for small angles)."""
+    q = np.asarray(q_wxyz, float)
+    r = np.asarray(q_ref_wxyz, float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)
+        r = r / np.linalg.norm(r, axis=1, keepdims=True)
+    w0, v0 = r[:, 0], -r[:, 1:]  # conjugate of the reference
+    w1, v1 = q[:, 0], q[:, 1:]
+    w = w0 * w1 - np.einsum("ij,ij->i", v0, v1)
+    v = w0[:, None] * v1 + w1[:, None] * v0 + np.cross(v0, v1)
+    return 2.0 * np.arctan2(np.linalg.norm(v, axis=1), np.abs(w))
+
+
+# --- metrics ------------------------------------------------------------------------------------
+
+def _finite(x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, float)
+    return x[np.isfinite(x)]
+
+
+def compute_metrics(
+    flight: Flight,
+    *,
+    t_from: float | None = None,
+    t_to: float | None = None,
+    skip_s: float = 0.0,
+    stall_margin_deg: float = 3.0,
+) -> dict[str, Metric]:
+    """Score one flight over the window [max(t_from, t_0) + skip_s, t_to] (s, flight time base).
+
+    ``skip_s`` drops the initial transient after the window start. ``stall_margin_deg``: α is
+    "near stall" when α ≥ α_stall − margin. Returns metric name -> :class:`Metric` in
+    :data:`METRIC_ORDER`; metrics whose data are unknown are left out. Raises ConfigError when
+    the window holds fewer than two samples.
+    """
+    t_all = flight.t_s
+    start = (t_all[0] if t_from is None else max(float(t_from), t_all[0])) + float(skip_s)
+    end = t_all[-1] if t_to is None else float(t_to)
+    sel = (t_all >= start - 1e-12) & (t_all <= end + 1e-12)
+    if sel.sum() < 2:
+        raise ConfigError(f"flight {flight.name!r}: scoring window [{start:.3f}, {end:.3f}] s "
+                          f"holds fewer than 2 samples (flight spans {t_all[0]:.3f}..{t_all[-1]:.3f} s)")
+    t = t_all[sel]
+    out: dict[str, Metric] = {}
+    put = out.__setitem__
+
+    put("duration_s", _metric("duration_s", t[-1] - t[0]))
+
+    if flight.ref_airspeed_m_s is not None:
+        err = _finite(np.abs(flight.airspeed_m_s[sel] - flight.ref_airspeed_m_s[sel]))
+        if err.size:
+            put("airspeed_error_mean_m_s", _metric("airspeed_error_mean_m_s", err.mean()))
+            put("airspeed_error_max_m_s", _metric("airspeed_error_max_m_s", err.max()))
+
+    alpha = flight.alpha_rad[sel]
+    if np.isfinite(alpha).any():
+        put("alpha_max_deg", _metric("alpha_max_deg", np.degrees(np.nanmax(alpha))))
+        if flight.alpha_stall_rad is not None and np.isfinite(flight.alpha_stall_rad):
+            threshold = flight.alpha_stall_rad - np.radians(stall_margin_deg)
+            put("time_near_stall_s", _metric("time_near_stall_s", time_above(t, alpha, threshold)))
+
+    beta = _finite(np.abs(flight.beta_rad[sel]))
+    if beta.size:
+        put("beta_mean_abs_deg", _metric("beta_mean_abs_deg", np.degrees(beta.mean())))
+        put("beta_max_abs_deg", _metric("beta_max_abs_deg", np.degrees(beta.max())))
+
+    pos = flight.position_ned[sel]
+    if flight.ref_position_ned is not None:
+        e = pos - flight.ref_position_ned[sel]
+        ok = np.all(np.isfinite(e), axis=1)
+        if ok.any():
+            e = e[ok]
+            h2 = e[:, 0] ** 2 + e[:, 1] ** 2
+            v2 = e[:, 2] ** 2
+            put("position_rmse_m", _metric("position_rmse_m", np.sqrt(np.mean(h2 + v2))))
+            put("position_rmse_horizontal_m", _metric("position_rmse_horizontal_m", np.sqrt(np.mean(h2))))
+            put("position_rmse_vertical_m", _metric("position_rmse_vertical_m", np.sqrt(np.mean(v2))))
+            put("position_error_max_m", _metric("position_error_max_m", np.sqrt(np.max(h2 + v2))))
+
+    if flight.path_points is not None:
+        path = PolylinePath(flight.path_points, flight.path_s)
+        s_ref = None
+        if flight.ref_s_m is not None:
+            s_ref = flight.ref_s_m[sel]
+        elif flight.ref_position_ned is not None:
+            s_ref = path.project(flight.ref_position_ned[sel]).s
+        proj = path.project(pos, s_hint=s_ref, k=16)
+        ct = _finite(proj.distance)
+        if ct.size:
+            put("cross_track_rmse_m", _metric("cross_track_rmse_m", np.sqrt(np.mean(ct ** 2))))
+            put("cross_track_max_m", _metric("cross_track_max_m", ct.max()))
+        if s_ref is not None:
+            lag = _finite(path._wrap(s_ref - proj.s))
+            if lag.size:
+                put("along_track_lag_m", _metric("along_track_lag_m", lag.mean()))
+
+    if flight.ref_q_wxyz is not None:
+        ang = _finite(quaternion_angle(flight.q_wxyz[sel], flight.ref_q_wxyz[sel]))
+        if ang.size:
+            put("attitude_error_mean_deg", _metric("attitude_error_mean_deg", np.degrees(ang.mean())))
+            put("attitude_error_max_deg", _metric("attitude_error_max_deg", np.degrees(ang.max())))
+
+    inputs = flight.inputs[sel]
+    for i, name in enumerate(INPUT_NAMES):
+        u = inputs[:, i]
+        lo, hi = flight.input_lower[i], flight.input_upper[i]
+        if not np.isfinite(u).any() or not (np.isfinite(lo) or np.isfinite(hi)):
+            continue
+        with np.errstate(invalid="ignore"):
+            sat = np.zeros(u.shape, bool)
+            if np.isfinite(lo):
+                sat |= u <= lo + SATURATION_TOL
+            if np.isfinite(hi):
+                sat |= u >= hi - SATURATION_TOL
+        put(_sat_name(name), _metric(_sat_name(name), hold_time(t, sat)))
+    if np.isfinite(inputs[:, 0]).any():
+        put("throttle_integral_s", _metric("throttle_integral_s", hold_integral(t, inputs[:, 0])))
+
+    if flight.solver_t_s is not None and flight.solve_time_s is not None:
+        ssel = (flight.solver_t_s >= start - 1e-12) & (flight.solver_t_s <= end + 1e-12)
+        st = _finite(flight.solve_time_s[ssel])
+        if st.size:
+            put("solver_time_median_ms", _metric("solver_time_median_ms", 1e3 * np.median(st)))
+            put("solver_time_p99_ms", _metric("solver_time_p99_ms", 1e3 * np.percentile(st, 99)))
+        if flight.sqp_iterations is not None:
+            it = _finite(flight.sqp_iterations[ssel])
+            if it.size:
+                put("sqp_iterations_mean", _metric("sqp_iterations_mean", it.mean()))
+        if flight.fallback is not None:
+            fb = _finite(flight.fallback[ssel])
+            put("solver_fallbacks", _metric("solver_fallbacks", np.count_nonzero(fb)))
+
+    return {k: out[k] for k in METRIC_ORDER if k in out}
