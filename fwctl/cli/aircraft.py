@@ -1,0 +1,110 @@
+"""``fwctl aircraft show|trim|modes``: inspect an aircraft file."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import click
+
+from fwctl.aircraft import list_aircraft, load_aircraft
+from fwctl.cli.common import aircraft_option, emit, format_option
+from fwctl.model.trim import modes, trim
+
+
+@click.group("aircraft")
+def aircraft_group() -> None:
+    """Show an aircraft file, trim it, or list its linear modes."""
+
+
+@aircraft_group.command("list")
+@format_option
+def list_command(fmt: str) -> None:
+    """List the aircraft shipped in aircraft_params/."""
+    names = list_aircraft()
+    emit({"aircraft": names}, fmt, "\n".join(names))
+
+
+@aircraft_group.command("show")
+@aircraft_option()
+@format_option
+def show_command(aircraft: str, fmt: str) -> None:
+    """Print the validated contents of an aircraft file."""
+    ac = load_aircraft(aircraft)
+    d = dataclasses.asdict(ac)
+    lines = [f"{ac.name}: {ac.description}", f"  file: {ac.path}", f"  source: {ac.provenance.source}"]
+    for sec in ("mass", "geometry", "environment", "propulsion", "actuators", "envelope"):
+        lines.append(f"  [{sec}]")
+        lines += [f"    {k} = {v}" for k, v in d[sec].items()]
+    lines.append("  [aero] (non-zero terms)")
+    lines += [f"    {k} = {v}" for k, v in d["aero"].items() if v != 0.0]
+    lines.append(f"  [stall] enabled = {ac.stall.enabled}")
+    emit(d, fmt, "\n".join(lines))
+
+
+def _trim_options(fn):
+    fn = click.option("--airspeed", type=float, default=None,
+                      help="Airspeed, m/s (default: the file's cruise airspeed).")(fn)
+    fn = click.option("--radius", type=float, default=None,
+                      help="Turn radius in the air mass, m (+ right turn); omit for straight flight.")(fn)
+    fn = click.option("--climb-rate", type=float, default=0.0, show_default=True,
+                      help="Climb rate, m/s (+ up, - descent).")(fn)
+    return fn
+
+
+def _airspeed(ac, airspeed):
+    return airspeed if airspeed is not None else (ac.envelope.cruise_airspeed_m_s or
+                                                   0.5 * (ac.envelope.airspeed_min_m_s + ac.envelope.airspeed_max_m_s))
+
+
+@aircraft_group.command("trim")
+@aircraft_option()
+@_trim_options
+@format_option
+def trim_command(aircraft: str, airspeed, radius, climb_rate, fmt) -> None:
+    """Steady level, climbing or coordinated-turn trim; exit code 2 if it is infeasible."""
+    ac = load_aircraft(aircraft)
+    va = _airspeed(ac, airspeed)
+    tr = trim(ac, va, climb_rate_m_s=climb_rate, turn_radius_m=radius)
+    d = tr.as_dict()
+    d["aircraft"] = ac.name
+    what = "straight" if radius is None else f"turn radius {radius:g} m"
+    text = "\n".join([
+        f"{ac.name} trim at {va:g} m/s, climb {climb_rate:g} m/s, {what}",
+        f"  alpha      {d['alpha_deg']:9.4f} deg    beta  {d['beta_deg']:9.4f} deg",
+        f"  bank (mu)  {d['bank_mu_deg']:9.4f} deg    pitch {d['pitch_deg']:9.4f} deg   roll {d['roll_deg']:9.4f} deg",
+        f"  throttle   {d['delta_t']:9.4f}",
+        f"  elevator   {d['delta_e_deg']:9.4f} deg    aileron {d['delta_a_deg']:9.4f} deg   rudder {d['delta_r_deg']:9.4f} deg",
+        f"  residuals  force {d['force_residual_N']:.2e} N   moment {d['moment_residual_N_m']:.2e} N m  "
+        f"({d['iterations']} Newton iterations)",
+        "  feasible   " + ("yes" if tr.feasible else "NO: " + "; ".join(tr.violations)),
+    ])
+    emit(d, fmt, text)
+    if not tr.feasible:
+        raise click.exceptions.Exit(2)
+
+
+@aircraft_group.command("modes")
+@aircraft_option()
+@click.option("--airspeed", type=float, default=None, help="Airspeed, m/s (default: cruise).")
+@format_option
+def modes_command(aircraft: str, airspeed, fmt) -> None:
+    """Classical linear modes about straight level trim (minimal coordinates)."""
+    ac = load_aircraft(aircraft)
+    va = _airspeed(ac, airspeed)
+    tr = trim(ac, va)
+    ms = modes(ac, tr)
+    lines = [f"{ac.name} linear modes at {va:g} m/s level trim (minimal coordinates u v w p q r roll pitch)",
+             f"  {'mode':<13} {'eigenvalue (1/s)':>24} {'omega_n rad/s':>14} {'zeta':>7} {'T or tau s':>11}  status"]
+    for m in ms:
+        lam = m.eigenvalue
+        ev = f"{lam.real:.4f}" + (f" ± {abs(lam.imag):.4f}j" if abs(lam.imag) > 0 else "")
+        if m.time_constant_s is None:
+            t = 2 * math.pi / abs(lam.imag)
+        else:
+            t = m.time_constant_s
+        status = "stable" if m.stable else ("slowly divergent" if abs(lam.real) < 0.5 else "UNSTABLE")
+        if not m.stable and m.time_constant_s is not None:
+            status += f" (doubles in {math.log(2) / lam.real:.1f} s)"
+        lines.append(f"  {m.name:<13} {ev:>24} {m.natural_frequency_rad_s:14.4f} {m.damping_ratio:7.3f} {t:11.3f}  {status}")
+    emit({"aircraft": ac.name, "airspeed_m_s": va, "modes": [m.as_dict() for m in ms]}, fmt, "\n".join(lines))

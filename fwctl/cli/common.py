@@ -1,0 +1,72 @@
+"""Options and error handling shared by every subcommand (defined once here)."""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+
+import click
+
+from fwctl.errors import FwctlError
+
+
+class FwctlGroup(click.Group):
+    """A click group whose commands turn :class:`FwctlError` into one line and an exit code."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except FwctlError as exc:
+            click.echo(f"fwctl: error: {exc}", err=True)
+            ctx.exit(exc.exit_code)
+
+
+def aircraft_option(default: str | None = "aerosonde"):
+    return click.option(
+        "--aircraft", "-a", "aircraft", default=default, show_default=default is not None,
+        help="Aircraft: a file stem of aircraft_params/ (aerosonde, aerosonde_simple, advanced_plane, x8) "
+             "or a path to a TOML file.")
+
+
+format_option = click.option(
+    "--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True,
+    help="Output format of the summary on stdout (json for machines).")
+
+output_option = click.option(
+    "--output", "-o", "output", type=click.Path(dir_okay=False), default=None,
+    help="Output MCAP file.")
+
+
+def wind_option(name: str = "--wind", help_extra: str = ""):
+    return click.option(
+        name, "wind", nargs=3, type=float, default=(0.0, 0.0, 0.0), show_default=True,
+        metavar="N E D",
+        help="Constant wind in NED, m/s: the velocity of the air mass (the direction it blows TOWARDS, "
+             "as PX4 reports it, not the meteorological 'from')." + help_extra)
+
+
+def emit(result: dict, fmt: str, text: str) -> None:
+    """Print a result on stdout as text or JSON."""
+    if fmt == "json":
+        click.echo(json.dumps(result, indent=2, allow_nan=False, default=float))
+    else:
+        click.echo(text)
+
+
+def progress_enabled() -> bool:
+    return sys.stderr.isatty()
+
+
+def handle_errors(fn):
+    """Decorator for commands used outside the group (tests calling the function directly)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except FwctlError as exc:
+            click.echo(f"fwctl: error: {exc}", err=True)
+            sys.exit(exc.exit_code)
+
+    return wrapper

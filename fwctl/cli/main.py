@@ -1,0 +1,69 @@
+"""The ``fwctl`` command: a thin click front end over the library.
+
+Every subcommand parses options, calls one library function, writes its artifact and prints a
+summary (results on stdout, progress and logs on stderr). Errors meant for the user
+(:class:`fwctl.errors.FwctlError`) become one line on stderr and a non-zero exit code, never a
+traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from fwctl import __version__
+from fwctl.cli.aircraft import aircraft_group
+from fwctl.cli.common import FwctlGroup
+from fwctl.cli.plan import plan_command
+from fwctl.cli.score import score_command
+from fwctl.cli.sim import sim_command
+from fwctl.cli.sysid import sysid_command
+
+
+@click.group(cls=FwctlGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="fwctl")
+def cli() -> None:
+    """Fixed-wing UAV autonomy from the command line.
+
+    \b
+    fwctl sysid   fit aerodynamic coefficients from a flight log -> aircraft TOML
+    fwctl plan    flatness-based reference trajectory            -> plan.mcap
+    fwctl sim     NMPC closed loop in wind                       -> flight.mcap
+    fwctl score   metrics, comparison tables and plots of flights
+    fwctl aircraft show|trim|modes   inspect an aircraft file
+
+    Frames: NED inertial, FRD body; SI units; wind is the velocity of the air mass
+    ("towards", NED).
+    """
+
+
+cli.add_command(aircraft_group)
+cli.add_command(plan_command)
+cli.add_command(sim_command)
+cli.add_command(score_command)
+cli.add_command(sysid_command)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console-script entry point; returns the exit code."""
+    try:
+        rv = cli.main(args=argv, prog_name="fwctl", standalone_mode=False)
+    except click.exceptions.Exit as exc:
+        return exc.exit_code
+    except click.ClickException as exc:
+        exc.show()
+        return exc.exit_code
+    except click.exceptions.Abort:
+        click.echo("fwctl: interrupted", err=True)
+        return 130
+    except KeyboardInterrupt:
+        click.echo("fwctl: interrupted", err=True)
+        return 130
+    except SystemExit as exc:  # click may raise it for --help in some versions
+        return int(exc.code or 0)
+    return rv if isinstance(rv, int) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

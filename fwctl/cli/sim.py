@@ -1,0 +1,12 @@
+"""``fwctl sim``."""
+
+from __future__ import annotations
+
+import click
+
+
+@click.command("sim", context_settings={"ignore_unknown_options": True})
+@click.argument("args", nargs=-1, type=click.UNPROCESSED)
+def sim_command(args) -> None:
+    """Not available yet in this version of fwctl."""
+    raise click.ClickException("'fwctl sim' is not available yet in this version")
