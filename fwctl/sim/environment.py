@@ -545,6 +545,7 @@ class WindEstimator:
         ``"noisy(0.5,10)"`` (σ m/s, correlation time s), ``"horizontal+lagged(2)"``.
         ``seed`` seeds the noisy stages."""
         text = spec.replace(" ", "").lower()
+        rng = as_generator(seed)  # one stream shared by all noisy stages
         if not text:
             raise ConfigError("empty wind estimate specification")
         est = cls.truth()
@@ -565,7 +566,7 @@ class WindEstimator:
             elif name == "lagged" and len(args) == 1:
                 est = est + cls.lagged(args[0])
             elif name == "noisy" and len(args) in (1, 2):
-                est = est + cls.noisy(args[0], seed, args[1] if len(args) == 2 else 0.0)
+                est = est + cls.noisy(args[0], rng, args[1] if len(args) == 2 else 0.0)
             else:
                 raise ConfigError(
                     f"wind estimate {spec!r}: cannot read {part!r} (expected truth, horizontal, "
