@@ -443,8 +443,8 @@ def _color_dict(rgba: Any) -> dict[str, float]:
 def frame_transform_world_ned(t_s: float = 0.0) -> dict[str, Any]:
     """foxglove.FrameTransform placing the ``ned`` frame in the ENU ``world`` frame.
 
-    Same origin; rotation (x, y, z, w) = (√½, √½, 0, 0), i.e. 180° about (north+east)/√2, which
-    maps north to world y, east to world x and down to world -z.
+    Same origin; rotation (x, y, z, w) = (√½, √½, 0, 0), i.e. 180° about (north+east)/√2,
+    which maps north to world y, east to world x and down to world -z.
     """
     return {
         "timestamp": foxglove_time(t_s),

@@ -247,6 +247,10 @@ def _command_line() -> str:
     return shlex.join(sys.argv) if sys.argv else ""
 
 
+# (channel id, fields, keys incl. t_s, JSON template, schema name) of a flat-row topic
+_Row = tuple[int, tuple[str, ...], tuple[str, ...], str, str]
+
+
 # --- writer --------------------------------------------------------------------------------------
 
 
@@ -289,8 +293,7 @@ class ArtifactWriter:
 
         self._schemas: dict[str, tuple[int, dict[str, Any]]] = {}  # name -> (id, schema)
         self._channels: dict[str, tuple[int, str]] = {}  # topic -> (channel id, schema name)
-        # topic -> (channel id, fields, keys incl. t_s, JSON template, schema name)
-        self._rows: dict[str, tuple[int, tuple[str, ...], tuple[str, ...], str, str]] = {}
+        self._rows: dict[str, _Row] = {}
         self._attachment_names: set[str] = set()
         self._state = "open"
         try:
@@ -420,8 +423,7 @@ class ArtifactWriter:
         if _GUARD.pending:
             _GUARD.raise_pending()
 
-    def _register_row(self, topic: str, schema_name: str,
-                      fields: Sequence[str]) -> tuple[int, tuple[str, ...], tuple[str, ...], str, str]:
+    def _register_row(self, topic: str, schema_name: str, fields: Sequence[str]) -> _Row:
         fields = tuple(fields)
         schema = flat_schema(schema_name, fields)
         known = self._schemas.get(schema_name)
