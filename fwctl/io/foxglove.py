@@ -414,7 +414,7 @@ def foxglove_time(t_s: float) -> dict[str, int]:
     t = float(t_s)
     if not (math.isfinite(t) and t >= 0.0):
         raise ValueError(f"timestamp must be a finite time >= 0 s, got {t_s!r}")
-    ns = int(round(t * 1e9))
+    ns = int(t * 1e9 + 0.5)  # same rounding as the MCAP log_time of the message
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 
