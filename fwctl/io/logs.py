@@ -74,7 +74,8 @@ class Source:
     """Where one canonical series lives in one log format.
 
     ``fields`` holds, per canonical field, the candidate source field names (the first one present
-    is used; an empty tuple means "not logged": the column is filled with ``fill``). Array elements
+    is used; an empty tuple means "not logged", a trailing None "optional": such a column is filled
+    with ``fill``). Array elements
     are written ``name[i]``. ``scale`` multiplies every column (unit conversion). ``transform``
     names a conversion applied after scaling (see :func:`apply_transform`). ``instance`` selects a
     ULog multi-instance or, with ``instance_field``, a DataFlash instance/core column.
@@ -82,7 +83,7 @@ class Source:
     """
 
     topic: str
-    fields: tuple[tuple[str, ...], ...]
+    fields: tuple[tuple[str | None, ...], ...]
     scale: float = 1.0
     transform: str | None = None
     instance: int = 0
@@ -180,8 +181,8 @@ ALIASES: dict[str, dict[str, tuple[Source, ...]]] = {
             Source("WIND_COV", _plain("wind_x", "wind_y", "wind_z")),
             Source("WIND", _plain("direction", "speed", "speed_z"), transform="wind_from_deg"),
         ),
-        "servo_pwm": (Source("SERVO_OUTPUT_RAW", tuple((f"servo{i}_raw",) for i in range(1, 17)),
-                             fill=0.0),),
+        "servo_pwm": (Source("SERVO_OUTPUT_RAW", tuple((f"servo{i}_raw",) for i in range(1, 9))
+                             + tuple((f"servo{i}_raw", None) for i in range(9, 17)), fill=0.0),),
         "attitude_setpoint": (Source("ATTITUDE_TARGET", _arr("q", 4)),),
         "rates_setpoint": (Source("ATTITUDE_TARGET", _plain("body_roll_rate", "body_pitch_rate",
                                                             "body_yaw_rate")),),
@@ -217,7 +218,8 @@ ALIASES: dict[str, dict[str, tuple[Source, ...]]] = {
             Source("XKF2", (("VWN",), ("VWE",), ()), instance_field="C", fill=0.0),
             Source("NKF2", (("VWN",), ("VWE",), ()), fill=0.0),
         ),
-        "servo_pwm": (Source("RCOU", tuple((f"C{i}",) for i in range(1, 17)), fill=0.0),),
+        "servo_pwm": (Source("RCOU", tuple((f"C{i}",) for i in range(1, 9))
+                             + tuple((f"C{i}", None) for i in range(9, 17)), fill=0.0),),
         "attitude_setpoint": (Source("ATT", _plain("DesRoll", "DesPitch", "DesYaw"), scale=_DEG,
                                      transform="euler_to_quat"),),
         "rates_setpoint": (Source("RATE", _plain("RDes", "PDes", "YDes"), scale=_DEG),),
@@ -449,8 +451,8 @@ def resolve_fields(src: Source, available) -> list[str | None] | None:
         if not candidates:
             chosen.append(None)
             continue
-        hit = next((c for c in candidates if c in available), None)
-        if hit is None:
+        hit = next((c for c in candidates if c is not None and c in available), None)
+        if hit is None and None not in candidates:
             return None
         chosen.append(hit)
     return chosen
