@@ -1,0 +1,247 @@
+"""Figures of a scored flight (matplotlib, Agg canvas; nothing is ever shown on screen).
+
+Every function takes an optional ``ax`` to draw into (then returns ``ax.figure``); without one
+it makes its own :class:`matplotlib.figure.Figure` on an Agg canvas. pyplot is not used, so no
+global figure state is created and nothing needs closing. Axes are labelled with units; angles
+are shown in degrees, times in s, speeds in m/s.
+
+3D paths are drawn in a right-handed east / north / altitude frame (altitude = −down), so that
+the top-down view reads like a map (north up, east right).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+
+from fwctl.errors import ConfigError
+from fwctl.score.flight import INPUT_NAMES, Flight
+from fwctl.score.metrics import PolylinePath
+
+PLOT_FILES = ("path_3d.png", "airspeed.png", "alpha.png", "inputs.png", "solver_time.png")
+
+_INPUT_LABELS = {
+    "delta_t": ("throttle δt [-]", 1.0),
+    "delta_e": ("elevator δe [deg]", np.degrees(1.0)),
+    "delta_a": ("aileron δa [deg]", np.degrees(1.0)),
+    "delta_r": ("rudder δr [deg]", np.degrees(1.0)),
+}
+
+
+def _figure(figsize: tuple[float, float]) -> Figure:
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _axes(ax: Any, figsize: tuple[float, float], **kw: Any) -> tuple[Figure, Any]:
+    if ax is not None:
+        return ax.figure, ax
+    fig = _figure(figsize)
+    return fig, fig.add_subplot(**kw)
+
+
+def _enu(p_ned: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(east, north, altitude) columns of NED points (m)."""
+    p = np.asarray(p_ned, float)
+    return p[:, 1], p[:, 0], -p[:, 2]
+
+
+def position_error(flight: Flight) -> tuple[np.ndarray | None, str]:
+    """Per-sample tracking error (m) used to colour the path, and what it is: the distance to
+    the reference point, else the cross-track distance to the path, else None."""
+    if flight.ref_position_ned is not None:
+        return np.linalg.norm(flight.position_ned - flight.ref_position_ned, axis=1), "position error [m]"
+    if flight.path_points is not None:
+        return PolylinePath(flight.path_points, flight.path_s).project(flight.position_ned).distance, \
+            "cross-track error [m]"
+    return None, ""
+
+
+def plot_path_3d(flight: Flight, ax: Any = None, *, inset: bool = True) -> Figure:
+    """Flown path in 3D coloured by position error, with the reference path dashed and a
+    top-down (east/north) inset, as the seed's trajectory figures. ``ax`` must be a 3D axes."""
+    fig, ax = _axes(ax, (8.0, 6.5), projection="3d")
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+    e, n, h = _enu(flight.position_ned)
+    err, err_label = position_error(flight)
+    ref = flight.path_points if flight.path_points is not None else flight.ref_position_ned
+    if ref is not None:
+        re, rn, rh = _enu(ref)
+        ax.plot(re, rn, rh, "--", color="0.35", lw=1.2, label="reference")
+    pts = np.column_stack([e, n, h])
+    segs = np.stack([pts[:-1], pts[1:]], axis=1)
+    if err is not None and np.isfinite(err).any():
+        seg_err = np.nanmean(np.column_stack([err[:-1], err[1:]]), axis=1)
+        lc = Line3DCollection(segs, cmap="viridis", lw=2.0, label="flown")
+        lc.set_array(np.nan_to_num(seg_err, nan=np.nanmin(err)))
+        lc.set_clim(np.nanmin(err), max(np.nanmax(err), np.nanmin(err) + 1e-9))
+        ax.add_collection(lc)
+        fig.colorbar(lc, ax=ax, shrink=0.6, pad=0.08, label=err_label)
+    else:
+        ax.plot(e, n, h, color="tab:blue", lw=2.0, label="flown")
+    allp = pts if ref is None else np.vstack([pts, np.column_stack(_enu(ref))])
+    finite = allp[np.all(np.isfinite(allp), axis=1)]
+    lo, hi = finite.min(axis=0), finite.max(axis=0)
+    pad = 0.05 * max(float(np.max(hi - lo)), 1.0)
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_zlim(lo[2] - pad, hi[2] + pad)
+    ax.set_xlabel("east [m]")
+    ax.set_ylabel("north [m]")
+    ax.set_zlabel("altitude [m]")
+    ax.set_title(f"{flight.name}: flown path")
+    ax.legend(loc="upper right")
+    if inset:
+        top = fig.add_axes((0.08, 0.66, 0.24, 0.24))
+        if ref is not None:
+            top.plot(re, rn, "--", color="0.35", lw=0.8)
+        if err is not None and np.isfinite(err).any():
+            lc2 = LineCollection(segs[:, :, :2], cmap="viridis", lw=1.2)
+            lc2.set_array(np.nan_to_num(seg_err, nan=np.nanmin(err)))
+            lc2.set_clim(lc.get_clim())
+            top.add_collection(lc2)
+            top.autoscale_view()
+        else:
+            top.plot(e, n, color="tab:blue", lw=1.2)
+        top.set_aspect("equal", adjustable="datalim")
+        top.set_xlabel("east [m]", fontsize=7)
+        top.set_ylabel("north [m]", fontsize=7)
+        top.tick_params(labelsize=6)
+        top.set_title("top-down", fontsize=7)
+    return fig
+
+
+def plot_airspeed(flight: Flight, ax: Any = None) -> Figure:
+    """Airspeed V_a and its reference over time, with the wind speed |w| (all m/s)."""
+    fig, ax = _axes(ax, (8.0, 3.5))
+    ax.plot(flight.t_s, flight.airspeed_m_s, color="tab:blue", label="airspeed $V_a$")
+    if flight.ref_airspeed_m_s is not None:
+        ax.plot(flight.t_s, flight.ref_airspeed_m_s, "--", color="k", label="reference $V_{a,ref}$")
+    if flight.wind_ned is not None:
+        ax.plot(flight.t_s, np.linalg.norm(flight.wind_ned, axis=1), color="tab:green", lw=1.0,
+                label="wind speed |w|")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("speed [m/s]")
+    ax.set_title(f"{flight.name}: airspeed")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best")
+    return fig
+
+
+def plot_alpha(flight: Flight, ax: Any = None, *, stall_margin_deg: float = 3.0) -> Figure:
+    """Angle of attack (deg) over time with the stall angle and the near-stall margin band."""
+    fig, ax = _axes(ax, (8.0, 3.5))
+    ax.plot(flight.t_s, np.degrees(flight.alpha_rad), color="tab:blue", label="α")
+    if flight.alpha_stall_rad is not None and np.isfinite(flight.alpha_stall_rad):
+        stall = float(np.degrees(flight.alpha_stall_rad))
+        ax.axhline(stall, color="tab:red", lw=1.5, label=f"stall α = {stall:.1f} deg")
+        ax.axhspan(stall - stall_margin_deg, stall, color="tab:red", alpha=0.15,
+                   label=f"stall margin {stall_margin_deg:g} deg")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("angle of attack α [deg]")
+    ax.set_title(f"{flight.name}: angle of attack")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best")
+    return fig
+
+
+def plot_inputs(flight: Flight, ax: Sequence[Any] | None = None) -> Figure:
+    """The four inputs over time (throttle [-], surfaces in deg) with their limits dashed.
+    ``ax`` is a sequence of four axes when given."""
+    if ax is None:
+        fig = _figure((8.0, 7.0))
+        axes = fig.subplots(4, 1, sharex=True)
+    else:
+        axes = list(ax)
+        if len(axes) != 4:
+            raise ConfigError(f"plot_inputs needs 4 axes, got {len(axes)}")
+        fig = axes[0].figure
+    for i, (a, name) in enumerate(zip(axes, INPUT_NAMES)):
+        label, scale = _INPUT_LABELS[name]
+        a.plot(flight.t_s, flight.inputs[:, i] * scale, color="tab:blue", drawstyle="steps-post")
+        for lim in (flight.input_lower[i], flight.input_upper[i]):
+            if np.isfinite(lim):
+                a.axhline(lim * scale, color="tab:red", ls="--", lw=1.0)
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    axes[0].set_title(f"{flight.name}: inputs (limits dashed)")
+    return fig
+
+
+def plot_solver_times(flight: Flight, ax: Any = None, *, bins: int = 50) -> Figure:
+    """Histogram of NMPC solve wall times (ms) with the median and the 99th percentile."""
+    if flight.solve_time_s is None or not np.isfinite(flight.solve_time_s).any():
+        raise ConfigError(f"flight {flight.name!r} has no solver statistics to plot")
+    fig, ax = _axes(ax, (6.0, 3.5))
+    ms = 1e3 * flight.solve_time_s[np.isfinite(flight.solve_time_s)]
+    ax.hist(ms, bins=bins, color="tab:blue", alpha=0.8)
+    med, p99 = float(np.median(ms)), float(np.percentile(ms, 99))
+    ax.axvline(med, color="k", lw=1.2, label=f"median {med:.2f} ms")
+    ax.axvline(p99, color="tab:red", lw=1.2, ls="--", label=f"p99 {p99:.2f} ms")
+    ax.set_xlabel("solve time [ms]")
+    ax.set_ylabel("solves [count]")
+    ax.set_title(f"{flight.name}: NMPC solve times ({ms.size} solves)")
+    ax.legend(loc="best")
+    return fig
+
+
+def plot_airspeed_comparison(flights: Sequence[Flight], labels: Sequence[str], ax: Any = None) -> Figure:
+    """Airspeed tracking of several flights (e.g. with vs without wind-aware sampling), as the
+    seed's comparison figure: one panel per flight sharing the axes, or all overlaid in ``ax``."""
+    flights = list(flights)
+    labels = list(labels)
+    if not flights or len(flights) != len(labels):
+        raise ConfigError(f"plot_airspeed_comparison needs one label per flight "
+                          f"({len(flights)} flights, {len(labels)} labels)")
+    if ax is None:
+        fig = _figure((8.0, 2.8 * len(flights)))
+        axes = np.atleast_1d(fig.subplots(len(flights), 1, sharex=True, sharey=True))
+    else:
+        fig, axes = ax.figure, [ax] * len(flights)
+    colors = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown")
+    for k, (f, lab, a) in enumerate(zip(flights, labels, axes)):
+        a.plot(f.t_s, f.airspeed_m_s, color=colors[k % len(colors)], label=f"{lab}: $V_a$")
+        if f.ref_airspeed_m_s is not None and (ax is None or k == 0):
+            a.plot(f.t_s, f.ref_airspeed_m_s, "--", color="k", label="reference $V_{a,ref}$")
+        a.set_ylabel("airspeed [m/s]")
+        a.grid(alpha=0.3)
+        a.legend(loc="best")
+        if ax is None:
+            a.set_title(lab)
+    axes[-1].set_xlabel("time [s]")
+    return fig
+
+
+def write_plots(flight: Flight, outdir: str | Path, *, dpi: int = 110,
+                stall_margin_deg: float = 3.0) -> list[Path]:
+    """Write the PNG figures of one flight into ``outdir`` (created if needed) and return their
+    paths, in :data:`PLOT_FILES` order. Figures whose data are absent (no solver statistics,
+    no inputs, no α) are skipped."""
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    makers = [
+        ("path_3d.png", np.isfinite(flight.position_ned).all(axis=1).sum() >= 2, lambda: plot_path_3d(flight)),
+        ("airspeed.png", np.isfinite(flight.airspeed_m_s).any(), lambda: plot_airspeed(flight)),
+        ("alpha.png", np.isfinite(flight.alpha_rad).any(),
+         lambda: plot_alpha(flight, stall_margin_deg=stall_margin_deg)),
+        ("inputs.png", np.isfinite(flight.inputs).any(), lambda: plot_inputs(flight)),
+        ("solver_time.png", flight.solve_time_s is not None and np.isfinite(flight.solve_time_s).any(),
+         lambda: plot_solver_times(flight)),
+    ]
+    written = []
+    for filename, available, make in makers:
+        if not available:
+            continue
+        path = out / filename
+        make().savefig(path, dpi=dpi)
+        written.append(path)
+    return written
