@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from fwctl.errors import ConfigError, LogError
+from fwctl.errors import ArtifactError, ConfigError, LogError
 from fwctl.io import topics
 from fwctl.score.flight import Flight, air_data_from_kinematics, flight_from_artifact, flight_from_log
 from fwctl.score.metrics import METRIC_INFO, PolylinePath, compute_metrics, quaternion_angle
@@ -300,8 +300,8 @@ def test_air_data_from_kinematics():
     assert va[0] == pytest.approx(20.0)
     assert alpha[0] == pytest.approx(theta)
     assert beta[0] == pytest.approx(0.0, abs=1e-12)
-    # crosswind from the west (air moving east) seen while heading north: wind from the right
-    # side... the air moves east, so relative air velocity points west: beta = asin(-5/|va|)
+    # heading north while the air mass moves east: the air-relative velocity points west of
+    # the nose, v_r = -5 m/s, so beta = asin(-5 / |v_a|) < 0
     va, alpha, beta = air_data_from_kinematics(np.array([[20.0, 0.0, 0.0]]),
                                                np.array([[0.0, 5.0, 0.0]]),
                                                np.array([[1.0, 0.0, 0.0, 0.0]]))
@@ -384,6 +384,22 @@ def test_mcap_round_trip_through_the_loader(tmp_path):
     assert value(m, "solver_time_median_ms") == pytest.approx(3.5)
     assert value(m, "solver_fallbacks") == 1
     assert value(m, "sqp_iterations_mean") == pytest.approx(3.0)
+
+
+def test_artifact_without_state_is_an_artifact_error(tmp_path):
+    mcap = pytest.importorskip("fwctl.io.mcap", reason="fwctl.io.mcap not available")
+    out = tmp_path / "plan.mcap"
+    with mcap.ArtifactWriter(out, kind="plan", metadata={"labels": "{not json"}) as w:
+        w.write_row(topics.WIND, topics.WIND_SCHEMA, topics.WIND_FIELDS, [0.0] * 6, 0.0)
+    with pytest.raises(ArtifactError, match="no /fwctl/state"):
+        flight_from_artifact(mcap.read_artifact(out))
+    bad = tmp_path / "bad_labels.mcap"
+    with mcap.ArtifactWriter(bad, kind="sim", metadata={"labels": "{not json"}) as w:
+        for t in (0.0, 0.1):
+            w.write_row(topics.STATE, topics.STATE_SCHEMA, topics.STATE_FIELDS,
+                        [1.0 if f == "qw" else 0.0 for f in topics.STATE_FIELDS], t)
+    with pytest.raises(ArtifactError, match="fwctl.run.labels is not valid JSON"):
+        flight_from_artifact(mcap.read_artifact(bad))
 
 
 def _series(t, cols, fields):

@@ -36,6 +36,11 @@ _VEL_FIELDS = ("vn_m_s", "ve_m_s", "vd_m_s")
 _Q_FIELDS = ("qw", "qx", "qy", "qz")
 _WIND_FIELDS = ("wn_m_s", "we_m_s", "wd_m_s")
 
+DEFAULT_INPUT_LOWER = np.array([0.0, np.nan, np.nan, np.nan])
+DEFAULT_INPUT_UPPER = np.array([1.0, np.nan, np.nan, np.nan])
+"""Input limits when a file does not say: throttle [0, 1] (project convention), surfaces
+unknown (their saturation time is then not scored)."""
+
 ALIGN_TIME = "time"
 ALIGN_NEAREST = "nearest-path-point"
 ALIGN_SETPOINTS = "log-setpoints"
@@ -72,8 +77,8 @@ class Flight:
     alpha_rad: np.ndarray
     beta_rad: np.ndarray
     inputs: np.ndarray
-    input_lower: np.ndarray = field(default_factory=lambda: np.array([0.0, np.nan, np.nan, np.nan]))
-    input_upper: np.ndarray = field(default_factory=lambda: np.array([1.0, np.nan, np.nan, np.nan]))
+    input_lower: np.ndarray = field(default_factory=lambda: DEFAULT_INPUT_LOWER.copy())
+    input_upper: np.ndarray = field(default_factory=lambda: DEFAULT_INPUT_UPPER.copy())
     ref_position_ned: np.ndarray | None = None
     ref_q_wxyz: np.ndarray | None = None
     ref_airspeed_m_s: np.ndarray | None = None
@@ -272,7 +277,7 @@ def _run_metadata(artifact: Any) -> dict[str, str]:
     return dict(run)
 
 
-def _json_field(run: Mapping[str, str], key: str, where: str) -> Any:
+def _json_field(run: Mapping[str, str], key: str, where: str | None) -> Any:
     try:
         return json.loads(run[key])
     except (TypeError, ValueError) as exc:
@@ -280,7 +285,7 @@ def _json_field(run: Mapping[str, str], key: str, where: str) -> Any:
                             path=where) from exc
 
 
-def _limits(run: Mapping[str, str], key: str, default: np.ndarray, where: str) -> np.ndarray:
+def _limits(run: Mapping[str, str], key: str, default: np.ndarray, where: str | None) -> np.ndarray:
     if key not in run:
         return default.copy()
     value = _json_field(run, key, where)
@@ -292,7 +297,7 @@ def _limits(run: Mapping[str, str], key: str, default: np.ndarray, where: str) -
     return arr
 
 
-def _path_from_poses(messages: list[tuple[float, dict]], where: str) -> np.ndarray | None:
+def _path_from_poses(messages: list[tuple[float, dict]], where: str | None) -> np.ndarray | None:
     if not messages:
         return None
     _, msg = messages[-1]
@@ -389,7 +394,7 @@ def flight_from_artifact(artifact: Any, *, name: str | None = None) -> Flight:
             path_points, path_s = found
             s_consistent = "s_m" in plan_rows
     if path_points is None and artifact.has(topics.REFERENCE_PATH):
-        path_points = _path_from_poses(artifact.messages(topics.REFERENCE_PATH), where or "")
+        path_points = _path_from_poses(artifact.messages(topics.REFERENCE_PATH), where)
     if path_points is None and artifact.has(topics.REFERENCE):
         ref_rows = artifact.table(topics.REFERENCE)
         found = _path_from_reference_rows(ref_rows)
@@ -412,7 +417,7 @@ def flight_from_artifact(artifact: Any, *, name: str | None = None) -> Flight:
     run = _run_metadata(artifact)
     labels: dict[str, str] = {}
     if "labels" in run:
-        parsed = _json_field(run, "labels", where or "")
+        parsed = _json_field(run, "labels", where)
         if not isinstance(parsed, dict):
             raise ArtifactError(f"metadata {topics.METADATA_RUN}.labels must be a JSON object",
                                 path=where)
@@ -424,9 +429,8 @@ def flight_from_artifact(artifact: Any, *, name: str | None = None) -> Flight:
         except ValueError as exc:
             raise ArtifactError(f"metadata {topics.METADATA_RUN}.alpha_stall_rad is not a number",
                                 path=where) from exc
-    default = Flight.__dataclass_fields__
-    lower = _limits(run, "input_lower", default["input_lower"].default_factory(), where or "")
-    upper = _limits(run, "input_upper", default["input_upper"].default_factory(), where or "")
+    lower = _limits(run, "input_lower", DEFAULT_INPUT_LOWER, where)
+    upper = _limits(run, "input_upper", DEFAULT_INPUT_UPPER, where)
 
     if name is None:
         name = Path(where).stem if where else run.get("name", "flight")

@@ -222,18 +222,18 @@ class PolylinePath:
         l_max = 2.0 * self._half_max
         tol = (l_max + 0.5 * d_best)[:, None]
         branch_gap = np.maximum(10.0 * l_max, 4.0 * (d_best + l_max))[:, None]
-        other = (np.abs(self._wrap(s_cand - s_best[:, None])) > branch_gap) & \
+        other = (np.abs(self.wrap(s_cand - s_best[:, None])) > branch_gap) & \
                 (dist <= d_best[:, None] + tol)
-        gap_hint = np.where(other, np.abs(self._wrap(s_cand - hint[:, None])), np.inf)
+        gap_hint = np.where(other, np.abs(self.wrap(s_cand - hint[:, None])), np.inf)
         alt = np.argmin(gap_hint, axis=1)
         use_alt = np.isfinite(hint) & np.isfinite(gap_hint[r, alt]) & \
-            (gap_hint[r, alt] < np.abs(self._wrap(s_best - hint)))
+            (gap_hint[r, alt] < np.abs(self.wrap(s_best - hint)))
         s_alt = s_cand[r, alt]
-        in_alt = np.abs(self._wrap(s_cand - s_alt[:, None])) <= branch_gap
+        in_alt = np.abs(self.wrap(s_cand - s_alt[:, None])) <= branch_gap
         best_alt = np.argmin(np.where(in_alt, dist, np.inf), axis=1)
         return np.where(use_alt, best_alt, best)
 
-    def _wrap(self, ds: np.ndarray) -> np.ndarray:
+    def wrap(self, ds: np.ndarray) -> np.ndarray:
         """Arc-length difference wrapped to (-L/2, L/2] on a closed path; unchanged otherwise."""
         if not self.closed:
             return ds
@@ -334,7 +334,7 @@ def compute_metrics(
             put("cross_track_rmse_m", _metric("cross_track_rmse_m", np.sqrt(np.mean(ct ** 2))))
             put("cross_track_max_m", _metric("cross_track_max_m", ct.max()))
         if s_ref is not None:
-            lag = _finite(path._wrap(s_ref - proj.s))
+            lag = _finite(path.wrap(s_ref - proj.s))
             if lag.size:
                 put("along_track_lag_m", _metric("along_track_lag_m", lag.mean()))
 
