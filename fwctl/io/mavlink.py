@@ -145,11 +145,14 @@ def _vehicle_system(records) -> tuple[int | None, int | None, int | None]:
     return sysid, mav_type, autopilot
 
 
-def _unified_times(records) -> np.ndarray:
-    """Absolute time (unix s) of every record on the vehicle's clock (module docstring)."""
+def _unified_times(records) -> tuple[np.ndarray, float]:
+    """Time of every record on the vehicle's clock (module docstring), as (seconds after a
+    reference unix time, that reference); relative values keep µs resolution in float64."""
     n = len(records)
     recv = np.array([r[1] for r in records], dtype=float)
     recv[(recv < _PLAUSIBLE_UNIX_S[0]) | (recv > _PLAUSIBLE_UNIX_S[1])] = np.nan
+    ref = float(np.nanmin(recv)) if np.isfinite(recv).any() else 0.0
+    recv = recv - ref
     boot = np.array([np.nan if r[2] is None else r[2] for r in records], dtype=float)
     epoch = np.zeros(n, dtype=int)
     last_boot, current = None, 0
@@ -189,7 +192,7 @@ def _unified_times(records) -> np.ndarray:
                 out[i] = min(last_time + max(gap, 0.0), max(next_time[j] - 1e-3, last_time))
             elif np.isfinite(recv[i]):
                 out[i] = min(recv[i] - latency, next_time[j] - 1e-3)
-    return out
+    return out, ref
 
 
 def _origin(by_type, warn) -> tuple[float, float, float] | None:
@@ -236,7 +239,7 @@ def read_tlog(path: Path) -> FlightLog:
         records = [r for r in records if r[0].get_srcSystem() == sysid]
     if not records:
         return FlightLog(path=str(path), format="tlog", warnings=warn.messages)
-    t_abs = _unified_times(records)
+    t_abs, ref = _unified_times(records)
     finite = np.isfinite(t_abs)
     t0 = float(np.min(t_abs[finite])) if finite.any() else 0.0
 
@@ -294,7 +297,7 @@ def read_tlog(path: Path) -> FlightLog:
 
     log = FlightLog(path=str(path), format="tlog", vehicle_type=vehicle, series=series,
                     params=params, origin=origin, warnings=warn.messages,
-                    start_time_us=int(round(t0 * 1e6)))
+                    start_time_us=int(round((ref + t0) * 1e6)))
     log.fixed_wing_segments = _fixed_wing_segments(log, by_type, times, autopilot, warn)
     return log
 
