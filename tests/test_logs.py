@@ -188,7 +188,7 @@ def test_mavlink_wind_from_east_blows_west(tmp_path):
 def test_tlog_times_follow_the_vehicle_clock_and_survive_garbage(tmp_path):
     path = tmp_path / "garbage.tlog"
     _write_tlog(path, wind_from_deg=0.0, wind_speed=5.0, garbage=True)
-    with pytest.warns(LogWarning):
+    with pytest.warns(LogWarning, match="corrupt MAVLink data"):
         log = read_log(path)
     att = log.series["attitude"]
     assert len(att) == 40
