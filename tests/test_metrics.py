@@ -12,7 +12,7 @@ import pytest
 from fwctl.errors import ArtifactError, ConfigError, LogError
 from fwctl.io import topics
 from fwctl.score.flight import Flight, air_data_from_kinematics, flight_from_artifact, flight_from_log
-from fwctl.score.metrics import METRIC_INFO, PolylinePath, compute_metrics, quaternion_angle
+from fwctl.score.metrics import METRIC_INFO, PolylinePath, compute_metrics, quaternion_angle, score_row
 
 DT = 0.01
 V = 20.0
@@ -153,6 +153,9 @@ def test_cross_track_circle_exact_and_dense_path_fast():
     np.testing.assert_allclose(proj.distance, exact, atol=2 * sagitta)
     np.testing.assert_allclose(proj.s, np.unwrap(phi) % (2 * np.pi) * radius, atol=1e-3 * radius)
     assert elapsed < 2.0
+    # the centre is equidistant from every vertex: the search must widen to the whole path
+    centre = path.project(np.array([[0.0, 0.0, -80.0], [0.0, 0.0, -70.0]])).distance
+    np.testing.assert_allclose(centre, [radius, math.hypot(radius, 10.0)], atol=2 * sagitta)
 
     # brute force agrees on a subset (nearest point over every segment)
     a, d = circle[:-1], np.diff(circle, axis=0)
@@ -277,6 +280,13 @@ def test_solver_statistics_and_their_window():
     assert value(m, "solver_fallbacks") == 4
     assert value(compute_metrics(f, t_from=1.0), "solver_fallbacks") == 3
     assert "solver_time_median_ms" not in compute_metrics(level_flight())
+
+
+def test_score_row_carries_name_and_labels():
+    f = level_flight(labels={"wind_m_s": 4, "sampling": "time"})
+    name, labels, m = score_row(f, skip_s=1.0)
+    assert (name, labels) == ("level", {"wind_m_s": "4", "sampling": "time"})
+    assert m["duration_s"].value == pytest.approx(9.0)
 
 
 def test_missing_reference_removes_metrics_instead_of_nan():

@@ -26,6 +26,9 @@ from fwctl.score.flight import INPUT_NAMES, Flight
 SATURATION_TOL = 1e-3
 """An input within this distance of a limit (its own unit: 1 for throttle, rad) is saturated."""
 
+_CANDIDATE_BUDGET = 400_000
+"""Rows x candidate segments handled at once by :meth:`PolylinePath.project` (memory bound)."""
+
 GAP_FACTOR = 10.0
 """A sample interval longer than this multiple of the median interval is a gap in the data."""
 
@@ -166,11 +169,11 @@ class PolylinePath:
             self.length += gap
 
     def project(self, query: np.ndarray, *, s_hint: np.ndarray | None = None, k: int = 8) -> PathProjection:
-        """Nearest path point of each row of ``query`` (n, 3).
+        """Nearest path point of each row of ``query`` (n, 3) NED, m.
 
-        With ``s_hint`` (n,), among segments that are (within half the longest segment) as
-        near as the nearest one, the one whose arc length is closest to the hint wins: this
-        picks the right lap where a path passes the same place twice.
+        With ``s_hint`` (n,) (the reference's arc length), where the path passes (almost) as
+        near a second time elsewhere, the branch whose arc length is closer to the hint wins
+        (see :meth:`_pick_branch`): this picks the right lap of a repeated circle.
         """
         q_all = np.asarray(query, float)
         n = q_all.shape[0]
@@ -182,32 +185,41 @@ class PolylinePath:
         kk = min(k, m)
         hint_all = None if s_hint is None else np.asarray(s_hint, float)
         while rows.size:
-            q = q_all[rows]
-            dv, iv = self._tree.query(q, k=kk)
-            dv = dv.reshape(len(rows), -1)
-            iv = iv.reshape(len(rows), -1)
-            cand = np.clip(np.concatenate([iv - 1, iv], axis=1), 0, m - 2)
-            a, d, l2 = self._a[cand], self._d[cand], self._len2[cand]
-            with np.errstate(invalid="ignore", divide="ignore"):
-                u = np.einsum("ijk,ijk->ij", q[:, None, :] - a, d) / l2
-            u = np.clip(np.nan_to_num(u, nan=0.0), 0.0, 1.0)
-            proj = a + u[..., None] * d
-            dist = np.linalg.norm(q[:, None, :] - proj, axis=2)
-            s_cand = self.s[cand] + u * (self.s[cand + 1] - self.s[cand])
-            best = np.argmin(dist, axis=1)
-            d_best = dist[np.arange(len(rows)), best]
-            r = np.arange(len(rows))
-            if hint_all is not None:
-                best = self._pick_branch(dist, s_cand, best, d_best, hint_all[rows])
-                d_best = dist[r, best]
-            done = (kk >= m) | (dv[:, -1] > d_best + 2.0 * self._half_max)
-            idx = rows[done]
-            dist_out[idx] = d_best[done]
-            s_out[idx] = s_cand[r, best][done]
-            pt_out[idx] = proj[r, best][done]
-            rows = rows[~done]
+            pending = []
+            chunk = max(1, _CANDIDATE_BUDGET // (2 * kk))  # bounds the (rows, 2k, 3) temporaries
+            for start in range(0, rows.size, chunk):
+                part = rows[start:start + chunk]
+                dist, s_best, pt, ok = self._project_rows(q_all[part], kk, m,
+                                                          None if hint_all is None else hint_all[part])
+                dist_out[part[ok]] = dist[ok]
+                s_out[part[ok]] = s_best[ok]
+                pt_out[part[ok]] = pt[ok]
+                pending.append(part[~ok])
+            rows = np.concatenate(pending)
             kk = min(2 * kk, m)
         return PathProjection(dist_out, s_out, pt_out)
+
+    def _project_rows(self, q: np.ndarray, kk: int, m: int, hint: np.ndarray | None):
+        """One round of candidate projection for rows ``q`` with ``kk`` nearest vertices;
+        ``ok`` marks rows whose answer is proven exact (no farther vertex can beat it)."""
+        dv, iv = self._tree.query(q, k=kk)
+        dv = dv.reshape(len(q), -1)
+        iv = iv.reshape(len(q), -1)
+        cand = np.clip(np.concatenate([iv - 1, iv], axis=1), 0, m - 2)
+        a, d, l2 = self._a[cand], self._d[cand], self._len2[cand]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = np.einsum("ijk,ijk->ij", q[:, None, :] - a, d) / l2
+        u = np.clip(np.nan_to_num(u, nan=0.0), 0.0, 1.0)
+        proj = a + u[..., None] * d
+        dist = np.linalg.norm(q[:, None, :] - proj, axis=2)
+        s_cand = self.s[cand] + u * (self.s[cand + 1] - self.s[cand])
+        r = np.arange(len(q))
+        best = np.argmin(dist, axis=1)
+        if hint is not None:
+            best = self._pick_branch(dist, s_cand, best, dist[r, best], hint)
+        d_best = dist[r, best]
+        ok = (kk >= m) | (dv[:, -1] > d_best + 2.0 * self._half_max)
+        return d_best, s_cand[r, best], proj[r, best], ok
 
     def _pick_branch(self, dist, s_cand, best, d_best, hint):
         """Choose between path branches that pass (almost) equally near a point.
@@ -375,3 +387,9 @@ def compute_metrics(
             put("solver_fallbacks", _metric("solver_fallbacks", np.count_nonzero(fb)))
 
     return {k: out[k] for k in METRIC_ORDER if k in out}
+
+
+def score_row(flight: Flight, **window: float | None) -> tuple[str, dict[str, str], dict[str, Metric]]:
+    """``(name, labels, metrics)`` of one flight, the row type of :mod:`fwctl.score.table`;
+    keyword arguments go to :func:`compute_metrics` (t_from, t_to, skip_s, stall_margin_deg)."""
+    return flight.name, dict(flight.labels), compute_metrics(flight, **window)
