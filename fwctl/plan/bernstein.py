@@ -111,7 +111,8 @@ class BernsteinBasis:
         Built from the closed form of the degree-(m−k) Gram matrix and D_k: G_k = D_kᵀ G⁰ D_k.
         """
         d = self.derivative_matrix(order)
-        return d.T @ _gram0(self.degree - order) @ d
+        g = d.T @ _gram0(self.degree - order) @ d
+        return 0.5 * (g + g.T)
 
     def de_casteljau(self, ctrl, tau) -> np.ndarray:
         """Evaluate the polynomial with control points ``ctrl`` (shape (degree+1, ...)) at τ by

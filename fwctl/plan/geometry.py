@@ -30,7 +30,8 @@ from fwctl.plan.bernstein import BernsteinBasis
 
 MAX_ORDER = 4  # highest derivative a path evaluates (snap); the flatness inversion needs it
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
-_ARC_SUBDIVISIONS = 8  # arc-length table entries per segment
+_ARC_SUBDIVISIONS = 8  # initial arc-length table pieces per segment (doubled until converged)
+_ARC_MAX_SUBDIVISIONS = 512
 _PATH_FORMAT = "fwctl.bernstein_path"
 _PATH_FORMAT_VERSION = 1
 
@@ -125,7 +126,7 @@ class BernsteinPath:
     @property
     def joint_s(self) -> np.ndarray:
         """Arc length (m) at each segment boundary, length n_segments + 1 (first 0, last L)."""
-        return self._s_table[:: _ARC_SUBDIVISIONS].copy()
+        return self._s_table[self._joint_idx].copy()
 
     @property
     def jumps(self) -> tuple:
@@ -182,34 +183,46 @@ class BernsteinPath:
         return np.linalg.norm(v, axis=1)
 
     # --- arc length ------------------------------------------------------------------------------
-    def _build_arc_table(self) -> None:
-        k = _ARC_SUBDIVISIONS
-        grid = np.concatenate(
-            [self._sigma_knots[i] + self._dur[i] * np.arange(k) / k for i in range(self.n_segments)]
-            + [self._sigma_knots[-1:]]
-        )
-        self._sig_table = grid
+    def _gl_pieces(self, seg: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """σ grid (k+1) of segment seg and the GL arc length of each of its k pieces."""
+        grid = self._sigma_knots[seg] + self._dur[seg] * np.arange(k + 1) / k
         a, b = grid[:-1], grid[1:]
         half = 0.5 * (b - a)
-        nodes = (0.5 * (a + b))[:, None] + half[:, None] * _GL_NODES
-        # evaluate each node on the segment that owns its sub-interval (avoids knot ambiguity)
-        seg = np.repeat(np.arange(self.n_segments), k)
-        tau = (nodes - self._sigma_knots[seg][:, None]) / self._dur[seg][:, None]
-        (v,) = self._eval_seg(np.repeat(seg, _GL_NODES.size), tau.ravel(), (1,))
-        speed = np.linalg.norm(v, axis=1).reshape(nodes.shape)
+        tau = ((0.5 * (a + b))[:, None] + half[:, None] * _GL_NODES - self._sigma_knots[seg]) / self._dur[seg]
+        (v,) = self._eval_seg(np.full(tau.size, seg), tau.ravel(), (1,))
+        speed = np.linalg.norm(v, axis=1).reshape(tau.shape)
         if np.any(speed <= 1e-9 * max(1.0, float(np.max(speed)))):
             raise SolverError("planned path has a point of zero parametric speed (cusp)")
-        inc = half * (speed @ _GL_WEIGHTS)
-        self._s_table = np.concatenate(([0.0], np.cumsum(inc)))
-        self._seg_table = seg
+        return grid, half * (speed @ _GL_WEIGHTS)
+
+    def _build_arc_table(self) -> None:
+        """Per segment, halve the quadrature pieces until the segment length is converged to
+        ~1e-14 relative (σ can be far from arc length where the path bulges between
+        waypoints), then tabulate s at the piece boundaries."""
+        grids, incs, segs, joint_idx = [], [], [], [0]
+        for i in range(self.n_segments):
+            k = _ARC_SUBDIVISIONS
+            grid, inc = self._gl_pieces(i, k)
+            while k < _ARC_MAX_SUBDIVISIONS:
+                grid2, inc2 = self._gl_pieces(i, 2 * k)
+                done = abs(inc2.sum() - inc.sum()) <= 1e-14 * inc2.sum()
+                grid, inc, k = grid2, inc2, 2 * k
+                if done:
+                    break
+            grids.append(grid[:-1])
+            incs.append(inc)
+            segs.append(np.full(k, i))
+            joint_idx.append(joint_idx[-1] + k)
+        grid = np.concatenate(grids + [self._sigma_knots[-1:]])
+        self._sig_table = grid
+        self._seg_table = np.concatenate(segs)
+        self._s_table = np.concatenate(([0.0], np.cumsum(np.concatenate(incs))))
+        self._joint_idx = np.array(joint_idx)
         # dσ/ds at table entries (for a Hermite initial guess of σ(s))
-        sp = np.empty(grid.size)
-        sig_end = grid.copy()
-        seg_pt = np.append(seg, self.n_segments - 1)
-        tau_pt = (sig_end - self._sigma_knots[seg_pt]) / self._dur[seg_pt]
+        seg_pt = np.append(self._seg_table, self.n_segments - 1)
+        tau_pt = (grid - self._sigma_knots[seg_pt]) / self._dur[seg_pt]
         (vp,) = self._eval_seg(seg_pt, tau_pt, (1,))
-        sp[:] = np.linalg.norm(vp, axis=1)
-        self._dsig_ds_table = 1.0 / sp
+        self._dsig_ds_table = 1.0 / np.linalg.norm(vp, axis=1)
 
     def _arc_from_table(self, idx: np.ndarray, sigma: np.ndarray) -> np.ndarray:
         """s(σ) for σ inside table interval idx (GL quadrature from the interval start)."""
@@ -475,20 +488,22 @@ def plan_geometry(
     start_tangent=None,
     end_tangent=None,
     joint_derivatives=None,
-    regularization: float = 1e-6,
+    regularization: float = 0.0,
 ) -> BernsteinPath:
     """Minimum-derivative Bernstein path through NED waypoints (m).
 
-    Minimises Σ_i ∫ ‖dᵏp/dσᵏ‖² dσ + ε L̄^(4−2k) Σ_i ∫ ‖d²p/dσ²‖² dσ (k = ``min_derivative``;
-    the tiny ε-term, L̄ the mean segment length, only fixes the otherwise free low-order
-    polynomials when there are too few waypoints) subject to p = waypoint at every joint and
-    continuity of dʳp/dσʳ, r = 1..``continuity``, at interior joints (every joint when closed).
+    Minimises Σ_i ∫ ‖dᵏp/dσᵏ‖² dσ + ε L̄^(4−2k) Σ_i ∫ ‖d²p/dσ²‖² dσ (k = ``min_derivative``,
+    ε = ``regularization``, default 0; L̄ the mean segment length) subject to p = waypoint at
+    every joint and continuity of dʳp/dσʳ, r = 1..``continuity``, at interior joints (every
+    joint when closed). When too few waypoints leave the k-th-derivative cost singular (e.g.
+    two waypoints), the ∫‖d²p/dσ²‖² term breaks the tie lexicographically: among all
+    minimisers the one with least curvature energy is returned (a straight line for two).
 
     The equality constraints are eliminated exactly: each segment is written in terms of its
     end derivatives (orders 0..continuity, shared by neighbouring segments) and its remaining
     interior control points, so waypoint passage and continuity hold by construction and the
-    unconstrained problem is one symmetric positive-definite solve (Jacobi-scaled Cholesky)
-    with three right-hand sides (N, E, D).
+    unconstrained problem is one symmetric positive-(semi)definite solve (Jacobi-scaled
+    Cholesky, eigen-decomposition when singular) with three right-hand sides (N, E, D).
 
     waypoints: (n, 3) NED, metres; n ≥ 2 (≥ 3 when closed). Consecutive duplicates are refused.
     segment_lengths: parametric durations T_i (m of σ); default the chord lengths, so σ is
@@ -564,17 +579,18 @@ def plan_geometry(
         seg_maps.append(E)
     seg_maps_arr = np.stack(seg_maps)
 
-    # --- cost ------------------------------------------------------------------------------------
+    # --- cost: Qk for the k-th derivative, R for the curvature-like tie-break ∫‖p''‖² ----------
     gk = basis.gram(k)
-    g2 = basis.gram(2) if k != 2 and regularization > 0 else None
+    g2 = basis.gram(2)
     Q = np.zeros((n_var, n_var))
+    R = np.zeros((n_var, n_var))
     for i in range(n_seg):
-        h = Th[i] ** (1 - 2 * k) * gk
-        if g2 is not None:
-            h = h + regularization * Th[i] ** (-3) * g2
         E = seg_maps[i]
-        idx = seg_vars[i]
-        Q[np.ix_(idx, idx)] += E.T @ h @ E
+        idx = np.ix_(seg_vars[i], seg_vars[i])
+        Q[idx] += E.T @ (Th[i] ** (1 - 2 * k) * gk) @ E
+        R[idx] += E.T @ (Th[i] ** (-3) * g2) @ E
+    if regularization > 0:
+        Q = Q + regularization * R
 
     # --- fixed variables: positions, and any prescribed derivatives ------------------------------
     fixed = np.zeros(n_var, bool)
@@ -614,28 +630,52 @@ def plan_geometry(
 
     free = ~fixed
     Qff = Q[np.ix_(free, free)]
-    rhs = -Q[np.ix_(free, fixed)] @ value[fixed]  # (n_free, 3)
     dscale = 1.0 / np.sqrt(np.maximum(np.diag(Qff), 1e-300))
     Qs = Qff * dscale[:, None] * dscale[None, :]
-    try:
-        cho = scipy.linalg.cho_factor(Qs, lower=True)
-    except np.linalg.LinAlgError as exc:
-        raise SolverError("planning QP is not strictly convex (too few waypoints for this "
-                          "min_derivative, or regularization = 0)") from exc
-    ys = scipy.linalg.cho_solve(cho, rhs * dscale[:, None])
+    rhs = -(Q[np.ix_(free, fixed)] @ value[fixed]) * dscale[:, None]  # (n_free, 3)
+    Rs = R[np.ix_(free, free)] * dscale[:, None] * dscale[None, :]
+    rhs_r = -(R[np.ix_(free, fixed)] @ value[fixed]) * dscale[:, None]
+    ys, Qs_pd = _solve_lexicographic(Qs, rhs, Rs, rhs_r)
     z = value.copy()
     z[free] = ys * dscale[:, None]
 
     if corridor is not None and (corridor.half_width_m is not None or corridor.down_min_m is not None
                                  or corridor.down_max_m is not None):
-        z = _solve_corridor(Qs, cho, dscale, z, free, seg_vars, seg_maps_arr, wp, n_wp, corridor)
+        z = _solve_corridor(Qs_pd, dscale, z, free, seg_vars, seg_maps_arr, wp, n_wp, corridor)
     if not np.all(np.isfinite(z)):
         raise SolverError("planning QP produced non-finite control points")
     ctrl = np.stack([seg_maps[i] @ z[seg_vars[i]] for i in range(n_seg)])  # (n_seg, nc, 3)
     return BernsteinPath(ctrl, T, closed=closed)
 
 
-def _solve_corridor(Qs, cho, dscale, z0, free, seg_vars, seg_maps, wp, n_wp, corridor: Corridor):
+def _solve_lexicographic(Qs, rhs, Rs, rhs_r) -> tuple[np.ndarray, np.ndarray]:
+    """Minimise ½yᵀQs y − rhsᵀy; where Qs is singular (too few waypoints for the k-th
+    derivative to fix the path), pick among the minimisers the one minimising the tie-break
+    ½yᵀRs y − rhs_rᵀy. Returns (y, a positive-definite Hessian for the corridor re-solve)."""
+    try:
+        cho = scipy.linalg.cho_factor(Qs, lower=True)
+        d = np.diag(cho[0]) ** 2
+        if d.min() > 1e-10 * d.max():
+            return scipy.linalg.cho_solve(cho, rhs), Qs
+    except np.linalg.LinAlgError:
+        pass
+    w, V = np.linalg.eigh(Qs)
+    null = w < 1e-10 * w.max()
+    Vr, Vn = V[:, ~null], V[:, null]
+    y = Vr @ ((Vr.T @ rhs) / w[~null][:, None])
+    Rn = Vn.T @ Rs @ Vn
+    try:
+        eta = np.linalg.solve(Rn, Vn.T @ (rhs_r - Rs @ y))
+    except np.linalg.LinAlgError as exc:
+        raise SolverError("planning QP is singular even with the curvature tie-break") from exc
+    y = y + Vn @ eta
+    if not np.all(np.isfinite(y)):
+        raise SolverError("planning QP produced non-finite control points")
+    # a strictly convex stand-in for the corridor QP: the tie-break enters only the null space
+    return y, Qs + Vn @ Rn @ Vn.T * (1e-6 * w.max() / max(np.abs(Rn).max(), 1e-300))
+
+
+def _solve_corridor(Qs, dscale, z0, free, seg_vars, seg_maps, wp, n_wp, corridor: Corridor):
     """Re-solve with corridor inequalities on the control points (DAQP, Jacobi-scaled)."""
     import daqp
 
