@@ -1,0 +1,387 @@
+"""Dynamic inversion of a flat-output (position) trajectory under coordinated flight.
+
+Given, per node, the time derivatives of the NED position (p m, v m/s, a m/s², jerk m/s³,
+snap m/s⁴) and a constant wind w (NED, m/s, the velocity of the air mass, "towards"), this
+module returns the full NMPC reference state (p, v, R body(FRD)-to-NED, ω body rad/s), ω̇ and the
+nominal inputs (δt, δe rad, δa rad, δr rad), using the aerodynamic model of the one dynamics core
+(:func:`fwctl.model.dynamics.forces_moments_expr`; no second copy of the aero model).
+
+Kinematics (DESIGN §6): v_a = v − w, x_w = v_a/V_a; the required non-gravitational specific force
+is f = a − g e3 (NED); f⊥ = f − (f·x_w) x_w; the coordinated wind frame has z_w = −f⊥/|f⊥| and
+y_w = z_w × x_w. The wind-axis bank μ is the roll of that frame about x_w relative to the
+vertical plane through x_w (R_w = Rz(χ) Ry(γ) Rx(μ)). The body is R = R_w C_wb(α, β)ᵀ... i.e.
+R = R_w · C_wb with C_wb the body-to-wind matrix of :func:`fwctl.model.trim.body_to_wind_expr`.
+
+Unknowns per node, solved TOGETHER by Newton: z = (α, β, Δμ, δt, δe, δa, δr). Equations (7):
+the force balance in wind axes, R_wᵀ(R f_B/m − f) = 0 (m/s², 3), the moment balance
+J⁻¹(m_B − ω × Jω) − ω̇ = 0 (rad/s², 3), and one closing equation: with a rudder Δμ = 0
+(coordination: zero total lateral force in wind axes, so the wind frame is the one built from
+f⊥ and β, δr absorb the side force), without a rudder (``rudder_max_deg = 0``) δr = 0 and the
+wind frame may roll by Δμ about x_w (β follows from the moment balance).
+
+Body rates need the time derivatives of the attitude: ω_B = vee(Rᵀ Ṙ) and ω̇_B, obtained by
+exact symbolic differentiation of R(t) = R_w(v(t), a(t)) Rx(Δμ(t)) C_wb(α(t), β(t)) along the
+local Taylor jet of the flat outputs (v, a, j, snap) and of the angles y = (α, β, Δμ) with rates
+(ẏ, ÿ). The angle rates are obtained by a consistent local scheme: the inversion is also solved
+at t = ±h (flat jet extrapolated by Taylor, crackle taken as 0), ẏ and ÿ follow by central
+differences, and the three solves are repeated once with those rates (a two-pass fixed point);
+the centre is then solved with the final rates. h = :data:`RATE_STEP_S`.
+
+Everything is one CasADi SX Function mapped over the nodes with a fixed number of Newton
+iterations, warm-started from a guess (a previous :class:`ReferenceSample`) or from the straight
+trim; it is cheap enough to re-run at every control step with the current wind.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from fwctl.aircraft import Aircraft
+from fwctl.errors import SolverError
+from fwctl.model.dynamics import NP, _P, forces_moments_expr, inertia_expr
+from fwctl.model.layout import INPUT, make_state, rotation_to_block, STATE
+from fwctl.model.rotation import R_to_quat
+from fwctl.model.trim import body_to_wind_expr, trim
+
+Z_NAMES = ("alpha", "beta", "delta_mu", "delta_t", "delta_e", "delta_a", "delta_r")
+NZ = len(Z_NAMES)
+N_ANGLES = 3  # α, β, Δμ: the unknowns whose time derivatives enter ω and ω̇
+JET_SIZE = 12  # v, a, j, snap (NED, 3 each)
+RATE_STEP_S = 0.1  # s, half-width of the central-difference stencil for ẏ, ÿ
+CONVERGED_TOL = 1e-9  # residual (m/s², rad/s²) below which a node counts as converged
+
+
+def _rx(a):
+    return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, ca.cos(a), -ca.sin(a)),
+                      ca.horzcat(0, ca.sin(a), ca.cos(a)))
+
+
+def _vee(S):
+    return ca.vertcat(S[2, 1], S[0, 2], S[1, 0])
+
+
+def wind_frame_expr(v_air, f):
+    """Coordinated wind frame (3x3, columns x_w, y_w, z_w in NED) from the air-relative
+    velocity v_a (NED m/s) and the non-gravitational specific force f (NED m/s²)."""
+    xw = v_air / ca.norm_2(v_air)
+    fperp = f - ca.dot(f, xw) * xw
+    zw = -fperp / ca.norm_2(fperp)
+    yw = ca.cross(zw, xw)
+    return ca.horzcat(xw, yw, zw)
+
+
+def _attitude_jet(y, ydot, yddot, jet, wind, g):
+    """R, ω_B, ω̇_B, R_w (coordinated, before Δμ) at t = 0 by exact differentiation in t."""
+    t = ca.SX.sym("t")
+    v, a, j, snap = jet[0:3], jet[3:6], jet[6:9], jet[9:12]
+    vt = v + a * t + j * t**2 / 2
+    at = a + j * t + snap * t**2 / 2
+    yt = y + ydot * t + yddot * t**2 / 2
+    e3 = ca.vertcat(0, 0, 1)
+    Rw_t = wind_frame_expr(vt - wind, at - g * e3)
+    R_t = ca.mtimes(ca.mtimes(Rw_t, _rx(yt[2])), body_to_wind_expr(yt[0], yt[1]))
+    Rvec = ca.vec(R_t)
+    Rdot = ca.reshape(ca.jacobian(Rvec, t), 3, 3)
+    om_t = _vee(ca.mtimes(R_t.T, Rdot))
+    omdot_t = ca.jacobian(om_t, t)
+    subs = [ca.substitute(e, t, 0) for e in (R_t, om_t, omdot_t, ca.mtimes(Rw_t, _rx(yt[2])))]
+    return subs
+
+
+@functools.lru_cache(maxsize=None)
+def residual_function() -> ca.Function:
+    """``flat_residual(z, rates, jet, wind, params, has_rudder) -> (r, dr_dz, R, omega, omega_dot, R_w)``.
+
+    r (7): force balance in wind axes (m/s², 3), moment balance (rad/s², 3), closing equation
+    (Δμ with a rudder, δr without). ``rates`` = (ẏ, ÿ) of y = (α, β, Δμ).
+    """
+    z = ca.SX.sym("z", NZ)
+    rates = ca.SX.sym("rates", 2 * N_ANGLES)
+    jet = ca.SX.sym("jet", JET_SIZE)
+    wind = ca.SX.sym("wind", 3)
+    params = ca.SX.sym("params", NP)
+    hr = ca.SX.sym("has_rudder")
+    P = _P(params)
+    g = P.gravity_m_s2
+    y = z[0:N_ANGLES]
+    u = z[N_ANGLES:NZ]
+    R, om, omdot, Rw = _attitude_jet(y, rates[0:3], rates[3:6], jet, wind, g)
+    f_b, m_b, _ = forces_moments_expr(R, jet[0:3], om, u, wind, P)
+    J, Jinv = inertia_expr(P)
+    f_req = jet[3:6] - g * ca.vertcat(0, 0, 1)
+    force_res = ca.mtimes(Rw.T, ca.mtimes(R, f_b) / P.mass_kg - f_req)
+    moment_res = ca.mtimes(Jinv, m_b - ca.cross(om, ca.mtimes(J, om))) - omdot
+    close = hr * z[2] + (1 - hr) * z[6]
+    r = ca.vertcat(force_res, moment_res, close)
+    return ca.Function("flat_residual", [z, rates, jet, wind, params, hr],
+                       [r, ca.jacobian(r, z), R, om, omdot, Rw],
+                       ["z", "rates", "jet", "wind", "params", "has_rudder"],
+                       ["residual", "jacobian", "R", "omega", "omega_dot", "R_wind"], {"cse": True})
+
+
+@functools.lru_cache(maxsize=None)
+def newton_function(iterations: int) -> ca.Function:
+    """One node, rates given: ``flat_newton(z0, rates, jet, wind, params, has_rudder) -> (z, R,
+    omega, omega_dot, R_wind, residual)`` after ``iterations`` Newton steps (used along a dense
+    sample, where the angle rates come from differentiating the solution along the path)."""
+    F = residual_function()
+    z0 = ca.SX.sym("z0", NZ)
+    rates = ca.SX.sym("rates", 2 * N_ANGLES)
+    jet = ca.SX.sym("jet", JET_SIZE)
+    wind = ca.SX.sym("wind", 3)
+    params = ca.SX.sym("params", NP)
+    hr = ca.SX.sym("has_rudder")
+    z = z0
+    for _ in range(iterations):
+        r, Jz = F(z, rates, jet, wind, params, hr)[:2]
+        z = z - ca.solve(Jz, r)
+    r, _, R, om, omdot, Rw = F(z, rates, jet, wind, params, hr)
+    return ca.Function(f"flat_newton_{iterations}", [z0, rates, jet, wind, params, hr],
+                       [z, R, om, omdot, Rw, ca.norm_inf(r)],
+                       ["z0", "rates", "jet", "wind", "params", "has_rudder"],
+                       ["z", "R", "omega", "omega_dot", "R_wind", "residual"], {"cse": True})
+
+
+def shift_jet(jet: np.ndarray, h: float) -> np.ndarray:
+    """Flat jets (n, 12) = (v, a, j, snap) moved by h seconds by Taylor extrapolation (crackle 0)."""
+    v, a, j, snap = jet[:, 0:3], jet[:, 3:6], jet[:, 6:9], jet[:, 9:12]
+    return np.concatenate([v + a * h + j * h**2 / 2 + snap * h**3 / 6, a + j * h + snap * h**2 / 2,
+                           j + snap * h, snap], axis=1)
+
+
+@functools.lru_cache(maxsize=None)
+def inversion_function(iterations: int, passes: int = 2) -> ca.Function:
+    """One node: ``flat_invert(z0, jet, jet_minus, jet_plus, wind, params, has_rudder) -> (z,
+    rates, R, omega, omega_dot, R_wind, residual)``.
+
+    ``jet_minus``/``jet_plus`` are the flat jets at t ∓ h (h = :data:`RATE_STEP_S`);
+    ``iterations`` Newton steps per solve, ``passes`` rate-refinement passes of the ±h stencil
+    (see the module docstring); residual is the max-norm of the final residual.
+    """
+    F = residual_function()
+    z0 = ca.SX.sym("z0", NZ)
+    jet = ca.SX.sym("jet", JET_SIZE)
+    jet_m = ca.SX.sym("jet_minus", JET_SIZE)
+    jet_p = ca.SX.sym("jet_plus", JET_SIZE)
+    wind = ca.SX.sym("wind", 3)
+    params = ca.SX.sym("params", NP)
+    hr = ca.SX.sym("has_rudder")
+    h = RATE_STEP_S
+
+    def solve(zs, rates, jt, n):
+        for _ in range(n):
+            r, Jz = F(zs, rates, jt, wind, params, hr)[:2]
+            zs = zs - ca.solve(Jz, r)
+        return zs
+
+    jets = (jet_m, jet, jet_p)
+    rates = ca.DM.zeros(2 * N_ANGLES)
+    zc = [z0, z0, z0]
+    for _ in range(passes):
+        zc = [solve(zc[k], rates, jets[k], iterations) for k in range(3)]
+        ym, y0, yp = (zk[0:N_ANGLES] for zk in zc)
+        rates = ca.vertcat((yp - ym) / (2 * h), (yp - 2 * y0 + ym) / h**2)
+    z = solve(zc[1], rates, jet, iterations)
+    r, _, R, om, omdot, Rw = F(z, rates, jet, wind, params, hr)
+    return ca.Function(f"flat_invert_{iterations}_{passes}", [z0, jet, jet_m, jet_p, wind, params, hr],
+                       [z, rates, R, om, omdot, Rw, ca.norm_inf(r)],
+                       ["z0", "jet", "jet_minus", "jet_plus", "wind", "params", "has_rudder"],
+                       ["z", "rates", "R", "omega", "omega_dot", "R_wind", "residual"], {"cse": True})
+
+
+# =================================================================================================
+@dataclass(frozen=True)
+class ReferenceSample:
+    """Inverted reference at n nodes (arrays with leading dimension n; SI units, NED/FRD).
+
+    ``R`` (n,3,3) body-to-NED, ``quat`` (n,4) w-first, ``omega``/``omega_dot`` body rad/s and
+    rad/s², ``u`` (n,4) in :data:`fwctl.model.layout.INPUT` order, ``alpha``/``beta``/``bank``
+    (wind-axis bank μ) rad, ``airspeed`` m/s, ``z`` (n,7) the Newton unknowns
+    (:data:`Z_NAMES`), ``rates`` (n,6) (α̇, β̇, Δμ̇, α̈, β̈, Δμ̈), ``residual`` (n,) the final
+    residual (max of m/s² and rad/s²), ``converged`` (n,) bool.
+    """
+
+    p: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    R: np.ndarray
+    quat: np.ndarray
+    omega: np.ndarray
+    omega_dot: np.ndarray
+    u: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    bank: np.ndarray
+    airspeed: np.ndarray
+    z: np.ndarray
+    rates: np.ndarray
+    residual: np.ndarray
+    converged: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.p.shape[0])
+
+    @property
+    def x(self) -> np.ndarray:
+        """States (n, 18) in :data:`fwctl.model.layout.STATE` order."""
+        out = np.empty((len(self), STATE.size))
+        out[:, STATE.slice("p")] = self.p
+        out[:, STATE.slice("v")] = self.v
+        out[:, STATE.slice("R")] = rotation_to_block(self.R)
+        out[:, STATE.slice("omega")] = self.omega
+        return out
+
+    def state(self, k: int) -> np.ndarray:
+        return make_state(self.p[k], self.v[k], self.R[k], self.omega[k])
+
+
+def _bank_of(Rw: np.ndarray) -> np.ndarray:
+    """Wind-axis bank μ (rad) of wind frames (n,3,3): Rw = Rz(χ) Ry(γ) Rx(μ)."""
+    return np.arctan2(Rw[:, 2, 1], Rw[:, 2, 2])
+
+
+class FlatInversion:
+    """Coordinated-flight inversion for one aircraft, vectorised over nodes.
+
+    ``invert`` solves every node with a fixed number of Newton iterations, warm-started from
+    ``guess`` (a previous :class:`ReferenceSample` of the same length: the fast path, ``warm``
+    = (iterations, passes), default one Newton step per solve and one stencil pass) or from
+    the straight trim (``cold`` = (iterations, passes), default (6, 2)).
+
+    ``jit=True`` compiles the warm-path Function to C with the system compiler (CasADi
+    ``jit``, a few seconds once per process) — that is what a 100 Hz controller should use;
+    without it the same Function runs in CasADi's SX virtual machine (~25x slower).
+    """
+
+    def __init__(self, aircraft: Aircraft, *, warm: tuple[int, int] = (1, 1), cold: tuple[int, int] = (6, 2),
+                 jit: bool = False, trim_airspeed_m_s: float | None = None):
+        self.aircraft = aircraft
+        self.params = aircraft.param_vector()
+        self.has_rudder = 1.0 if aircraft.has_rudder else 0.0
+        self.warm = (int(warm[0]), int(warm[1]))
+        self.cold = (int(cold[0]), int(cold[1]))
+        self.jit = bool(jit)
+        va = trim_airspeed_m_s or aircraft.envelope.cruise_airspeed_m_s or 0.5 * (
+            aircraft.envelope.airspeed_min_m_s + aircraft.envelope.airspeed_max_m_s)
+        tr = trim(aircraft, va)
+        self.z_trim = np.array([tr.alpha, tr.beta, 0.0, *tr.u])
+        self._base: dict[tuple[int, int], ca.Function] = {}
+        self._mapped: dict[tuple[int, int, int], ca.Function] = {}
+
+    def _function(self, n: int, mode: tuple[int, int]) -> ca.Function:
+        key = (n,) + mode
+        fn = self._mapped.get(key)
+        if fn is None:
+            base = self._base.get(mode)
+            if base is None:
+                base = inversion_function(*mode)
+                if self.jit and mode == self.warm:
+                    base = _jit_compile(base)
+                self._base[mode] = base
+            fn = base.map(n, "serial")
+            self._mapped[key] = fn
+        return fn
+
+    def invert(self, p, v, a, j, snap, wind=(0.0, 0.0, 0.0), guess: ReferenceSample | None = None, *,
+               side_jets: tuple[np.ndarray, np.ndarray] | None = None,
+               mode: tuple[int, int] | None = None) -> ReferenceSample:
+        """Invert n nodes: p, v, a, j, snap are (n, 3) NED time derivatives of position
+        (m, m/s, m/s², m/s³, m/s⁴); ``wind`` (3,) or (n, 3) NED m/s (air-mass velocity).
+
+        ``side_jets`` optionally gives the exact flat jets (n, 12) at t − h and t + h (h =
+        :data:`RATE_STEP_S`); otherwise they are extrapolated by Taylor with zero crackle.
+        """
+        p = np.atleast_2d(np.asarray(p, dtype=float))
+        n = p.shape[0]
+        jet = np.concatenate([np.broadcast_to(np.asarray(x, dtype=float), (n, 3))
+                              for x in (v, a, j, snap)], axis=1)
+        if side_jets is None:
+            jm, jp = shift_jet(jet, -RATE_STEP_S), shift_jet(jet, RATE_STEP_S)
+        else:
+            jm, jp = (np.asarray(x, dtype=float).reshape(n, JET_SIZE) for x in side_jets)
+        w = np.broadcast_to(np.asarray(wind, dtype=float).reshape(-1, 3), (n, 3))
+        if guess is not None and len(guess) == n:
+            z0 = guess.z
+            mode = self.warm if mode is None else mode
+        else:
+            z0 = np.broadcast_to(self.z_trim, (n, NZ))
+            mode = self.cold if mode is None else mode
+        fn = self._function(n, mode)
+        z, rates, R, om, omdot, Rw, res = fn(z0.T, jet.T, jm.T, jp.T, w.T, self.params, self.has_rudder)
+        z = np.asarray(z).T
+        R = np.asarray(R).reshape(3, n, 3).transpose(1, 0, 2)  # map puts the 3x3 blocks side by side
+        Rw = np.asarray(Rw).reshape(3, n, 3).transpose(1, 0, 2)
+        res = np.asarray(res).ravel()
+        va = jet[:, 0:3] - w
+        return ReferenceSample(
+            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=R_to_quat(R),
+            omega=np.asarray(om).T, omega_dot=np.asarray(omdot).T, u=z[:, N_ANGLES:NZ].copy(),
+            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(Rw),
+            airspeed=np.linalg.norm(va, axis=1), z=z, rates=np.asarray(rates).T, residual=res,
+            converged=np.isfinite(res) & (res < CONVERGED_TOL))
+
+    def invert_converged(self, p, v, a, j, snap, wind=(0.0, 0.0, 0.0), *, side_jets=None,
+                         max_rounds: int = 4, raise_on_failure: bool = True) -> ReferenceSample:
+        """Cold :meth:`invert`, repeated warm-started with the cold iteration count until every
+        node converged (residual < :data:`CONVERGED_TOL`). Unconverged nodes after
+        ``max_rounds`` raise SolverError naming the worst node (or are returned flagged)."""
+        out = self.invert(p, v, a, j, snap, wind, side_jets=side_jets)
+        for _ in range(max_rounds):
+            if np.all(out.converged):
+                return out
+            out = self.invert(p, v, a, j, snap, wind, out, side_jets=side_jets, mode=self.cold)
+        if raise_on_failure and not np.all(out.converged):
+            k = int(np.argmax(np.where(np.isfinite(out.residual), out.residual, np.inf)))
+            raise SolverError(f"flatness inversion did not converge for {self.aircraft.name} at node {k} "
+                              f"(residual {out.residual[k]:.3g}); the trajectory is far outside the envelope")
+        return out
+
+
+    def solve_with_rates(self, p, jet, wind, rates, z0=None, *, iterations: int = 6) -> ReferenceSample:
+        """Newton at n nodes with the angle rates (n, 6) given (ẏ, ÿ of α, β, Δμ): the building
+        block of the dense-sample fixed point in :mod:`fwctl.plan.planner`. ``jet`` (n, 12)."""
+        p = np.atleast_2d(np.asarray(p, dtype=float))
+        n = p.shape[0]
+        jet = np.asarray(jet, dtype=float).reshape(n, JET_SIZE)
+        w = np.broadcast_to(np.asarray(wind, dtype=float).reshape(-1, 3), (n, 3))
+        z0 = np.broadcast_to(self.z_trim, (n, NZ)) if z0 is None else np.asarray(z0, dtype=float)
+        key = (n, -int(iterations), 0)
+        fn = self._mapped.get(key)
+        if fn is None:
+            fn = newton_function(int(iterations)).map(n, "serial")
+            self._mapped[key] = fn
+        rates = np.asarray(rates, dtype=float).reshape(n, 2 * N_ANGLES)
+        z, R, om, omdot, Rw, res = fn(z0.T, rates.T, jet.T, w.T, self.params, self.has_rudder)
+        z = np.asarray(z).T
+        R = np.asarray(R).reshape(3, n, 3).transpose(1, 0, 2)
+        Rw = np.asarray(Rw).reshape(3, n, 3).transpose(1, 0, 2)
+        res = np.asarray(res).ravel()
+        return ReferenceSample(
+            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=R_to_quat(R),
+            omega=np.asarray(om).T, omega_dot=np.asarray(omdot).T, u=z[:, N_ANGLES:NZ].copy(),
+            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(Rw),
+            airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z, rates=rates.copy(), residual=res,
+            converged=np.isfinite(res) & (res < CONVERGED_TOL))
+
+
+def _jit_compile(fn: ca.Function) -> ca.Function:
+    """``fn`` compiled to C by CasADi's jit (shell compiler, -O1); SolverError if that fails."""
+    try:
+        return ca.Function(fn.name() + "_jit", fn.sx_in(), fn.call(fn.sx_in()), fn.name_in(), fn.name_out(),
+                           {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}})
+    except RuntimeError as exc:
+        raise SolverError(f"cannot compile the flatness inversion (is a C compiler installed?): "
+                          f"{str(exc).splitlines()[0] if str(exc) else exc}") from None
+
+
+def input_dict(u: np.ndarray) -> dict[str, np.ndarray]:
+    """Inputs (n, 4) as named columns (``delta_t``, ``delta_e``, ...)."""
+    return {name: u[:, INPUT.slice(name)].ravel() for name in INPUT.block_names}
+
+
+__all__ = ["FlatInversion", "ReferenceSample", "Z_NAMES", "residual_function", "inversion_function",
+           "wind_frame_expr", "input_dict", "shift_jet"]
