@@ -1,0 +1,220 @@
+"""Manoeuvre signals for system identification: doublet, 3-2-1-1 and Schroeder-phased multisines.
+
+Every signal is a callable ``signal(t_s) -> (4,)`` array of input OFFSETS in the input layout of
+:mod:`fwctl.model.layout` (δt dimensionless, δe/δa/δr in rad, Beard & McLain signs) that is added
+to a trim input. Signals compose with ``+`` (sum) and are zero outside their time window.
+
+* :class:`Doublet` — +A for ``pulse_s`` then −A for ``pulse_s``.
+* :class:`Maneuver3211` — +A, −A, +A, −A for 3, 2, 1, 1 units of ``unit_s`` (the classic 3-2-1-1).
+* :class:`Multisine` — Σ_k A_k cos(2π f_k (t − t0) + φ_k) with Schroeder phases
+  φ_k = −π k (k − 1) / K (low peak factor for a flat power spectrum).
+* :func:`orthogonal_multisines` — one multisine per channel on interleaved harmonics of
+  1/period (mutually orthogonal over a period: every channel can be excited at the same time
+  and the regressors stay uncorrelated), as in Morelli's multi-axis designs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from fwctl.errors import ConfigError
+from fwctl.model.layout import INPUT
+
+CHANNELS = INPUT.element_names  # ("delta_t", "delta_e", "delta_a", "delta_r")
+
+
+def _channel_index(channel: str) -> int:
+    if channel not in CHANNELS:
+        raise ConfigError(f"unknown excitation channel {channel!r} (expected one of {', '.join(CHANNELS)})")
+    return INPUT.index(channel)
+
+
+class Excitation:
+    """Base class: ``__call__(t_s) -> (4,)`` offsets; ``a + b`` sums two signals."""
+
+    def value(self, t_s: float) -> float:
+        """The scalar signal on the subclass's own ``channel`` at ``t_s`` (s)."""
+        raise NotImplementedError
+
+    @property
+    def end_s(self) -> float:
+        raise NotImplementedError
+
+    def __call__(self, t_s: float) -> np.ndarray:
+        out = np.zeros(INPUT.size)
+        out[_channel_index(self.channel)] = self.value(float(t_s))
+        return out
+
+    def sample(self, t_s: np.ndarray) -> np.ndarray:
+        """Offsets at many times, shape (n, 4)."""
+        return np.array([self(t) for t in np.asarray(t_s, dtype=float).ravel()]).reshape(-1, INPUT.size)
+
+    def __add__(self, other: Excitation) -> Excitation:
+        return SumExcitation((self, other))
+
+
+class SumExcitation(Excitation):
+    """The sum of several signals (any channels)."""
+
+    def __init__(self, parts: Sequence[Excitation]):
+        flat: list[Excitation] = []
+        for p in parts:
+            flat.extend(p.parts if isinstance(p, SumExcitation) else [p])
+        self.parts = tuple(flat)
+
+    @property
+    def start_s(self) -> float:  # type: ignore[override]
+        return min((p.start_s for p in self.parts), default=0.0)
+
+    @property
+    def end_s(self) -> float:
+        return max((p.end_s for p in self.parts), default=0.0)
+
+    def __call__(self, t_s: float) -> np.ndarray:
+        out = np.zeros(INPUT.size)
+        for p in self.parts:
+            out += p(t_s)
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class Doublet(Excitation):
+    """+amplitude for ``pulse_s`` seconds from ``start_s``, then −amplitude for ``pulse_s``."""
+
+    channel: str
+    amplitude: float
+    start_s: float
+    pulse_s: float
+
+    def __post_init__(self) -> None:
+        _channel_index(self.channel)
+        if self.pulse_s <= 0:
+            raise ConfigError(f"doublet pulse must be > 0 s, got {self.pulse_s}")
+
+    @property
+    def end_s(self) -> float:
+        return self.start_s + 2 * self.pulse_s
+
+    def value(self, t_s: float) -> float:
+        tau = t_s - self.start_s
+        if tau < 0 or tau >= 2 * self.pulse_s:
+            return 0.0
+        return self.amplitude if tau < self.pulse_s else -self.amplitude
+
+
+@dataclass(frozen=True, eq=False)
+class Maneuver3211(Excitation):
+    """3-2-1-1: +A for 3 units, −A for 2, +A for 1, −A for 1 (unit ``unit_s`` seconds)."""
+
+    channel: str
+    amplitude: float
+    start_s: float
+    unit_s: float
+
+    def __post_init__(self) -> None:
+        _channel_index(self.channel)
+        if self.unit_s <= 0:
+            raise ConfigError(f"3-2-1-1 unit must be > 0 s, got {self.unit_s}")
+
+    @property
+    def end_s(self) -> float:
+        return self.start_s + 7 * self.unit_s
+
+    def value(self, t_s: float) -> float:
+        k = (t_s - self.start_s) / self.unit_s
+        if k < 0 or k >= 7:
+            return 0.0
+        if k < 3:
+            return self.amplitude
+        if k < 5:
+            return -self.amplitude
+        if k < 6:
+            return self.amplitude
+        return -self.amplitude
+
+
+@dataclass(frozen=True, eq=False)
+class Multisine(Excitation):
+    """Σ_k A_k cos(2π f_k (t − start) + φ_k) on one channel over [start, start + duration).
+
+    ``phases`` default to Schroeder's φ_k = −π k (k − 1) / K. With frequencies that are
+    harmonics of 1/duration the signal is periodic and has zero mean over the window.
+    """
+
+    channel: str
+    frequencies_hz: tuple[float, ...]
+    amplitudes: tuple[float, ...]
+    start_s: float
+    duration_s: float
+    phases: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        _channel_index(self.channel)
+        if len(self.frequencies_hz) == 0 or len(self.amplitudes) != len(self.frequencies_hz):
+            raise ConfigError("multisine needs as many amplitudes as frequencies (at least one)")
+        if self.duration_s <= 0:
+            raise ConfigError(f"multisine duration must be > 0 s, got {self.duration_s}")
+        if self.phases and len(self.phases) != len(self.frequencies_hz):
+            raise ConfigError("multisine phases must match the frequencies")
+        if not self.phases:
+            k = np.arange(1, len(self.frequencies_hz) + 1)
+            object.__setattr__(self, "phases", tuple((-math.pi * k * (k - 1) / len(k)).tolist()))
+        object.__setattr__(self, "_f", 2 * math.pi * np.asarray(self.frequencies_hz, dtype=float))
+        object.__setattr__(self, "_a", np.asarray(self.amplitudes, dtype=float))
+        object.__setattr__(self, "_p", np.asarray(self.phases, dtype=float))
+
+    @property
+    def end_s(self) -> float:
+        return self.start_s + self.duration_s
+
+    def value(self, t_s: float) -> float:
+        tau = t_s - self.start_s
+        if tau < 0 or tau >= self.duration_s:
+            return 0.0
+        return float(np.dot(self._a, np.cos(self._f * tau + self._p)))
+
+    @property
+    def peak_factor(self) -> float:
+        """max|x| / (√2 rms) over one window (1 for a single sine)."""
+        t = np.linspace(0.0, self.duration_s, 4000, endpoint=False)
+        x = np.array([self.value(self.start_s + s) for s in t])
+        return float(np.max(np.abs(x)) / (math.sqrt(2.0) * np.sqrt(np.mean(x**2))))
+
+
+def orthogonal_multisines(channels: dict[str, float], *, start_s: float, period_s: float,
+                          repeats: int = 1, f_min_hz: float = 0.1, f_max_hz: float = 1.5) -> Excitation:
+    """One Schroeder multisine per channel on interleaved harmonics k/period_s in [f_min, f_max].
+
+    ``channels`` maps a channel name to its peak amplitude (rad, or throttle fraction); each
+    channel gets every n-th harmonic (n = number of channels), so the signals are mutually
+    orthogonal over a period. Amplitudes are scaled so that the peak of each channel's sum is
+    about the given value. The window is ``repeats`` periods long.
+    """
+    names = list(channels)
+    if not names:
+        raise ConfigError("orthogonal_multisines needs at least one channel")
+    k_lo = max(1, math.ceil(f_min_hz * period_s))
+    k_hi = math.floor(f_max_hz * period_s)
+    harmonics = list(range(k_lo, k_hi + 1))
+    if len(harmonics) < len(names):
+        raise ConfigError(f"band {f_min_hz}..{f_max_hz} Hz over a {period_s} s period has only "
+                          f"{len(harmonics)} harmonics for {len(names)} channels")
+    parts: list[Excitation] = []
+    for j, name in enumerate(names):
+        ks = harmonics[j::len(names)]
+        freqs = tuple(k / period_s for k in ks)
+        unit = Multisine(name, freqs, tuple([1.0] * len(ks)), start_s, period_s * repeats)
+        t = np.linspace(0.0, period_s, 2000, endpoint=False)
+        peak = max(abs(unit.value(start_s + s)) for s in t)
+        amp = channels[name] / peak
+        parts.append(Multisine(name, freqs, tuple([amp] * len(ks)), start_s, period_s * repeats))
+    return SumExcitation(parts)
+
+
+def zero_excitation() -> Excitation:
+    """A signal that is zero everywhere (the neutral element of ``+``)."""
+    return SumExcitation(())

@@ -1,0 +1,404 @@
+"""Equation-error identification: measured aerodynamic coefficients and least squares.
+
+Measured coefficients (body FRD, SI) from :class:`sysid.data.IdentificationData` and a base
+aircraft (mass, inertia, geometry and thrust model are taken from the base file):
+
+* aerodynamic force f_A = m f_CG − [T(δt, V_a), 0, 0] with T from the base propulsion model
+  (:func:`fwctl.model.dynamics.propulsion_expr`, at the logged air density);
+  C_X = f_Ax / (q̄ S), C_Y = f_Ay / (q̄ S), C_Z = f_Az / (q̄ S), q̄ = ½ ρ V_a²;
+  C_L = C_X sin α − C_Z cos α, C_D = −C_X cos α − C_Z sin α;
+* aerodynamic moment m_A = J ω̇ + ω × J ω + [Q_prop, 0, 0];
+  C_l = m_Ax / (q̄ S b), C_m = m_Ay / (q̄ S c), C_n = m_Az / (q̄ S b).
+
+Each coefficient group is regressed on its Beard & McLain regressors (normalised rates
+p̂ = b p / 2V_a, q̂ = c q / 2V_a, r̂ = b r / 2V_a) by ordinary least squares. Drag with the
+polar (``oswald_efficiency`` > 0 in the base file) first removes k (C_L0 + C_Lα α)² with the
+identified lift; α², β², δe² terms are added where the base file has them.
+
+Identifiability: a regressor whose standard deviation over the data is below a floor (α, β
+0.2°, normalised rates 2·10⁻⁴, surfaces 0.1°; throttle is not a regressor), the rudder when the
+log has no rudder output, and any parameter whose estimate is not significant (2σ ≥ |θ|, i.e.
+huge relative standard error) are NOT fitted: they are kept from the base file (their
+contribution is subtracted from the measured coefficient) and reported with the reason.
+
+Standard errors: the residuals of flight data are coloured (turbulence, smoothing), so the
+plain σ² (XᵀX)⁻¹ understates the uncertainty; the reported covariance is the
+heteroscedasticity-and-autocorrelation-consistent (Newey–West, Bartlett window) form
+(XᵀX)⁻¹ [Σ_l w_l Σ_i e_i e_{i+l} x_i x_{i+l}ᵀ] (XᵀX)⁻¹ with lags up to ``max_lag_s`` —
+Morelli's correction for coloured residuals. The plain σ² (XᵀX)⁻¹ is kept as ``cov_white``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from fwctl.aircraft import PARAM_NAMES, Aircraft
+from fwctl.model.dynamics import _P, propulsion_expr
+from sysid.data import IdentificationData
+
+GROUPS = ("C_L", "C_D", "C_Y", "C_l", "C_m", "C_n")
+
+# regressor name -> (coefficient name suffix); the intercept is "_0"
+GROUP_REGRESSORS: dict[str, tuple[str, ...]] = {
+    "C_L": ("1", "alpha", "q", "delta_e"),
+    "C_D": ("1", "alpha", "q", "delta_e"),
+    "C_Y": ("1", "beta", "p", "r", "delta_a", "delta_r"),
+    "C_l": ("1", "beta", "p", "r", "delta_a", "delta_r"),
+    "C_m": ("1", "alpha", "q", "delta_e"),
+    "C_n": ("1", "beta", "p", "r", "delta_a", "delta_r"),
+}
+_SUFFIX = {"1": "0", "alpha": "alpha", "beta": "beta", "p": "p", "q": "q", "r": "r", "delta_e": "delta_e",
+           "delta_a": "delta_a", "delta_r": "delta_r", "alpha2": "alpha2", "beta2": "beta2",
+           "delta_e2": "delta_e2"}
+# minimum standard deviation of a regressor for its coefficient to be identifiable
+REGRESSOR_STD_FLOOR = {"alpha": math.radians(0.2), "beta": math.radians(0.2), "p": 2e-4, "q": 2e-4,
+                       "r": 2e-4, "delta_e": math.radians(0.1), "delta_a": math.radians(0.1),
+                       "delta_r": math.radians(0.1), "alpha2": math.radians(0.2) ** 2,
+                       "beta2": math.radians(0.2) ** 2, "delta_e2": math.radians(0.1) ** 2}
+UNITS = {"alpha": "rad", "beta": "rad", "p": "rad/s", "q": "rad/s", "r": "rad/s", "delta_e": "rad",
+         "delta_a": "rad", "delta_r": "rad", "delta_t": "1", "airspeed": "m/s"}
+
+
+def coefficient_name(group: str, regressor: str) -> str:
+    return f"{group}_{_SUFFIX[regressor]}"
+
+
+@functools.lru_cache(maxsize=None)
+def _thrust_function() -> ca.Function:
+    dt, va, rho = ca.SX.sym("dt"), ca.SX.sym("va"), ca.SX.sym("rho")
+    p = ca.SX.sym("params", len(PARAM_NAMES))
+    i = PARAM_NAMES.index("rho_kg_m3")
+    p2 = ca.vertcat(p[:i], rho, p[i + 1:])
+    thrust, torque = propulsion_expr(dt, va, _P(p2))
+    return ca.Function("sysid_thrust", [dt, va, rho, p], [thrust, torque])
+
+
+def thrust_and_torque(aircraft: Aircraft, delta_t: np.ndarray, airspeed: np.ndarray,
+                      rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Thrust (N, body x) and propeller torque (N m) of the base propulsion model, per sample."""
+    n = len(delta_t)
+    f = _thrust_function().map(n)
+    T, Q = f(np.asarray(delta_t)[None, :], np.asarray(airspeed)[None, :], np.asarray(rho)[None, :],
+             aircraft.param_vector())
+    return np.asarray(T).ravel(), np.asarray(Q).ravel()
+
+
+@dataclass
+class MeasuredCoefficients:
+    """Measured coefficients (n,) per group and the regressors (n,) by name."""
+
+    values: dict[str, np.ndarray]
+    regressors: dict[str, np.ndarray]
+    qbar: np.ndarray
+    thrust: np.ndarray
+
+
+def measured_coefficients(data: IdentificationData, aircraft: Aircraft) -> MeasuredCoefficients:
+    """C_L, C_D, C_Y, C_l, C_m, C_n from the data (module docstring)."""
+    g = aircraft.geometry
+    m = aircraft.mass.mass_kg
+    J = aircraft.mass.inertia
+    va = np.maximum(data.airspeed, 1.0)
+    qbar = 0.5 * data.rho * va**2
+    T, Q = thrust_and_torque(aircraft, np.clip(data.inputs[:, 0], 0.0, 1.0), va, data.rho)
+    fa = m * data.specific_force
+    fa[:, 0] -= T
+    qs = qbar * g.wing_area_m2
+    cx, cy, cz = fa[:, 0] / qs, fa[:, 1] / qs, fa[:, 2] / qs
+    sa, ca_ = np.sin(data.alpha), np.cos(data.alpha)
+    w = data.rates
+    mom = data.omega_dot @ J.T + np.cross(w, w @ J.T)
+    mom[:, 0] += Q
+    values = {
+        "C_L": cx * sa - cz * ca_,
+        "C_D": -cx * ca_ - cz * sa,
+        "C_Y": cy,
+        "C_l": mom[:, 0] / (qs * g.span_m),
+        "C_m": mom[:, 1] / (qs * g.chord_m),
+        "C_n": mom[:, 2] / (qs * g.span_m),
+    }
+    de = data.inputs[:, 1]
+    regs = {
+        "1": np.ones(len(va)),
+        "alpha": data.alpha, "beta": data.beta,
+        "p": g.span_m * w[:, 0] / (2 * va), "q": g.chord_m * w[:, 1] / (2 * va), "r": g.span_m * w[:, 2] / (2 * va),
+        "delta_e": de, "delta_a": data.inputs[:, 2], "delta_r": data.inputs[:, 3],
+        "alpha2": data.alpha**2, "beta2": data.beta**2, "delta_e2": de**2,
+    }
+    return MeasuredCoefficients(values=values, regressors=regs, qbar=qbar, thrust=T)
+
+
+@dataclass
+class ParameterEstimate:
+    """One coefficient: base value, estimate (= base when not identified), σ (HAC), reason."""
+
+    name: str
+    regressor: str
+    base: float
+    estimate: float
+    std: float
+    identified: bool
+    reason: str = ""
+
+    @property
+    def interval_2sigma(self) -> tuple[float, float]:
+        return (self.estimate - 2 * self.std, self.estimate + 2 * self.std)
+
+    @property
+    def relative_2sigma(self) -> float:
+        return 2 * self.std / abs(self.estimate) if self.estimate != 0 else math.inf
+
+
+@dataclass
+class GroupFit:
+    """Least-squares fit of one coefficient group."""
+
+    group: str
+    parameters: list[ParameterEstimate]
+    r_squared: float
+    rms_residual: float
+    condition_number: float
+    correlation: dict[str, dict[str, float]]
+    fitted: np.ndarray
+    measured: np.ndarray
+    cov: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+    cov_white: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+
+    @property
+    def residual(self) -> np.ndarray:
+        return self.measured - self.fitted
+
+
+def hac_covariance(X: np.ndarray, e: np.ndarray, max_lag: int) -> np.ndarray:
+    """Newey–West covariance of OLS estimates (Bartlett weights up to ``max_lag`` samples)."""
+    n, p = X.shape
+    XtX_inv = np.linalg.inv(X.T @ X)
+    Z = X * e[:, None]
+    L = int(max(0, min(max_lag, n - 1)))
+    nfft = 1 << int(math.ceil(math.log2(2 * n)))
+    F = np.fft.rfft(Z, nfft, axis=0)
+    S = np.zeros((p, p))
+    lags = np.arange(L + 1)
+    w = 1.0 - lags / (L + 1.0)
+    for a in range(p):
+        for b in range(a, p):
+            c = np.fft.irfft(F[:, a].conj() * F[:, b], nfft)  # c[l] = Σ_i Z_ia Z_{i+l}b
+            pos = c[:L + 1]
+            neg = c[::-1][:L]  # c[-l], l = 1..L
+            s = w[0] * pos[0] + np.dot(w[1:], pos[1:] + neg[:L])
+            S[a, b] = S[b, a] = s
+    return XtX_inv @ S @ XtX_inv
+
+
+def excited_frequencies(data: IdentificationData, *, band_hz=(0.08, 2.5), prominence: float = 30.0,
+                        max_lines: int = 120) -> np.ndarray:
+    """Frequencies (Hz) at which the control inputs carry distinct spectral lines (multisines).
+
+    The periodogram of each surface/throttle input over the longest segment is searched for bins
+    whose power exceeds ``prominence`` times the median power of the band; empty for doublet,
+    3-2-1-1 or free-flight data, whose spectra have no lines.
+    """
+    if not len(data.segments_s):
+        return np.zeros(0)
+    seg = max(range(len(data.segments_s)), key=lambda i: np.sum(data.segment == i))
+    m = data.segment == seg
+    n = int(m.sum())
+    if n < 64:
+        return np.zeros(0)
+    freqs = np.fft.rfftfreq(n, 1.0 / data.rate_hz)
+    band = (freqs >= band_hz[0]) & (freqs <= band_hz[1])
+    lines: list[float] = []
+    for j in range(data.inputs.shape[1]):
+        x = data.inputs[m, j] - data.inputs[m, j].mean()
+        P = np.abs(np.fft.rfft(x)) ** 2
+        if not band.any() or np.median(P[band]) <= 0:
+            continue
+        thr = prominence * np.median(P[band])
+        idx = np.where(band & (P > thr))[0]
+        # local maxima only
+        idx = [i for i in idx if P[i] >= P[max(i - 1, 0)] and P[i] >= P[min(i + 1, len(P) - 1)]]
+        lines.extend(freqs[idx].tolist())
+    lines = sorted(set(np.round(lines, 6)))
+    return np.asarray(lines[:max_lines] if len(lines) > max_lines else lines)
+
+
+def fourier_at(x: np.ndarray, t: np.ndarray, segment: np.ndarray, freqs_hz: np.ndarray) -> np.ndarray:
+    """Finite Fourier transform Σ_k x_k e^{−2πi f t_k} Δt of each segment at ``freqs_hz``; the
+    segments' transforms are stacked (n_seg · n_f,). Linear, so y = X θ in time holds at every
+    frequency without any windowing assumption."""
+    out = []
+    for s in np.unique(segment):
+        m = segment == s
+        tt = t[m] - t[m][0]
+        dt = np.median(np.diff(tt)) if m.sum() > 1 else 1.0
+        E = np.exp(-2j * np.pi * np.outer(freqs_hz, tt))
+        out.append(E @ x[m] * dt)
+    return np.concatenate(out)
+
+
+def _fit_frequency(X_t, y_t, t, segment, freqs, max_lag):
+    """Slopes from the excited lines (complex LS), intercept from the time-domain mean."""
+    slopes = X_t[:, 1:]
+    F = np.column_stack([fourier_at(slopes[:, j], t, segment, freqs) for j in range(slopes.shape[1])])
+    Y = fourier_at(y_t, t, segment, freqs)
+    A = np.vstack([F.real, F.imag])
+    b = np.concatenate([Y.real, Y.imag])
+    th, *_ = np.linalg.lstsq(A, b, rcond=None)
+    r = b - A @ th
+    dof = max(len(b) - len(th), 1)
+    cov_s = float(r @ r) / dof * np.linalg.inv(A.T @ A)
+    # intercept: time-domain mean of the residual with the slopes fixed
+    e0 = y_t - slopes @ th
+    c0 = float(np.mean(e0))
+    e = e0 - c0
+    var_mean = hac_covariance(np.ones((len(e), 1)), e, max_lag)[0, 0]
+    xbar = slopes.mean(axis=0)
+    var_c0 = var_mean + float(xbar @ cov_s @ xbar)
+    theta = np.concatenate([[c0], th])
+    cov = np.zeros((len(theta), len(theta)))
+    cov[0, 0] = var_c0
+    cov[1:, 1:] = cov_s
+    cov[0, 1:] = cov[1:, 0] = -cov_s @ xbar
+    return theta, cov, cov.copy(), e
+
+
+def _fit_ols(X: np.ndarray, y: np.ndarray, max_lag: int):
+    theta, *_ = np.linalg.lstsq(X, y, rcond=None)
+    e = y - X @ theta
+    dof = max(len(y) - X.shape[1], 1)
+    s2 = float(e @ e) / dof
+    cov_white = s2 * np.linalg.inv(X.T @ X)
+    cov = hac_covariance(X, e, max_lag)
+    # never report less uncertainty than the white-noise formula
+    cov = cov + np.diag(np.maximum(np.diag(cov_white) - np.diag(cov), 0.0))
+    return theta, cov, cov_white, e
+
+
+def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs: dict[str, np.ndarray],
+              base: Aircraft, *, exclude: dict[str, str] | None = None, max_lag: int = 200,
+              significance: float = 2.0, frequency: tuple | None = None) -> GroupFit:
+    """Fit one group; regressors in ``exclude`` (name -> reason) are kept at the base value.
+
+    ``frequency = (t_s, segment, freqs_hz)`` selects the frequency-domain estimate of the slopes
+    at the excited lines (intercept from the time-domain mean); None: time-domain OLS.
+    """
+    fixed: dict[str, str] = dict(exclude or {})
+    for r in regressor_names:
+        if r != "1" and r not in fixed and float(np.std(regs[r])) < REGRESSOR_STD_FLOOR[r]:
+            fixed[r] = (f"not excited: std of {r} {np.std(regs[r]):.3g} "
+                        f"{UNITS.get(r.rstrip('2'), '')} below {REGRESSOR_STD_FLOOR[r]:.3g}")
+    for _ in range(len(regressor_names) + 1):
+        free = [r for r in regressor_names if r not in fixed]
+        y_adj = y.copy()
+        for r in fixed:
+            y_adj -= getattr(base.aero, coefficient_name(group, r)) * regs[r]
+        if not free:
+            theta, cov, cov_white, e = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0)), y_adj
+            break
+        X = np.column_stack([regs[r] for r in free])
+        if frequency is not None and free[0] == "1" and len(free) > 1:
+            theta, cov, cov_white, e = _fit_frequency(X, y_adj, *frequency, max_lag)
+        else:
+            theta, cov, cov_white, e = _fit_ols(X, y_adj, max_lag)
+        std = np.sqrt(np.diag(cov))
+        weak = [(abs(theta[i]) / std[i] if std[i] > 0 else math.inf, r) for i, r in enumerate(free)
+                if r != "1" and abs(theta[i]) < significance * std[i]]
+        if not weak:
+            break
+        tstat, worst = min(weak)
+        fixed[worst] = (f"not significant: estimate {theta[free.index(worst)]:.3g} ± "
+                        f"{2 * std[free.index(worst)]:.2g} (2σ) is not distinguishable from zero")
+    free = [r for r in regressor_names if r not in fixed]
+    std = np.sqrt(np.diag(cov)) if len(free) else np.zeros(0)
+    params = []
+    for r in regressor_names:
+        name = coefficient_name(group, r)
+        b = float(getattr(base.aero, name))
+        if r in free:
+            i = free.index(r)
+            params.append(ParameterEstimate(name, r, b, float(theta[i]), float(std[i]), True))
+        else:
+            params.append(ParameterEstimate(name, r, b, b, math.nan, False, fixed[r]))
+    fitted = y - e
+    ss_tot = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(e @ e) / ss_tot if ss_tot > 0 else math.nan
+    # conditioning and correlation of the free regressors
+    if free:
+        Xf = np.column_stack([regs[r] for r in free])
+        Xn = Xf / np.maximum(np.linalg.norm(Xf, axis=0), 1e-300)
+        cond = float(np.linalg.cond(Xn))
+    else:
+        cond = math.nan
+    nonconst = [r for r in regressor_names if r != "1" and np.std(regs[r]) > 0]
+    corr = {}
+    if len(nonconst) >= 2:
+        cm = np.corrcoef(np.column_stack([regs[r] for r in nonconst]).T)
+        corr = {a: {b: float(cm[i, j]) for j, b in enumerate(nonconst)} for i, a in enumerate(nonconst)}
+    return GroupFit(group=group, parameters=params, r_squared=r2, rms_residual=float(np.sqrt(np.mean(e**2))),
+                    condition_number=cond, correlation=corr, fitted=fitted, measured=y, cov=cov,
+                    cov_white=cov_white)
+
+
+def excitation_report(data: IdentificationData) -> dict[str, dict[str, float]]:
+    """Ranges and standard deviations of the flight variables (SI; rates rad/s, angles rad)."""
+    cols = {"airspeed": data.airspeed, "alpha": data.alpha, "beta": data.beta,
+            "p": data.rates[:, 0], "q": data.rates[:, 1], "r": data.rates[:, 2],
+            "delta_t": data.inputs[:, 0], "delta_e": data.inputs[:, 1], "delta_a": data.inputs[:, 2],
+            "delta_r": data.inputs[:, 3]}
+    return {k: {"min": float(np.min(v)), "max": float(np.max(v)), "std": float(np.std(v)),
+                "unit": UNITS[k]} for k, v in cols.items()}
+
+
+def drag_regressors(base: Aircraft) -> tuple[str, ...]:
+    regs = list(GROUP_REGRESSORS["C_D"])
+    a = base.aero
+    if a.C_D_alpha2 != 0:
+        regs.append("alpha2")
+    if a.C_D_beta2 != 0:
+        regs.append("beta2")
+    if a.C_D_delta_e2 != 0:
+        regs.append("delta_e2")
+    return tuple(regs)
+
+
+def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float = 2.0,
+                   significance: float = 2.0, domain: str = "auto",
+                   min_lines: int = 12) -> tuple[dict[str, GroupFit], MeasuredCoefficients, dict]:
+    """Fit every coefficient group (module docstring).
+
+    ``domain``: "time" (OLS on all samples), "frequency" (slopes at the excited spectral lines of
+    the inputs — insensitive to the broadband error that turbulence puts into α and β when only
+    the mean wind is known), or "auto" (frequency when at least ``min_lines`` lines are found).
+    Returns (fits, measured coefficients, info with the domain and the lines used).
+    """
+    meas = measured_coefficients(data, base)
+    freqs = excited_frequencies(data) if domain in ("auto", "frequency") else np.zeros(0)
+    use_freq = domain == "frequency" or (domain == "auto" and len(freqs) >= min_lines)
+    if domain == "frequency" and len(freqs) == 0:
+        use_freq = False
+    fq = (data.t_s, data.segment, freqs) if use_freq else None
+    info = {"domain": "frequency" if use_freq else "time", "lines_hz": freqs.tolist() if use_freq else []}
+    regs = meas.regressors
+    max_lag = int(round(max_lag_s * data.rate_hz))
+    no_rudder = {}
+    if not (data.has_rudder_data and base.has_rudder):
+        no_rudder = {"delta_r": "no rudder (absent in the base aircraft or not driven in the log)"}
+    fits: dict[str, GroupFit] = {}
+    for group in ("C_L", "C_Y", "C_l", "C_m", "C_n"):
+        fits[group] = fit_group(group, GROUP_REGRESSORS[group], meas.values[group], regs, base,
+                                exclude=no_rudder if "delta_r" in GROUP_REGRESSORS[group] else None,
+                                max_lag=max_lag, significance=significance, frequency=fq)
+    y_d = meas.values["C_D"].copy()
+    if base.aero.oswald_efficiency > 0:
+        k = 1.0 / (math.pi * base.aero.oswald_efficiency * base.geometry.aspect_ratio)
+        est = {p.regressor: p.estimate for p in fits["C_L"].parameters}
+        y_d = y_d - k * (est["1"] + est["alpha"] * regs["alpha"]) ** 2
+    fits["C_D"] = fit_group("C_D", drag_regressors(base), y_d, regs, base, max_lag=max_lag,
+                            significance=significance, frequency=fq)
+    fits = {g: fits[g] for g in GROUPS}
+    return fits, meas, info
