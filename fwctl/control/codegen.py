@@ -1,0 +1,135 @@
+"""Compile CasADi Functions to C once and reuse the shared library from an on-disk cache.
+
+The cache key is a hash of the generated C source, the compiler command and the CasADi version,
+so a change of model code or flags rebuilds and everything else reuses the library. Location:
+``$FWCTL_CACHE_DIR`` or ``~/.cache/fwctl``. Libraries are written to a temporary name and
+renamed into place, so concurrent builds never load a half-written file. Without a C compiler
+(or with ``FWCTL_NO_COMPILE=1``) the Function is used as is through CasADi's virtual machine:
+correct, but slower.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from fwctl.errors import SolverError
+
+CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno")
+
+
+def cache_dir() -> Path:
+    d = Path(os.environ.get("FWCTL_CACHE_DIR", Path.home() / ".cache" / "fwctl"))
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def compiler() -> str | None:
+    if os.environ.get("FWCTL_NO_COMPILE"):
+        return None
+    return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+
+
+class DirectFunction:
+    """Calls a compiled CasADi function through its C entry point with preallocated buffers.
+
+    Inputs and outputs must be dense. ``set(i, value)`` copies an input into its buffer,
+    ``evaluate()`` runs the C code, ``out[i]`` are NumPy views (column-major, shaped like the
+    CasADi output) that the next evaluation overwrites. The per-call overhead is a few µs,
+    instead of the ~0.5 ms that converting CasADi matrices costs.
+    """
+
+    def __init__(self, fn: ca.Function, library: str | None):
+        self.name = fn.name()
+        for i in range(fn.n_in()):
+            if not fn.sparsity_in(i).is_dense():
+                raise ValueError(f"input {fn.name_in(i)} of {self.name} is not dense")
+        for i in range(fn.n_out()):
+            if not fn.sparsity_out(i).is_dense():
+                raise ValueError(f"output {fn.name_out(i)} of {self.name} is not dense")
+        self.inp = [np.zeros(fn.size_in(i), order="F") for i in range(fn.n_in())]
+        self.out = [np.zeros(fn.size_out(i), order="F") for i in range(fn.n_out())]
+        self._fn = fn
+        self._lib = None
+        if library is not None:
+            lib = ctypes.CDLL(library)
+            cint = ctypes.c_longlong
+            work = getattr(lib, f"{self.name}_work")
+            work.argtypes = [ctypes.POINTER(cint)] * 4
+            sz = [cint() for _ in range(4)]
+            if work(*[ctypes.byref(v) for v in sz]) != 0:
+                raise SolverError(f"{self.name}: cannot query work sizes")
+            sz_arg, sz_res, sz_iw, sz_w = (v.value for v in sz)
+            self._arg = (ctypes.c_void_p * max(sz_arg, 1))()
+            self._res = (ctypes.c_void_p * max(sz_res, 1))()
+            for i, a in enumerate(self.inp):
+                self._arg[i] = a.ctypes.data
+            for i, r in enumerate(self.out):
+                self._res[i] = r.ctypes.data
+            self._iw = np.zeros(max(sz_iw, 1), dtype=np.int64)
+            self._w = np.zeros(max(sz_w, 1))
+            for f in ("incref", "checkout"):
+                if hasattr(lib, f"{self.name}_{f}"):
+                    getattr(lib, f"{self.name}_{f}")()
+            self._call = getattr(lib, self.name)
+            self._call.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]
+            self._call.restype = ctypes.c_int
+            self._args = (ctypes.cast(self._arg, ctypes.c_void_p), ctypes.cast(self._res, ctypes.c_void_p),
+                          self._iw.ctypes.data, self._w.ctypes.data, 0)
+            self._lib = lib
+
+    def set(self, i: int, value) -> None:
+        buf = self.inp[i]
+        value = np.asarray(value, dtype=float)
+        if value.shape != buf.shape:
+            value = value.reshape(buf.shape, order="F")
+        buf[...] = value
+
+    def evaluate(self) -> None:
+        if self._lib is not None:
+            if self._call(*self._args) != 0:
+                raise SolverError(f"{self.name}: evaluation failed")
+            return
+        res = self._fn(*self.inp)
+        res = res if isinstance(res, (tuple, list)) else [res]
+        for buf, r in zip(self.out, res):
+            buf[...] = r.full().reshape(buf.shape, order="F")
+
+
+def compiled_direct(fn: ca.Function, *, openmp: bool = False) -> tuple[DirectFunction, dict]:
+    """Like :func:`compiled`, wrapped for direct calls (falls back to CasADi without a compiler)."""
+    _, info = compiled(fn, openmp=openmp)
+    return DirectFunction(fn, info["library"]), info
+
+
+def compiled(fn: ca.Function, *, openmp: bool = False) -> tuple[ca.Function, dict]:
+    """(callable Function, build info) — the compiled version of ``fn`` when a compiler exists."""
+    cc = compiler()
+    if cc is None:
+        return fn, {"compiled": False, "cached": False, "library": None}
+    flags = CFLAGS + (("-fopenmp",) if openmp else ())
+    name = fn.name()
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "mex": False})
+        cg.add(fn)
+        src_path = Path(cg.generate(tmp + os.sep))
+        source = src_path.read_bytes()
+        key = hashlib.sha256(source + " ".join((cc,) + flags).encode() + ca.__version__.encode()).hexdigest()[:16]
+        lib = cache_dir() / f"{name}_{key}.so"
+        cached = lib.exists()
+        if not cached:
+            tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
+            cmd = [cc, *flags, str(src_path), "-o", str(tmp_lib), "-lm"]
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise SolverError(f"compiling {name} failed: {proc.stderr.strip().splitlines()[-1:]}")
+            os.replace(tmp_lib, lib)
+    return ca.external(name, str(lib)), {"compiled": True, "cached": cached, "library": str(lib)}

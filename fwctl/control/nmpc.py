@@ -1,0 +1,404 @@
+"""Multiple-shooting NMPC (seed "Finite-Horizon Optimal Control Problem"), solved to convergence.
+
+Problem, with N shooting intervals of Δt = T/N, each integrated by ``rk4_substeps`` RK4 steps
+of the one dynamics core (:mod:`fwctl.model.dynamics`):
+
+    min  Σ_{k<N} ‖x_k − x_ref,k‖²_Q + ‖u_k − u_ref,k‖²_R + ‖x_N − x_ref,N‖²_{Q_N}
+         + w_Va Σ_{k≥1} (max(0, V_a,k − V_max) + max(0, V_min − V_a,k))²
+    s.t. x_0 = x̂,  x_{k+1} = F(x_k, u_k; wind, params),  u_min ≤ u_k ≤ u_max,
+         |ω_k| ≤ ω_max (k ≥ 1).
+
+The airspeed bound of seed Table I is a soft constraint on V_a (not per velocity component,
+which would be infeasible) with a quadratic penalty, so the QP is never infeasible. The
+rotation-matrix error is the column difference, a proper attitude error.
+
+Solver: Gauss–Newton SQP with full steps. Each iteration calls ONE compiled C function that
+linearises the N RK4 maps and condenses the QP onto the 4N input increments
+(Δx = G Δu + a), then DAQP solves the dense QP. Convergence is checked at the start of each
+iteration, as acados does: primal residual (dynamics gaps, rate bounds) ≤ ``tol_primal`` and
+stationarity ‖∇_u L‖∞ ≤ ``tol_stationarity`` with the latest QP multipliers. ``mode = "rti"``
+does one QP per control step instead. Coefficients, wind and weights are inputs of the compiled
+function, so one build serves every aircraft.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import daqp
+import numpy as np
+
+from fwctl.aircraft import Aircraft
+from fwctl.control.codegen import compiled_direct
+from fwctl.control.config import NMPCConfig, substeps_for
+from fwctl.errors import SolverError
+from fwctl.model.dynamics import NP, _P, air_data_expr, rk4_expr
+from fwctl.model.layout import NU, NX, STATE, rotation_from_state
+from fwctl.model.trim import fastest_mode_rate
+
+STATUS_CONVERGED = 0
+STATUS_MAX_ITER = 1
+STATUS_RTI = 2
+STATUS_QP_FAILED = 3
+STATUS_NAMES = {STATUS_CONVERGED: "converged", STATUS_MAX_ITER: "max_iterations", STATUS_RTI: "rti",
+                STATUS_QP_FAILED: "qp_failed"}
+_DAQP_EQUALITY = 5  # DAQP sense flags: ACTIVE | IMMUTABLE
+
+
+@functools.lru_cache(maxsize=None)
+def _node_function(substeps: int) -> ca.Function:
+    """One shooting interval: x_next and its Jacobians, (SX)."""
+    x, u, w, p = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("wind", 3), ca.SX.sym("params", NP)
+    h = ca.SX.sym("h")
+    xn = rk4_expr(x, u, w, p, h / substeps, substeps)
+    return ca.Function("fwctl_nmpc_node", [x, u, w, p, h], [xn, ca.jacobian(xn, x), ca.jacobian(xn, u)])
+
+
+@functools.lru_cache(maxsize=None)
+def _node_adjoint_function(substeps: int) -> ca.Function:
+    """One shooting interval: x_next and the vector–Jacobian products Aᵀλ, Bᵀλ (reverse mode)."""
+    x, u, w, p = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("wind", 3), ca.SX.sym("params", NP)
+    h, lam = ca.SX.sym("h"), ca.SX.sym("lam", NX)
+    xn = rk4_expr(x, u, w, p, h / substeps, substeps)
+    gx, gu = ca.gradient(ca.dot(lam, xn), x), ca.gradient(ca.dot(lam, xn), u)
+    return ca.Function("fwctl_nmpc_node_adj", [x, u, w, p, h, lam], [xn, gx, gu])
+
+
+@functools.lru_cache(maxsize=None)
+def _airspeed_function() -> ca.Function:
+    x, w = ca.SX.sym("x", NX), ca.SX.sym("wind", 3)
+    v = x[STATE.slice("v")]
+    R = ca.reshape(x[STATE.slice("R")], 3, 3)
+    Va, _, _, _ = air_data_expr(R, v, w)
+    return ca.Function("fwctl_nmpc_va", [x, w], [Va, ca.jacobian(Va, x)])
+
+
+@functools.lru_cache(maxsize=None)
+def condensed_qp_function(N: int, substeps: int, parallel: str = "serial") -> ca.Function:
+    """The per-iteration work of the SQP as one Function (MX calling mapped SX node functions)."""
+    X = ca.MX.sym("X", NX, N + 1)
+    U = ca.MX.sym("U", NU, N)
+    Xr = ca.MX.sym("Xr", NX, N + 1)
+    Ur = ca.MX.sym("Ur", NU, N)
+    w = ca.MX.sym("wind", 3)
+    p = ca.MX.sym("params", NP)
+    h = ca.MX.sym("h")
+    qd = ca.MX.sym("q", NX)
+    rd = ca.MX.sym("r", NU)
+    qnd = ca.MX.sym("qN", NX)
+    vb = ca.MX.sym("va_bounds", 2)
+    wva = ca.MX.sym("w_va")
+    node = _node_function(substeps).map(N, parallel)
+    Xn, A_all, B_all = node(X[:, :N], U, w, p, h)
+    vaf = _airspeed_function().map(N, "serial")
+    Va, dVa = vaf(X[:, 1:], w)  # (1 x N), (1 x NX*N)
+    gaps = Xn - X[:, 1:]
+    nU = NU * N
+    G_rows = []
+    a_rows = []
+    Gk = ca.MX(NX, nU)
+    ak = ca.MX(NX, 1)
+    for k in range(N):
+        Ak = A_all[:, k * NX:(k + 1) * NX]
+        Bk = B_all[:, k * NU:(k + 1) * NU]
+        left = ca.mtimes(Ak, Gk[:, :k * NU]) if k > 0 else ca.MX(NX, 0)
+        Gk = ca.horzcat(left, Bk, ca.MX(NX, nU - (k + 1) * NU))
+        ak = ca.mtimes(Ak, ak) + gaps[:, k]
+        G_rows.append(Gk)
+        a_rows.append(ak)
+    G = ca.vertcat(*G_rows)
+    a = ca.vertcat(*a_rows)
+    qbar = ca.vertcat(ca.repmat(qd, N - 1, 1), qnd)
+    rbar = ca.repmat(rd, N, 1)
+    ex = ca.vec(X[:, 1:] - Xr[:, 1:])
+    eu = ca.vec(U - Ur)
+    e0 = X[:, 0] - Xr[:, 0]
+    r_va, sgn = _penalty_terms(X, Va, dVa, vb, N)
+    # block-diagonal Jacobian of the airspeed residual w.r.t. the stacked states x_1..x_N
+    Jr_blocks = [sgn[k] * dVa[:, k * NX:(k + 1) * NX] for k in range(N)]
+    Jr = ca.diagcat(*Jr_blocks)
+    JG = ca.mtimes(Jr, G)
+    QG = qbar * G
+    H = 2 * (ca.mtimes(G.T, QG) + ca.diag(rbar) + wva * ca.mtimes(JG.T, JG))
+    g = 2 * (ca.mtimes(QG.T, ex + a) + rbar * eu + wva * ca.mtimes(JG.T, r_va + ca.mtimes(Jr, a)))
+    red = 2 * (ca.mtimes(QG.T, ex) + rbar * eu + wva * ca.mtimes(JG.T, r_va))
+    cost = ca.dot(qbar * ex, ex) + ca.dot(rbar * eu, eu) + wva * ca.dot(r_va, r_va) + ca.dot(qd * e0, e0)
+    gap_inf = ca.mmax(ca.fabs(gaps))
+    va_viol = ca.mmax(ca.vertcat(r_va, 0))
+    return ca.Function(
+        f"fwctl_nmpc_qp_N{N}_s{substeps}_{parallel}",
+        [X, U, Xr, Ur, w, p, h, qd, rd, qnd, vb, wva],
+        [ca.densify(v) for v in (H, g, red, G, a, cost, gap_inf, va_viol)],
+        ["X", "U", "Xr", "Ur", "wind", "params", "h", "q", "r", "qN", "va_bounds", "w_va"],
+        ["H", "g", "reduced_gradient", "G", "a", "cost", "gap_inf", "airspeed_violation"])
+
+
+def _penalty_terms(X, Va, dVa, vb, N):
+    over = Va - vb[1]
+    under = vb[0] - Va
+    r_va = (ca.fmax(over, 0) + ca.fmax(under, 0)).T  # N x 1
+    sgn = (ca.sign(ca.fmax(over, 0)) - ca.sign(ca.fmax(under, 0))).T  # +1 above, -1 below, 0 inside
+    return r_va, sgn
+
+
+@functools.lru_cache(maxsize=None)
+def kkt_check_function(N: int, substeps: int) -> ca.Function:
+    """Convergence measures at an iterate without Jacobians: dynamics gaps, cost and the
+    stationarity ‖∇_u L‖∞ with the multipliers of the last QP, by one adjoint sweep."""
+    X = ca.MX.sym("X", NX, N + 1)
+    U = ca.MX.sym("U", NU, N)
+    Xr = ca.MX.sym("Xr", NX, N + 1)
+    Ur = ca.MX.sym("Ur", NU, N)
+    w = ca.MX.sym("wind", 3)
+    p = ca.MX.sym("params", NP)
+    h = ca.MX.sym("h")
+    qd, rd, qnd = ca.MX.sym("q", NX), ca.MX.sym("r", NU), ca.MX.sym("qN", NX)
+    vb, wva = ca.MX.sym("va_bounds", 2), ca.MX.sym("w_va")
+    mu = ca.MX.sym("mu", NU * N + 3 * N)  # QP multipliers: input boxes, then rate bounds (node-major)
+    adj = _node_adjoint_function(substeps)
+    Va, dVa = _airspeed_function().map(N, "serial")(X[:, 1:], w)
+    r_va, sgn = _penalty_terms(X, Va, dVa, vb, N)
+    om = STATE.slice("omega")
+    nU = NU * N
+    gx = []  # ∇_{x_k} of cost + rate-bound term, k = 1..N
+    for k in range(1, N + 1):
+        qk = qnd if k == N else qd
+        gk = 2 * qk * (X[:, k] - Xr[:, k]) + 2 * wva * r_va[k - 1] * sgn[k - 1] * dVa[:, (k - 1) * NX:k * NX].T
+        e = ca.MX(NX, 1)
+        e[om.start:om.stop] = mu[nU + 3 * (k - 1):nU + 3 * k]
+        gx.append(gk + e)
+    lam = gx[N - 1]
+    stat = []
+    gaps = []
+    for k in range(N - 1, -1, -1):
+        xn, ax, bu = adj(X[:, k], U[:, k], w, p, h, lam)
+        gaps.append(xn - X[:, k + 1])
+        stat.append(2 * rd * (U[:, k] - Ur[:, k]) + bu + mu[k * NU:(k + 1) * NU])
+        if k > 0:
+            lam = gx[k - 1] + ax
+    ex = ca.vec(X[:, 1:] - Xr[:, 1:])
+    eu = ca.vec(U - Ur)
+    e0 = X[:, 0] - Xr[:, 0]
+    qbar = ca.vertcat(ca.repmat(qd, N - 1, 1), qnd)
+    rbar = ca.repmat(rd, N, 1)
+    cost = ca.dot(qbar * ex, ex) + ca.dot(rbar * eu, eu) + wva * ca.dot(r_va, r_va) + ca.dot(qd * e0, e0)
+    gap_inf = ca.mmax(ca.fabs(ca.vertcat(*gaps)))
+    stat_inf = ca.mmax(ca.fabs(ca.vertcat(*stat)))
+    om_inf = ca.mmax(ca.fabs(X[om.start:om.stop, 1:]))
+    return ca.Function(
+        f"fwctl_nmpc_kkt_N{N}_s{substeps}",
+        [X, U, Xr, Ur, w, p, h, qd, rd, qnd, vb, wva, mu],
+        [ca.densify(v) for v in (gap_inf, stat_inf, cost, om_inf)],
+        ["X", "U", "Xr", "Ur", "wind", "params", "h", "q", "r", "qN", "va_bounds", "w_va", "mu"],
+        ["gap_inf", "stationarity", "cost", "omega_inf"])
+
+
+def rk4_substeps(aircraft: Aircraft, config: NMPCConfig) -> int:
+    """RK4 sub-steps per shooting interval: the config's number, or "auto" from the fastest
+    linear mode over the aircraft's speed range (cruise to 90 % of the maximum airspeed)."""
+    if config.rk4_substeps != "auto":
+        return int(config.rk4_substeps)
+    env = aircraft.envelope
+    speeds = [v for v in (env.cruise_airspeed_m_s, 0.9 * env.airspeed_max_m_s) if v > 0]
+    rate = max(fastest_mode_rate(aircraft, v) for v in speeds)
+    return substeps_for(rate, config.dt_s)
+
+
+@dataclass
+class Horizon:
+    """Reference over the horizon: states (N+1, 18) and nominal inputs (N, 4), named layouts."""
+
+    x_ref: np.ndarray
+    u_ref: np.ndarray
+    discontinuity: bool = False  # the reference jumped: re-initialise from it
+
+
+@dataclass
+class ControlResult:
+    """Outcome of one NMPC step; ``u`` is what to apply (the fallback when the solve failed)."""
+
+    u: np.ndarray
+    status: int
+    sqp_iterations: int
+    qp_iterations: int
+    solve_time_s: float
+    cost: float
+    primal_residual: float
+    stationarity: float
+    fallback: bool
+    predicted_states: np.ndarray  # (N+1, 18)
+    predicted_inputs: np.ndarray  # (N, 4)
+
+    @property
+    def status_name(self) -> str:
+        return STATUS_NAMES[self.status]
+
+
+@dataclass
+class _Warm:
+    X: np.ndarray  # (NX, N+1)
+    U: np.ndarray  # (NU, N)
+    lam: np.ndarray | None = None
+
+
+class NMPC:
+    """The controller block: ``result = nmpc.step(x_measured, horizon, wind_estimate)``."""
+
+    def __init__(self, aircraft: Aircraft, config: NMPCConfig | None = None, *, control_period_s: float = 0.01):
+        self.aircraft = aircraft
+        self.config = config or NMPCConfig()
+        cfg = self.config
+        self.N = cfg.horizon_steps
+        self.dt = cfg.dt_s
+        self.control_period_s = control_period_s
+        self.substeps = rk4_substeps(aircraft, cfg)
+        t0 = time.perf_counter()
+        mode = "serial"
+        self._lin, info_lin = compiled_direct(condensed_qp_function(self.N, self.substeps, mode))
+        self._kkt, info_kkt = compiled_direct(kkt_check_function(self.N, self.substeps))
+        self.build_info = {"compiled": info_lin["compiled"], "cached": info_lin["cached"] and info_kkt["cached"],
+                           "libraries": [info_lin["library"], info_kkt["library"]], "parallel": mode,
+                           "build_time_s": time.perf_counter() - t0, "rk4_substeps": self.substeps}
+        wts = cfg.weights
+        q = wts.state_diag()
+        r = wts.input_diag()
+        va_bounds = np.array([aircraft.envelope.airspeed_min_m_s, aircraft.envelope.airspeed_max_m_s])
+        # constant inputs of both compiled functions
+        for fn in (self._lin, self._kkt):
+            fn.set(5, aircraft.param_vector())
+            fn.set(6, self.dt)
+            fn.set(7, q)
+            fn.set(8, r)
+            fn.set(9, wts.terminal_factor * q)
+            fn.set(10, va_bounds)
+            fn.set(11, wts.airspeed_penalty)
+        self.u_lo = aircraft.input_lower
+        self.u_hi = aircraft.input_upper
+        self.omega_max = aircraft.envelope.body_rate_max_rad_s
+        N = self.N
+        om = STATE.slice("omega")
+        self._om_rows = np.array([(k * NX) + i for k in range(N) for i in range(om.start, om.stop)])
+        box_eq = np.tile(self.u_hi - self.u_lo <= 0, N)
+        self._sense = np.concatenate([np.where(box_eq, _DAQP_EQUALITY, 0),
+                                      np.zeros(len(self._om_rows))]).astype(np.int32)
+        self._lo_flat = np.tile(self.u_lo, N)
+        self._hi_flat = np.tile(self.u_hi, N)
+        self._warm: _Warm | None = None
+        self.failures = 0
+
+    def set_params(self, aircraft: Aircraft) -> None:
+        """Fly a different parameter set (e.g. a sysid result) with the same compiled build."""
+        for fn in (self._lin, self._kkt):
+            fn.set(5, aircraft.param_vector())
+
+    # ---- warm start -----------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the previous solution: the next step starts from the sampled reference."""
+        self._warm = None
+
+    def _initial_guess(self, x0: np.ndarray, hz: Horizon) -> _Warm:
+        if self._warm is None or hz.discontinuity:
+            X = np.array(hz.x_ref.T, order="F")
+            U = np.clip(hz.u_ref.T, self.u_lo[:, None], self.u_hi[:, None])
+            lam = None
+        else:
+            s = self.control_period_s / self.dt
+            Xp, Up = self._warm.X, self._warm.U
+            X = np.empty_like(Xp)
+            U = np.empty_like(Up)
+            X[:, :-1] = (1 - s) * Xp[:, :-1] + s * Xp[:, 1:]
+            X[:, -1] = Xp[:, -1] + s * (Xp[:, -1] - Xp[:, -2])
+            U[:, :-1] = (1 - s) * Up[:, :-1] + s * Up[:, 1:]
+            U[:, -1] = Up[:, -1]
+            lam = self._warm.lam
+        X[:, 0] = x0
+        return _Warm(X, U, lam)
+
+    def _check(self, X, U, lam) -> tuple[float, float, float]:
+        """(primal residual, stationarity, cost) at an iterate, with the QP multipliers ``lam``."""
+        k = self._kkt
+        k.set(0, X)
+        k.set(1, U)
+        k.set(12, lam)
+        k.evaluate()
+        gap, stat, cost, om = (float(o[0, 0]) for o in k.out)
+        return max(gap, om - self.omega_max), stat, cost
+
+    # ---- the step -------------------------------------------------------------------------------
+    def step(self, x0, horizon: Horizon, wind) -> ControlResult:
+        t_start = time.perf_counter()
+        cfg = self.config
+        x0 = np.asarray(x0, dtype=float)
+        warm = self._initial_guess(x0, horizon)
+        X, U, lam = warm.X, warm.U, warm.lam
+        lin, kkt = self._lin, self._kkt
+        for fn in (lin, kkt):
+            fn.set(2, horizon.x_ref.T)
+            fn.set(3, horizon.u_ref.T)
+            fn.set(4, wind)
+        N = self.N
+        nU = NU * N
+        rti = cfg.mode == "rti"
+        max_iter = 1 if rti else cfg.max_sqp_iterations
+        status = STATUS_MAX_ITER
+        qp_iters = sqp_iters = 0
+        cost = pr = stat = math.nan
+        failed = False
+        H, g, red, G, a = lin.out[0], lin.out[1], lin.out[2], lin.out[3], lin.out[4]
+        for _ in range(max_iter):
+            lin.set(0, X)
+            lin.set(1, U)
+            lin.evaluate()
+            om = X[STATE.slice("omega"), 1:].ravel(order="F")
+            C = G[self._om_rows]
+            if lam is not None and not rti:
+                pr = max(float(lin.out[6][0, 0]), float(np.max(np.abs(om))) - self.omega_max)
+                stat = float(np.max(np.abs(red[:, 0] + lam[:nU] + C.T @ lam[nU:])))
+                if pr <= cfg.tol_primal and stat <= cfg.tol_stationarity:
+                    status = STATUS_CONVERGED
+                    cost = float(lin.out[5][0, 0])
+                    break
+            a_om = a[self._om_rows, 0]
+            u_flat = U.ravel(order="F")
+            bu = np.concatenate([self._hi_flat - u_flat, self.omega_max - om - a_om])
+            bl = np.concatenate([self._lo_flat - u_flat, -self.omega_max - om - a_om])
+            du, _, exitflag, info = daqp.solve(H, g[:, 0], C, bu, bl, self._sense,
+                                               iter_limit=cfg.qp_max_iterations)
+            qp_iters += int(info["iterations"])
+            sqp_iters += 1
+            if exitflag < 0 or not np.all(np.isfinite(du)):
+                failed = True
+                status = STATUS_QP_FAILED
+                break
+            lam = np.asarray(info["lam"], dtype=float)
+            U = U + du.reshape(N, NU).T
+            X[:, 1:] += (G @ du + a[:, 0]).reshape(N, NX).T
+            pr, stat, cost = self._check(X, U, lam)
+            if rti:
+                status = STATUS_RTI
+                break
+            if pr <= cfg.tol_primal and stat <= cfg.tol_stationarity:
+                status = STATUS_CONVERGED
+                break
+        fallback = failed or not (np.all(np.isfinite(X)) and np.all(np.isfinite(U)))
+        if fallback:
+            self.failures += 1
+            if self._warm is not None:
+                shifted = self._initial_guess(x0, Horizon(horizon.x_ref, horizon.u_ref))
+                X, U = shifted.X, shifted.U  # the shifted previous solution
+                self._warm = _Warm(X, U, None)
+            else:
+                X = np.array(horizon.x_ref.T, order="F")
+                X[:, 0] = x0
+                U = np.clip(horizon.u_ref.T, self.u_lo[:, None], self.u_hi[:, None])
+        else:
+            self._warm = _Warm(X, U, lam)
+        u0 = np.clip(U[:, 0], self.u_lo, self.u_hi)
+        return ControlResult(u=u0, status=status, sqp_iterations=sqp_iters, qp_iterations=qp_iters,
+                             solve_time_s=time.perf_counter() - t_start, cost=cost, primal_residual=pr,
+                             stationarity=stat, fallback=fallback, predicted_states=X.T.copy(),
+                             predicted_inputs=U.T.copy())
