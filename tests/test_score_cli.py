@@ -298,6 +298,19 @@ def test_explicit_pivot_keys_and_missing_label(tmp_path, capsys):
     assert_one_error_line(err, "turbulence")
 
 
+def test_sweep_without_the_default_pivot_labels_warns_and_still_scores(tmp_path, capsys):
+    a = write_sim(tmp_path / "a.mcap", va_err=0.5)
+    b = write_sim(tmp_path / "b.mcap", va_err=1.0)
+    index = write_sweep_index(tmp_path / "seeds.json", [SweepEntry(a, {"seed": 1}),
+                                                        SweepEntry(b, {"seed": 2})])
+    code, out, err = run(capsys, "score", index, "--format", "json")
+    assert code == 0
+    assert "no sweep pivot" in err and "sampling" in err
+    doc = json.loads(out)
+    assert "pivot" not in doc
+    assert [f["labels"]["seed"] for f in doc["flights"]] == ["1", "2"]
+
+
 # --- thresholds -----------------------------------------------------------------------------------
 
 def test_thresholds_exit_3_listing_failures_and_0_when_met(tmp_path, capsys):
@@ -359,6 +372,7 @@ def test_bad_inputs_give_one_line_and_exit_2(tmp_path, capsys):
     not_sweep.write_text('{"kind": "something", "flights": []}')
     bad_entry = tmp_path / "sweep.json"
     bad_entry.write_text(json.dumps({"kind": "fwctl.sweep", "flights": [{"labels": {}}]}))
+    lost = write_sweep_index(tmp_path / "lost.json", [SweepEntry(tmp_path / "gone.mcap", {"seed": 1})])
     cases = [
         (tmp_path / "missing.mcap", "file not found"),
         (_foreign_mcap(tmp_path / "foreign.mcap"), "not written by fwctl"),
@@ -368,12 +382,13 @@ def test_bad_inputs_give_one_line_and_exit_2(tmp_path, capsys):
         (windonly, "no /fwctl/state"),
         (not_sweep, "not an fwctl sweep index"),
         (bad_entry, "flights[0] has no 'path'"),
+        (lost, "file not found"),
     ]
     for path, fragment in cases:
         code, out, err = run(capsys, "score", good, path)
         assert code == 2, (path, err)
         assert out == ""
-        assert_one_error_line(err, str(path), fragment)
+        assert_one_error_line(err, str(path) if path is not lost else "gone.mcap", fragment)
     code, _, err = run(capsys, "score", good, "--from", 50)
     assert code == 2
     assert_one_error_line(err, "fewer than 2 samples")
@@ -457,6 +472,11 @@ def test_real_log_against_a_plan_names_alignment_and_origin(tmp_path, capsys):
     assert rows["alignment"] == ["nearest-path-point"] and rows["origin"] == [ORIGIN_PLAN_UNKNOWN]
     # nearest plan point: 2 m east, at most half a plan step (0.5 m) along the path
     assert 2.0 - 1e-3 <= float(rows["position_error_max [m]"][0]) <= math.hypot(2.0, 0.5) + 1e-3
+
+    far = _plan(tmp_path / "far.mcap", origin=(-35.36, 149.17, 580.0))
+    code, out, err = run(capsys, "score", log, "--plan", far)
+    assert code == 0
+    assert "km from the log's EKF origin" in err and err.startswith("fwctl: warning:")
 
 
 def test_real_log_without_setpoints_or_plan_says_what_is_missing(tmp_path, capsys):

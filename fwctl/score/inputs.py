@@ -54,9 +54,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from fwctl.errors import ArtifactError, ConfigError, LogError
 from fwctl.io import topics
-from fwctl.score.flight import ALIGN_NEAREST, ALIGN_TIME, Flight, flight_from_artifact, flight_from_log
+from fwctl.score.flight import (
+    ALIGN_NEAREST,
+    ALIGN_TIME,
+    Flight,
+    flight_from_artifact,
+    flight_from_log,
+    origin_offset_ned,
+)
 
 SWEEP_KIND = "fwctl.sweep"
 SWEEP_VERSION = 1
@@ -71,8 +80,11 @@ INPUT_SWEEP = "sweep"
 ORIGIN_ALIGNED = "plan-to-ekf"
 ORIGIN_PLAN_UNKNOWN = "plan-origin-unknown"
 ORIGIN_LOG_UNKNOWN = "ekf-origin-unknown"
+FAR_ORIGIN_M = 50_000.0
+"""A plan origin farther than this (m, horizontal) from the log's EKF origin is reported."""
 
 _MCAP_MAGIC = b"\x89MCAP0\r\n"
+_FORMAT_NAMES = {"ulog": "ULog", "tlog": "MAVLink telemetry log", "dataflash": "DataFlash log"}
 _NON_FLIGHT_KINDS = {"plan": "a plan artifact (give it with --plan next to a real flight log)",
                      "sysid": "a sysid artifact, not a flight"}
 
@@ -332,6 +344,10 @@ def load_plan(path: str | Path) -> Any:
     return art
 
 
+def _fmt_origin(origin: Sequence[float]) -> str:
+    return f"({origin[0]:.6f} deg, {origin[1]:.6f} deg, {origin[2]:.1f} m)"
+
+
 def _segments_unknown(log: Any) -> bool:
     return any("fixed-wing segments unknown" in w for w in getattr(log, "warnings", ()))
 
@@ -339,12 +355,13 @@ def _segments_unknown(log: Any) -> bool:
 def check_scorable_log(log: Any) -> None:
     """Refuse logs without fixed-wing flight: a multicopter, or a VTOL whose logged modes show
     no fixed-wing segment. Raises LogError naming the file."""
+    fmt = _FORMAT_NAMES.get(log.format, log.format)
     if log.vehicle_type == "multicopter":
-        raise LogError(f"{log.format} log of a multicopter: fwctl score scores fixed-wing flight "
-                       "(fixed-wing or VTOL logs)", path=log.path)
+        raise LogError(f"multicopter {fmt}: fwctl score scores fixed-wing flight "
+                       "(give a fixed-wing or VTOL log)", path=log.path)
     if log.vehicle_type == "vtol" and not log.fixed_wing_segments and not _segments_unknown(log):
-        raise LogError(f"{log.format} log of a VTOL that was never in fixed-wing flight "
-                       "(no fixed-wing segment): nothing to score", path=log.path)
+        raise LogError(f"VTOL {fmt} without any fixed-wing segment (never in fixed-wing flight): "
+                       "nothing to score", path=log.path)
 
 
 def load_log_flight(
@@ -353,14 +370,17 @@ def load_log_flight(
     *,
     alignment: str = ALIGN_TIME,
     name: str | None = None,
+    notes: list[str] | None = None,
 ) -> Flight:
     """A :class:`Flight` from a real flight log, referenced to ``plan`` (a plan artifact from
     :func:`load_plan`) or, when ``plan`` is None, to the log's own setpoints.
 
     With a plan, ``alignment`` is ``"time"`` or ``"nearest-path-point"``
     (:func:`fwctl.score.flight.flight_from_log`) and the label ``origin`` records how the plan's
-    NED frame was placed (module docstring). Raises LogError for unreadable, multicopter or
-    incomplete logs (naming the missing series), ArtifactError for an unusable plan.
+    NED frame was placed (module docstring); a plan origin more than
+    :data:`FAR_ORIGIN_M` from the log's EKF origin adds a line to ``notes``. Raises LogError
+    for unreadable, multicopter or incomplete logs (naming the missing series), ArtifactError
+    for an unusable plan.
     """
     from fwctl.io.logs import read_log
 
@@ -380,6 +400,12 @@ def load_log_flight(
         flight.labels["origin"] = ORIGIN_LOG_UNKNOWN
     else:
         flight.labels["origin"] = ORIGIN_ALIGNED
+        offset = origin_offset_ned(p_origin, log.origin)
+        distance = float(np.hypot(offset[0], offset[1]))
+        if notes is not None and distance > FAR_ORIGIN_M:
+            notes.append(f"{p}: the plan's origin {_fmt_origin(p_origin)} lies "
+                         f"{distance / 1e3:.1f} km from the log's EKF origin "
+                         f"{_fmt_origin(log.origin)}: is this the plan of this flight?")
     return flight
 
 
@@ -408,7 +434,7 @@ def _flight_file(path: Path, plan: Any, alignment: str, name: str | None, notes:
         if not flight.has_reference:
             notes.append(f"{path}: no {topics.REFERENCE} topic: tracking metrics are not computed")
         return flight
-    return load_log_flight(path, plan, alignment=alignment, name=name)
+    return load_log_flight(path, plan, alignment=alignment, name=name, notes=notes)
 
 
 def unique_names(names: Sequence[str]) -> list[str]:
