@@ -118,9 +118,10 @@ def residual_function() -> ca.Function:
     close = hr * z[2] + (1 - hr) * z[6]
     r = ca.vertcat(force_res, moment_res, close)
     return ca.Function("flat_residual", [z, rates, jet, wind, params, hr],
-                       [r, ca.jacobian(r, z), R, om, omdot, Rw],
+                       [r, ca.jacobian(r, z), R, om, omdot, Rw, ca.jacobian(r, rates)],
                        ["z", "rates", "jet", "wind", "params", "has_rudder"],
-                       ["residual", "jacobian", "R", "omega", "omega_dot", "R_wind"], {"cse": True})
+                       ["residual", "jacobian", "R", "omega", "omega_dot", "R_wind", "jacobian_rates"],
+                       {"cse": True})
 
 
 @functools.lru_cache(maxsize=None)
@@ -139,7 +140,7 @@ def newton_function(iterations: int) -> ca.Function:
     for _ in range(iterations):
         r, Jz = F(z, rates, jet, wind, params, hr)[:2]
         z = z - ca.solve(Jz, r)
-    r, _, R, om, omdot, Rw = F(z, rates, jet, wind, params, hr)
+    r, _, R, om, omdot, Rw, _ = F(z, rates, jet, wind, params, hr)
     return ca.Function(f"flat_newton_{iterations}", [z0, rates, jet, wind, params, hr],
                        [z, R, om, omdot, Rw, ca.norm_inf(r)],
                        ["z0", "rates", "jet", "wind", "params", "has_rudder"],
@@ -186,7 +187,7 @@ def inversion_function(iterations: int, passes: int = 2) -> ca.Function:
         ym, y0, yp = (zk[0:N_ANGLES] for zk in zc)
         rates = ca.vertcat((yp - ym) / (2 * h), (yp - 2 * y0 + ym) / h**2)
     z = solve(zc[1], rates, jet, iterations)
-    r, _, R, om, omdot, Rw = F(z, rates, jet, wind, params, hr)
+    r, _, R, om, omdot, Rw, _ = F(z, rates, jet, wind, params, hr)
     return ca.Function(f"flat_invert_{iterations}_{passes}", [z0, jet, jet_m, jet_p, wind, params, hr],
                        [z, rates, R, om, omdot, Rw, ca.norm_inf(r)],
                        ["z0", "jet", "jet_minus", "jet_plus", "wind", "params", "has_rudder"],
@@ -366,6 +367,37 @@ class FlatInversion:
             alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(Rw),
             airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z, rates=rates.copy(), residual=res,
             converged=np.isfinite(res) & (res < CONVERGED_TOL))
+
+
+    def residuals(self, p, jet, wind, z, rates) -> tuple[ReferenceSample, np.ndarray, np.ndarray, np.ndarray]:
+        """Residuals at n nodes for given unknowns z (n, 7) and angle rates (n, 6):
+        (sample, r (n, 7), ∂r/∂z (n, 7, 7), ∂r/∂rates (n, 7, 6)) — for global solves along a
+        dense sample (:func:`fwctl.plan.planner.invert_dense`)."""
+        p = np.atleast_2d(np.asarray(p, dtype=float))
+        n = p.shape[0]
+        jet = np.asarray(jet, dtype=float).reshape(n, JET_SIZE)
+        w = np.broadcast_to(np.asarray(wind, dtype=float).reshape(-1, 3), (n, 3))
+        key = (n, 0, -1)
+        fn = self._mapped.get(key)
+        if fn is None:
+            fn = residual_function().map(n, "serial")
+            self._mapped[key] = fn
+        z = np.asarray(z, dtype=float).reshape(n, NZ)
+        rates = np.asarray(rates, dtype=float).reshape(n, 2 * N_ANGLES)
+        r, Jz, R, om, omdot, Rw, Jr = fn(z.T, rates.T, jet.T, w.T, self.params, self.has_rudder)
+        r = np.asarray(r).T
+        Jz = np.asarray(Jz).reshape(NZ, n, NZ).transpose(1, 0, 2)
+        Jr = np.asarray(Jr).reshape(NZ, n, 2 * N_ANGLES).transpose(1, 0, 2)
+        R = np.asarray(R).reshape(3, n, 3).transpose(1, 0, 2)
+        Rw = np.asarray(Rw).reshape(3, n, 3).transpose(1, 0, 2)
+        res = np.max(np.abs(r), axis=1)
+        ref = ReferenceSample(
+            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=R_to_quat(R),
+            omega=np.asarray(om).T, omega_dot=np.asarray(omdot).T, u=z[:, N_ANGLES:NZ].copy(),
+            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(Rw),
+            airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z.copy(), rates=rates.copy(), residual=res,
+            converged=np.isfinite(res) & (res < CONVERGED_TOL))
+        return ref, r, Jz, Jr
 
 
 def _jit_compile(fn: ca.Function) -> ca.Function:

@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import scipy.sparse
+import scipy.sparse.linalg
 
 from fwctl.aircraft import Aircraft, aircraft_from_dict
 from fwctl.errors import ArtifactError, ConfigError, InfeasibleError
@@ -61,8 +63,8 @@ def shape_path(shape: str, *, airspeed_m_s: float, radius_m: float = 150.0, leng
     """The geometry of a named pattern (functions of :mod:`fwctl.plan.shapes`), at altitude
     ``altitude_m`` above home (down = −altitude), centred on home (lawnmower: starting there).
 
-    circle (radius), ellipse (semi-axes length/2 along the heading, default 2·radius, and
-    width/2 across, default radius), figure8 (lobe radius; lobe centres ``length`` apart,
+    circle (radius), ellipse (semi-axes length/2 along the heading, default 2.25·radius, and
+    width/2 across, default 1.5·radius, so the tightest turn has the radius), figure8 (lobe radius; lobe centres ``length`` apart,
     default 4·radius), spiral (radius, turns, climb rate at the airspeed), racetrack (straights
     of ``length``, default 400 m, half circles of radius), lawnmower (legs of ``length``, default
     400 m, ``spacing`` apart, default 2·radius, ``legs`` legs, turn radius = radius).
@@ -73,8 +75,9 @@ def shape_path(shape: str, *, airspeed_m_s: float, radius_m: float = 150.0, leng
     if shape == "circle":
         return shapes.circle(r, down_m=down, clockwise=clockwise)
     if shape == "ellipse":
-        a = 0.5 * length_m if length_m is not None else 2.0 * r
-        b = 0.5 * width_m if width_m is not None else r
+        # defaults: semi-axes 2.25 r and 1.5 r, whose tightest radius of curvature b²/a is r
+        a = 0.5 * length_m if length_m is not None else 2.25 * r
+        b = 0.5 * width_m if width_m is not None else 1.5 * r
         return shapes.ellipse(a, b, down_m=down, heading_rad=hd, clockwise=clockwise)
     if shape == "figure8":
         return shapes.figure8(r, center_distance_m=length_m, down_m=down, heading_rad=hd)
@@ -136,39 +139,113 @@ def path_jets(path: BernsteinPath, s, *, airspeed_m_s: float, wind=(0.0, 0.0, 0.
     return d[0], np.concatenate([v, a, j, q], axis=1), s1, s2, s3
 
 
-def _fd(y: np.ndarray, ds: float, periodic: bool) -> tuple[np.ndarray, np.ndarray]:
-    """First and second derivatives along a uniform grid (columns of y)."""
-    if periodic:
-        yp, ym = np.roll(y, -1, axis=0), np.roll(y, 1, axis=0)
-        return (yp - ym) / (2 * ds), (yp - 2 * y + ym) / ds**2
-    if y.shape[0] < 3:
-        return np.zeros_like(y), np.zeros_like(y)
-    d1 = np.gradient(y, ds, axis=0, edge_order=2)
-    return d1, np.gradient(d1, ds, axis=0, edge_order=2)
+def _difference_matrices(n: int, ds: float, scheme: str):
+    """Sparse first/second derivative operators (n x n) on a uniform grid of spacing ds.
+
+    ``periodic``: central 3-point stencils around a closed path. ``central``: central stencils
+    with zero end rows (an open path starts and ends in steady flight: zero angle rates there).
+    ``backward``: zero rates at s = 0, then backward (BDF2-type) stencils, i.e. marching forward.
+    """
+    k = np.arange(n)
+    if scheme == "periodic":
+        rows = np.repeat(k, 3)
+        cols = (rows + np.tile([-1, 0, 1], n)) % n
+        d1 = np.tile([-0.5, 0.0, 0.5], n) / ds
+        d2 = np.tile([1.0, -2.0, 1.0], n) / ds**2
+        rows1 = rows2 = rows
+        cols1 = cols2 = cols
+    elif scheme == "central":
+        inner = k[1:-1]
+        rows1 = rows2 = np.repeat(inner, 3)
+        cols1 = cols2 = rows1 + np.tile([-1, 0, 1], n - 2)
+        d1 = np.tile([-0.5, 0.0, 0.5], n - 2) / ds
+        d2 = np.tile([1.0, -2.0, 1.0], n - 2) / ds**2
+    else:
+        kk = k[3:]
+        rows1 = np.r_[[1, 1, 2, 2, 2], np.repeat(kk, 3)]
+        cols1 = np.r_[[0, 1, 0, 1, 2], (np.repeat(kk, 3) + np.tile([-2, -1, 0], n - 3))]
+        d1 = np.r_[[-1.0, 1.0, 0.5, -2.0, 1.5], np.tile([0.5, -2.0, 1.5], n - 3)] / ds
+        rows2 = np.r_[[1, 1, 2, 2, 2], np.repeat(kk, 4)]
+        cols2 = np.r_[[0, 1, 0, 1, 2], (np.repeat(kk, 4) + np.tile([-3, -2, -1, 0], n - 3))]
+        d2 = np.r_[[-1.0, 1.0, 1.0, -2.0, 1.0], np.tile([-1.0, 4.0, -5.0, 2.0], n - 3)] / ds**2
+    D1 = scipy.sparse.csr_matrix((d1, (rows1, cols1)), shape=(n, n))
+    D2 = scipy.sparse.csr_matrix((d2, (rows2, cols2)), shape=(n, n))
+    return D1, D2
 
 
 def invert_dense(inv: FlatInversion, path: BernsteinPath, s: np.ndarray, *, airspeed_m_s: float,
                  wind=(0.0, 0.0, 0.0), sampling: str = "time", periodic: bool = False,
-                 guess: ReferenceSample | None = None, passes: int = 3) -> tuple[ReferenceSample, np.ndarray]:
-    """Invert on a uniform grid s (m): Newton with zero angle rates, then ``passes − 1`` times
-    rates from differentiating the solution along s (ẏ = y' ṡ, ÿ = y'' ṡ² + y' s̈) and Newton
-    again. Returns (sample, ground speed ṡ)."""
+                 guess: ReferenceSample | None = None, max_iterations: int = 10) -> tuple[ReferenceSample, np.ndarray]:
+    """Invert on a uniform grid s (m) by collocation: the angle rates are finite differences of
+    the angles along s (ẏ = y' ṡ, ÿ = y'' ṡ² + y' s̈; periodic for closed paths) and all nodes
+    are solved together by Newton with the sparse global Jacobian. This treats the parts of the
+    inversion that are dynamic rather than algebraic (e.g. sideslip on an aircraft without a
+    rudder, whose yaw balance involves β̈) correctly, as a boundary-value problem along the path.
+    Starts from node-wise Newton with zero rates (or ``guess``). Returns (sample, ground speed ṡ)."""
     p, jet, s1, s2, _ = path_jets(path, s, airspeed_m_s=airspeed_m_s, wind=wind, sampling=sampling)
-    ds = float(s[1] - s[0]) if s.size > 1 else 1.0
     n = s.size
-    rates = np.zeros((n, 2 * N_ANGLES)) if guess is None else guess.rates
-    z = None if guess is None else guess.z
+    if n < 3:
+        raise ConfigError("a dense inversion needs at least 3 samples")
+    ds = float(s[1] - s[0])
+    if guess is not None and len(guess) == n:
+        z = guess.z.copy()
+    else:
+        z = inv.solve_with_rates(p, jet, wind, np.zeros((n, 2 * N_ANGLES)), iterations=8).z
+    # Angle rates = M y per angle (α, β, Δμ): M1 = diag(ṡ) D1, M2 = diag(ṡ²) D2 + diag(s̈) D1.
+    # The inversion is a DAE: α has the (saddle-type) zero dynamics of the pitch axis and is
+    # solved as a boundary-value problem (central differences, steady ends); without a rudder β
+    # and Δμ follow the stable lateral zero dynamics and are marched forward from a steady
+    # start. Closed paths are periodic for every angle.
+    if periodic:
+        schemes = ("periodic",) * N_ANGLES
+    else:
+        schemes = ("central",) * N_ANGLES if inv.has_rudder else ("central", "backward", "backward")
+    mats = {}
+    for sc in set(schemes):
+        D1, D2 = _difference_matrices(n, ds, sc)
+        M1 = scipy.sparse.diags(s1.astype(float)) @ D1
+        M2 = scipy.sparse.diags((s1**2).astype(float)) @ D2 + scipy.sparse.diags(s2.astype(float)) @ D1
+        mats[sc] = (M1.tocsr(), M2.tocsr())
+
+    def rates_of(zz):
+        y = zz[:, 0:N_ANGLES]
+        r1 = np.column_stack([mats[schemes[c]][0] @ y[:, c] for c in range(N_ANGLES)])
+        r2 = np.column_stack([mats[schemes[c]][1] @ y[:, c] for c in range(N_ANGLES)])
+        return np.concatenate([r1, r2], axis=1)
+
+    nz = z.shape[1]
     ref = None
-    for k in range(passes):
-        its = (8 if guess is None else 3) if k == 0 else 2
-        ref = inv.solve_with_rates(p, jet, wind, rates, z, iterations=its)
-        z = ref.z
-        y1, y2 = _fd(z[:, 0:N_ANGLES], ds, periodic)
-        rates = np.concatenate([y1 * s1[:, None], y2 * (s1**2)[:, None] + y1 * s2[:, None]], axis=1)
-    # final: one more Newton with the last rates so the reported (ω, ω̇) satisfy the balance
-    ref = inv.solve_with_rates(p, jet, wind, rates, z, iterations=2)
-    if not np.all(ref.converged):
-        ref = inv.solve_with_rates(p, jet, wind, rates, ref.z, iterations=8)
+    for _ in range(max_iterations):
+        rates = rates_of(z)
+        ref, r, Jz, Jr = inv.residuals(p, jet, wind, z, rates)
+        if np.all(ref.converged):
+            break
+        # global Jacobian: block diagonal ∂r/∂z plus the coupling through the rates
+        bi = np.arange(n)[:, None, None] * nz
+        rows = [np.broadcast_to(bi + np.arange(nz)[None, :, None], Jz.shape).ravel()]
+        cols = [np.broadcast_to(bi + np.arange(nz)[None, None, :], Jz.shape).ravel()]
+        vals = [Jz.ravel()]
+        for c in range(N_ANGLES):
+            for M, off in ((mats[schemes[c]][0].tocoo(), 0), (mats[schemes[c]][1].tocoo(), N_ANGLES)):
+                # entry (k, m, val): rows 7k+i, column 7m+c, value Jr[k, i, off+c] * val
+                rows.append((M.row[:, None] * nz + np.arange(nz)[None, :]).ravel())
+                cols.append(np.repeat(M.col * nz + c, nz))
+                vals.append((Jr[M.row, :, off + c] * M.data[:, None]).ravel())
+        J = scipy.sparse.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                                    shape=(n * nz, n * nz))
+        dz = scipy.sparse.linalg.spsolve(J, -r.ravel()).reshape(n, nz)
+        if not np.all(np.isfinite(dz)):
+            break
+        # backtracking on the max-norm of the residual (full steps near the solution)
+        r0 = float(np.max(np.abs(r)))
+        step = 1.0
+        for _ in range(5):
+            zt = z + step * dz
+            _, rt, _, _ = inv.residuals(p, jet, wind, zt, rates_of(zt))
+            if np.all(np.isfinite(rt)) and float(np.max(np.abs(rt))) < r0:
+                break
+            step *= 0.5
+        z = zt
     return ref, s1
 
 
@@ -346,7 +423,7 @@ def _wind_cases(plan: Plan, s: np.ndarray, nominal: ReferenceSample, wind_max: f
             ang = 2 * math.pi * k / directions
             w = wind_max * np.array([math.cos(ang), math.sin(ang), 0.0])
             ref, gs = invert_dense(plan.inversion, plan.path, s, airspeed_m_s=plan.airspeed_m_s, wind=w,
-                                   sampling="wind-triangle", periodic=plan.closed, guess=nominal, passes=2)
+                                   sampling="wind-triangle", periodic=plan.closed, guess=nominal)
             cases.append(WindCase(w, ref, gs, curv))
     return cases
 
