@@ -1,12 +1,83 @@
-"""``fwctl sysid``."""
+"""``fwctl sysid``: identify aerodynamic coefficients from a flight log → aircraft TOML."""
 
 from __future__ import annotations
 
+import math
+from pathlib import Path
+
 import click
 
+from fwctl.aircraft import aircraft_to_toml, load_aircraft
+from fwctl.cli.common import emit, format_option
+from fwctl.errors import FwctlError, LogError
 
-@click.command("sysid", context_settings={"ignore_unknown_options": True})
-@click.argument("args", nargs=-1, type=click.UNPROCESSED)
-def sysid_command(args) -> None:
-    """Not available yet in this version of fwctl."""
-    raise click.ClickException("'fwctl sysid' is not available yet in this version")
+
+def _fmt(v: float) -> str:
+    return "-" if not math.isfinite(v) else f"{v:.5g}"
+
+
+def table_text(result) -> str:
+    lines = [f"{'coefficient':<14} {'base':>10} {'estimate':>10} {'2σ interval':>25}  identified",
+             "-" * 74]
+    for r in result.table:
+        ci = f"[{_fmt(r.low_2sigma)}, {_fmt(r.high_2sigma)}]" if r.identified else "(kept from base)"
+        lines.append(f"{r.name:<14} {_fmt(r.base):>10} {_fmt(r.estimate):>10} {ci:>25}  "
+                     f"{'yes' if r.identified else 'no: ' + r.reason}")
+    lines.append("")
+    lines.append("R²: " + ", ".join(f"{g} {f.r_squared:.3f}" for g, f in result.fits.items()))
+    lines.append(f"data: {len(result.data)} samples at {result.data.rate_hz:.1f} Hz in "
+                 f"{len(result.data.segments_s)} segment(s); method: {result.aircraft.provenance.method}")
+    for w in result.warnings:
+        lines.append(f"warning: {w}")
+    return "\n".join(lines)
+
+
+@click.command("sysid")
+@click.argument("log", type=click.Path(dir_okay=False))
+@click.option("--base", "base", required=True, help="Base aircraft (file stem of aircraft_params/ or a TOML path): "
+              "mass, inertia, geometry and thrust model come from it.")
+@click.option("--output", "-o", "output", type=click.Path(dir_okay=False), required=True,
+              help="Identified aircraft TOML to write.")
+@click.option("--report", "report", type=click.Path(dir_okay=False), default=None,
+              help="Write fit residuals and the coefficient table to this MCAP.")
+@click.option("--plot", "plot_dir", type=click.Path(file_okay=False), default=None,
+              help="Write measured-vs-fitted PNG plots into this directory.")
+@click.option("--from", "t_from", type=float, default=None, help="Start of the analysed window (s from log start).")
+@click.option("--to", "t_to", type=float, default=None, help="End of the analysed window (s from log start).")
+@click.option("--output-error", "output_error", is_flag=True, help="Refine the moment coefficients by output error.")
+@click.option("--imu-lever-arm", "lever", nargs=3, type=float, default=(0.0, 0.0, 0.0), show_default=True,
+              metavar="X Y Z", help="Accelerometer position relative to the CG, body FRD, m.")
+@format_option
+def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_error, lever, fmt) -> None:
+    """Identify aerodynamic coefficients from LOG (PX4 .ulg, MAVLink .tlog, DataFlash .bin or a
+    fwctl sim .mcap) and write a new aircraft TOML.
+
+    The log's wind estimate is used as the velocity of the air mass (NED, the direction it
+    blows TOWARDS). Prints the coefficients with 2σ intervals next to the base values.
+    """
+    from sysid.identify import SysidOptions, identify
+
+    base_ac = load_aircraft(base)
+    try:
+        result = identify(log, base_ac, SysidOptions(t_from_s=t_from, t_to_s=t_to, imu_lever_arm_m=tuple(lever),
+                                                     output_error=output_error, name=Path(output).stem))
+    except FwctlError:
+        raise
+    except (ValueError, IndexError, KeyError, OverflowError, FloatingPointError, RuntimeError) as exc:
+        raise LogError(f"cannot identify from this log ({type(exc).__name__}: {exc})", path=log) from None
+    text = aircraft_to_toml(result.aircraft, header=f"Identified by fwctl sysid from {log}")
+    out = Path(output)
+    tmp = out.with_name(out.name + ".partial")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(out)
+    if report:
+        from sysid.report import write_report
+
+        write_report(result, report)
+    if plot_dir:
+        from sysid.report import write_plots
+
+        write_plots(result, plot_dir)
+    summary = result.as_dict()
+    summary["output"] = str(out)
+    emit(summary, fmt, table_text(result) + f"\nwrote {out}")

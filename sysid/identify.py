@@ -1,0 +1,150 @@
+"""Top-level identification: :func:`identify` (log or sim MCAP + base aircraft → new aircraft).
+
+Steps: :func:`sysid.data.load_identification_data` (segments, alignment, biases, air data),
+:func:`sysid.regression.equation_error` (measured coefficients, least squares, identifiability),
+optionally :func:`sysid.output_error.refine`, then a new :class:`fwctl.aircraft.Aircraft` made
+with ``with_aero`` from the identified coefficients (the others kept from the base file) and a
+provenance naming the log, the segments, R² per group and the method.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fwctl.aircraft import Aircraft, Provenance
+from sysid.data import IdentificationData, load_identification_data
+from sysid.regression import GROUPS, GroupFit, MeasuredCoefficients, equation_error, excitation_report
+
+COARSE_RATE_HZ = 20.0
+
+
+@dataclass(frozen=True)
+class SysidOptions:
+    """Options of :func:`identify` (times in s from the log start, lever arm body FRD in m)."""
+
+    t_from_s: float | None = None
+    t_to_s: float | None = None
+    imu_lever_arm_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    output_error: bool = False
+    domain: str = "auto"
+    cutoff_hz: float = 5.0
+    estimate_biases: bool = True
+    significance: float = 2.0
+    name: str | None = None
+
+
+@dataclass
+class TableRow:
+    name: str
+    group: str
+    base: float
+    estimate: float
+    low_2sigma: float
+    high_2sigma: float
+    identified: bool
+    reason: str
+
+    def as_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+@dataclass
+class SysidResult:
+    aircraft: Aircraft
+    table: list[TableRow]
+    warnings: list[str]
+    fits: dict[str, GroupFit]
+    data: IdentificationData
+    measured: MeasuredCoefficients
+    excitation: dict
+    info: dict = field(default_factory=dict)
+
+    def row(self, name: str) -> TableRow:
+        for r in self.table:
+            if r.name == name:
+                return r
+        raise KeyError(name)
+
+    def as_dict(self) -> dict:
+        return {"aircraft": self.aircraft.name, "source": self.data.source,
+                "segments_s": [list(s) for s in self.data.segments_s], "rate_hz": self.data.rate_hz,
+                "samples": len(self.data), "method": self.aircraft.provenance.method,
+                "r_squared": {g: _finite(f.r_squared) for g, f in self.fits.items()},
+                "condition_number": {g: _finite(f.condition_number) for g, f in self.fits.items()},
+                "coefficients": [r.as_dict() for r in self.table], "excitation": self.excitation,
+                "warnings": list(self.warnings), **{k: v for k, v in self.info.items() if k != "lines_hz"}}
+
+
+def _finite(v):
+    return v if isinstance(v, (int, float)) and math.isfinite(v) else None
+
+
+def _coarseness_warnings(data: IdentificationData, exc: dict, base: Aircraft) -> list[str]:
+    out = []
+    if data.rate_hz < COARSE_RATE_HZ:
+        out.append(f"coarse: data at {data.rate_hz:.1f} Hz (telemetry rate) cannot resolve angular accelerations "
+                   f"or the fast modes (roll subsidence, short period): moment coefficients are rough at best")
+    for k, floor_deg in (("alpha", 1.0), ("beta", 1.0)):
+        if math.degrees(exc[k]["std"]) < floor_deg:
+            out.append(f"coarse: little excitation in {k} (std {math.degrees(exc[k]['std']):.2f} deg); fly "
+                       "doublets, 3-2-1-1 or multisines for identifiable derivatives")
+    for k in ("p", "q", "r"):
+        if exc[k]["std"] < math.radians(2.0):
+            out.append(f"coarse: little excitation in the body rate {k} (std {math.degrees(exc[k]['std']):.2f} deg/s)")
+    if exc["alpha"]["max"] > 0.8 * base.alpha_stall_rad:
+        out.append("alpha came within 80 % of the stall angle: the linear model does not hold there and the "
+                   "stall terms are not identified")
+    return out
+
+
+def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | None = None) -> SysidResult:
+    """Identify aerodynamic coefficients (module docstring); raises LogError/ArtifactError on bad input."""
+    opt = options or SysidOptions()
+    data = load_identification_data(log_path_or_data, base_aircraft, t_from_s=opt.t_from_s, t_to_s=opt.t_to_s,
+                                    imu_lever_arm_m=opt.imu_lever_arm_m, cutoff_hz=opt.cutoff_hz,
+                                    estimate_biases=opt.estimate_biases)
+    fits, meas, info = equation_error(data, base_aircraft, significance=opt.significance, domain=opt.domain)
+    exc = excitation_report(data)
+    warnings = list(data.warnings) + _coarseness_warnings(data, exc, base_aircraft)
+    estimates: dict[str, float] = {}
+    table: list[TableRow] = []
+    for g in GROUPS:
+        for p in fits[g].parameters:
+            lo, hi = p.interval_2sigma if p.identified else (math.nan, math.nan)
+            table.append(TableRow(p.name, g, p.base, p.estimate, lo, hi, p.identified, p.reason))
+            if p.identified:
+                estimates[p.name] = p.estimate
+            else:
+                warnings.append(f"{p.name} not identified, kept from the base file ({p.base:g}): {p.reason}")
+    method = ("equation error, " + ("frequency-domain slopes at the excited input lines"
+                                    if info["domain"] == "frequency" else "time-domain least squares")
+              + f", Newey-West standard errors; {len(data)} samples at {data.rate_hz:.1f} Hz")
+    if opt.output_error:
+        from sysid.output_error import refine
+
+        free = [n for n in estimates if n.startswith(("C_l_", "C_m_", "C_n_"))]
+        oe = refine(data, base_aircraft.with_aero(**estimates), free)
+        info["output_error"] = {"rms_before_rad_s": _finite(oe.rms_before), "rms_after_rad_s": _finite(oe.rms_after),
+                                "windows": oe.windows, "accepted": oe.accepted}
+        warnings.append(oe.message)
+        if oe.accepted:
+            for r in table:
+                if r.name in free:
+                    r.estimate = oe.coefficients[r.name]
+                    estimates[r.name] = r.estimate
+            method += "; output-error refinement of the moment coefficients (body-rate replay)"
+    src = str(data.source)
+    prov = Provenance(
+        source=f"fwctl sysid of {Path(src).name} with base aircraft {base_aircraft.name}",
+        notes=" ".join(warnings)[:2000], method=method, base_aircraft=base_aircraft.name, source_log=src,
+        segments_s=tuple((round(a, 3), round(b, 3)) for a, b in data.segments_s),
+        r_squared={g: round(f.r_squared, 6) for g, f in fits.items() if math.isfinite(f.r_squared)})
+    ac = base_aircraft.with_aero(**estimates)
+    ac = dataclasses.replace(ac, provenance=prov, name=opt.name or f"{base_aircraft.name}_sysid",
+                             description=f"{base_aircraft.description} — re-identified from {Path(src).name}")
+    return SysidResult(aircraft=ac, table=table, warnings=warnings, fits=fits, data=data, measured=meas,
+                       excitation=exc, info=info)
