@@ -467,7 +467,8 @@ def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints=None, p
     if shape is not None:
         geom = shape_path(shape, airspeed_m_s=V, altitude_m=altitude_m, **opts)
         source = {"kind": "shape", "shape": shape, "altitude_m": float(altitude_m),
-                  **{k: (float(v) if isinstance(v, (int, float)) else str(v)) for k, v in opts.items()}}
+                  **{k: (v if isinstance(v, bool) else float(v) if isinstance(v, (int, float)) else str(v))
+                     for k, v in opts.items()}}
     elif waypoints is not None:
         wp = np.asarray(waypoints, dtype=float)
         geom = plan_geometry(wp, closed=closed)
