@@ -1,0 +1,50 @@
+import numpy as np
+import pytest
+
+from fwctl.errors import ConfigError
+from fwctl.model.layout import INPUT
+from fwctl.sim.excitation import Doublet, Maneuver3211, Multisine, orthogonal_multisines
+
+
+def test_doublet_and_3211_shapes():
+    d = Doublet("delta_e", 0.1, 1.0, 0.5)
+    ie = INPUT.index("delta_e")
+    assert d(0.9)[ie] == 0.0 and d(1.2)[ie] == 0.1 and d(1.7)[ie] == -0.1 and d(2.01)[ie] == 0.0
+    m = Maneuver3211("delta_a", 0.2, 0.0, 1.0)
+    ia = INPUT.index("delta_a")
+    vals = [m(t)[ia] for t in (0.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5)]
+    assert vals == [0.2, 0.2, -0.2, -0.2, 0.2, -0.2, 0.0]
+    assert m(2.5)[ie] == 0.0
+
+
+def test_composition_adds_channels():
+    s = Doublet("delta_e", 0.1, 0.0, 1.0) + Maneuver3211("delta_r", 0.05, 0.0, 1.0) + Doublet("delta_e", 0.1, 0.0, 1.0)
+    u = s(0.5)
+    assert u[INPUT.index("delta_e")] == pytest.approx(0.2)
+    assert u[INPUT.index("delta_r")] == pytest.approx(0.05)
+    assert s.sample(np.array([0.5, 10.0])).shape == (2, 4)
+
+
+def test_schroeder_multisine_low_peak_factor_and_zero_mean():
+    f = tuple(k / 20.0 for k in range(2, 30))
+    m = Multisine("delta_e", f, tuple([1.0] * len(f)), 0.0, 20.0)
+    assert m.peak_factor < 1.8  # all-zero phases would give sqrt(2*K)/sqrt(2)... ≈ 5.3
+    t = np.arange(0, 20.0, 0.01)
+    x = np.array([m.value(s) for s in t])
+    assert abs(x.mean()) < 1e-9 * len(f) + 1e-6
+
+
+def test_orthogonal_multisines_are_orthogonal_and_scaled():
+    sig = orthogonal_multisines({"delta_e": 0.05, "delta_a": 0.08, "delta_r": 0.03}, start_s=0.0, period_s=20.0)
+    t = np.arange(0.0, 20.0, 0.01)
+    u = sig.sample(t)
+    e, a, r = (u[:, INPUT.index(c)] for c in ("delta_e", "delta_a", "delta_r"))
+    assert np.max(np.abs(e)) == pytest.approx(0.05, rel=0.02)
+    assert np.max(np.abs(a)) == pytest.approx(0.08, rel=0.02)
+    corr = np.corrcoef([e, a, r])
+    assert np.max(np.abs(corr - np.eye(3))) < 1e-6
+
+
+def test_bad_channel_rejected():
+    with pytest.raises(ConfigError):
+        Doublet("elevator", 0.1, 0.0, 1.0)
