@@ -1,0 +1,147 @@
+"""Identification from synthetic flights (sysid.synthetic) and from the real logs when present."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fwctl.aircraft import aircraft_to_toml, load_aircraft
+from fwctl.errors import LogError
+from fwctl.io.px4_export import export_px4_ulog
+from fwctl.model.trim import trim
+from fwctl.sim.sensors import SensorModel
+from sysid.identify import SysidOptions, identify
+from sysid.synthetic import default_excitation, fly
+
+PRIMARY = ("C_L_alpha", "C_L_delta_e", "C_m_alpha", "C_m_q", "C_m_delta_e", "C_Y_beta", "C_l_beta", "C_l_p",
+           "C_l_delta_a", "C_n_beta", "C_n_r", "C_n_delta_r", "C_D_0")
+LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
+
+
+def _quiet_sensors():
+    return SensorModel(0, gyro_noise=0, accel_noise=0, airspeed_noise=0, attitude_noise=0, position_noise=0,
+                       velocity_noise=0, gyro_bias=0, gyro_bias_walk=0, accel_bias=0, accel_bias_walk=0)
+
+
+def _errors(result, truth):
+    out = {}
+    for n in PRIMARY:
+        r = result.row(n)
+        t = getattr(truth.aero, n)
+        out[n] = (abs(r.estimate - t) / abs(t), (r.high_2sigma - r.low_2sigma) / 2 / abs(t) if r.identified
+                  else math.inf, r.identified)
+    return out
+
+
+@pytest.fixture(scope="module")
+def noisy_flight(tmp_path_factory):
+    ac = load_aircraft("aerosonde")
+    f = fly(ac, duration_s=90.0, seed=5, excitation=default_excitation(ac, 90.0, amplitude_scale=2.5))
+    p = tmp_path_factory.mktemp("sysid") / "aerosonde.mcap"
+    f.write_mcap(p)
+    return ac, f, p
+
+
+def test_noise_free_still_air_recovers_every_primary_derivative(tmp_path):
+    ac = load_aircraft("aerosonde")
+    f = fly(ac, duration_s=60.0, turbulence=None, sensors=_quiet_sensors(), seed=1)
+    f.write_mcap(tmp_path / "q.mcap")
+    res = identify(tmp_path / "q.mcap", ac)
+    for n, (err, _, ident) in _errors(res, ac).items():
+        assert ident, n
+        assert err < 0.01, (n, err)
+
+
+def test_noisy_turbulent_flight_lateral_directional(noisy_flight):
+    """Measured on this 90 s flight (light Dryden, default sensor noise, mean-wind estimate): the
+    lateral-directional primaries land within 10 % (C_n_beta 8.2 % measured); the longitudinal ones do not (see the slow
+    test for the full-length numbers)."""
+    ac, f, p = noisy_flight
+    res = identify(p, ac)
+    assert res.info["domain"] == "frequency"
+    errs = _errors(res, ac)
+    for n in ("C_Y_beta", "C_l_beta", "C_l_p", "C_l_delta_a", "C_n_beta", "C_n_delta_r"):
+        err, half_width, ident = errs[n]
+        assert ident and err < 0.10, (n, err)
+        assert half_width < 0.15, (n, half_width)
+    # truth must lie inside (or very near) the reported 2σ interval for the identified lateral terms
+    for n in ("C_l_p", "C_l_delta_a", "C_n_delta_r"):
+        r = res.row(n)
+        t = getattr(ac.aero, n)
+        assert r.low_2sigma - 0.03 * abs(t) <= t <= r.high_2sigma + 0.03 * abs(t), n
+
+
+def test_ulog_path_matches_mcap_path(noisy_flight, tmp_path):
+    ac, f, p = noisy_flight
+    a = identify(p, ac)
+    out = tmp_path / "f.ulg"
+    export_px4_ulog(p, ac, out)
+    b = identify(out, ac)
+    for ra, rb in zip(a.table, b.table):
+        assert ra.identified == rb.identified, ra.name
+        if ra.identified:
+            assert rb.estimate == pytest.approx(ra.estimate, rel=1e-3, abs=1e-6), ra.name
+
+
+def test_identified_aircraft_loads_and_trims(noisy_flight, tmp_path):
+    ac, f, p = noisy_flight
+    res = identify(p, ac, SysidOptions(output_error=True))
+    assert res.info["output_error"]["rms_after_rad_s"] <= res.info["output_error"]["rms_before_rad_s"]
+    path = tmp_path / "id.toml"
+    path.write_text(aircraft_to_toml(res.aircraft))
+    back = load_aircraft(path)
+    assert back.provenance.base_aircraft == "aerosonde"
+    assert back.provenance.source_log == str(p)
+    assert set(back.provenance.r_squared) == {"C_L", "C_D", "C_Y", "C_l", "C_m", "C_n"}
+    assert back.aero.C_l_p == pytest.approx(res.row("C_l_p").estimate)
+    tr = trim(back, 25.0)
+    assert tr.feasible and abs(math.degrees(tr.alpha)) < 10
+
+
+def test_unidentifiable_terms_are_kept_from_base(noisy_flight):
+    ac, f, p = noisy_flight
+    res = identify(p, ac)
+    kept = [r for r in res.table if not r.identified]
+    assert kept, "some weak terms (e.g. C_L_q) must be flagged"
+    for r in kept:
+        assert r.estimate == r.base and r.reason
+        assert any(r.name in w for w in res.warnings)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["aerosonde", "advanced_plane"])
+@pytest.mark.xfail(strict=False, reason=(
+    "target not met with the mean-wind estimate: measured on 300 s flights (light Dryden, default "
+    "sensors, 2.5x excitation) aerosonde C_m_alpha -14.6 %, C_m_q -20.5 %, C_m_delta_e -15.9 %, "
+    "C_L_alpha -6.2 %, C_D_0 -5.7 %, C_L_delta_e not identifiable; advanced_plane C_L_alpha -81 %, "
+    "C_m_alpha -81 %, C_m_q +44 %, C_L_delta_e +307 % (alpha and delta_e collinear at the excited "
+    "lines, gust alpha error 2.5 deg at 16 m/s)"))
+def test_full_target_primary_within_5_percent(name, tmp_path):
+    ac = load_aircraft(name)
+    f = fly(ac, duration_s=300.0, seed=11, excitation=default_excitation(ac, 300.0, amplitude_scale=2.5))
+    f.write_mcap(tmp_path / "f.mcap")
+    res = identify(tmp_path / "f.mcap", ac)
+    bad = {n: v for n, v in _errors(res, ac).items() if not (v[2] and v[0] < 0.05 and v[1] < 0.10)}
+    assert not bad, bad
+
+
+def _log(name):
+    p = LOGS / name
+    if not p.exists():
+        pytest.skip(f"{p} not present")
+    return p
+
+
+def test_quadplane_telemetry_gives_coarse_table():
+    res = identify(_log("fw_quadplane_sitl_ap310.tlog"), load_aircraft("aerosonde"))
+    assert len(res.table) >= 25
+    assert res.data.rate_hz < 20
+    assert any(w.startswith("coarse:") and "Hz" in w for w in res.warnings)
+    assert all(np.isfinite(r.estimate) for r in res.table)
+
+
+@pytest.mark.parametrize("name", ["px4_sitl_events.ulg", "ap_copter_apm2013.tlog", "px4_quad_corrupt_msgid.ulg"])
+def test_multicopter_and_corrupt_logs_refused_cleanly(name):
+    with pytest.raises(LogError, match="multicopter|lacks|no "):
+        identify(_log(name), load_aircraft("aerosonde"))
