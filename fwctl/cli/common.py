@@ -70,3 +70,41 @@ def handle_errors(fn):
             sys.exit(exc.exit_code)
 
     return wrapper
+
+
+class _Bar:
+    """A minimal progress bar on stderr (only when stderr is a terminal)."""
+
+    def __init__(self, total: int, label: str):
+        self.total = max(1, total)
+        self.label = label
+        self.enabled = progress_enabled()
+        self._last = -1
+
+    def __call__(self, done: int, total: int | None = None) -> None:
+        if not self.enabled:
+            return
+        pct = int(100 * done / self.total)
+        if pct != self._last:
+            self._last = pct
+            n = pct // 4
+            sys.stderr.write(f"\r{self.label} [{'#' * n}{'.' * (25 - n)}] {pct:3d}%")
+            sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+class progress_bar:
+    """``with progress_bar(n, "label") as bar: bar(done, total)``."""
+
+    def __init__(self, total: int, label: str):
+        self.bar = _Bar(total, label)
+
+    def __enter__(self) -> _Bar:
+        return self.bar
+
+    def __exit__(self, *exc) -> None:
+        self.bar.close()

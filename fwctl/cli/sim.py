@@ -1,12 +1,133 @@
-"""``fwctl sim``."""
+"""``fwctl sim``: fly a plan with the NMPC in wind → flight.mcap (and optionally a PX4 ULog)."""
 
 from __future__ import annotations
 
+import math
+import shlex
+import sys
+
 import click
 
+from fwctl.aircraft import load_aircraft
+from fwctl.cli.common import aircraft_option, emit, format_option, progress_bar, wind_option
+from fwctl.control.config import load_config
+from fwctl.control.sampling import PROGRESS_MODES, STRATEGIES
+from fwctl.errors import ConfigError
+from fwctl.sim.closed_loop import Gust, Scenario
+from fwctl.sim.plant import perturbed_aircraft
+from fwctl.sim.runner import DEFAULT_WIND_NED, default_plan, simulate
 
-@click.command("sim", context_settings={"ignore_unknown_options": True})
-@click.argument("args", nargs=-1, type=click.UNPROCESSED)
-def sim_command(args) -> None:
-    """Not available yet in this version of fwctl."""
-    raise click.ClickException("'fwctl sim' is not available yet in this version")
+
+@click.command("sim")
+@click.option("--plan", "plan_file", type=click.Path(dir_okay=False), default=None,
+              help="plan.mcap from 'fwctl plan' (default: the built-in mission, a 150 m circle at 22 m/s).")
+@aircraft_option()
+@click.option("--plant-aircraft", default=None,
+              help="Aircraft file of the simulated (true) aircraft, if it differs from the controller's model.")
+@click.option("--duration", type=float, default=None,
+              help="Flight time, s (default: 60 s, or one pass of an open plan).")
+@wind_option("--wind", help_extra=" Default 0 8 0 (8 m/s towards east) for the built-in mission, else 0.")
+@click.option("--turbulence", type=click.Choice(["light", "moderate"]), default=None,
+              help="Dryden turbulence (MIL-F-8785C low altitude).")
+@click.option("--gust", "gusts", type=float, nargs=5, multiple=True, metavar="START DURATION N E D",
+              help="A 1-cos gust (s, s, m/s NED); repeatable.")
+@click.option("--sampling", type=click.Choice(STRATEGIES), default="wind-aware", show_default=True,
+              help="Reference sampling: time (no sampling), wind-aware (the paper), wind-triangle (exact, with crab).")
+@click.option("--progress-mode", type=click.Choice(PROGRESS_MODES), default="integrate", show_default=True,
+              help="How the reference advances: integrate the progress speed, or project the aircraft on the path.")
+@click.option("--actuation", type=click.Choice(["surfaces", "rates"]), default="surfaces", show_default=True,
+              help="Apply the NMPC's surfaces directly, or its body rates + thrust through a PX4-like rate loop.")
+@click.option("--mode", type=click.Choice(["sqp", "rti"]), default=None,
+              help="NMPC solve: SQP to convergence (default) or real-time iteration.")
+@click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None,
+              help="NMPC weights/options TOML (see fwctl.control.config for keys and defaults).")
+@click.option("--u-ref", type=click.Choice(["reference", "trim"]), default=None,
+              help="Input reference: the plan's nominal inputs, or level trim for all nodes (the paper).")
+@click.option("--wind-estimate", default="truth", show_default=True,
+              help="Wind estimate fed to the NMPC, e.g. truth, horizontal, lagged(2), noisy(0.5), horizontal+lagged(2).")
+@click.option("--state-estimate", type=click.Choice(["truth", "noisy"]), default="truth", show_default=True)
+@click.option("--perturb", type=float, default=0.0, show_default=True,
+              help="Perturbed plant: scale the main coefficients by random factors in [1-p, 1+p].")
+@click.option("--initial-offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), show_default=True, metavar="N E D",
+              help="Initial position offset from the reference, m (NED).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of turbulence, noise and perturbation.")
+@click.option("--label", "labels", multiple=True, metavar="KEY=VALUE", help="Label stored with the flight (sweeps).")
+@click.option("--ulog", "ulog_file", type=click.Path(dir_okay=False), default=None,
+              help="Also export the flight as a PX4 ULog.")
+@click.option("--output", "-o", "output", type=click.Path(dir_okay=False), default="flight.mcap", show_default=True,
+              help="Output MCAP file.")
+@format_option
+def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence, gusts, sampling, progress_mode,
+                actuation, mode, config_file, u_ref, wind_estimate, state_estimate, perturb, initial_offset, seed,
+                labels, ulog_file, output, fmt) -> None:
+    """Fly a plan in closed loop with the NMPC and write flight.mcap.
+
+    With no options: the Aerosonde on a 150 m circle at 22 m/s in 8 m/s wind (towards east),
+    60 s, the paper's wind-aware sampling. Wind is NED, the velocity of the air mass (towards).
+    """
+    import dataclasses
+
+    cfg = load_config(config_file)
+    if mode is not None:
+        cfg = dataclasses.replace(cfg, mode=mode)
+    if u_ref is not None:
+        cfg = dataclasses.replace(cfg, u_ref=u_ref)
+    wind_given = click.get_current_context().get_parameter_source("wind") != click.core.ParameterSource.DEFAULT
+    if plan_file is None:
+        plan = default_plan(load_aircraft(aircraft))
+        if not wind_given:
+            wind = DEFAULT_WIND_NED
+    else:
+        from fwctl.plan.planner import read_plan
+
+        plan = read_plan(plan_file)
+    if duration is None:
+        duration = 60.0 if plan.closed else plan.duration_s
+    lab = {}
+    for item in labels:
+        if "=" not in item:
+            raise ConfigError(f"--label wants KEY=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        lab[k] = v
+    scn = Scenario(duration_s=duration, wind_ned=tuple(wind), turbulence=turbulence,
+                   gusts=tuple(Gust(g[0], g[1], tuple(g[2:])) for g in gusts), wind_estimate=wind_estimate,
+                   state_estimate=state_estimate, sampling=sampling, progress=progress_mode, actuation=actuation,
+                   initial_offset_ned=tuple(initial_offset), seed=seed)
+    truth = load_aircraft(plant_aircraft) if plant_aircraft else None
+    if perturb > 0:
+        truth = perturbed_aircraft(truth or plan.aircraft, scale=perturb, seed=seed)
+    n_steps = int(round(duration / scn.control_period_s))
+    with progress_bar(n_steps, "flying") as bar:
+        out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar,
+                       labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]))
+    from fwctl.score.flight import load_flight
+    from fwctl.score.metrics import compute_metrics
+
+    metrics = compute_metrics(load_flight(out.path), skip_s=min(10.0, duration / 3))
+    result = {"output": str(out.path), "aircraft": plan.aircraft.name, "duration_s": out.stats.steps * scn.control_period_s,
+              "interrupted": out.stats.interrupted, "build": out.build_info, "solver": out.solver,
+              "metrics": {k: m.value for k, m in metrics.items()}}
+    if ulog_file:
+        from fwctl.io.px4_export import export_flight_ulog
+
+        export_flight_ulog(out.path, ulog_file, plan.aircraft)
+        result["ulog"] = str(ulog_file)
+
+    def g(name, unit="", d=2):
+        m = metrics.get(name)
+        return "n/a" if m is None or not math.isfinite(m.value) else f"{m.value:.{d}f}{unit}"
+
+    s = out.solver
+    text = "\n".join([
+        f"flew {result['duration_s']:.1f} s of {plan.aircraft.name}: {scn.sampling} sampling, wind {tuple(wind)} m/s"
+        + (" (INTERRUPTED)" if out.stats.interrupted else ""),
+        f"  position RMSE  {g('position_rmse_m', ' m')}   cross-track RMSE {g('cross_track_rmse_m', ' m')}"
+        "   (after the first 10 s)",
+        f"  airspeed error mean {g('airspeed_error_mean_m_s', ' m/s')}   max alpha {g('alpha_max_deg', ' deg')}",
+        f"  NMPC  median {s.get('solve_time_median_ms', math.nan):.3f} ms   p99 {s.get('solve_time_p99_ms', math.nan):.3f} ms"
+        f"   SQP iterations {s.get('sqp_iterations_mean', math.nan):.2f}   fallbacks {out.stats.fallbacks}",
+        f"  wrote {out.path}" + (f" and {ulog_file}" if ulog_file else ""),
+    ])
+    emit(result, fmt, text)
+    if out.stats.interrupted:
+        raise click.exceptions.Exit(130)
