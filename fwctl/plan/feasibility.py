@@ -165,9 +165,11 @@ def check_feasibility(aircraft: Aircraft, s: np.ndarray, position: np.ndarray, c
     for case in cases:
         for name, unit, values, limit, sense in _checks(aircraft, case):
             excess = values - limit if sense == "max" else limit - values
+            excess = np.where(np.isfinite(excess), excess, np.inf)
             if name != "inversion_residual":
                 key = f"{name}_{sense}" + _UNIT_SUFFIX[unit]
-                ext = float(np.max(values) if sense == "max" else np.min(values))
+                finite = values[np.isfinite(values)]
+                ext = (float(np.max(finite) if sense == "max" else np.min(finite)) if finite.size else math.nan)
                 maxima[key] = ext if key not in maxima else (max(maxima[key], ext) if sense == "max"
                                                                else min(maxima[key], ext))
             tol = _TOL * max(1.0, abs(limit)) if name != "inversion_residual" else 0.0

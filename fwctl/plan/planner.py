@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,7 +36,7 @@ import scipy.sparse
 import scipy.sparse.linalg
 
 from fwctl.aircraft import Aircraft, aircraft_from_dict
-from fwctl.errors import ArtifactError, ConfigError, InfeasibleError
+from fwctl.errors import ArtifactError, ConfigError, InfeasibleError, SolverError
 from fwctl.io import foxglove, topics
 from fwctl.io.mcap import ArtifactWriter, read_artifact, write_rows
 from fwctl.plan import shapes
@@ -233,7 +234,9 @@ def invert_dense(inv: FlatInversion, path: BernsteinPath, s: np.ndarray, *, airs
                 vals.append((Jr[M.row, :, off + c] * M.data[:, None]).ravel())
         J = scipy.sparse.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                                     shape=(n * nz, n * nz))
-        dz = scipy.sparse.linalg.spsolve(J, -r.ravel()).reshape(n, nz)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", scipy.sparse.linalg.MatrixRankWarning)
+            dz = scipy.sparse.linalg.spsolve(J, -r.ravel()).reshape(n, nz)
         if not np.all(np.isfinite(dz)):
             break
         # backtracking on the max-norm of the residual (full steps near the solution)
@@ -435,6 +438,63 @@ def _assess(plan: Plan, wind_max: float, directions: int, replans: int) -> Feasi
                              replans=replans, spacing_m=plan.spacing_m)
 
 
+def _curvature_ratio(path: BernsteinPath, aircraft: Aircraft, ground_speed: float) -> float:
+    """max κ V_g² / (g tan φ_max) along the path (geometry only; > 1 needs more than the bank limit)."""
+    s = np.linspace(0.0, path.length_m, max(50, int(path.length_m / 2.0)))
+    g = aircraft.environment.gravity_m_s2
+    return float(np.max(path.curvature(s)) * ground_speed**2
+                 / (g * math.tan(math.radians(min(aircraft.envelope.bank_max_deg, 89.0)))))
+
+
+def _replan(plan: Plan, report: FeasibilityReport, wp, closed, aircraft, V, wind_max, directions, max_replans,
+            plan_kw) -> tuple[Plan, FeasibilityReport]:
+    """Re-plan a waypoint path where it violates a limit, keeping every waypoint exact.
+
+    Candidates: the parametric lengths of the failing segments and their neighbours stretched
+    by 1.5, 2 or 3, and the minimum-jerk instead of minimum-snap cost; the candidate with the
+    smallest peak curvature ratio (a cheap geometric screen) is fully re-assessed and kept if
+    it is less infeasible. Stops when feasible, when nothing improves, or after max_replans."""
+    best_plan, best_report = plan, report
+    T = np.array(plan.path.durations, dtype=float)
+    k_min = 4
+    vg = V + wind_max
+    replans = 0
+    for it in range(1, max_replans + 1):
+        joints = best_plan.path.joint_s
+        bad = np.zeros(T.size, bool)
+        for v in best_report.violations:
+            for s_v in (v.s_start_m, v.s_m, v.s_end_m):
+                bad[int(np.clip(np.searchsorted(joints, s_v, side="right") - 1, 0, T.size - 1))] = True
+        grow = bad | np.roll(bad, 1) | np.roll(bad, -1) if closed else bad | np.r_[bad[1:], False] | np.r_[False, bad[:-1]]
+        cands = [(np.where(grow, T * f, T), k_min) for f in (1.5, 2.0, 3.0)]
+        cands += [(np.where(bad, T * f, T), k_min) for f in (1.5, 2.0)]
+        if k_min > 3:
+            cands.append((T, 3))
+        scored = []
+        for Tc, kc in cands:
+            try:
+                geom = plan_geometry(wp, closed=closed, segment_lengths=Tc, min_derivative=kc)
+            except (SolverError, ConfigError):
+                continue
+            scored.append((_curvature_ratio(geom, aircraft, vg), Tc, kc, geom))
+        if not scored:
+            break
+        ratio, Tc, kc, geom = min(scored, key=lambda c: c[0])
+        if ratio >= _curvature_ratio(best_plan.path, aircraft, vg) - 1e-9:
+            break
+        cand = Plan(geom, aircraft, V, **plan_kw)
+        rep = _assess(cand, wind_max, directions, it)
+        replans = it
+        if total_excess(rep) >= total_excess(best_report) and best_report.feasible is False and rep.feasible is False:
+            T, k_min = Tc, kc  # keep exploring from the smoother geometry
+            continue
+        best_plan, best_report, T, k_min = cand, rep, Tc, kc
+        if best_report.feasible:
+            break
+    best_plan.source = {**best_plan.source, "min_derivative": k_min}
+    return best_plan, dataclasses.replace(best_report, replans=replans)
+
+
 def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints=None, path: BernsteinPath | None = None,
               airspeed_m_s: float | None = None, closed: bool = False, shape_options: dict | None = None,
               altitude_m: float = 100.0, wind_max_m_s: float = 0.0, wind_ned_m_s=(0.0, 0.0, 0.0),
@@ -479,28 +539,8 @@ def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints=None, p
     plan = Plan(geom, aircraft, V, wind_ned_m_s=wind_ned_m_s, source=source, spacing_m=spacing_m)
     report = _assess(plan, wind_max_m_s, wind_directions, 0)
     if wp is not None and replan and not report.feasible:
-        best_plan, best_report = plan, report
-        T = np.array(geom.durations, dtype=float)
-        for k in range(1, max_replans + 1):
-            joints = best_plan.path.joint_s
-            bad = np.zeros(T.size, bool)
-            for v in best_report.violations:
-                for s_v in (v.s_start_m, v.s_m, v.s_end_m):
-                    i = int(np.clip(np.searchsorted(joints, s_v, side="right") - 1, 0, T.size - 1))
-                    bad[i] = True
-            # stretch the failing segments and their neighbours
-            grow = bad | np.roll(bad, 1) | np.roll(bad, -1) if closed else \
-                bad | np.r_[bad[1:], False] | np.r_[False, bad[:-1]]
-            T = np.where(grow, T * 1.6, T)
-            cand = Plan(plan_geometry(wp, closed=closed, segment_lengths=T), aircraft, V,
-                        wind_ned_m_s=wind_ned_m_s, source=source, spacing_m=spacing_m)
-            rep = _assess(cand, wind_max_m_s, wind_directions, k)
-            if total_excess(rep) < total_excess(best_report):
-                best_plan, best_report = cand, rep
-            if best_report.feasible:
-                break
-        plan, report = best_plan, best_report
-        report = dataclasses.replace(report, replans=k)
+        plan, report = _replan(plan, report, wp, closed, aircraft, V, wind_max_m_s, wind_directions, max_replans,
+                               dict(wind_ned_m_s=wind_ned_m_s, source=source, spacing_m=spacing_m))
     if jumps:
         jl = [(float(sj), np.asarray(off, dtype=float).reshape(3)) for sj, off in jumps]
         plan = Plan(plan.path.with_jumps(jl), aircraft, V, wind_ned_m_s=wind_ned_m_s,
