@@ -93,7 +93,9 @@ def plan_command(aircraft, shape, waypoints_file, closed, airspeed, altitude, ra
         plan.source["file"] = str(waypoints_file)
     rep = plan.feasibility
     if strict and not rep.feasible:
-        worst = max(rep.violations, key=lambda v: v.excess / max(abs(v.limit), 1e-9) if v.limit else v.excess)
+        # the most severe physical limit first (the curvature ratio restates the bank limit)
+        pool = [v for v in rep.violations if v.quantity != "curvature_ratio"] or list(rep.violations)
+        worst = max(pool, key=lambda v: v.excess / max(abs(v.limit), 1e-9) if v.limit else v.excess)
         first = worst.describe()
         more = f" (and {len(rep.violations) - 1} more)" if len(rep.violations) > 1 else ""
         raise InfeasibleError(f"plan infeasible for {ac.name}: {first}{more}")

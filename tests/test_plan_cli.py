@@ -1,0 +1,128 @@
+"""``fwctl plan``: artifact contents, exact re-evaluation by read_plan, summary, --strict."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fwctl.aircraft import load_aircraft
+from fwctl.cli.main import main
+from fwctl.errors import ArtifactError
+from fwctl.io import foxglove, topics
+from fwctl.io.mcap import ArtifactWriter, read_artifact
+from fwctl.plan.planner import read_plan
+
+
+@pytest.fixture(scope="module")
+def spiral_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("plan") / "plan.mcap"
+    rc = main(["plan", "--aircraft", "aerosonde", "--shape", "spiral", "--radius", "150", "--airspeed", "22",
+               "--turns", "1", "-o", str(out), "--format", "json"])
+    assert rc == 0
+    return out
+
+
+def test_artifact_holds_every_topic(spiral_file):
+    art = read_artifact(spiral_file)
+    assert art.kind == "plan"
+    run = art.metadata[topics.METADATA_RUN]
+    assert run["aircraft"] == "aerosonde" and run["fwctl_version"] and run["command_line"]
+    ac = load_aircraft("aerosonde")
+    assert art.attachments[topics.ATTACHMENT_AIRCRAFT] == Path(ac.path).read_bytes()
+    for t in (topics.PLAN_GEOMETRY, topics.PLAN_FEASIBILITY, topics.PLAN_REFERENCE, topics.REFERENCE_PATH, topics.TF):
+        assert art.has(t), t
+    assert art.count(topics.PLAN_GEOMETRY) == 1 and art.count(topics.PLAN_FEASIBILITY) == 1
+    (_, geo), = art.messages(topics.PLAN_GEOMETRY)
+    assert geo["aircraft"] == "aerosonde" and geo["airspeed_m_s"] == 22.0
+    assert geo["time_law"]["speed_m_s"] == 22.0 and geo["path"]["format"] == "fwctl.bernstein_path"
+    table = art.table(topics.PLAN_REFERENCE)
+    assert set(table) == set(topics.REFERENCE_FIELDS) | {"t_s"}
+    ds = np.diff(table["s_m"])
+    assert np.all(ds > 0) and np.max(ds) <= 2.0 + 1e-9
+    np.testing.assert_allclose(np.diff(table["t_s"]), ds / 22.0, rtol=1e-9)
+    assert art.topics[topics.REFERENCE_PATH] == "foxglove.PosesInFrame"
+    (_, poses), = art.messages(topics.REFERENCE_PATH)
+    assert poses["frame_id"] == foxglove.NED_FRAME and len(poses["poses"]) > 100
+    (_, tf), = art.messages(topics.TF)
+    assert tf == foxglove.frame_transform_world_ned(0.0)
+    (_, feas), = art.messages(topics.PLAN_FEASIBILITY)
+    assert feas["feasible"] is True and feas["violations"] == []
+
+
+def test_read_plan_re_evaluates_exactly(spiral_file):
+    plan = read_plan(spiral_file)
+    art = read_artifact(spiral_file)
+    table = art.table(topics.PLAN_REFERENCE)
+    assert plan.aircraft.name == "aerosonde" and plan.airspeed_m_s == 22.0 and not plan.closed
+    assert plan.feasibility.feasible
+    # the geometry is restored exactly
+    p = plan.path.position(table["s_m"])
+    np.testing.assert_allclose(p, np.c_[table["north_m"], table["east_m"], table["down_m"]], atol=1e-9)
+    # and the full reference re-evaluates to the stored one
+    again = plan.sample()
+    for f in ("qw", "qx", "p_rad_s", "alpha_rad", "delta_t", "delta_e_rad", "delta_a_rad", "delta_r_rad"):
+        np.testing.assert_allclose(again[f], table[f], atol=1e-9, err_msg=f)
+    ref = plan.reference_at(table["s_m"][10:21], sampling="time")
+    np.testing.assert_allclose(ref["delta_e_rad"], table["delta_e_rad"][10:21], atol=2e-4)
+
+
+def test_read_plan_refuses_other_artifacts(tmp_path):
+    other = tmp_path / "flight.mcap"
+    with ArtifactWriter(str(other), kind="sim") as wr:
+        wr.write_row(topics.STATE, topics.STATE_SCHEMA, ("north_m",), [1.0], 0.0)
+    with pytest.raises(ArtifactError, match="not an fwctl plan"):
+        read_plan(other)
+    with pytest.raises(ArtifactError):
+        read_plan(tmp_path / "missing.mcap")
+
+
+def test_summary_json(capsys):
+    rc = main(["plan", "--aircraft", "aerosonde", "--shape", "circle", "--radius", "150", "--format", "json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["length_m"] == pytest.approx(2 * np.pi * 150, rel=1e-6)
+    assert out["duration_s"] == pytest.approx(out["length_m"] / 25.0)
+    assert out["max_bank_deg"] == pytest.approx(np.degrees(np.arctan(625 / (9.81 * 150))), abs=1e-3)
+    assert out["max_load_factor"] == pytest.approx(1 / np.cos(np.arctan(625 / (9.81 * 150))), rel=1e-3)
+    assert 0 < out["max_alpha_deg"] < 16 and out["feasible"] is True
+
+
+def test_strict_infeasible_exits_2_without_file(tmp_path, capsys):
+    out = tmp_path / "bad.mcap"
+    rc = main(["plan", "--shape", "circle", "--radius", "40", "--strict", "-o", str(out)])
+    assert rc == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "bank" in err and "by" in err and "s =" in err
+    assert not out.exists() and not Path(f"{out}.partial").exists()
+    # without --strict the same plan is written and reported as infeasible
+    rc = main(["plan", "--shape", "circle", "--radius", "40", "-o", str(out)])
+    assert rc == 0 and out.exists()
+    assert "feasible    NO" in capsys.readouterr().out
+    assert read_plan(out).feasibility.feasible is False
+
+
+def test_waypoint_file_and_jumps(tmp_path, capsys):
+    wp = tmp_path / "wp.toml"
+    wp.write_text("\n".join(
+        ["closed = false"] + [f"[[waypoint]]\nnorth_m = {n}\neast_m = {e}\ndown_m = -100.0"
+                              for n, e in ((0, 0), (400, 0), (700, 300), (700, 700))]))
+    out = tmp_path / "wp.mcap"
+    rc = main(["plan", "--waypoints", str(wp), "--jump", "200", "0", "10", "0", "-o", str(out), "--format", "json"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["feasible"] is False and any("position_jump" in v for v in summary["violations"])
+    plan = read_plan(out)
+    assert plan.path.jumps[0][0] == pytest.approx(200.0)
+    np.testing.assert_allclose(plan.path.position(0.0), [0, 0, -100], atol=1e-9)
+    np.testing.assert_allclose(plan.path.position(plan.length_m), [700, 710, -100], atol=1e-6)
+
+
+def test_usage_errors(capsys):
+    assert main(["plan"]) == 2
+    assert main(["plan", "--shape", "circle", "--waypoints", "x.toml"]) == 2
+    assert main(["plan", "--waypoints", "/nonexistent/wp.toml"]) == 2
+    assert "waypoint file not found" in capsys.readouterr().err
