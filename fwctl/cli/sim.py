@@ -108,9 +108,9 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
               "interrupted": out.stats.interrupted, "build": out.build_info, "solver": out.solver,
               "metrics": {k: m.value for k, m in metrics.items()}}
     if ulog_file:
-        from fwctl.io.px4_export import export_flight_ulog
+        from fwctl.io.px4_export import export_px4_ulog
 
-        export_flight_ulog(out.path, ulog_file, plan.aircraft)
+        export_px4_ulog(out.path, plan.aircraft, ulog_file)
         result["ulog"] = str(ulog_file)
 
     def g(name, unit="", d=2):

@@ -47,6 +47,9 @@ STATUS_QP_FAILED = 3
 STATUS_NAMES = {STATUS_CONVERGED: "converged", STATUS_MAX_ITER: "max_iterations", STATUS_RTI: "rti",
                 STATUS_QP_FAILED: "qp_failed"}
 _DAQP_EQUALITY = 5  # DAQP sense flags: ACTIVE | IMMUTABLE
+_DAQP_SOFT = 8
+_FULL_STEP_SMALL = 0.05  # input step (rad or throttle) below which the full step is always taken
+_SIGMA0 = 100.0  # initial l1 merit weight on the dynamics gaps
 
 
 @functools.lru_cache(maxsize=None)
@@ -128,13 +131,13 @@ def condensed_qp_function(N: int, substeps: int, parallel: str = "serial") -> ca
     red = 2 * (ca.mtimes(QG.T, ex) + rbar * eu + wva * ca.mtimes(JG.T, r_va))
     cost = ca.dot(qbar * ex, ex) + ca.dot(rbar * eu, eu) + wva * ca.dot(r_va, r_va) + ca.dot(qd * e0, e0)
     gap_inf = ca.mmax(ca.fabs(gaps))
-    va_viol = ca.mmax(ca.vertcat(r_va, 0))
+    gap_l1 = ca.sum1(ca.sum2(ca.fabs(gaps)))
     return ca.Function(
         f"fwctl_nmpc_qp_N{N}_s{substeps}_{parallel}",
         [X, U, Xr, Ur, w, p, h, qd, rd, qnd, vb, wva],
-        [ca.densify(v) for v in (H, g, red, G, a, cost, gap_inf, va_viol)],
+        [ca.densify(v) for v in (H, g, red, G, a, cost, gap_inf, gap_l1)],
         ["X", "U", "Xr", "Ur", "wind", "params", "h", "q", "r", "qN", "va_bounds", "w_va"],
-        ["H", "g", "reduced_gradient", "G", "a", "cost", "gap_inf", "airspeed_violation"])
+        ["H", "g", "reduced_gradient", "G", "a", "cost", "gap_inf", "gap_l1"])
 
 
 def _penalty_terms(X, Va, dVa, vb, N):
@@ -186,15 +189,17 @@ def kkt_check_function(N: int, substeps: int) -> ca.Function:
     qbar = ca.vertcat(ca.repmat(qd, N - 1, 1), qnd)
     rbar = ca.repmat(rd, N, 1)
     cost = ca.dot(qbar * ex, ex) + ca.dot(rbar * eu, eu) + wva * ca.dot(r_va, r_va) + ca.dot(qd * e0, e0)
-    gap_inf = ca.mmax(ca.fabs(ca.vertcat(*gaps)))
+    gap_all = ca.vertcat(*gaps)
+    gap_inf = ca.mmax(ca.fabs(gap_all))
+    gap_l1 = ca.sum1(ca.fabs(gap_all))
     stat_inf = ca.mmax(ca.fabs(ca.vertcat(*stat)))
     om_inf = ca.mmax(ca.fabs(X[om.start:om.stop, 1:]))
     return ca.Function(
         f"fwctl_nmpc_kkt_N{N}_s{substeps}",
         [X, U, Xr, Ur, w, p, h, qd, rd, qnd, vb, wva, mu],
-        [ca.densify(v) for v in (gap_inf, stat_inf, cost, om_inf)],
+        [ca.densify(v) for v in (gap_inf, stat_inf, cost, om_inf, gap_l1, ca.mmax(ca.fabs(lam)))],
         ["X", "U", "Xr", "Ur", "wind", "params", "h", "q", "r", "qN", "va_bounds", "w_va", "mu"],
-        ["gap_inf", "stationarity", "cost", "omega_inf"])
+        ["gap_inf", "stationarity", "cost", "omega_inf", "gap_l1", "multiplier_inf"])
 
 
 def rk4_substeps(aircraft: Aircraft, config: NMPCConfig) -> int:
@@ -283,11 +288,14 @@ class NMPC:
         om = STATE.slice("omega")
         self._om_rows = np.array([(k * NX) + i for k in range(N) for i in range(om.start, om.stop)])
         box_eq = np.tile(self.u_hi - self.u_lo <= 0, N)
+        # rate bounds are soft in the QP (DAQP's soft constraints), so a far-off linearisation
+        # can never make the QP infeasible; the primal residual still checks them exactly
         self._sense = np.concatenate([np.where(box_eq, _DAQP_EQUALITY, 0),
-                                      np.zeros(len(self._om_rows))]).astype(np.int32)
+                                      np.full(len(self._om_rows), _DAQP_SOFT)]).astype(np.int32)
         self._lo_flat = np.tile(self.u_lo, N)
         self._hi_flat = np.tile(self.u_hi, N)
         self._warm: _Warm | None = None
+        self._sigma = _SIGMA0
         self.failures = 0
 
     def set_params(self, aircraft: Aircraft) -> None:
@@ -318,15 +326,16 @@ class NMPC:
         X[:, 0] = x0
         return _Warm(X, U, lam)
 
-    def _check(self, X, U, lam) -> tuple[float, float, float]:
-        """(primal residual, stationarity, cost) at an iterate, with the QP multipliers ``lam``."""
+    def _check(self, X, U, lam) -> tuple[float, float, float, float, float]:
+        """(primal residual, stationarity, cost, ‖gaps‖₁, ‖λ_dyn‖∞) at an iterate, with the QP
+        multipliers ``lam``."""
         k = self._kkt
         k.set(0, X)
         k.set(1, U)
         k.set(12, lam)
         k.evaluate()
-        gap, stat, cost, om = (float(o[0, 0]) for o in k.out)
-        return max(gap, om - self.omega_max), stat, cost
+        gap, stat, cost, om, l1, lam_inf = (float(o[0, 0]) for o in k.out)
+        return max(gap, om - self.omega_max), stat, cost, l1, lam_inf
 
     # ---- the step -------------------------------------------------------------------------------
     def step(self, x0, horizon: Horizon, wind) -> ControlResult:
@@ -375,9 +384,26 @@ class NMPC:
                 status = STATUS_QP_FAILED
                 break
             lam = np.asarray(info["lam"], dtype=float)
-            U = U + du.reshape(N, NU).T
-            X[:, 1:] += (G @ du + a[:, 0]).reshape(N, NX).T
-            pr, stat, cost = self._check(X, U, lam)
+            dU = du.reshape(N, NU).T
+            dX = (G @ du + a[:, 0]).reshape(N, NX).T
+            # globalisation: backtracking on the l1 merit cost + σ‖gaps‖₁. Near a solution the
+            # full step is always taken (the iterates are those of a full-step SQP).
+            phi0 = float(lin.out[5][0, 0]) + self._sigma * float(lin.out[7][0, 0])
+            alpha = 1.0
+            for _ in range(10):
+                Xt = X.copy()
+                Xt[:, 1:] += alpha * dX
+                Ut = U + alpha * dU
+                pr, stat, cost, l1, lam_inf = self._check(Xt, Ut, lam)
+                phi = cost + self._sigma * l1
+                small = alpha * float(np.max(np.abs(du))) < _FULL_STEP_SMALL
+                if math.isfinite(phi) and (phi <= phi0 + 1e-9 * abs(phi0) or small):
+                    break
+                alpha *= 0.5
+            X, U = Xt, Ut
+            self._sigma = max(self._sigma, 2.0 * lam_inf) if math.isfinite(lam_inf) else self._sigma
+            if alpha < 1.0:
+                lam = lam * alpha  # the multipliers of a shortened step are not those of the QP
             if rti:
                 status = STATUS_RTI
                 break

@@ -19,8 +19,9 @@ class SteadyTrimReference:
     """x_ref(t) of a steady trim at airspeed V (m/s), turn radius r (m, + right, None straight)."""
 
     def __init__(self, aircraft: Aircraft, airspeed_m_s: float, *, turn_radius_m: float | None = None,
-                 wind_ned=(0.0, 0.0, 0.0), p0_ned=(0.0, 0.0, -100.0)):
-        self.trim = trim(aircraft, airspeed_m_s, turn_radius_m=turn_radius_m).require_feasible()
+                 wind_ned=(0.0, 0.0, 0.0), p0_ned=(0.0, 0.0, -100.0), coordination: str = "lateral_force"):
+        self.trim = trim(aircraft, airspeed_m_s, turn_radius_m=turn_radius_m,
+                         coordination=coordination).require_feasible()
         self.wind = np.asarray(wind_ned, dtype=float)
         self.p0 = np.asarray(p0_ned, dtype=float)
         self.va0 = STATE.get(self.trim.x, "v").copy()

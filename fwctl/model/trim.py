@@ -73,7 +73,7 @@ def _trim_functions():
     force_res = f_n + ca.vertcat(0, 0, g * P.mass_kg) - P.mass_kg * ca.cross(om_n, va_n)
     moment_res = -ca.cross(om_b, ca.mtimes(J, om_b)) + m_b
     lateral = ca.dot(R_w2n[:, 1], f_n)
-    res = ca.vertcat(force_res, moment_res, lateral)
+    res = ca.vertcat(force_res, moment_res, lateral, beta)
     args = [z, Va, gamma, psidot, p]
     names = ["z", "airspeed", "gamma", "turn_rate", "params"]
     F = ca.Function("trim_residual", args, [res, ca.jacobian(res, z)], names, ["residual", "jacobian"])
@@ -126,8 +126,12 @@ class TrimResult:
 
 
 def trim(aircraft: Aircraft, airspeed_m_s: float, *, climb_rate_m_s: float = 0.0,
-         turn_radius_m: float | None = None, tol: float = 1e-10, max_iter: int = 60) -> TrimResult:
+         turn_radius_m: float | None = None, coordination: str = "lateral_force", tol: float = 1e-10,
+         max_iter: int = 60) -> TrimResult:
     """Steady trim at airspeed V_a (m/s), climb rate (m/s, + up) and turn radius (m, + right turn).
+
+    ``coordination``: ``"lateral_force"`` (default, DESIGN §6: zero total lateral force in wind
+    axes) or ``"zero_sideslip"`` (β = 0, as the NMPC benchmark anchor trims).
 
     Raises :class:`InfeasibleError` for requests no trim can meet (climb rate ≥ airspeed) and
     :class:`SolverError` when Newton does not converge; a converged trim outside the actuator
@@ -147,8 +151,13 @@ def trim(aircraft: Aircraft, airspeed_m_s: float, *, climb_rate_m_s: float = 0.0
     mu0 = math.atan2(airspeed_m_s * psidot * math.cos(gamma), g)
     z = np.array([0.05, 0.0, mu0, 0.5, 0.0, 0.0, 0.0])
     free = np.arange(7) if aircraft.has_rudder else np.array([0, 1, 2, 3, 4, 5])
-    rows = np.arange(7) if aircraft.has_rudder else np.arange(6)
-    scale = np.r_[np.full(3, 1.0 / aircraft.mass.mass_kg), np.full(3, 1.0), 1.0 / aircraft.mass.mass_kg][rows]
+    if coordination not in ("lateral_force", "zero_sideslip"):
+        raise ValueError(f"unknown coordination {coordination!r}")
+    if not aircraft.has_rudder:
+        rows = np.arange(6)
+    else:
+        rows = np.r_[np.arange(6), 6 if coordination == "lateral_force" else 7]
+    scale = np.r_[np.full(3, 1.0 / aircraft.mass.mass_kg), np.full(3, 1.0), 1.0 / aircraft.mass.mass_kg, 1.0][rows]
     it = 0
     res = None
     for it in range(1, max_iter + 1):

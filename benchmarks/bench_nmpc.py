@@ -1,0 +1,134 @@
+"""NMPC step-time benchmark on the pinned problem of the acados anchor, side by side.
+
+Problem (``../shared/anchors/nmpc_bench`` README): aerosonde_simple, steady 150 m turn at 25 m/s
+in the air mass, wind (5, 0, 0) m/s, initial offset (0, 10, -5) m, N = 10, T = 2 s, 2 RK4
+sub-steps, Q = diag(2 I3, I3, 20 I9, I3), R = diag(10, 20, 20, 20), Q_N = 5 Q, primal tolerance
+1e-6, stationarity 1e-4, 20 s closed loop at 100 Hz, plant RK4 at 2 ms re-orthonormalised every
+10 ms, warm start from the shifted previous solution.
+
+    python benchmarks/bench_nmpc.py [--repeat 3] [--acados-python /path/to/acados/venv/bin/python]
+
+Reports median / p99 / max step time, SQP iterations, success rate, the build times (first build
+into an empty cache, then cached), and — when the acados environment is given (or
+$ACADOS_PYTHON is set) — the anchor's numbers from the same run on the same machine and the
+distance between the two closed loops' positions after 5 s (must be ≤ 0.05 m).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ANCHOR = HERE.parent.parent / "shared" / "anchors" / "nmpc_bench"
+
+
+def fwctl_closed_loop(duration: float = 20.0) -> dict:
+    from fwctl.aircraft import load_aircraft
+    from fwctl.control.config import NMPCConfig
+    from fwctl.control.nmpc import NMPC, STATUS_CONVERGED
+    from fwctl.control.reference import SteadyTrimReference
+    from fwctl.model.dynamics import rk4_function
+    from fwctl.model.layout import STATE, orthonormalize
+
+    ac = load_aircraft("aerosonde_simple")
+    t0 = time.perf_counter()
+    mpc = NMPC(ac, NMPCConfig(rk4_substeps=2), control_period_s=0.01)
+    build = time.perf_counter() - t0
+    wind = np.array([5.0, 0.0, 0.0])
+    ref = SteadyTrimReference(ac, 25.0, turn_radius_m=150.0, wind_ned=wind, p0_ned=(0.0, 0.0, -100.0),
+                              coordination="zero_sideslip")  # the anchor trims with beta = 0
+    x = ref.state(0.0)
+    x[STATE.slice("p")] += [0.0, 10.0, -5.0]
+    plant = rk4_function(5)
+    params = ac.param_vector()
+    n = int(round(duration / 0.01))
+    walls, iters, ok, xs = [], [], [], []
+    for i in range(n):
+        res = mpc.step(x, ref.horizon(i * 0.01, mpc.N, mpc.dt), wind)
+        walls.append(res.solve_time_s)
+        iters.append(res.sqp_iterations)
+        ok.append(res.status == STATUS_CONVERGED)
+        x = orthonormalize(np.asarray(plant(x, res.u, wind, params, 0.01)).ravel())
+        xs.append(x[0:3].tolist())
+    w = 1e3 * np.array(walls)
+    return {"solver": "fwctl", "build_s": build, "cached": mpc.build_info["cached"], "median_ms": float(np.median(w)),
+            "p99_ms": float(np.percentile(w, 99)), "max_ms": float(w.max()), "iters_mean": float(np.mean(iters)),
+            "success_pct": 100.0 * float(np.mean(ok)), "positions": xs}
+
+
+def acados_closed_loop(python: str, duration: float) -> dict | None:
+    if not ANCHOR.is_dir():
+        print(f"acados anchor not found at {ANCHOR}", file=sys.stderr)
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        scratch = Path(tmp) / "nmpc_bench"
+        shutil.copytree(ANCHOR, scratch)
+        env = dict(os.environ, PYTHONPATH=str(scratch))
+        proc = subprocess.run([python, str(HERE / "acados_driver.py"), "acados_pcond", str(duration)],
+                              cwd=scratch, env=env, capture_output=True, text=True)
+        if proc.returncode != 0:
+            print("acados run failed:\n" + proc.stderr[-2000:], file=sys.stderr)
+            return None
+        return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeat", type=int, default=3, help="closed loops (fresh controller each, cached build)")
+    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--acados-python", default=os.environ.get("ACADOS_PYTHON"))
+    ap.add_argument("--skip-first-build", action="store_true", help="do not time a build into an empty cache")
+    a = ap.parse_args()
+    from _machine import describe_machine
+
+    print("machine:", json.dumps(describe_machine()))
+    first_build = None
+    if not a.skip_first_build:
+        with tempfile.TemporaryDirectory() as tmp:
+            env = dict(os.environ, FWCTL_CACHE_DIR=tmp)
+            code = ("import time;t=time.perf_counter();from fwctl.aircraft import load_aircraft;"
+                    "from fwctl.control.nmpc import NMPC;from fwctl.control.config import NMPCConfig;"
+                    "NMPC(load_aircraft('aerosonde_simple'),NMPCConfig(rk4_substeps=2));print(time.perf_counter()-t)")
+            out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+            first_build = float(out.stdout.strip().splitlines()[-1])
+    runs = [fwctl_closed_loop(a.duration) for _ in range(a.repeat)]
+    rows = [("fwctl", r) for r in runs]
+    acados = []
+    if a.acados_python:
+        for _ in range(a.repeat):
+            r = acados_closed_loop(a.acados_python, a.duration)
+            if r is not None:
+                acados.append(r)
+                rows.append(("acados_pcond", r))
+    print(f"\nfirst build (empty cache): {first_build:.1f} s" if first_build is not None else "")
+    print(f"cached build: {runs[-1]['build_s']:.2f} s")
+    print(f"\n| solver | run | median ms | p99 ms | max ms | SQP it. mean | success % | build s |")
+    print("|---|---|---|---|---|---|---|---|")
+    for k, (name, r) in enumerate(rows):
+        print(f"| {name} | {k} | {r['median_ms']:.3f} | {r['p99_ms']:.3f} | {r['max_ms']:.2f} | "
+              f"{r['iters_mean']:.2f} | {r['success_pct']:.1f} | {r['build_s']:.2f} |")
+    med = float(np.median([r["median_ms"] for r in runs]))
+    p99 = float(np.median([r["p99_ms"] for r in runs]))
+    print(f"\nfwctl (median over runs): median {med:.3f} ms (target <= 1.0), p99 {p99:.3f} ms (target <= 8)")
+    if acados:
+        i5 = int(round(5.0 / 0.01)) - 1
+        d = np.linalg.norm(np.array(runs[0]["positions"][i5]) - np.array(acados[0]["positions"][i5]))
+        am = float(np.median([r["median_ms"] for r in acados]))
+        ap99 = float(np.median([r["p99_ms"] for r in acados]))
+        print(f"acados (median over runs): median {am:.3f} ms, p99 {ap99:.3f} ms; ratio fwctl/acados median {med / am:.2f}, "
+              f"p99 {p99 / ap99:.2f}")
+        print(f"position after 5 s: fwctl vs acados differ by {d:.4f} m (must be <= 0.05 m)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,165 @@
+"""The NMPC: converged solutions agree with a general NLP solver, bounds hold, options parse."""
+
+import numpy as np
+import pytest
+
+from fwctl.aircraft import load_aircraft
+from fwctl.control.config import NMPCConfig, load_config
+from fwctl.control.nmpc import NMPC, STATUS_CONVERGED, STATUS_RTI, Horizon
+from fwctl.control.reference import SteadyTrimReference
+from fwctl.errors import ConfigError
+from fwctl.model.dynamics import rk4_function
+from fwctl.model.layout import INPUT, STATE
+from fwctl.model.trim import linearize, trim
+
+
+@pytest.fixture(scope="module")
+def anchor():
+    ac = load_aircraft("aerosonde_simple")
+    mpc = NMPC(ac, NMPCConfig(rk4_substeps=2))
+    wind = np.array([5.0, 0.0, 0.0])
+    ref = SteadyTrimReference(ac, 25.0, turn_radius_m=150.0, wind_ned=wind)
+    return ac, mpc, ref, wind
+
+
+def _ipopt_solution(ac, mpc, x0, hz, wind):
+    """The same NLP solved by IPOPT (exact Hessian) with CasADi's generic interface."""
+    import casadi as ca
+
+    N, dt, n = mpc.N, mpc.dt, mpc.substeps
+    F = rk4_function(n)
+    p = ac.param_vector()
+    cfg = mpc.config.weights
+    q, r = cfg.state_diag(), cfg.input_diag()
+    qN = cfg.terminal_factor * q
+    X = ca.MX.sym("X", 18, N + 1)
+    U = ca.MX.sym("U", 4, N)
+    f = 0
+    g = [X[:, 0] - x0]
+    for k in range(N):
+        ex = X[:, k] - hz.x_ref[k]
+        eu = U[:, k] - hz.u_ref[k]
+        f += ca.dot(q * ex, ex) + ca.dot(r * eu, eu)
+        g.append(F(X[:, k], U[:, k], wind, p, dt) - X[:, k + 1])
+    eN = X[:, N] - hz.x_ref[N]
+    f += ca.dot(qN * eN, eN)
+    w = ca.vertcat(ca.vec(X), ca.vec(U))
+    solver = ca.nlpsol("s", "ipopt", {"x": w, "f": f, "g": ca.vertcat(*g)},
+                       {"ipopt": {"print_level": 0, "tol": 1e-10}, "print_time": False})
+    lbx = np.full(w.shape[0], -np.inf)
+    ubx = np.full(w.shape[0], np.inf)
+    nx = 18 * (N + 1)
+    for k in range(1, N + 1):
+        lbx[18 * k + 15:18 * k + 18] = -ac.envelope.body_rate_max_rad_s
+        ubx[18 * k + 15:18 * k + 18] = ac.envelope.body_rate_max_rad_s
+    lbx[nx:] = np.tile(ac.input_lower, N)
+    ubx[nx:] = np.tile(ac.input_upper, N)
+    w0 = np.concatenate([hz.x_ref.T.ravel(order="F"), hz.u_ref.T.ravel(order="F")])
+    sol = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
+    wopt = np.asarray(sol["x"]).ravel()
+    return wopt[nx:].reshape(N, 4), wopt[:nx].reshape(N + 1, 18)
+
+
+def test_converged_solution_matches_ipopt(anchor):
+    ac, mpc, ref, wind = anchor
+    hz = ref.horizon(0.0, mpc.N, mpc.dt)
+    x0 = hz.x_ref[0].copy()
+    x0[STATE.slice("p")] += [0.0, 10.0, -5.0]
+    mpc.reset()
+    res = mpc.step(x0, hz, wind)
+    assert res.status == STATUS_CONVERGED and not res.fallback
+    assert res.primal_residual <= 1e-6 and res.stationarity <= 1e-4
+    u_ip, x_ip = _ipopt_solution(ac, mpc, x0, hz, wind)
+    np.testing.assert_allclose(res.predicted_inputs, u_ip, atol=2e-4)
+    np.testing.assert_allclose(res.predicted_states[:, 0:3], x_ip[:, 0:3], atol=2e-3)
+    assert np.all(res.predicted_inputs >= ac.input_lower - 1e-9)
+    assert np.all(res.predicted_inputs <= ac.input_upper + 1e-9)
+
+
+def test_warm_started_closed_loop_converges_every_step(anchor):
+    ac, mpc, ref, wind = anchor
+    plant = rk4_function(5)
+    p = ac.param_vector()
+    x = ref.state(0.0)
+    x[STATE.slice("p")] += [0.0, 10.0, -5.0]
+    mpc.reset()
+    iters = []
+    for k in range(300):
+        res = mpc.step(x, ref.horizon(0.01 * k, mpc.N, mpc.dt), wind)
+        assert res.status == STATUS_CONVERGED
+        iters.append(res.sqp_iterations)
+        x = np.asarray(plant(x, res.u, wind, p, 0.01)).ravel()
+    # after the transient the shifted warm start needs few iterations
+    assert np.mean(iters[-100:]) < 3.0
+    err = np.linalg.norm(x[0:3] - ref.state(3.0)[0:3])
+    assert err < 3.0  # the 11 m initial offset is mostly removed within 3 s
+
+
+def test_rti_mode_does_one_qp(anchor):
+    ac, _, ref, wind = anchor
+    rti = NMPC(ac, NMPCConfig(rk4_substeps=2, mode="rti"))
+    hz = ref.horizon(0.0, rti.N, rti.dt)
+    res = rti.step(hz.x_ref[0], hz, wind)
+    assert res.status == STATUS_RTI and res.sqp_iterations == 1
+
+
+def test_rate_bounds_are_respected_under_a_large_jump(anchor):
+    ac, mpc, ref, wind = anchor
+    hz = ref.horizon(0.0, mpc.N, mpc.dt)
+    x0 = hz.x_ref[0].copy()
+    x0[STATE.slice("p")] += [0.0, 80.0, 0.0]  # far off the reference: aggressive manoeuvre
+    mpc.reset()
+    res = mpc.step(x0, Horizon(hz.x_ref, hz.u_ref, discontinuity=True), wind)
+    assert not res.fallback
+    om = res.predicted_states[1:, STATE.slice("omega")]
+    assert np.abs(om).max() <= ac.envelope.body_rate_max_rad_s + 1e-5
+
+
+def test_rk4_substeps_follow_the_fastest_mode():
+    """One 0.2 s RK4 step is unstable for the Aerosonde (DESIGN §7); the automatic choice is not."""
+    for name, expect_min in (("aerosonde", 2), ("x8", 4), ("advanced_plane", 2)):
+        ac = load_aircraft(name)
+        tr = trim(ac, ac.envelope.cruise_airspeed_m_s)
+        A, _ = linearize(ac, tr)
+        lam = np.linalg.eigvals(A)
+        from fwctl.control.nmpc import rk4_substeps
+
+        n = rk4_substeps(ac, NMPCConfig())
+        assert n >= expect_min
+
+        def amplification(h):
+            """|R(λh)| of RK4 for the continuous-time stable modes."""
+            z = lam[lam.real < 0] * h
+            return np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24).max()
+
+        assert amplification(0.2 / n) < 1.0  # every stable mode stays stable in the prediction model
+        if name == "aerosonde":
+            assert amplification(0.2) > 2.0  # the literal Δt = T/N step has a spurious unstable eigenvalue
+
+
+def test_config_file_unknown_key_and_bad_values(tmp_path):
+    p = tmp_path / "w.toml"
+    p.write_text("horizon_steps = 10\n[weights]\nposition = 3.0\n")
+    cfg = load_config(p)
+    assert cfg.weights.position == 3.0 and cfg.weights.attitude == 20.0
+    p.write_text("horizon_step = 10\n")
+    with pytest.raises(ConfigError, match="unknown key 'horizon_step'"):
+        load_config(p)
+    p.write_text("[weights]\nposition = -1\n")
+    with pytest.raises(ConfigError, match="weights.position"):
+        load_config(p)
+    p.write_text("mode = 'fast'\n")
+    with pytest.raises(ConfigError, match="mode"):
+        load_config(p)
+
+
+def test_no_rudder_aircraft_keeps_rudder_at_zero():
+    ac = load_aircraft("x8")
+    mpc = NMPC(ac, NMPCConfig())
+    ref = SteadyTrimReference(ac, 18.0, turn_radius_m=120.0)
+    hz = ref.horizon(0.0, mpc.N, mpc.dt)
+    x0 = hz.x_ref[0].copy()
+    x0[STATE.slice("p")] += [0.0, 5.0, 0.0]
+    res = mpc.step(x0, hz, np.zeros(3))
+    assert res.status == STATUS_CONVERGED
+    assert np.all(res.predicted_inputs[:, INPUT.index("delta_r")] == 0.0)
