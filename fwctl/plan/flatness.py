@@ -44,7 +44,6 @@ from fwctl.aircraft import Aircraft
 from fwctl.errors import SolverError
 from fwctl.model.dynamics import NP, _P, forces_moments_expr, inertia_expr
 from fwctl.model.layout import INPUT, make_state, rotation_to_block, STATE
-from fwctl.model.rotation import R_to_quat
 from fwctl.model.trim import body_to_wind_expr, trim
 
 Z_NAMES = ("alpha", "beta", "delta_mu", "delta_t", "delta_e", "delta_a", "delta_r")
@@ -147,11 +146,21 @@ def newton_function(iterations: int) -> ca.Function:
                        ["z", "R", "omega", "omega_dot", "R_wind", "residual"], {"cse": True})
 
 
+@functools.lru_cache(maxsize=None)
+def _shift_matrix(h: float) -> np.ndarray:
+    """(12, 12) Taylor shift of a flat jet (v, a, j, snap) by h seconds (crackle = 0)."""
+    I3 = np.eye(3)
+    T = np.zeros((JET_SIZE, JET_SIZE))
+    coeff = [[1.0, h, h**2 / 2, h**3 / 6], [0.0, 1.0, h, h**2 / 2], [0.0, 0.0, 1.0, h], [0.0, 0.0, 0.0, 1.0]]
+    for r in range(4):
+        for c in range(4):
+            T[3 * r:3 * r + 3, 3 * c:3 * c + 3] = coeff[r][c] * I3
+    return T
+
+
 def shift_jet(jet: np.ndarray, h: float) -> np.ndarray:
     """Flat jets (n, 12) = (v, a, j, snap) moved by h seconds by Taylor extrapolation (crackle 0)."""
-    v, a, j, snap = jet[:, 0:3], jet[:, 3:6], jet[:, 6:9], jet[:, 9:12]
-    return np.concatenate([v + a * h + j * h**2 / 2 + snap * h**3 / 6, a + j * h + snap * h**2 / 2,
-                           j + snap * h, snap], axis=1)
+    return np.asarray(jet, dtype=float) @ _shift_matrix(float(h)).T
 
 
 @functools.lru_cache(maxsize=None)
@@ -245,6 +254,51 @@ def _bank_of(Rw: np.ndarray) -> np.ndarray:
     return np.arctan2(Rw[:, 2, 1], Rw[:, 2, 2])
 
 
+def _packed_function(fn: ca.Function, n: int) -> ca.Function:
+    """``fn`` mapped over n nodes behind ONE packed input and ONE packed output vector, so that
+    a call costs one buffer exchange (CasADi's per-argument NumPy conversion costs more than
+    the 10-node inversion itself). Input: z0 (n×7), jet, jet_minus, jet_plus (n×12 each),
+    wind (n×3), node-major, then params and has_rudder. Output: z (n×7), rates (n×6), R (n×9,
+    columns), ω (n×3), ω̇ (n×3), R_w (n×9), residual (n)."""
+    M = fn.map(n, "serial")
+    X = ca.MX.sym("packed", n * (NZ + 3 * JET_SIZE + 3) + NP + 1)
+    sizes = [NZ, JET_SIZE, JET_SIZE, JET_SIZE, 3]
+    args, i = [], 0
+    for k in sizes:
+        args.append(ca.reshape(X[i:i + k * n], k, n))
+        i += k * n
+    args += [X[i:i + NP], X[i + NP]]
+    outs = M(*args)
+    return ca.Function(f"{fn.name()}_packed_{n}", [X], [ca.vertcat(*[ca.vec(o) for o in outs])])
+
+
+_PACKED_OUT = (("z", NZ), ("rates", 2 * N_ANGLES), ("R", 9), ("omega", 3), ("omega_dot", 3), ("R_wind", 9),
+               ("residual", 1))
+
+
+def quat_from_R(R: np.ndarray) -> np.ndarray:
+    """Unit quaternions (n, 4), w-first, w >= 0, from rotations (n, 3, 3) (Shepperd's method,
+    vectorised: all four branches are formed and the best-conditioned one is picked per node)."""
+    R = np.asarray(R, dtype=float)
+    r00, r01, r02 = R[:, 0, 0], R[:, 0, 1], R[:, 0, 2]
+    r10, r11, r12 = R[:, 1, 0], R[:, 1, 1], R[:, 1, 2]
+    r20, r21, r22 = R[:, 2, 0], R[:, 2, 1], R[:, 2, 2]
+    tr = r00 + r11 + r22
+    d = np.stack([tr, r00, r11, r22])
+    s = 2.0 * np.sqrt(np.maximum(1.0 + 2.0 * d - tr, 1e-300))  # (4, n)
+    a, b, c = r21 - r12, r02 - r20, r10 - r01
+    e, f, g = r01 + r10, r02 + r20, r12 + r21
+    cand = np.stack([
+        np.stack([0.25 * s[0], a / s[0], b / s[0], c / s[0]], axis=-1),
+        np.stack([a / s[1], 0.25 * s[1], e / s[1], f / s[1]], axis=-1),
+        np.stack([b / s[2], e / s[2], 0.25 * s[2], g / s[2]], axis=-1),
+        np.stack([c / s[3], f / s[3], g / s[3], 0.25 * s[3]], axis=-1),
+    ])  # (4, n, 4)
+    q = cand[np.argmax(d, axis=0), np.arange(R.shape[0])]
+    q *= np.where(q[:, :1] < 0, -1.0, 1.0)
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
 class FlatInversion:
     """Coordinated-flight inversion for one aircraft, vectorised over nodes.
 
@@ -253,9 +307,9 @@ class FlatInversion:
     = (iterations, passes), default one Newton step per solve and one stencil pass) or from
     the straight trim (``cold`` = (iterations, passes), default (6, 2)).
 
-    ``jit=True`` compiles the warm-path Function to C with the system compiler (CasADi
-    ``jit``, a few seconds once per process) — that is what a 100 Hz controller should use;
-    without it the same Function runs in CasADi's SX virtual machine (~25x slower).
+    ``jit=True`` compiles the Functions to C with the system compiler (CasADi ``jit``, a few
+    seconds per Function, once per process) — that is what a 100 Hz controller should use;
+    without it the same Functions run in CasADi's SX virtual machine (~10-25x slower).
     """
 
     def __init__(self, aircraft: Aircraft, *, warm: tuple[int, int] = (1, 1), cold: tuple[int, int] = (6, 2),
@@ -273,19 +327,28 @@ class FlatInversion:
         self._base: dict[tuple[int, int], ca.Function] = {}
         self._mapped: dict[tuple[int, int, int], ca.Function] = {}
 
-    def _function(self, n: int, mode: tuple[int, int]) -> ca.Function:
+    def _packed(self, n: int, mode: tuple[int, int]):
+        """(input array, output array, evaluate) of the packed n-node Function for ``mode``."""
         key = (n,) + mode
-        fn = self._mapped.get(key)
-        if fn is None:
+        entry = self._mapped.get(key)
+        if entry is None:
             base = self._base.get(mode)
             if base is None:
                 base = inversion_function(*mode)
-                if self.jit and mode == self.warm:
+                if self.jit:
                     base = _jit_compile(base)
                 self._base[mode] = base
-            fn = base.map(n, "serial")
-            self._mapped[key] = fn
-        return fn
+            fn = _packed_function(base, n)
+            xin = np.zeros(fn.nnz_in(0))
+            xout = np.zeros(fn.nnz_out(0))
+            buf, evaluate = fn.buffer()
+            buf.set_arg(0, memoryview(xin))
+            buf.set_res(0, memoryview(xout))
+            xin[-1 - NP:-1] = self.params
+            xin[-1] = self.has_rudder
+            entry = (xin, xout, evaluate, buf, fn)
+            self._mapped[key] = entry
+        return entry
 
     def invert(self, p, v, a, j, snap, wind=(0.0, 0.0, 0.0), guess: ReferenceSample | None = None, *,
                side_jets: tuple[np.ndarray, np.ndarray] | None = None,
@@ -298,8 +361,7 @@ class FlatInversion:
         """
         p = np.atleast_2d(np.asarray(p, dtype=float))
         n = p.shape[0]
-        jet = np.concatenate([np.broadcast_to(np.asarray(x, dtype=float), (n, 3))
-                              for x in (v, a, j, snap)], axis=1)
+        jet = np.hstack([np.asarray(x, dtype=float).reshape(n, 3) for x in (v, a, j, snap)])
         if side_jets is None:
             jm, jp = shift_jet(jet, -RATE_STEP_S), shift_jet(jet, RATE_STEP_S)
         else:
@@ -311,18 +373,26 @@ class FlatInversion:
         else:
             z0 = np.broadcast_to(self.z_trim, (n, NZ))
             mode = self.cold if mode is None else mode
-        fn = self._function(n, mode)
-        z, rates, R, om, omdot, Rw, res = fn(z0.T, jet.T, jm.T, jp.T, w.T, self.params, self.has_rudder)
-        z = np.asarray(z).T
-        R = np.asarray(R).reshape(3, n, 3).transpose(1, 0, 2)  # map puts the 3x3 blocks side by side
-        Rw = np.asarray(Rw).reshape(3, n, 3).transpose(1, 0, 2)
-        res = np.asarray(res).ravel()
-        va = jet[:, 0:3] - w
+        xin, xout, evaluate, _, _ = self._packed(n, mode)
+        i = 0
+        for block in (z0, jet, jm, jp, w):
+            k = block.shape[1] * n
+            xin[i:i + k] = block.ravel()
+            i += k
+        evaluate()
+        out, i = {}, 0
+        for name, k in _PACKED_OUT:
+            out[name] = xout[i:i + k * n].reshape(n, k).copy()
+            i += k * n
+        z = out["z"]
+        R = out["R"].reshape(n, 3, 3).transpose(0, 2, 1)  # columns were stacked
+        Rw = out["R_wind"].reshape(n, 3, 3).transpose(0, 2, 1)
+        res = out["residual"].ravel()
         return ReferenceSample(
-            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=R_to_quat(R),
-            omega=np.asarray(om).T, omega_dot=np.asarray(omdot).T, u=z[:, N_ANGLES:NZ].copy(),
+            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=quat_from_R(R),
+            omega=out["omega"], omega_dot=out["omega_dot"], u=z[:, N_ANGLES:NZ].copy(),
             alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(Rw),
-            airspeed=np.linalg.norm(va, axis=1), z=z, rates=np.asarray(rates).T, residual=res,
+            airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z, rates=out["rates"], residual=res,
             converged=np.isfinite(res) & (res < CONVERGED_TOL))
 
     def invert_converged(self, p, v, a, j, snap, wind=(0.0, 0.0, 0.0), *, side_jets=None,
@@ -353,7 +423,8 @@ class FlatInversion:
         key = (n, -int(iterations), 0)
         fn = self._mapped.get(key)
         if fn is None:
-            fn = newton_function(int(iterations)).map(n, "serial")
+            base = newton_function(int(iterations))
+            fn = (_jit_compile(base) if self.jit else base).map(n, "serial")
             self._mapped[key] = fn
         rates = np.asarray(rates, dtype=float).reshape(n, 2 * N_ANGLES)
         z, R, om, omdot, Rw, res = fn(z0.T, rates.T, jet.T, w.T, self.params, self.has_rudder)
@@ -362,7 +433,7 @@ class FlatInversion:
         Rw = np.asarray(Rw).reshape(3, n, 3).transpose(1, 0, 2)
         res = np.asarray(res).ravel()
         return ReferenceSample(
-            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=R_to_quat(R),
+            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=quat_from_R(R),
             omega=np.asarray(om).T, omega_dot=np.asarray(omdot).T, u=z[:, N_ANGLES:NZ].copy(),
             alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(Rw),
             airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z, rates=rates.copy(), residual=res,
@@ -380,7 +451,8 @@ class FlatInversion:
         key = (n, 0, -1)
         fn = self._mapped.get(key)
         if fn is None:
-            fn = residual_function().map(n, "serial")
+            base = residual_function()
+            fn = (_jit_compile(base) if self.jit else base).map(n, "serial")
             self._mapped[key] = fn
         z = np.asarray(z, dtype=float).reshape(n, NZ)
         rates = np.asarray(rates, dtype=float).reshape(n, 2 * N_ANGLES)
@@ -392,7 +464,7 @@ class FlatInversion:
         Rw = np.asarray(Rw).reshape(3, n, 3).transpose(1, 0, 2)
         res = np.max(np.abs(r), axis=1)
         ref = ReferenceSample(
-            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=R_to_quat(R),
+            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=quat_from_R(R),
             omega=np.asarray(om).T, omega_dot=np.asarray(omdot).T, u=z[:, N_ANGLES:NZ].copy(),
             alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(Rw),
             airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z.copy(), rates=rates.copy(), residual=res,
@@ -400,11 +472,19 @@ class FlatInversion:
         return ref, r, Jz, Jr
 
 
+_COMPILED: dict[str, ca.Function] = {}
+
+
 def _jit_compile(fn: ca.Function) -> ca.Function:
-    """``fn`` compiled to C by CasADi's jit (shell compiler, -O1); SolverError if that fails."""
+    """``fn`` compiled to C by CasADi's jit (shell compiler, -O1), once per process and name;
+    SolverError if that fails."""
+    done = _COMPILED.get(fn.name())
+    if done is not None:
+        return done
     try:
-        return ca.Function(fn.name() + "_jit", fn.sx_in(), fn.call(fn.sx_in()), fn.name_in(), fn.name_out(),
+        _COMPILED[fn.name()] = ca.Function(fn.name() + "_jit", fn.sx_in(), fn.call(fn.sx_in()), fn.name_in(), fn.name_out(),
                            {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}})
+        return _COMPILED[fn.name()]
     except RuntimeError as exc:
         raise SolverError(f"cannot compile the flatness inversion (is a C compiler installed?): "
                           f"{str(exc).splitlines()[0] if str(exc) else exc}") from None

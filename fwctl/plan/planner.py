@@ -191,7 +191,7 @@ def invert_dense(inv: FlatInversion, path: BernsteinPath, s: np.ndarray, *, airs
     if guess is not None and len(guess) == n:
         z = guess.z.copy()
     else:
-        z = inv.solve_with_rates(p, jet, wind, np.zeros((n, 2 * N_ANGLES)), iterations=8).z
+        z = inv.solve_with_rates(p, jet, wind, np.zeros((n, 2 * N_ANGLES)), iterations=4).z
     # Angle rates = M y per angle (α, β, Δμ): M1 = diag(ṡ) D1, M2 = diag(ṡ²) D2 + diag(s̈) D1.
     # The inversion is a DAE: α has the (saddle-type) zero dynamics of the pitch axis and is
     # solved as a boundary-value problem (central differences, steady ends); without a rudder β
@@ -215,40 +215,40 @@ def invert_dense(inv: FlatInversion, path: BernsteinPath, s: np.ndarray, *, airs
         return np.concatenate([r1, r2], axis=1)
 
     nz = z.shape[1]
-    ref = None
+    bi = np.arange(n)[:, None, None] * nz
+    diag_rows = np.broadcast_to(bi + np.arange(nz)[None, :, None], (n, nz, nz)).ravel()
+    diag_cols = np.broadcast_to(bi + np.arange(nz)[None, None, :], (n, nz, nz)).ravel()
+    coupling = []
+    for c in range(N_ANGLES):
+        for M, off in ((mats[schemes[c]][0].tocoo(), 0), (mats[schemes[c]][1].tocoo(), N_ANGLES)):
+            # entry (k, m, val) couples rows 7k+i to column 7m+c with value Jr[k, i, off+c] * val
+            coupling.append(((M.row[:, None] * nz + np.arange(nz)[None, :]).ravel(), np.repeat(M.col * nz + c, nz),
+                             M.row, M.data, off + c))
+    all_rows = np.concatenate([diag_rows] + [cp[0] for cp in coupling])
+    all_cols = np.concatenate([diag_cols] + [cp[1] for cp in coupling])
+    ref, r, Jz, Jr = inv.residuals(p, jet, wind, z, rates_of(z))
     for _ in range(max_iterations):
-        rates = rates_of(z)
-        ref, r, Jz, Jr = inv.residuals(p, jet, wind, z, rates)
         if np.all(ref.converged):
             break
-        # global Jacobian: block diagonal ∂r/∂z plus the coupling through the rates
-        bi = np.arange(n)[:, None, None] * nz
-        rows = [np.broadcast_to(bi + np.arange(nz)[None, :, None], Jz.shape).ravel()]
-        cols = [np.broadcast_to(bi + np.arange(nz)[None, None, :], Jz.shape).ravel()]
-        vals = [Jz.ravel()]
-        for c in range(N_ANGLES):
-            for M, off in ((mats[schemes[c]][0].tocoo(), 0), (mats[schemes[c]][1].tocoo(), N_ANGLES)):
-                # entry (k, m, val): rows 7k+i, column 7m+c, value Jr[k, i, off+c] * val
-                rows.append((M.row[:, None] * nz + np.arange(nz)[None, :]).ravel())
-                cols.append(np.repeat(M.col * nz + c, nz))
-                vals.append((Jr[M.row, :, off + c] * M.data[:, None]).ravel())
-        J = scipy.sparse.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                                    shape=(n * nz, n * nz))
+        vals = [Jz.ravel()] + [(Jr[krow, :, col] * data[:, None]).ravel() for _, _, krow, data, col in coupling]
+        J = scipy.sparse.csc_matrix((np.concatenate(vals), (all_rows, all_cols)), shape=(n * nz, n * nz))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", scipy.sparse.linalg.MatrixRankWarning)
             dz = scipy.sparse.linalg.spsolve(J, -r.ravel()).reshape(n, nz)
         if not np.all(np.isfinite(dz)):
             break
-        # backtracking on the max-norm of the residual (full steps near the solution)
+        # backtracking on the max-norm of the residual (full steps near the solution); the
+        # accepted trial's evaluation is the next iteration's
         r0 = float(np.max(np.abs(r)))
         step = 1.0
-        for _ in range(5):
+        for _ in range(6):
             zt = z + step * dz
-            _, rt, _, _ = inv.residuals(p, jet, wind, zt, rates_of(zt))
-            if np.all(np.isfinite(rt)) and float(np.max(np.abs(rt))) < r0:
+            trial = inv.residuals(p, jet, wind, zt, rates_of(zt))
+            if np.all(np.isfinite(trial[1])) and float(np.max(np.abs(trial[1]))) < r0:
                 break
             step *= 0.5
         z = zt
+        ref, r, Jz, Jr = trial
     return ref, s1
 
 
@@ -287,6 +287,7 @@ class Plan:
     feasibility: FeasibilityReport | None = None
     source: dict = field(default_factory=dict)
     spacing_m: float = DEFAULT_SPACING_M
+    jit: bool = False
     _inversion: FlatInversion | None = field(default=None, repr=False)
     _dense: tuple | None = field(default=None, repr=False)
 
@@ -317,7 +318,7 @@ class Plan:
     @property
     def inversion(self) -> FlatInversion:
         if self._inversion is None:
-            self._inversion = FlatInversion(self.aircraft, trim_airspeed_m_s=self.airspeed_m_s)
+            self._inversion = FlatInversion(self.aircraft, trim_airspeed_m_s=self.airspeed_m_s, jit=self.jit)
         return self._inversion
 
     def grid(self, ds_m: float | None = None) -> np.ndarray:
@@ -499,7 +500,7 @@ def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints=None, p
               airspeed_m_s: float | None = None, closed: bool = False, shape_options: dict | None = None,
               altitude_m: float = 100.0, wind_max_m_s: float = 0.0, wind_ned_m_s=(0.0, 0.0, 0.0),
               jumps=(), replan: bool = True, max_replans: int = 4, spacing_m: float = DEFAULT_SPACING_M,
-              wind_directions: int = 12) -> Plan:
+              wind_directions: int = 12, jit: bool = False) -> Plan:
     """Plan a reference for ``aircraft`` from exactly one of ``shape`` (see :func:`shape_path`,
     parameters in ``shape_options``), ``waypoints`` ((n, 3) NED m, passed exactly; ``closed``
     makes a loop) or a ready ``path``.
@@ -512,7 +513,8 @@ def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints=None, p
     up to ``max_replans`` times, keeping the least infeasible geometry. ``jumps`` = [(s_m,
     (dn, de, dd)), ...] injects position discontinuities (m) after planning. The returned plan
     carries its :class:`~fwctl.plan.feasibility.FeasibilityReport`; nothing is raised for an
-    infeasible plan (callers decide, e.g. ``fwctl plan --strict``).
+    infeasible plan (callers decide, e.g. ``fwctl plan --strict``). ``jit`` compiles the
+    inversion to C (see :class:`~fwctl.plan.flatness.FlatInversion`).
     """
     given = [x is not None for x in (shape, waypoints, path)]
     if sum(given) != 1:
@@ -536,15 +538,15 @@ def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints=None, p
     else:
         geom = path
         source = {"kind": "path"}
-    plan = Plan(geom, aircraft, V, wind_ned_m_s=wind_ned_m_s, source=source, spacing_m=spacing_m)
+    plan = Plan(geom, aircraft, V, wind_ned_m_s=wind_ned_m_s, source=source, spacing_m=spacing_m, jit=jit)
     report = _assess(plan, wind_max_m_s, wind_directions, 0)
     if wp is not None and replan and not report.feasible:
         plan, report = _replan(plan, report, wp, closed, aircraft, V, wind_max_m_s, wind_directions, max_replans,
-                               dict(wind_ned_m_s=wind_ned_m_s, source=source, spacing_m=spacing_m))
+                               dict(wind_ned_m_s=wind_ned_m_s, source=source, spacing_m=spacing_m, jit=jit))
     if jumps:
         jl = [(float(sj), np.asarray(off, dtype=float).reshape(3)) for sj, off in jumps]
         plan = Plan(plan.path.with_jumps(jl), aircraft, V, wind_ned_m_s=wind_ned_m_s,
-                    source={**source, "jumps": len(jl)}, spacing_m=spacing_m)
+                    source={**source, "jumps": len(jl)}, spacing_m=spacing_m, jit=jit)
         report = _assess(plan, wind_max_m_s, wind_directions, report.replans)
     plan.feasibility = report
     return plan
