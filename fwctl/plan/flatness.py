@@ -254,26 +254,65 @@ def _bank_of(Rw: np.ndarray) -> np.ndarray:
     return np.arctan2(Rw[:, 2, 1], Rw[:, 2, 2])
 
 
-def _packed_function(fn: ca.Function, n: int) -> ca.Function:
-    """``fn`` mapped over n nodes behind ONE packed input and ONE packed output vector, so that
-    a call costs one buffer exchange (CasADi's per-argument NumPy conversion costs more than
-    the 10-node inversion itself). Input: z0 (n×7), jet, jet_minus, jet_plus (n×12 each),
-    wind (n×3), node-major, then params and has_rudder. Output: z (n×7), rates (n×6), R (n×9,
-    columns), ω (n×3), ω̇ (n×3), R_w (n×9), residual (n)."""
-    M = fn.map(n, "serial")
-    X = ca.MX.sym("packed", n * (NZ + 3 * JET_SIZE + 3) + NP + 1)
-    sizes = [NZ, JET_SIZE, JET_SIZE, JET_SIZE, 3]
-    args, i = [], 0
-    for k in sizes:
-        args.append(ca.reshape(X[i:i + k * n], k, n))
-        i += k * n
-    args += [X[i:i + NP], X[i + NP]]
-    outs = M(*args)
-    return ca.Function(f"{fn.name()}_packed_{n}", [X], [ca.vertcat(*[ca.vec(o) for o in outs])])
+class _PackedCall:
+    """``fn`` mapped over n nodes behind ONE packed input and ONE packed output vector, called
+    through a CasADi buffer on persistent NumPy arrays: CasADi's per-argument NumPy conversion
+    costs more than a 10-node inversion itself.
+
+    ``node_inputs``: rows per node of each node-wise input (filled node-major); the last two
+    inputs of ``fn`` are the parameter vector and has_rudder, shared by all nodes. Outputs are
+    returned as arrays (n, rows) or (n, rows, cols) for outputs with ``cols`` > 1 per node.
+    """
+
+    def __init__(self, fn: ca.Function, n: int, node_inputs: tuple[int, ...]):
+        self.n = n
+        M = fn.map(n, "serial")
+        X = ca.MX.sym("packed", n * sum(node_inputs) + NP + 1)
+        args, i = [], 0
+        for k in node_inputs:
+            args.append(ca.reshape(X[i:i + k * n], k, n))
+            i += k * n
+        args += [X[i:i + NP], X[i + NP]]
+        outs = M(*args)
+        self.out_shapes = [(fn.name_out(k), fn.size1_out(k), fn.size2_out(k)) for k in range(fn.n_out())]
+        F = ca.Function(f"{fn.name()}_packed_{n}", [X], [ca.vertcat(*[ca.vec(ca.densify(o)) for o in outs])])
+        self.node_inputs = node_inputs
+        self.xin = np.zeros(F.nnz_in(0))
+        self.xout = np.zeros(F.nnz_out(0))
+        self._buf, self._eval = F.buffer()
+        self._buf.set_arg(0, memoryview(self.xin))
+        self._buf.set_res(0, memoryview(self.xout))
+        self._fn = F
+
+    def __call__(self, blocks, params: np.ndarray, has_rudder: float) -> dict[str, np.ndarray]:
+        n, i = self.n, 0
+        for block, k in zip(blocks, self.node_inputs):
+            self.xin[i:i + k * n] = np.asarray(block, dtype=float).reshape(-1)
+            i += k * n
+        self.xin[i:i + NP] = params
+        self.xin[i + NP] = has_rudder
+        self._eval()
+        out, i = {}, 0
+        for name, rows, cols in self.out_shapes:
+            k = rows * cols
+            chunk = self.xout[i:i + k * n]
+            out[name] = (chunk.reshape(n, rows).copy() if cols == 1
+                         else chunk.reshape(n, cols, rows).transpose(0, 2, 1).copy())
+            i += k * n
+        return out
 
 
-_PACKED_OUT = (("z", NZ), ("rates", 2 * N_ANGLES), ("R", 9), ("omega", 3), ("omega_dot", 3), ("R_wind", 9),
-               ("residual", 1))
+_PACKED: dict[tuple[str, int, bool], _PackedCall] = {}
+
+
+def _packed_call(fn: ca.Function, n: int, node_inputs: tuple[int, ...], jit: bool) -> _PackedCall:
+    """Process-wide cache of packed, mapped (and optionally compiled) Functions."""
+    key = (fn.name(), n, jit)
+    pc = _PACKED.get(key)
+    if pc is None:
+        pc = _PackedCall(_jit_compile(fn) if jit else fn, n, node_inputs)
+        _PACKED[key] = pc
+    return pc
 
 
 def quat_from_R(R: np.ndarray) -> np.ndarray:
@@ -324,31 +363,18 @@ class FlatInversion:
             aircraft.envelope.airspeed_min_m_s + aircraft.envelope.airspeed_max_m_s)
         tr = trim(aircraft, va)
         self.z_trim = np.array([tr.alpha, tr.beta, 0.0, *tr.u])
-        self._base: dict[tuple[int, int], ca.Function] = {}
-        self._mapped: dict[tuple[int, int, int], ca.Function] = {}
 
-    def _packed(self, n: int, mode: tuple[int, int]):
-        """(input array, output array, evaluate) of the packed n-node Function for ``mode``."""
-        key = (n,) + mode
-        entry = self._mapped.get(key)
-        if entry is None:
-            base = self._base.get(mode)
-            if base is None:
-                base = inversion_function(*mode)
-                if self.jit:
-                    base = _jit_compile(base)
-                self._base[mode] = base
-            fn = _packed_function(base, n)
-            xin = np.zeros(fn.nnz_in(0))
-            xout = np.zeros(fn.nnz_out(0))
-            buf, evaluate = fn.buffer()
-            buf.set_arg(0, memoryview(xin))
-            buf.set_res(0, memoryview(xout))
-            xin[-1 - NP:-1] = self.params
-            xin[-1] = self.has_rudder
-            entry = (xin, xout, evaluate, buf, fn)
-            self._mapped[key] = entry
-        return entry
+    def _sample(self, p, jet, w, out: dict, rates=None) -> ReferenceSample:
+        z = out["z"] if "z" in out else out["_z"]
+        R = out["R"]
+        res = out["residual"].ravel()
+        return ReferenceSample(
+            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=quat_from_R(R),
+            omega=out["omega"], omega_dot=out["omega_dot"], u=z[:, N_ANGLES:NZ].copy(),
+            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(out["R_wind"]),
+            airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z,
+            rates=out["rates"] if rates is None else np.array(rates, dtype=float), residual=res,
+            converged=np.isfinite(res) & (res < CONVERGED_TOL))
 
     def invert(self, p, v, a, j, snap, wind=(0.0, 0.0, 0.0), guess: ReferenceSample | None = None, *,
                side_jets: tuple[np.ndarray, np.ndarray] | None = None,
@@ -373,27 +399,9 @@ class FlatInversion:
         else:
             z0 = np.broadcast_to(self.z_trim, (n, NZ))
             mode = self.cold if mode is None else mode
-        xin, xout, evaluate, _, _ = self._packed(n, mode)
-        i = 0
-        for block in (z0, jet, jm, jp, w):
-            k = block.shape[1] * n
-            xin[i:i + k] = block.ravel()
-            i += k
-        evaluate()
-        out, i = {}, 0
-        for name, k in _PACKED_OUT:
-            out[name] = xout[i:i + k * n].reshape(n, k).copy()
-            i += k * n
-        z = out["z"]
-        R = out["R"].reshape(n, 3, 3).transpose(0, 2, 1)  # columns were stacked
-        Rw = out["R_wind"].reshape(n, 3, 3).transpose(0, 2, 1)
-        res = out["residual"].ravel()
-        return ReferenceSample(
-            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=quat_from_R(R),
-            omega=out["omega"], omega_dot=out["omega_dot"], u=z[:, N_ANGLES:NZ].copy(),
-            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(Rw),
-            airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z, rates=out["rates"], residual=res,
-            converged=np.isfinite(res) & (res < CONVERGED_TOL))
+        pc = _packed_call(inversion_function(*mode), n, (NZ, JET_SIZE, JET_SIZE, JET_SIZE, 3), self.jit)
+        out = pc((z0, jet, jm, jp, w), self.params, self.has_rudder)
+        return self._sample(p, jet, w, out)
 
     def invert_converged(self, p, v, a, j, snap, wind=(0.0, 0.0, 0.0), *, side_jets=None,
                          max_rounds: int = 4, raise_on_failure: bool = True) -> ReferenceSample:
@@ -414,31 +422,15 @@ class FlatInversion:
 
     def solve_with_rates(self, p, jet, wind, rates, z0=None, *, iterations: int = 6) -> ReferenceSample:
         """Newton at n nodes with the angle rates (n, 6) given (ẏ, ÿ of α, β, Δμ): the building
-        block of the dense-sample fixed point in :mod:`fwctl.plan.planner`. ``jet`` (n, 12)."""
+        block of the dense-sample solve in :mod:`fwctl.plan.planner`. ``jet`` (n, 12)."""
         p = np.atleast_2d(np.asarray(p, dtype=float))
         n = p.shape[0]
         jet = np.asarray(jet, dtype=float).reshape(n, JET_SIZE)
         w = np.broadcast_to(np.asarray(wind, dtype=float).reshape(-1, 3), (n, 3))
         z0 = np.broadcast_to(self.z_trim, (n, NZ)) if z0 is None else np.asarray(z0, dtype=float)
-        key = (n, -int(iterations), 0)
-        fn = self._mapped.get(key)
-        if fn is None:
-            base = newton_function(int(iterations))
-            fn = (_jit_compile(base) if self.jit else base).map(n, "serial")
-            self._mapped[key] = fn
-        rates = np.asarray(rates, dtype=float).reshape(n, 2 * N_ANGLES)
-        z, R, om, omdot, Rw, res = fn(z0.T, rates.T, jet.T, w.T, self.params, self.has_rudder)
-        z = np.asarray(z).T
-        R = np.asarray(R).reshape(3, n, 3).transpose(1, 0, 2)
-        Rw = np.asarray(Rw).reshape(3, n, 3).transpose(1, 0, 2)
-        res = np.asarray(res).ravel()
-        return ReferenceSample(
-            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=quat_from_R(R),
-            omega=np.asarray(om).T, omega_dot=np.asarray(omdot).T, u=z[:, N_ANGLES:NZ].copy(),
-            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(Rw),
-            airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z, rates=rates.copy(), residual=res,
-            converged=np.isfinite(res) & (res < CONVERGED_TOL))
-
+        pc = _packed_call(newton_function(int(iterations)), n, (NZ, 2 * N_ANGLES, JET_SIZE, 3), self.jit)
+        out = pc((z0, rates, jet, w), self.params, self.has_rudder)
+        return self._sample(p, jet, w, out, rates)
 
     def residuals(self, p, jet, wind, z, rates) -> tuple[ReferenceSample, np.ndarray, np.ndarray, np.ndarray]:
         """Residuals at n nodes for given unknowns z (n, 7) and angle rates (n, 6):
@@ -448,28 +440,13 @@ class FlatInversion:
         n = p.shape[0]
         jet = np.asarray(jet, dtype=float).reshape(n, JET_SIZE)
         w = np.broadcast_to(np.asarray(wind, dtype=float).reshape(-1, 3), (n, 3))
-        key = (n, 0, -1)
-        fn = self._mapped.get(key)
-        if fn is None:
-            base = residual_function()
-            fn = (_jit_compile(base) if self.jit else base).map(n, "serial")
-            self._mapped[key] = fn
         z = np.asarray(z, dtype=float).reshape(n, NZ)
-        rates = np.asarray(rates, dtype=float).reshape(n, 2 * N_ANGLES)
-        r, Jz, R, om, omdot, Rw, Jr = fn(z.T, rates.T, jet.T, w.T, self.params, self.has_rudder)
-        r = np.asarray(r).T
-        Jz = np.asarray(Jz).reshape(NZ, n, NZ).transpose(1, 0, 2)
-        Jr = np.asarray(Jr).reshape(NZ, n, 2 * N_ANGLES).transpose(1, 0, 2)
-        R = np.asarray(R).reshape(3, n, 3).transpose(1, 0, 2)
-        Rw = np.asarray(Rw).reshape(3, n, 3).transpose(1, 0, 2)
-        res = np.max(np.abs(r), axis=1)
-        ref = ReferenceSample(
-            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=quat_from_R(R),
-            omega=np.asarray(om).T, omega_dot=np.asarray(omdot).T, u=z[:, N_ANGLES:NZ].copy(),
-            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(Rw),
-            airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z.copy(), rates=rates.copy(), residual=res,
-            converged=np.isfinite(res) & (res < CONVERGED_TOL))
-        return ref, r, Jz, Jr
+        pc = _packed_call(residual_function(), n, (NZ, 2 * N_ANGLES, JET_SIZE, 3), self.jit)
+        out = pc((z, rates, jet, w), self.params, self.has_rudder)
+        r = out["residual"]
+        out["_z"] = z.copy()
+        out["residual"] = np.max(np.abs(r), axis=1)
+        return self._sample(p, jet, w, out, rates), r, out["jacobian"], out["jacobian_rates"]
 
 
 _COMPILED: dict[str, ca.Function] = {}
