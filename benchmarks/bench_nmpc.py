@@ -46,7 +46,7 @@ def fwctl_closed_loop(duration: float = 20.0) -> dict:
     build = time.perf_counter() - t0
     wind = np.array([5.0, 0.0, 0.0])
     ref = SteadyTrimReference(ac, 25.0, turn_radius_m=150.0, wind_ned=wind, p0_ned=(0.0, 0.0, -100.0),
-                              coordination="zero_sideslip")  # the anchor trims with beta = 0
+                              coordination="zero_sideslip", initial_heading="body")  # as the anchor
     x = ref.state(0.0)
     x[STATE.slice("p")] += [0.0, 10.0, -5.0]
     plant = rk4_function(5)

@@ -23,13 +23,29 @@ import numpy as np
 
 from fwctl.errors import SolverError
 
-CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno")
+# -march=native (the cache key includes the CPU). Measured on the NMPC's 10 node Jacobians:
+# -O1 130 µs (3 s to compile), -O2 105 µs (15 s), -O3 without -march=native 142 µs (9 s).
+CFLAGS = ("-march=native", "-fPIC", "-shared", "-fno-math-errno")
 
 
 def cache_dir() -> Path:
     d = Path(os.environ.get("FWCTL_CACHE_DIR", Path.home() / ".cache" / "fwctl"))
     d.mkdir(parents=True, exist_ok=True)
     return d
+
+
+def _cpu_id() -> str:
+    """The CPU model (the build uses -march=native, so a cache must not cross CPU models)."""
+    import platform
+
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith(("model name", "flags")):
+                    return platform.machine() + line
+    except OSError:
+        pass
+    return platform.machine() + platform.processor()
 
 
 def compiler() -> str | None:
@@ -104,25 +120,26 @@ class DirectFunction:
             buf[...] = r.full().reshape(buf.shape, order="F")
 
 
-def compiled_direct(fn: ca.Function, *, openmp: bool = False) -> tuple[DirectFunction, dict]:
+def compiled_direct(fn: ca.Function, *, optimize: str = "-O1") -> tuple[DirectFunction, dict]:
     """Like :func:`compiled`, wrapped for direct calls (falls back to CasADi without a compiler)."""
-    _, info = compiled(fn, openmp=openmp)
+    _, info = compiled(fn, optimize=optimize)
     return DirectFunction(fn, info["library"]), info
 
 
-def compiled(fn: ca.Function, *, openmp: bool = False) -> tuple[ca.Function, dict]:
+def compiled(fn: ca.Function, *, optimize: str = "-O1") -> tuple[ca.Function, dict]:
     """(callable Function, build info) — the compiled version of ``fn`` when a compiler exists."""
     cc = compiler()
     if cc is None:
         return fn, {"compiled": False, "cached": False, "library": None}
-    flags = CFLAGS + (("-fopenmp",) if openmp else ())
+    flags = (optimize,) + CFLAGS
     name = fn.name()
     with tempfile.TemporaryDirectory() as tmp:
         cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "mex": False})
         cg.add(fn)
         src_path = Path(cg.generate(tmp + os.sep))
         source = src_path.read_bytes()
-        key = hashlib.sha256(source + " ".join((cc,) + flags).encode() + ca.__version__.encode()).hexdigest()[:16]
+        key = hashlib.sha256(source + " ".join((cc,) + flags).encode() + ca.__version__.encode()
+                             + _cpu_id().encode()).hexdigest()[:16]
         lib = cache_dir() / f"{name}_{key}.so"
         cached = lib.exists()
         if not cached:

@@ -81,63 +81,38 @@ def _airspeed_function() -> ca.Function:
 
 
 @functools.lru_cache(maxsize=None)
-def condensed_qp_function(N: int, substeps: int, parallel: str = "serial") -> ca.Function:
-    """The per-iteration work of the SQP as one Function (MX calling mapped SX node functions)."""
+def linearization_function(N: int, substeps: int) -> ca.Function:
+    """The per-iteration model work of the SQP as one Function: the N shooting maps and their
+    Jacobians, the dynamics gaps, and the airspeed (value and gradient) at nodes 1..N.
+    Condensing happens in NumPy/BLAS (:meth:`NMPC._condense`)."""
     X = ca.MX.sym("X", NX, N + 1)
     U = ca.MX.sym("U", NU, N)
-    Xr = ca.MX.sym("Xr", NX, N + 1)
-    Ur = ca.MX.sym("Ur", NU, N)
     w = ca.MX.sym("wind", 3)
     p = ca.MX.sym("params", NP)
     h = ca.MX.sym("h")
-    qd = ca.MX.sym("q", NX)
-    rd = ca.MX.sym("r", NU)
-    qnd = ca.MX.sym("qN", NX)
-    vb = ca.MX.sym("va_bounds", 2)
-    wva = ca.MX.sym("w_va")
-    node = _node_function(substeps).map(N, parallel)
-    Xn, A_all, B_all = node(X[:, :N], U, w, p, h)
-    vaf = _airspeed_function().map(N, "serial")
-    Va, dVa = vaf(X[:, 1:], w)  # (1 x N), (1 x NX*N)
+    Xn, A_all, B_all = _node_function(substeps).map(N, "serial")(X[:, :N], U, w, p, h)
+    Va, dVa = _airspeed_function().map(N, "serial")(X[:, 1:], w)
     gaps = Xn - X[:, 1:]
+    # condensing recursion Δx_{k+1} = A_k Δx_k + B_k Δu_k + d_k  →  Δx = G ΔU + a (dense blocks)
     nU = NU * N
-    G_rows = []
-    a_rows = []
-    Gk = ca.MX(NX, nU)
-    ak = ca.MX(NX, 1)
+    G_rows, a_rows = [], []
+    Gk = None
+    ak = ca.MX.zeros(NX, 1)
     for k in range(N):
         Ak = A_all[:, k * NX:(k + 1) * NX]
         Bk = B_all[:, k * NU:(k + 1) * NU]
-        left = ca.mtimes(Ak, Gk[:, :k * NU]) if k > 0 else ca.MX(NX, 0)
-        Gk = ca.horzcat(left, Bk, ca.MX(NX, nU - (k + 1) * NU))
+        left = ca.mtimes(Ak, Gk) if k > 0 else None
+        Gk = Bk if left is None else ca.horzcat(left, Bk)
         ak = ca.mtimes(Ak, ak) + gaps[:, k]
-        G_rows.append(Gk)
+        G_rows.append(ca.horzcat(Gk, ca.MX.zeros(NX, nU - (k + 1) * NU)) if k < N - 1 else Gk)
         a_rows.append(ak)
     G = ca.vertcat(*G_rows)
     a = ca.vertcat(*a_rows)
-    qbar = ca.vertcat(ca.repmat(qd, N - 1, 1), qnd)
-    rbar = ca.repmat(rd, N, 1)
-    ex = ca.vec(X[:, 1:] - Xr[:, 1:])
-    eu = ca.vec(U - Ur)
-    e0 = X[:, 0] - Xr[:, 0]
-    r_va, sgn = _penalty_terms(X, Va, dVa, vb, N)
-    # block-diagonal Jacobian of the airspeed residual w.r.t. the stacked states x_1..x_N
-    Jr_blocks = [sgn[k] * dVa[:, k * NX:(k + 1) * NX] for k in range(N)]
-    Jr = ca.diagcat(*Jr_blocks)
-    JG = ca.mtimes(Jr, G)
-    QG = qbar * G
-    H = 2 * (ca.mtimes(G.T, QG) + ca.diag(rbar) + wva * ca.mtimes(JG.T, JG))
-    g = 2 * (ca.mtimes(QG.T, ex + a) + rbar * eu + wva * ca.mtimes(JG.T, r_va + ca.mtimes(Jr, a)))
-    red = 2 * (ca.mtimes(QG.T, ex) + rbar * eu + wva * ca.mtimes(JG.T, r_va))
-    cost = ca.dot(qbar * ex, ex) + ca.dot(rbar * eu, eu) + wva * ca.dot(r_va, r_va) + ca.dot(qd * e0, e0)
-    gap_inf = ca.mmax(ca.fabs(gaps))
-    gap_l1 = ca.sum1(ca.sum2(ca.fabs(gaps)))
+    norms = ca.vertcat(ca.mmax(ca.fabs(gaps)), ca.sum1(ca.sum2(ca.fabs(gaps))))
     return ca.Function(
-        f"fwctl_nmpc_qp_N{N}_s{substeps}_{parallel}",
-        [X, U, Xr, Ur, w, p, h, qd, rd, qnd, vb, wva],
-        [ca.densify(v) for v in (H, g, red, G, a, cost, gap_inf, gap_l1)],
-        ["X", "U", "Xr", "Ur", "wind", "params", "h", "q", "r", "qN", "va_bounds", "w_va"],
-        ["H", "g", "reduced_gradient", "G", "a", "cost", "gap_inf", "gap_l1"])
+        f"fwctl_nmpc_lin_N{N}_s{substeps}", [X, U, w, p, h],
+        [ca.densify(v) for v in (G, a, norms, Va, dVa)],
+        ["X", "U", "wind", "params", "h"], ["G", "a", "gap_norms", "airspeed", "airspeed_gradient"])
 
 
 def _penalty_terms(X, Va, dVa, vb, N):
@@ -262,25 +237,34 @@ class NMPC:
         self.control_period_s = control_period_s
         self.substeps = rk4_substeps(aircraft, cfg)
         t0 = time.perf_counter()
-        mode = "serial"
-        self._lin, info_lin = compiled_direct(condensed_qp_function(self.N, self.substeps, mode))
+        self._lin, info_lin = compiled_direct(linearization_function(self.N, self.substeps), optimize="-O2")
         self._kkt, info_kkt = compiled_direct(kkt_check_function(self.N, self.substeps))
         self.build_info = {"compiled": info_lin["compiled"], "cached": info_lin["cached"] and info_kkt["cached"],
-                           "libraries": [info_lin["library"], info_kkt["library"]], "parallel": mode,
+                           "libraries": [info_lin["library"], info_kkt["library"]],
                            "build_time_s": time.perf_counter() - t0, "rk4_substeps": self.substeps}
         wts = cfg.weights
         q = wts.state_diag()
         r = wts.input_diag()
         va_bounds = np.array([aircraft.envelope.airspeed_min_m_s, aircraft.envelope.airspeed_max_m_s])
-        # constant inputs of both compiled functions
-        for fn in (self._lin, self._kkt):
-            fn.set(5, aircraft.param_vector())
-            fn.set(6, self.dt)
-            fn.set(7, q)
-            fn.set(8, r)
-            fn.set(9, wts.terminal_factor * q)
-            fn.set(10, va_bounds)
-            fn.set(11, wts.airspeed_penalty)
+        # constant inputs of the compiled functions
+        self._lin.set(3, aircraft.param_vector())
+        self._lin.set(4, self.dt)
+        k = self._kkt
+        k.set(5, aircraft.param_vector())
+        k.set(6, self.dt)
+        k.set(7, q)
+        k.set(8, r)
+        k.set(9, wts.terminal_factor * q)
+        k.set(10, va_bounds)
+        k.set(11, wts.airspeed_penalty)
+        N = self.N
+        self._q0 = q
+        self._qbar = np.concatenate([np.tile(q, N - 1), wts.terminal_factor * q])
+        self._rbar = np.tile(r, N)
+        self._qbar2 = 2.0 * self._qbar
+        self._rbar2 = 2.0 * self._rbar
+        self._va_bounds = va_bounds
+        self._w_va = wts.airspeed_penalty
         self.u_lo = aircraft.input_lower
         self.u_hi = aircraft.input_upper
         self.omega_max = aircraft.envelope.body_rate_max_rad_s
@@ -300,8 +284,48 @@ class NMPC:
 
     def set_params(self, aircraft: Aircraft) -> None:
         """Fly a different parameter set (e.g. a sysid result) with the same compiled build."""
-        for fn in (self._lin, self._kkt):
-            fn.set(5, aircraft.param_vector())
+        self._lin.set(3, aircraft.param_vector())
+        self._kkt.set(5, aircraft.param_vector())
+
+    def _condense(self, X, U, Xr, Ur):
+        """Linearise at (X, U) and condense onto ΔU: Δx_{1..N} = G ΔU + a.
+
+        Returns H, g (QP in ΔU), the reduced gradient without gaps (for stationarity), G, a,
+        the cost and the gaps' inf- and l1-norms."""
+        lin = self._lin
+        lin.set(0, X)
+        lin.set(1, U)
+        lin.evaluate()
+        G, a2, norms, Va, dVa = lin.out
+        a = a2[:, 0]
+        N, nU = self.N, NU * self.N
+        ex = (X[:, 1:] - Xr[:, 1:]).ravel(order="F")
+        eu = (U - Ur).ravel(order="F")
+        e0 = X[:, 0] - Xr[:, 0]
+        QG = self._qbar2[:, None] * G  # factor 2 of the Gauss-Newton Hessian folded into the weights
+        H = G.T @ QG
+        H.flat[:: nU + 1] += self._rbar2
+        g_red = QG.T @ ex + self._rbar2 * eu
+        g = g_red + QG.T @ a
+        cost = float(ex @ (self._qbar * ex) + eu @ (self._rbar * eu) + e0 @ (self._q0 * e0))
+        va = Va[0]
+        over = va - self._va_bounds[1]
+        under = self._va_bounds[0] - va
+        if over.max() > 0.0 or under.max() > 0.0:  # soft airspeed bound active: its GN terms
+            over = np.maximum(over, 0.0)
+            under = np.maximum(under, 0.0)
+            r_va = over + under
+            sgn = np.sign(over) - np.sign(under)
+            J = np.zeros((N, N * NX))
+            for k in np.nonzero(r_va)[0]:
+                J[k, k * NX:(k + 1) * NX] = sgn[k] * dVa[0, k * NX:(k + 1) * NX]
+            JG = J @ G
+            w2 = 2.0 * self._w_va
+            H += w2 * (JG.T @ JG)
+            g_red = g_red + w2 * (JG.T @ r_va)
+            g = g + w2 * (JG.T @ (r_va + J @ a))
+            cost += self._w_va * float(r_va @ r_va)
+        return H, g, g_red, G, a, cost, float(norms[0, 0]), float(norms[1, 0])
 
     # ---- warm start -----------------------------------------------------------------------------
     def reset(self) -> None:
@@ -345,10 +369,12 @@ class NMPC:
         warm = self._initial_guess(x0, horizon)
         X, U, lam = warm.X, warm.U, warm.lam
         lin, kkt = self._lin, self._kkt
-        for fn in (lin, kkt):
-            fn.set(2, horizon.x_ref.T)
-            fn.set(3, horizon.u_ref.T)
-            fn.set(4, wind)
+        Xr = np.asfortranarray(horizon.x_ref.T)
+        Ur = np.asfortranarray(horizon.u_ref.T)
+        lin.set(2, wind)
+        kkt.set(2, Xr)
+        kkt.set(3, Ur)
+        kkt.set(4, wind)
         N = self.N
         nU = NU * N
         rti = cfg.mode == "rti"
@@ -357,25 +383,22 @@ class NMPC:
         qp_iters = sqp_iters = 0
         cost = pr = stat = math.nan
         failed = False
-        H, g, red, G, a = lin.out[0], lin.out[1], lin.out[2], lin.out[3], lin.out[4]
         for _ in range(max_iter):
-            lin.set(0, X)
-            lin.set(1, U)
-            lin.evaluate()
+            H, g, red, G, a, cost_lin, gap_inf, gap_l1 = self._condense(X, U, Xr, Ur)
             om = X[STATE.slice("omega"), 1:].ravel(order="F")
             C = G[self._om_rows]
             if lam is not None and not rti:
-                pr = max(float(lin.out[6][0, 0]), float(np.max(np.abs(om))) - self.omega_max)
-                stat = float(np.max(np.abs(red[:, 0] + lam[:nU] + C.T @ lam[nU:])))
+                pr = max(gap_inf, float(np.max(np.abs(om))) - self.omega_max)
+                stat = float(np.max(np.abs(red + lam[:nU] + C.T @ lam[nU:])))
                 if pr <= cfg.tol_primal and stat <= cfg.tol_stationarity:
                     status = STATUS_CONVERGED
-                    cost = float(lin.out[5][0, 0])
+                    cost = cost_lin
                     break
-            a_om = a[self._om_rows, 0]
+            a_om = a[self._om_rows]
             u_flat = U.ravel(order="F")
             bu = np.concatenate([self._hi_flat - u_flat, self.omega_max - om - a_om])
             bl = np.concatenate([self._lo_flat - u_flat, -self.omega_max - om - a_om])
-            du, _, exitflag, info = daqp.solve(H, g[:, 0], C, bu, bl, self._sense,
+            du, _, exitflag, info = daqp.solve(H, g, C, bu, bl, self._sense,
                                                iter_limit=cfg.qp_max_iterations)
             qp_iters += int(info["iterations"])
             sqp_iters += 1
@@ -385,10 +408,10 @@ class NMPC:
                 break
             lam = np.asarray(info["lam"], dtype=float)
             dU = du.reshape(N, NU).T
-            dX = (G @ du + a[:, 0]).reshape(N, NX).T
+            dX = (G @ du + a).reshape(N, NX).T
             # globalisation: backtracking on the l1 merit cost + σ‖gaps‖₁. Near a solution the
             # full step is always taken (the iterates are those of a full-step SQP).
-            phi0 = float(lin.out[5][0, 0]) + self._sigma * float(lin.out[7][0, 0])
+            phi0 = cost_lin + self._sigma * gap_l1
             alpha = 1.0
             for _ in range(10):
                 Xt = X.copy()

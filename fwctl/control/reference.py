@@ -19,13 +19,24 @@ class SteadyTrimReference:
     """x_ref(t) of a steady trim at airspeed V (m/s), turn radius r (m, + right, None straight)."""
 
     def __init__(self, aircraft: Aircraft, airspeed_m_s: float, *, turn_radius_m: float | None = None,
-                 wind_ned=(0.0, 0.0, 0.0), p0_ned=(0.0, 0.0, -100.0), coordination: str = "lateral_force"):
+                 wind_ned=(0.0, 0.0, 0.0), p0_ned=(0.0, 0.0, -100.0), coordination: str = "lateral_force",
+                 initial_heading: str = "velocity"):
+        """``initial_heading``: at t = 0 the air-relative velocity points north (``"velocity"``)
+        or the body x axis has zero yaw (``"body"``, as the benchmark anchor)."""
         self.trim = trim(aircraft, airspeed_m_s, turn_radius_m=turn_radius_m,
                          coordination=coordination).require_feasible()
         self.wind = np.asarray(wind_ned, dtype=float)
         self.p0 = np.asarray(p0_ned, dtype=float)
         self.va0 = STATE.get(self.trim.x, "v").copy()
         self.R0 = rotation_from_state(self.trim.x)
+        if initial_heading == "body":
+            yaw = float(np.arctan2(self.R0[1, 0], self.R0[0, 0]))
+            c, s = np.cos(-yaw), np.sin(-yaw)
+            Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            self.R0 = Rz @ self.R0
+            self.va0 = Rz @ self.va0
+        elif initial_heading != "velocity":
+            raise ValueError(f"initial_heading must be 'velocity' or 'body', got {initial_heading!r}")
         self.omega = STATE.get(self.trim.x, "omega").copy()
         self.u = self.trim.u.copy()
 
