@@ -9,8 +9,9 @@ nominal inputs (δt, δe rad, δa rad, δr rad), using the aerodynamic model of 
 Kinematics (DESIGN §6): v_a = v − w, x_w = v_a/V_a; the required non-gravitational specific force
 is f = a − g e3 (NED); f⊥ = f − (f·x_w) x_w; the coordinated wind frame has z_w = −f⊥/|f⊥| and
 y_w = z_w × x_w. The wind-axis bank μ is the roll of that frame about x_w relative to the
-vertical plane through x_w (R_w = Rz(χ) Ry(γ) Rx(μ)). The body is R = R_w C_wb(α, β)ᵀ... i.e.
-R = R_w · C_wb with C_wb the body-to-wind matrix of :func:`fwctl.model.trim.body_to_wind_expr`.
+vertical plane through x_w (R_w = Rz(χ) Ry(γ) Rx(μ)). The body attitude is R = R_w · C_wb(α, β),
+C_wb being the body-to-wind matrix of :func:`fwctl.model.trim.body_to_wind_expr` (the same
+conventions as the turn trim, which this inversion reproduces on a level circle).
 
 Unknowns per node, solved TOGETHER by Newton: z = (α, β, Δμ, δt, δe, δa, δr). Equations (7):
 the force balance in wind axes, R_wᵀ(R f_B/m − f) = 0 (m/s², 3), the moment balance
@@ -22,14 +23,20 @@ wind frame may roll by Δμ about x_w (β follows from the moment balance).
 Body rates need the time derivatives of the attitude: ω_B = vee(Rᵀ Ṙ) and ω̇_B, obtained by
 exact symbolic differentiation of R(t) = R_w(v(t), a(t)) Rx(Δμ(t)) C_wb(α(t), β(t)) along the
 local Taylor jet of the flat outputs (v, a, j, snap) and of the angles y = (α, β, Δμ) with rates
-(ẏ, ÿ). The angle rates are obtained by a consistent local scheme: the inversion is also solved
-at t = ±h (flat jet extrapolated by Taylor, crackle taken as 0), ẏ and ÿ follow by central
-differences, and the three solves are repeated once with those rates (a two-pass fixed point);
-the centre is then solved with the final rates. h = :data:`RATE_STEP_S`.
+(ẏ, ÿ). The inversion is therefore a DAE in y, and ẏ, ÿ come from one of two consistent schemes:
 
-Everything is one CasADi SX Function mapped over the nodes with a fixed number of Newton
+* isolated nodes (:meth:`FlatInversion.invert`, e.g. an NMPC horizon): the inversion is also
+  solved at t = ±h (h = :data:`RATE_STEP_S`; the caller's exact side jets, or the jet moved by
+  Taylor with zero crackle), ẏ and ÿ follow by central differences, the three solves are
+  repeated with those rates (``passes``) and the centre is solved with the final rates;
+* a dense sample along a path (:func:`fwctl.plan.planner.invert_dense`): collocation, with the
+  rates as finite differences of the solution along s and all nodes solved together
+  (:meth:`FlatInversion.residuals` gives the per-node Jacobians).
+
+Each scheme is one CasADi SX Function mapped over the nodes with a fixed number of Newton
 iterations, warm-started from a guess (a previous :class:`ReferenceSample`) or from the straight
-trim; it is cheap enough to re-run at every control step with the current wind.
+trim, and called through one packed buffer; with ``jit=True`` it is compiled to C. It is cheap
+enough to re-run at every control step with the current wind (see benchmarks/bench_plan.py).
 """
 
 from __future__ import annotations
