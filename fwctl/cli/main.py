@@ -18,6 +18,7 @@ from fwctl.cli.common import FwctlGroup
 from fwctl.cli.plan import plan_command
 from fwctl.cli.score import score_command
 from fwctl.cli.sim import sim_command
+from fwctl.cli.sweep import sweep_command
 from fwctl.cli.sysid import sysid_command
 
 
@@ -31,6 +32,7 @@ def cli() -> None:
     fwctl plan    flatness-based reference trajectory            -> plan.mcap
     fwctl sim     NMPC closed loop in wind                       -> flight.mcap
     fwctl score   metrics, comparison tables and plots of flights
+    fwctl sweep   fly a grid of winds x sampling strategies        -> sweep.json
     fwctl aircraft show|trim|modes   inspect an aircraft file
 
     Frames: NED inertial, FRD body; SI units; wind is the velocity of the air mass
@@ -43,6 +45,7 @@ cli.add_command(plan_command)
 cli.add_command(sim_command)
 cli.add_command(score_command)
 cli.add_command(sysid_command)
+cli.add_command(sweep_command)
 
 
 def main(argv: list[str] | None = None) -> int:
