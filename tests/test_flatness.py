@@ -176,3 +176,26 @@ def test_wind_triangle_sampling_keeps_the_airspeed(aircraft):
     k_tail, k_head = int(np.argmax(w_par)), int(np.argmin(w_par))
     assert abs(tri["bank_rad"][k_tail]) > abs(tri["bank_rad"][k_head]) + math.radians(3)
     assert np.all(tri["converged"])
+
+
+@pytest.mark.parametrize("name, tol_deg", [("aerosonde", 0.01), ("x8", 0.5)])
+def test_sliding_horizon_warm_inversion_tracks_the_plan(aircraft, name, tol_deg):
+    """The 100 Hz use: an 11-node horizon slides along the plan, each call one warm Newton pass
+    from the previous call's solution; it stays converged and on the dense reference. With a
+    rudder the local ±h stencil and the dense collocation agree to ~1e-3 deg; without one the
+    sideslip follows lateral zero dynamics that the local stencil treats quasi-statically, so
+    β and μ differ by ~0.2 deg on this figure eight."""
+    ac = aircraft[name]
+    V, r = CASES[name]
+    plan = make_plan(ac, shape="figure8", airspeed_m_s=V, shape_options={"radius_m": r}, spacing_m=1.0)
+    tab = plan.sample()
+    guess = None
+    worst = 0.0
+    for step in range(40):
+        s = 100.0 + V * 0.01 * step + np.arange(11) * V * 0.1
+        ref = reference_at(plan, s, (0.0, 0.0, 0.0), sampling="time", guess=guess)
+        guess = ref["sample"]
+        assert np.all(ref["converged"])
+        for f in ("delta_e_rad", "delta_a_rad", "delta_r_rad", "alpha_rad", "beta_rad", "bank_rad"):
+            worst = max(worst, float(np.max(np.abs(ref[f] - np.interp(s, tab["s_m"], tab[f])))))
+    assert worst < math.radians(tol_deg)

@@ -21,7 +21,8 @@ def _fmt(x, unit="", digits=2):
 @aircraft_option()
 @click.option("--shape", type=click.Choice(SHAPES), default=None, help="Pattern to fly (or use --waypoints).")
 @click.option("--waypoints", "waypoints_file", type=click.Path(dir_okay=False), default=None,
-              help="Waypoint file (.toml, .csv or QGroundControl .plan); the path passes every waypoint.")
+              help="Waypoint file (.toml, .csv or QGroundControl .plan); the path passes every waypoint. "
+                   "Per-waypoint speeds in the file are not used: the plan flies at --airspeed.")
 @click.option("--closed/--open", "closed", default=None,
               help="Close the waypoint list into a loop (default: what the file says, else open).")
 @click.option("--airspeed", type=float, default=None, help="Planned airspeed, m/s (default: the cruise airspeed).")

@@ -410,7 +410,10 @@ def _invert_nodes(inv: FlatInversion, path: BernsteinPath, s: np.ndarray, V: flo
     n = s.size
     args = (p, jet[:, 0:3], jet[:, 3:6], jet[:, 6:9], jet[:, 9:12], wind)
     if guess is not None and len(guess) == n:
-        return inv.invert(*args, guess, side_jets=(sides[0], sides[1]))
+        out = inv.invert(*args, guess, side_jets=(sides[0], sides[1]))
+        if np.all(out.converged):
+            return out
+        # the warm single step did not converge (e.g. after a jump of s): solve cold
     return inv.invert_converged(*args, side_jets=(sides[0], sides[1]), raise_on_failure=False)
 
 
