@@ -30,6 +30,7 @@ Morelli's correction for coloured residuals. The plain σ² (XᵀX)⁻¹ is kept
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
@@ -55,6 +56,9 @@ GROUP_REGRESSORS: dict[str, tuple[str, ...]] = {
 _SUFFIX = {"1": "0", "alpha": "alpha", "beta": "beta", "p": "p", "q": "q", "r": "r", "delta_e": "delta_e",
            "delta_a": "delta_a", "delta_r": "delta_r", "alpha2": "alpha2", "beta2": "beta2",
            "delta_e2": "delta_e2"}
+# input columns (0 δt, 1 δe, 2 δa, 3 δr) whose excitation lines drive each group
+GROUP_CHANNELS: dict[str, tuple[int, ...]] = {"C_L": (1,), "C_m": (1,), "C_D": (0, 1), "C_Y": (2, 3),
+                                              "C_l": (2, 3), "C_n": (2, 3)}
 # minimum standard deviation of a regressor for its coefficient to be identifiable
 REGRESSOR_STD_FLOOR = {"alpha": math.radians(0.2), "beta": math.radians(0.2), "p": 2e-4, "q": 2e-4,
                        "r": 2e-4, "delta_e": math.radians(0.1), "delta_a": math.radians(0.1),
@@ -196,12 +200,13 @@ def hac_covariance(X: np.ndarray, e: np.ndarray, max_lag: int) -> np.ndarray:
 
 
 def excited_frequencies(data: IdentificationData, *, band_hz=(0.08, 2.5), prominence: float = 30.0,
-                        max_lines: int = 120) -> np.ndarray:
+                        max_lines: int = 120, channels: tuple[int, ...] | None = None) -> np.ndarray:
     """Frequencies (Hz) at which the control inputs carry distinct spectral lines (multisines).
 
     The periodogram of each surface/throttle input over the longest segment is searched for bins
     whose power exceeds ``prominence`` times the median power of the band; empty for doublet,
-    3-2-1-1 or free-flight data, whose spectra have no lines.
+    3-2-1-1 or free-flight data, whose spectra have no lines. ``channels``: input columns to
+    search (0 δt, 1 δe, 2 δa, 3 δr; default all).
     """
     if not len(data.segments_s):
         return np.zeros(0)
@@ -213,7 +218,7 @@ def excited_frequencies(data: IdentificationData, *, band_hz=(0.08, 2.5), promin
     freqs = np.fft.rfftfreq(n, 1.0 / data.rate_hz)
     band = (freqs >= band_hz[0]) & (freqs <= band_hz[1])
     lines: list[float] = []
-    for j in range(data.inputs.shape[1]):
+    for j in (range(data.inputs.shape[1]) if channels is None else channels):
         x = data.inputs[m, j] - data.inputs[m, j].mean()
         P = np.abs(np.fft.rfft(x)) ** 2
         if not band.any() or np.median(P[band]) <= 0:
@@ -229,8 +234,10 @@ def excited_frequencies(data: IdentificationData, *, band_hz=(0.08, 2.5), promin
 
 def fourier_at(x: np.ndarray, t: np.ndarray, segment: np.ndarray, freqs_hz: np.ndarray) -> np.ndarray:
     """Finite Fourier transform Σ_k x_k e^{−2πi f t_k} Δt of each segment at ``freqs_hz``; the
-    segments' transforms are stacked (n_seg · n_f,). Linear, so y = X θ in time holds at every
+    segments' transforms are stacked (n_seg · n_f,). ``x`` may be (n,) or (n, m) (columns
+    transformed together, result (n_seg · n_f, m)). Linear, so y = X θ in time holds at every
     frequency without any windowing assumption."""
+    x = np.asarray(x, dtype=float)
     out = []
     for s in np.unique(segment):
         m = segment == s
@@ -241,17 +248,150 @@ def fourier_at(x: np.ndarray, t: np.ndarray, segment: np.ndarray, freqs_hz: np.n
     return np.concatenate(out)
 
 
-def _fit_frequency(X_t, y_t, t, segment, freqs, max_lag):
-    """Slopes from the excited lines (complex LS), intercept from the time-domain mean."""
+@dataclass(frozen=True)
+class Periodicity:
+    """A periodic excitation: fundamental ``period_s``, the excited ``harmonics`` (integers,
+    lines at h / period_s) and ``samples`` per period at the data rate."""
+
+    period_s: float
+    harmonics: np.ndarray
+    samples: int
+
+
+def detect_periodicity(data: IdentificationData, freqs_hz: np.ndarray, *, min_periods: int = 4,
+                       min_fraction: float = 0.8) -> Periodicity | None:
+    """The common fundamental of the excited lines (repeated multisines), or None.
+
+    The lines are expressed as bins of the longest segment's DFT; the largest integer g that
+    divides at least ``min_fraction`` of them gives the fundamental g·Δf (lines off that grid are
+    dropped). None when fewer than ``min_periods`` whole periods fit in the longest segment, when
+    a period is not a whole number of samples (within 1 %), or when no g ≥ 2 divides enough lines.
+    """
+    if len(freqs_hz) < 3 or not len(data.segments_s):
+        return None
+    counts = np.bincount(data.segment)
+    n = int(counts.max())
+    df = data.rate_hz / n
+    bins = np.rint(np.asarray(freqs_hz) / df).astype(int)
+    bins = bins[bins > 0]
+    if len(bins) < 3:
+        return None
+    for g in range(n // (min_periods * 2), 1, -1):
+        on = bins % g == 0
+        if on.sum() >= min_fraction * len(bins) and on.sum() >= 3:
+            period = 1.0 / (g * df)
+            m = period * data.rate_hz
+            if abs(m - round(m)) > 0.01 * m or n // int(round(m)) < min_periods:
+                return None
+            return Periodicity(period_s=float(period), harmonics=np.unique(bins[on] // g),
+                               samples=int(round(m)))
+    return None
+
+
+class Spectra:
+    """Fourier coefficients of time series at the excited lines, per analysis window.
+
+    With a :class:`Periodicity`, every whole period of every segment is one window (shape
+    (P, K) per series, by FFT of the reshaped samples): the spread of a window's coefficients
+    about their mean over the P windows measures everything that is not the periodic
+    excitation (turbulence, noise, manoeuvres). Without, the whole of every segment is one
+    window, the segments' lines stacked ((1, n_seg · K)).
+    """
+
+    def __init__(self, data: IdentificationData, freqs_hz: np.ndarray, periodicity: Periodicity | None):
+        self.periodicity = periodicity
+        self._t, self._seg, self._f = data.t_s, data.segment, np.asarray(freqs_hz, dtype=float)
+        self.freqs_hz = self._f
+        self._idx = None
+        if periodicity is not None:
+            m = periodicity.samples
+            idx = []
+            for s in np.unique(data.segment):
+                where = np.flatnonzero(data.segment == s)
+                P = len(where) // m
+                if P:
+                    idx.append(where[:P * m].reshape(P, m))
+            self._idx = np.concatenate(idx, axis=0)
+
+    @property
+    def windows(self) -> int:
+        return 1 if self._idx is None else self._idx.shape[0]
+
+    def transform(self, x: np.ndarray) -> np.ndarray:
+        """(W, K) complex coefficients of the (n,) series ``x`` ((W, K, m) for (n, m))."""
+        x = np.asarray(x, dtype=float)
+        if self._idx is None:
+            c = fourier_at(x, self._t, self._seg, self._f)
+            return c[None, ...]
+        h = self.periodicity.harmonics
+        F = np.fft.rfft(x[self._idx], axis=1)
+        return F[:, h, ...] / self.periodicity.samples
+
+
+def _bcls(F: np.ndarray, Y: np.ndarray, corrected: bool, weights: np.ndarray | None = None) -> np.ndarray | None:
+    """Slopes from window spectra F (W, K, p), Y (W, K): least squares on the window means,
+    with the errors-in-variables bias removed when ``corrected`` (W ≥ 2):
+    θ = (Σ Re X̄ᴴX̄ − Ĉ_XX / W)⁻¹ (Σ Re X̄ᴴȳ − Ĉ_Xy / W), Ĉ the sample covariance over the windows.
+    ``weights`` (K,) weight the lines (inverse error variance). None when the corrected normal
+    matrix is not positive definite."""
+    W = F.shape[0]
+    if weights is not None:
+        sw = np.sqrt(weights)
+        F, Y = F * sw[None, :, None], Y * sw[None, :]
+    Xm, ym = F.mean(axis=0), Y.mean(axis=0)
+    A = np.real(np.einsum("ki,kj->ij", Xm.conj(), Xm))
+    b = np.real(np.einsum("ki,k->i", Xm.conj(), ym))
+    if corrected and W >= 2:
+        dX, dy = F - Xm, Y - ym
+        A = A - np.real(np.einsum("wki,wkj->ij", dX.conj(), dX)) / (W * (W - 1))
+        b = b - np.real(np.einsum("wki,wk->i", dX.conj(), dy)) / (W * (W - 1))
+        ev = np.linalg.eigvalsh(0.5 * (A + A.T))
+        if ev.min() <= 1e-9 * ev.max():
+            return None
+    return np.linalg.solve(A, b)
+
+
+def _line_weights(R: np.ndarray, freqs_hz: np.ndarray) -> np.ndarray:
+    """Inverse error variance per line from the window spread (W, K) of the equation error,
+    smoothed across the lines by a straight-line fit of log variance on log frequency."""
+    v = np.maximum(np.var(R, axis=0), 1e-300)
+    lf = np.log(freqs_hz)
+    A = np.column_stack([np.ones_like(lf), lf])
+    c, *_ = np.linalg.lstsq(A, np.log(v), rcond=None)
+    return np.exp(-(A @ c))
+
+
+def _fit_frequency(X_t, y_t, spectra: Spectra, max_lag):
+    """Slopes from the excited lines, intercept from the time-domain mean.
+
+    Periodic excitation (≥ 4 windows): bias-compensated least squares on the period-averaged
+    spectra (:func:`_bcls`) — consistent although α and β carry the turbulence that the mean-wind
+    estimate misses — with a leave-one-period-out jackknife covariance. Otherwise: complex least
+    squares with the white-residual covariance.
+    """
     slopes = X_t[:, 1:]
-    F = np.column_stack([fourier_at(slopes[:, j], t, segment, freqs) for j in range(slopes.shape[1])])
-    Y = fourier_at(y_t, t, segment, freqs)
-    A = np.vstack([F.real, F.imag])
-    b = np.concatenate([Y.real, Y.imag])
-    th, *_ = np.linalg.lstsq(A, b, rcond=None)
-    r = b - A @ th
-    dof = max(len(b) - len(th), 1)
-    cov_s = float(r @ r) / dof * np.linalg.inv(A.T @ A)
+    F = spectra.transform(slopes)
+    Y = spectra.transform(y_t)
+    W = F.shape[0]
+    th = _bcls(F, Y, corrected=True) if W >= 4 else None
+    if th is not None:
+        wts = _line_weights(Y - F @ th, spectra.freqs_hz)
+        th = _bcls(F, Y, True, wts)
+    if th is not None:
+        jk = [_bcls(np.delete(F, w, axis=0), np.delete(Y, w, axis=0), True, wts) for w in range(W)]
+        if any(j is None for j in jk):
+            th = None
+        else:
+            J = np.array(jk)
+            d = J - J.mean(axis=0)
+            cov_s = (W - 1) / W * (d.T @ d)
+    if th is None:
+        A = np.vstack([F.reshape(-1, F.shape[-1]).real, F.reshape(-1, F.shape[-1]).imag])
+        b = np.concatenate([Y.ravel().real, Y.ravel().imag])
+        th, *_ = np.linalg.lstsq(A, b, rcond=None)
+        r = b - A @ th
+        dof = max(len(b) - len(th), 1)
+        cov_s = float(r @ r) / dof * np.linalg.inv(A.T @ A)
     # intercept: time-domain mean of the residual with the slopes fixed
     e0 = y_t - slopes @ th
     c0 = float(np.mean(e0))
@@ -281,11 +421,11 @@ def _fit_ols(X: np.ndarray, y: np.ndarray, max_lag: int):
 
 def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs: dict[str, np.ndarray],
               base: Aircraft, *, exclude: dict[str, str] | None = None, max_lag: int = 200,
-              significance: float = 2.0, frequency: tuple | None = None) -> GroupFit:
+              significance: float = 2.0, frequency: Spectra | None = None) -> GroupFit:
     """Fit one group; regressors in ``exclude`` (name -> reason) are kept at the base value.
 
-    ``frequency = (t_s, segment, freqs_hz)`` selects the frequency-domain estimate of the slopes
-    at the excited lines (intercept from the time-domain mean); None: time-domain OLS.
+    ``frequency`` (a :class:`Spectra`) selects the frequency-domain estimate of the slopes at the
+    excited lines (intercept from the time-domain mean); None: time-domain OLS.
     """
     fixed: dict[str, str] = dict(exclude or {})
     for r in regressor_names:
@@ -302,7 +442,7 @@ def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs:
             break
         X = np.column_stack([regs[r] for r in free])
         if frequency is not None and free[0] == "1" and len(free) > 1:
-            theta, cov, cov_white, e = _fit_frequency(X, y_adj, *frequency, max_lag)
+            theta, cov, cov_white, e = _fit_frequency(X, y_adj, frequency, max_lag)
         else:
             theta, cov, cov_white, e = _fit_ols(X, y_adj, max_lag)
         std = np.sqrt(np.diag(cov))
@@ -381,8 +521,23 @@ def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float
     use_freq = domain == "frequency" or (domain == "auto" and len(freqs) >= min_lines)
     if domain == "frequency" and len(freqs) == 0:
         use_freq = False
-    fq = (data.t_s, data.segment, freqs) if use_freq else None
-    info = {"domain": "frequency" if use_freq else "time", "lines_hz": freqs.tolist() if use_freq else []}
+    per = detect_periodicity(data, freqs) if use_freq else None
+    if per is not None:
+        freqs = per.harmonics / per.period_s
+    fq = Spectra(data, freqs, per) if use_freq else None
+    group_fq = {g: fq for g in GROUPS}
+    if per is not None:
+        # each group at the lines of the inputs that drive it (the other lines carry its regressors
+        # only through cross-coupling and the turbulence)
+        f0 = 1.0 / per.period_s
+        for g, chans in GROUP_CHANNELS.items():
+            h = np.rint(excited_frequencies(data, channels=chans) / f0).astype(int)
+            h = np.intersect1d(h, per.harmonics)
+            if len(h) >= 6:
+                group_fq[g] = Spectra(data, h * f0, dataclasses.replace(per, harmonics=h))
+    info = {"domain": "frequency" if use_freq else "time", "lines_hz": freqs.tolist() if use_freq else [],
+            "period_s": per.period_s if per is not None else None,
+            "periods": fq.windows if per is not None else 0}
     regs = meas.regressors
     max_lag = int(round(max_lag_s * data.rate_hz))
     no_rudder = {}
@@ -392,13 +547,13 @@ def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float
     for group in ("C_L", "C_Y", "C_l", "C_m", "C_n"):
         fits[group] = fit_group(group, GROUP_REGRESSORS[group], meas.values[group], regs, base,
                                 exclude=no_rudder if "delta_r" in GROUP_REGRESSORS[group] else None,
-                                max_lag=max_lag, significance=significance, frequency=fq)
+                                max_lag=max_lag, significance=significance, frequency=group_fq[group])
     y_d = meas.values["C_D"].copy()
     if base.aero.oswald_efficiency > 0:
         k = 1.0 / (math.pi * base.aero.oswald_efficiency * base.geometry.aspect_ratio)
         est = {p.regressor: p.estimate for p in fits["C_L"].parameters}
         y_d = y_d - k * (est["1"] + est["alpha"] * regs["alpha"]) ** 2
     fits["C_D"] = fit_group("C_D", drag_regressors(base), y_d, regs, base, max_lag=max_lag,
-                            significance=significance, frequency=fq)
+                            significance=significance, frequency=group_fq["C_D"])
     fits = {g: fits[g] for g in GROUPS}
     return fits, meas, info
