@@ -44,7 +44,7 @@ from fwctl.model.layout import INPUT, STATE, orthonormalize, rotation_from_state
 from fwctl.model.rotation import R_to_euler, R_to_quat
 from fwctl.model.trim import trim
 from fwctl.sim.environment import DrydenTurbulence
-from fwctl.sim.excitation import Excitation, Maneuver3211, orthogonal_multisines
+from fwctl.sim.excitation import Excitation, Maneuver3211, Multisine, orthogonal_multisines
 from fwctl.sim.sensors import SensorModel
 
 
@@ -124,16 +124,20 @@ def plant_step_function(substeps: int) -> ca.Function:
 
 
 def default_excitation(aircraft: Aircraft, duration_s: float, *, amplitude_scale: float = 1.0,
-                       start_s: float = 2.0) -> Excitation:
+                       start_s: float = 2.0, high_band_ratio: float = 0.8) -> Excitation:
     """Multi-axis excitation for ``duration_s`` seconds: orthogonal Schroeder multisines on
     elevator, aileron, rudder (if present) and throttle in 0.15–1.6 Hz (30 s period, repeated),
-    plus 3-2-1-1 manoeuvres on every surface every 30 s for broadband content.
+    an elevator-only multisine on every third harmonic from 1.6 to 3.2 Hz (peak
+    ``high_band_ratio`` × the elevator's), plus 3-2-1-1 manoeuvres on every surface every 10 s
+    for broadband content.
 
     Peak amplitudes scale with the aircraft's control power so that α/β swing by a few degrees.
     """
     a = aircraft.aero
     # peak deflection that moves the trim alpha by ~2.5 deg (elevator) and gives ~40 deg/s roll rate
-    de = min(math.radians(4.0) * abs(a.C_m_alpha) / max(abs(a.C_m_delta_e), 1e-6), math.radians(8.0))
+    # (at least 3 deg: with weak static stability the pitch feedback, not C_m_alpha, sets the α swing)
+    de = min(max(math.radians(4.0) * abs(a.C_m_alpha) / max(abs(a.C_m_delta_e), 1e-6), math.radians(3.0)),
+             math.radians(8.0))
     da = min(math.radians(3.5) * abs(a.C_l_p) / max(abs(a.C_l_delta_a), 1e-6), math.radians(10.0))
     dr = min(math.radians(5.0) * abs(a.C_n_beta) / max(abs(a.C_n_delta_r), 1e-6), math.radians(12.0)) \
         if aircraft.has_rudder and a.C_n_delta_r != 0 else 0.0
@@ -143,8 +147,18 @@ def default_excitation(aircraft: Aircraft, duration_s: float, *, amplitude_scale
     chans = {k: v * amplitude_scale for k, v in chans.items()}
     period = 30.0
     reps = max(1, int((duration_s - start_s) // period))
+    f_max = 1.6
     sig = orthogonal_multisines(chans, start_s=start_s, period_s=period, repeats=reps,
-                                f_min_hz=0.15, f_max_hz=1.6)
+                                f_min_hz=0.15, f_max_hz=f_max)
+    # elevator alone on every third harmonic above the shared band (up to 3.2 Hz): there the α
+    # response rolls off while q̂ and δe do not, which separates C_L_delta_e, C_m_q and C_m_delta_e
+    # from the α terms; still orthogonal to the other channels (no shared harmonic)
+    ks = tuple(range(math.floor(f_max * period) + 2, math.floor(2 * f_max * period) + 1, 3))
+    hi = Multisine("delta_e", tuple(k / period for k in ks), tuple([1.0] * len(ks)), start_s, period * reps)
+    grid = np.linspace(0.0, period, 6000, endpoint=False)
+    peak = max(abs(hi.value(start_s + s)) for s in grid)
+    amp = high_band_ratio * chans["delta_e"] / peak
+    sig = sig + Multisine("delta_e", hi.frequencies_hz, tuple([amp] * len(ks)), start_s, period * reps)
     t = start_s + 1.0
     k = 0
     surfaces = [c for c in ("delta_e", "delta_a", "delta_r") if c in chans]
