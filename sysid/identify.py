@@ -120,9 +120,14 @@ def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | 
                 estimates[p.name] = p.estimate
             else:
                 warnings.append(f"{p.name} not identified, kept from the base file ({p.base:g}): {p.reason}")
-    method = ("equation error, " + ("frequency-domain slopes at the excited input lines"
-                                    if info["domain"] == "frequency" else "time-domain least squares")
-              + f", Newey-West standard errors; {len(data)} samples at {data.rate_hz:.1f} Hz")
+    if info["domain"] == "frequency" and info.get("periods"):
+        how = (f"frequency-domain slopes at the excited input lines, bias-compensated over "
+               f"{info['periods']} periods of {info['period_s']:g} s, jackknife standard errors")
+    elif info["domain"] == "frequency":
+        how = "frequency-domain slopes at the excited input lines, Newey-West standard errors"
+    else:
+        how = "time-domain least squares, Newey-West standard errors"
+    method = f"equation error, {how}; {len(data)} samples at {data.rate_hz:.1f} Hz"
     if opt.output_error:
         from sysid.output_error import refine
 

@@ -21,7 +21,15 @@ log has no rudder output, and any parameter whose estimate is not significant (2
 huge relative standard error) are NOT fitted: they are kept from the base file (their
 contribution is subtracted from the measured coefficient) and reported with the reason.
 
-Standard errors: the residuals of flight data are coloured (turbulence, smoothing), so the
+Frequency domain (``domain="auto"`` with multisine lines): the slopes are fitted at the lines of
+the inputs that drive each group. When the excitation repeats (a common fundamental of the
+lines, at least 4 whole periods) every period is one window; the turbulence that the mean-wind
+estimate leaves in α and β is then an errors-in-variables problem, and the least squares on the
+period-averaged spectra is bias-compensated with the window-to-window covariance of the
+regressors and the output (consistent without knowing the turbulent wind), lines weighted by
+their error variance, standard errors by a leave-one-period-out jackknife.
+
+Standard errors (time domain): the residuals of flight data are coloured (turbulence, smoothing), so the
 plain σ² (XᵀX)⁻¹ understates the uncertainty; the reported covariance is the
 heteroscedasticity-and-autocorrelation-consistent (Newey–West, Bartlett window) form
 (XᵀX)⁻¹ [Σ_l w_l Σ_i e_i e_{i+l} x_i x_{i+l}ᵀ] (XᵀX)⁻¹ with lags up to ``max_lag_s`` —
