@@ -22,9 +22,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from fwctl.control.nmpc import Horizon
 from fwctl.errors import ConfigError, InfeasibleError
+from fwctl.model.layout import STATE, rotation_from_state, rotation_to_block
+from fwctl.model.rotation import R_to_quat
 from fwctl.model.trim import trim
 
 STRATEGIES = ("time", "wind-aware", "wind-triangle")
@@ -37,6 +40,60 @@ class SampledHorizon:
     s_nodes: np.ndarray
     progress_speed_m_s: float
     reference: dict  # REFERENCE_FIELDS columns at the nodes (node 0 is "now")
+
+
+class NominalTable:
+    """The plan's converged still-air reference as cubic splines in s (the plan's dense inversion),
+    for the strategies whose attitude and inputs do not depend on the current wind (``time``,
+    ``wind-aware``): evaluating it is cheap and exactly consistent from step to step. Positions
+    come from the path itself (so injected jumps stay sharp); R is re-orthonormalised."""
+
+    _FIELDS = ("alpha_rad", "beta_rad", "bank_rad")
+
+    def __init__(self, plan):
+        s, ref = plan.dense()
+        self.path = plan.path
+        self.L = plan.length_m
+        self.closed = plan.closed
+        x = ref.x
+        cols = [x[:, STATE.slice("v")], x[:, STATE.slice("R")], x[:, STATE.slice("omega")], ref.u,
+                np.column_stack([ref.alpha, ref.beta, ref.bank])]
+        table = np.column_stack(cols)
+        if self.closed:
+            s = np.append(s, self.L)
+            table = np.vstack([table, table[:1]])
+            self._spline = CubicSpline(s, table, axis=0, bc_type="periodic")
+        else:
+            self._spline = CubicSpline(s, table, axis=0)
+        self._s_max = s[-1]
+
+    def evaluate(self, s_nodes: np.ndarray, p: np.ndarray | None = None) -> dict:
+        """Reference at s_nodes; ``p`` (n,3) are the path positions there if already known."""
+        sq = np.mod(s_nodes, self.L) if self.closed else np.clip(s_nodes, 0.0, self._s_max)
+        T = self._spline(sq)
+        n = len(s_nodes)
+        if p is None:
+            p = self.path.eval_s(s_nodes, 0)[0]
+        v, Rb, om, u, ang = T[:, 0:3], T[:, 3:12], T[:, 12:15], T[:, 15:19], T[:, 19:22]
+        Rm = rotation_from_state(np.concatenate([np.zeros((n, 6)), Rb, np.zeros((n, 3))], axis=1))
+        U, _, Vt = np.linalg.svd(Rm)
+        Rm = U @ Vt
+        x = np.empty((n, STATE.size))
+        x[:, STATE.slice("p")] = p
+        x[:, STATE.slice("v")] = v
+        x[:, STATE.slice("R")] = rotation_to_block(Rm)
+        x[:, STATE.slice("omega")] = om
+        q = R_to_quat(Rm)
+        out = {"s_m": s_nodes, "north_m": p[:, 0], "east_m": p[:, 1], "down_m": p[:, 2],
+               "vn_m_s": v[:, 0], "ve_m_s": v[:, 1], "vd_m_s": v[:, 2],
+               "qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3],
+               "p_rad_s": om[:, 0], "q_rad_s": om[:, 1], "r_rad_s": om[:, 2],
+               "airspeed_m_s": np.linalg.norm(v, axis=1), "alpha_rad": ang[:, 0], "beta_rad": ang[:, 1],
+               "bank_rad": ang[:, 2], "delta_t": u[:, 0], "delta_e_rad": u[:, 1], "delta_a_rad": u[:, 2],
+               "delta_r_rad": u[:, 3]}
+        out["x"] = x
+        out["u"] = u
+        return out
 
 
 class ReferenceSampler:
@@ -56,8 +113,12 @@ class ReferenceSampler:
         self.s = float(s0_m)
         self.V = plan.airspeed_m_s
         self._guess = None
+        self._s_guess = None
+        self._t_guess = None
         self._s_prev = self.s - 1e-9
         self._jumps = sorted(float(j[0]) for j in getattr(plan.path, "jumps", ()))
+        self._table = NominalTable(plan) if strategy in ("time", "wind-aware") and not np.any(plan.wind_ned_m_s) \
+            else None
         self._trim_u = None
         if u_ref == "trim":
             self._trim_u = trim(plan.aircraft, self.V).u
@@ -70,12 +131,13 @@ class ReferenceSampler:
             raise InfeasibleError(f"wind {np.linalg.norm(w):.1f} m/s is not weaker than the reference airspeed "
                                   f"{self.V:g} m/s: the aircraft cannot make progress along the path")
 
-    def _progress_speed(self, s: np.ndarray, wind: np.ndarray) -> np.ndarray:
-        """Progress speed (m/s) at arc lengths s (vectorised)."""
+    def _progress_speed(self, s: np.ndarray, wind: np.ndarray, t: np.ndarray | None = None) -> np.ndarray:
+        """Progress speed (m/s) at arc lengths s (vectorised); ``t`` the unit tangents there."""
         s = np.atleast_1d(s)
         if self.strategy == "time":
             return np.full(s.shape, self.V)
-        t = self.plan.path.tangent(s)
+        if t is None:
+            t = self.plan.path.tangent(s)
         w_par = t @ wind
         if self.strategy == "wind-aware":
             return self.V + w_par
@@ -90,14 +152,21 @@ class ReferenceSampler:
         return vg
 
     def _nodes(self, s0: float, wind: np.ndarray) -> tuple[np.ndarray, float]:
-        """Horizon arc lengths: s_{k+1} = s_k + V_s(s_k) Δt, by two vectorised fixed-point passes."""
+        """Horizon arc lengths s_{k+1} = s_k + V_s(s_k) Δt: one vectorised fixed-point pass from the
+        previous step's nodes (shifted), whose error is second order in the change of V_s."""
         k = np.arange(self.N + 1)
         if self.strategy == "time":
             return s0 + k * self.V * self.dt, self.V
-        s = s0 + k * self.V * self.dt
-        for _ in range(2):
-            v = self._progress_speed(s, wind)
-            s = s0 + np.concatenate(([0.0], np.cumsum(v[:-1]) * self.dt))
+        guess = self._s_guess
+        if guess is None or not np.isfinite(guess).all():
+            guess = s0 + k * self.V * self.dt
+            t = None
+        else:
+            guess = guess + (s0 - guess[0])
+            t = self._t_guess  # tangents at the previous nodes: the shift is second order
+        v = self._progress_speed(guess, wind, t)
+        s = s0 + np.concatenate(([0.0], np.cumsum(v[:-1]) * self.dt))
+        self._s_guess = s
         return s, float(v[0])
 
     def horizon(self, t_s: float, x_est: np.ndarray, wind_est: np.ndarray, *, advance_s: float) -> SampledHorizon:
@@ -108,10 +177,18 @@ class ReferenceSampler:
         s0 = self.s
         sampling_wind = wind if self.strategy != "time" else np.zeros(3)
         s_nodes, v_s = self._nodes(s0, sampling_wind)
-        strategy = "time" if self.strategy == "time" else self.strategy
-        ref = self.plan.reference_at(s_nodes, sampling_wind if strategy != "time" else self.plan.wind_ned_m_s,
-                                     sampling=strategy, guess=self._guess)
-        self._guess = ref.get("sample")
+        if self._table is not None:
+            p, t = self.plan.path.eval_s(s_nodes, 1)
+            self._t_guess = t
+            ref = self._table.evaluate(s_nodes, p)
+            if self.strategy == "wind-aware":  # the paper: only the reference velocity changes
+                v = self._progress_speed(s_nodes, sampling_wind, t)[:, None] * t
+                ref["x"][:, STATE.slice("v")] = v
+                ref["vn_m_s"], ref["ve_m_s"], ref["vd_m_s"] = v[:, 0], v[:, 1], v[:, 2]
+        else:
+            ref = self.plan.reference_at(s_nodes, sampling_wind if self.strategy != "time" else self.plan.wind_ned_m_s,
+                                         sampling=self.strategy, guess=self._guess)
+            self._guess = ref.get("sample")
         # the airspeed to track is the planned one (the paper's metric), whatever the sampling
         ref["airspeed_m_s"] = np.full(len(s_nodes), self.V)
         u = ref["u"][: self.N].copy() if self._trim_u is None else np.tile(self._trim_u, (self.N, 1))

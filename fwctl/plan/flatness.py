@@ -271,7 +271,7 @@ class _PackedCall:
     returned as arrays (n, rows) or (n, rows, cols) for outputs with ``cols`` > 1 per node.
     """
 
-    def __init__(self, fn: ca.Function, n: int, node_inputs: tuple[int, ...]):
+    def __init__(self, fn: ca.Function, n: int, node_inputs: tuple[int, ...], compile_c: bool = False):
         self.n = n
         M = fn.map(n, "serial")
         X = ca.MX.sym("packed", n * sum(node_inputs) + NP + 1)
@@ -284,12 +284,21 @@ class _PackedCall:
         self.out_shapes = [(fn.name_out(k), fn.size1_out(k), fn.size2_out(k)) for k in range(fn.n_out())]
         F = ca.Function(f"{fn.name()}_packed_{n}", [X], [ca.vertcat(*[ca.vec(ca.densify(o)) for o in outs])])
         self.node_inputs = node_inputs
-        self.xin = np.zeros(F.nnz_in(0))
-        self.xout = np.zeros(F.nnz_out(0))
-        self._buf, self._eval = F.buffer()
-        self._buf.set_arg(0, memoryview(self.xin))
-        self._buf.set_res(0, memoryview(self.xout))
         self._fn = F
+        if compile_c:
+            # compiled once per machine and cached on disk (fwctl.control.codegen)
+            from fwctl.control.codegen import compiled_direct
+
+            direct, _ = compiled_direct(F)
+            self.xin = direct.inp[0][:, 0]
+            self.xout = direct.out[0][:, 0]
+            self._eval = direct.evaluate
+        else:
+            self.xin = np.zeros(F.nnz_in(0))
+            self.xout = np.zeros(F.nnz_out(0))
+            self._buf, self._eval = F.buffer()
+            self._buf.set_arg(0, memoryview(self.xin))
+            self._buf.set_res(0, memoryview(self.xout))
 
     def __call__(self, blocks, params: np.ndarray, has_rudder: float) -> dict[str, np.ndarray]:
         n, i = self.n, 0
@@ -317,7 +326,7 @@ def _packed_call(fn: ca.Function, n: int, node_inputs: tuple[int, ...], jit: boo
     key = (fn.name(), n, jit)
     pc = _PACKED.get(key)
     if pc is None:
-        pc = _PackedCall(_jit_compile(fn) if jit else fn, n, node_inputs)
+        pc = _PackedCall(fn, n, node_inputs, compile_c=jit)
         _PACKED[key] = pc
     return pc
 
@@ -353,13 +362,14 @@ class FlatInversion:
     = (iterations, passes), default one Newton step per solve and one stencil pass) or from
     the straight trim (``cold`` = (iterations, passes), default (6, 2)).
 
-    ``jit=True`` compiles the Functions to C with the system compiler (CasADi ``jit``, a few
-    seconds per Function, once per process) — that is what a 100 Hz controller should use;
-    without it the same Functions run in CasADi's SX virtual machine (~10-25x slower).
+    ``jit=True`` (default) compiles the Functions to C with the system compiler once per machine
+    (a few seconds per Function, then cached on disk by :mod:`fwctl.control.codegen`) — what a
+    100 Hz controller needs; without it (or without a compiler) the same Functions run in
+    CasADi's SX virtual machine (~10-25x slower).
     """
 
     def __init__(self, aircraft: Aircraft, *, warm: tuple[int, int] = (1, 1), cold: tuple[int, int] = (6, 2),
-                 jit: bool = False, trim_airspeed_m_s: float | None = None):
+                 jit: bool = True, trim_airspeed_m_s: float | None = None):
         self.aircraft = aircraft
         self.params = aircraft.param_vector()
         self.has_rudder = 1.0 if aircraft.has_rudder else 0.0
@@ -456,22 +466,6 @@ class FlatInversion:
         return self._sample(p, jet, w, out, rates), r, out["jacobian"], out["jacobian_rates"]
 
 
-_COMPILED: dict[str, ca.Function] = {}
-
-
-def _jit_compile(fn: ca.Function) -> ca.Function:
-    """``fn`` compiled to C by CasADi's jit (shell compiler, -O1), once per process and name;
-    SolverError if that fails."""
-    done = _COMPILED.get(fn.name())
-    if done is not None:
-        return done
-    try:
-        _COMPILED[fn.name()] = ca.Function(fn.name() + "_jit", fn.sx_in(), fn.call(fn.sx_in()), fn.name_in(), fn.name_out(),
-                           {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}})
-        return _COMPILED[fn.name()]
-    except RuntimeError as exc:
-        raise SolverError(f"cannot compile the flatness inversion (is a C compiler installed?): "
-                          f"{str(exc).splitlines()[0] if str(exc) else exc}") from None
 
 
 def input_dict(u: np.ndarray) -> dict[str, np.ndarray]:

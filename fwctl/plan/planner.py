@@ -287,7 +287,7 @@ class Plan:
     feasibility: FeasibilityReport | None = None
     source: dict = field(default_factory=dict)
     spacing_m: float = DEFAULT_SPACING_M
-    jit: bool = False
+    jit: bool = True
     _inversion: FlatInversion | None = field(default=None, repr=False)
     _dense: tuple | None = field(default=None, repr=False)
 
@@ -403,11 +403,11 @@ def _invert_nodes(inv: FlatInversion, path: BernsteinPath, s: np.ndarray, V: flo
     """Isolated nodes: exact flat jets at s(t ∓ h) from the path for the ±h rate stencil."""
     h = RATE_STEP_S
     p, jet, s1, s2, s3 = path_jets(path, s, airspeed_m_s=V, wind=wind, sampling=sampling)
-    sides = []
-    for sign in (-1.0, 1.0):
-        s_side = s + sign * s1 * h + s2 * h**2 / 2 + sign * s3 * h**3 / 6
-        sides.append(path_jets(path, s_side, airspeed_m_s=V, wind=wind, sampling=sampling)[1])
     n = s.size
+    # both sides of the ±h stencil in one path evaluation
+    s_sides = np.concatenate([s - s1 * h + s2 * h**2 / 2 - s3 * h**3 / 6, s + s1 * h + s2 * h**2 / 2 + s3 * h**3 / 6])
+    side_jet = path_jets(path, s_sides, airspeed_m_s=V, wind=wind, sampling=sampling)[1]
+    sides = [side_jet[:n], side_jet[n:]]
     args = (p, jet[:, 0:3], jet[:, 3:6], jet[:, 6:9], jet[:, 9:12], wind)
     if guess is not None and len(guess) == n:
         out = inv.invert(*args, guess, side_jets=(sides[0], sides[1]))
@@ -503,7 +503,7 @@ def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints=None, p
               airspeed_m_s: float | None = None, closed: bool = False, shape_options: dict | None = None,
               altitude_m: float = 100.0, wind_max_m_s: float = 0.0, wind_ned_m_s=(0.0, 0.0, 0.0),
               jumps=(), replan: bool = True, max_replans: int = 4, spacing_m: float = DEFAULT_SPACING_M,
-              wind_directions: int = 12, jit: bool = False) -> Plan:
+              wind_directions: int = 12, jit: bool = True) -> Plan:
     """Plan a reference for ``aircraft`` from exactly one of ``shape`` (see :func:`shape_path`,
     parameters in ``shape_options``), ``waypoints`` ((n, 3) NED m, passed exactly; ``closed``
     makes a loop) or a ready ``path``.

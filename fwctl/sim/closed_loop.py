@@ -178,7 +178,7 @@ def run(plan, scenario: Scenario, *, nmpc_config: NMPCConfig | None = None, plan
     w0 = wind_model.wind_ned(0.0, np.zeros(3), plan.airspeed_m_s)
     sampler.check_wind(w0)
     x0 = initial_state(plan, sampler, scn, wind_est_model.estimate(0.0, w0, 0.0))
-    plant = Plant(plant_aircraft or ac, x0, dt_s=scn.plant_dt_s)
+    plant = Plant(plant_aircraft or ac, x0, dt_s=scn.plant_dt_s, period_s=scn.control_period_s)
     act = ac.actuators
     surf_rate = math.radians(act.surface_rate_max_deg_s)
     actuators = ActuatorModel(ac.input_lower, ac.input_upper,

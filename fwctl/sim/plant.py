@@ -23,18 +23,26 @@ from fwctl.model.layout import NU, NX, STATE, orthonormalize
 _PLANT_CACHE: dict = {}
 
 
-def _plant_step_function():
-    if "rk4" not in _PLANT_CACHE:
+def _plant_step_function(n: int):
+    """n RK4 steps in one call, with per-step inputs U (4 x n) and winds W (3 x n)."""
+    key = ("rk4", n)
+    if key not in _PLANT_CACHE:
+        x, p = ca.SX.sym("x", NX), ca.SX.sym("params", NP)
+        U, W, h = ca.SX.sym("U", NU, n), ca.SX.sym("W", 3, n), ca.SX.sym("h")
+        step = ca.Function("rk4_1", [x, U[:, 0], W[:, 0], p, h], [rk4_expr(x, U[:, 0], W[:, 0], p, h, 1)])
+        xk = x
+        for i in range(n):
+            xk = step(xk, U[:, i], W[:, i], p, h)
+        f = ca.Function(f"fwctl_plant_rk4_x{n}", [x, U, W, p, h], [xk])
+        _PLANT_CACHE[key] = compiled_direct(f)[0]
+    if "forces" not in _PLANT_CACHE:
         x, u, w, p = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("wind", 3), ca.SX.sym("params", NP)
-        h = ca.SX.sym("h")
-        f = ca.Function("fwctl_plant_rk4", [x, u, w, p, h], [rk4_expr(x, u, w, p, h, 1)])
-        _PLANT_CACHE["rk4"] = compiled_direct(f)[0]
         ff = forces_function()
         outs = ff.call({"x": x, "u": u, "wind": w, "params": p})
         g = ca.Function("fwctl_plant_forces", [x, u, w, p],
                         [outs["specific_force_body"], outs["omega_dot"], outs["airspeed"], outs["alpha"], outs["beta"]])
         _PLANT_CACHE["forces"] = compiled_direct(g)[0]
-    return _PLANT_CACHE["rk4"], _PLANT_CACHE["forces"]
+    return _PLANT_CACHE[key], _PLANT_CACHE["forces"]
 
 
 @dataclass
@@ -51,31 +59,41 @@ class Measurements:
 class Plant:
     """True aircraft state and its integration (``x`` in the named state layout)."""
 
-    def __init__(self, aircraft: Aircraft, x0: np.ndarray, *, dt_s: float = 0.001):
+    def __init__(self, aircraft: Aircraft, x0: np.ndarray, *, dt_s: float = 0.001, period_s: float = 0.01):
         if dt_s <= 0:
             raise ValueError("plant step must be positive")
         self.aircraft = aircraft
         self.params = aircraft.param_vector()
         self.dt_s = dt_s
+        self.n_sub = max(1, int(round(period_s / dt_s)))
         self.x = np.array(x0, dtype=float)
-        self._rk4, self._forces = _plant_step_function()
+        self._rk4, self._forces = _plant_step_function(self.n_sub)
         self._rk4.set(3, self.params)
         self._rk4.set(4, dt_s)
         self._forces.set(3, self.params)
+        self._U = np.zeros((NU, self.n_sub), order="F")
+        self._W = np.zeros((3, self.n_sub), order="F")
 
     def step(self, actuators, u_cmd: np.ndarray, duration_s: float, wind_fn) -> np.ndarray:
-        """Advance ``duration_s``; ``actuators.step(u_cmd, dt)`` gives the applied input at each sub-step
-        and ``wind_fn(t_offset, x)`` the wind. Returns the last applied input."""
+        """Advance ``duration_s`` (a whole control period) in RK4 sub-steps of ``dt_s``.
+
+        ``actuators.step(u_cmd, dt)`` gives the applied input of each sub-step (actuator dynamics do
+        not depend on the state) and ``wind_fn(t_offset, x)`` the wind of each sub-step, sampled
+        with the state at the start of the period (the aircraft moves ~0.2 m in 10 ms, against
+        turbulence scales of 50-200 m). Returns the last applied input."""
         n = max(1, int(round(duration_s / self.dt_s)))
-        rk4 = self._rk4
-        u_app = None
+        if n != self.n_sub:
+            raise ValueError(f"plant built for {self.n_sub} sub-steps per call, asked for {n}")
         for i in range(n):
-            u_app = actuators.step(u_cmd, self.dt_s)
-            rk4.set(0, self.x)
-            rk4.set(1, u_app)
-            rk4.set(2, wind_fn(i * self.dt_s, self.x))
-            rk4.evaluate()
-            self.x = rk4.out[0][:, 0].copy()
+            self._U[:, i] = actuators.step(u_cmd, self.dt_s)
+            self._W[:, i] = wind_fn(i * self.dt_s, self.x)
+        rk4 = self._rk4
+        rk4.set(0, self.x)
+        rk4.set(1, self._U)
+        rk4.set(2, self._W)
+        rk4.evaluate()
+        self.x = rk4.out[0][:, 0].copy()
+        u_app = self._U[:, -1].copy()
         if not np.all(np.isfinite(self.x)):
             raise SolverError("plant state became non-finite (the aircraft left the model's validity)")
         self.x = orthonormalize(self.x)
