@@ -52,6 +52,11 @@ from fwctl.sim.runner import DEFAULT_WIND_NED, default_plan, simulate
               help="Initial position offset from the reference, m (NED).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of turbulence, noise and perturbation.")
 @click.option("--label", "labels", multiple=True, metavar="KEY=VALUE", help="Label stored with the flight (sweeps).")
+@click.option("--excite", type=click.Choice(["none", "multisine"]), default="none", show_default=True,
+              help="Inject identification manoeuvres on top of the NMPC's commands: orthogonal multisines on "
+                   "every surface and the throttle plus 3-2-1-1 pulses (for fwctl sysid).")
+@click.option("--excite-amplitude", type=float, default=1.0, show_default=True,
+              help="Scale of the manoeuvre amplitudes.")
 @click.option("--ulog", "ulog_file", type=click.Path(dir_okay=False), default=None,
               help="Also export the flight as a PX4 ULog.")
 @click.option("--output", "-o", "output", type=click.Path(dir_okay=False), default="flight.mcap", show_default=True,
@@ -59,7 +64,7 @@ from fwctl.sim.runner import DEFAULT_WIND_NED, default_plan, simulate
 @format_option
 def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence, gusts, sampling, progress_mode,
                 actuation, mode, config_file, u_ref, wind_estimate, state_estimate, perturb, initial_offset, seed,
-                labels, ulog_file, output, fmt) -> None:
+                labels, excite, excite_amplitude, ulog_file, output, fmt) -> None:
     """Fly a plan in closed loop with the NMPC and write flight.mcap.
 
     With no options: the Aerosonde on a 150 m circle at 22 m/s in 8 m/s wind (towards east),
@@ -96,9 +101,15 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     truth = load_aircraft(plant_aircraft) if plant_aircraft else None
     if perturb > 0:
         truth = perturbed_aircraft(truth or plan.aircraft, scale=perturb, seed=seed)
+    excitation = None
+    if excite == "multisine":
+        from sysid.synthetic import default_excitation
+
+        excitation = default_excitation(plan.aircraft, duration, amplitude_scale=excite_amplitude)
+        lab.setdefault("excitation", "multisine")
     n_steps = int(round(duration / scn.control_period_s))
     with progress_bar(n_steps, "flying") as bar:
-        out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar,
+        out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, excitation=excitation,
                        labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]))
     from fwctl.score.flight import load_flight
     from fwctl.score.metrics import compute_metrics
