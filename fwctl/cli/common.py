@@ -22,11 +22,11 @@ class FwctlGroup(click.Group):
             ctx.exit(exc.exit_code)
 
 
-def aircraft_option(default: str | None = "aerosonde"):
+def aircraft_option(default: str | None = "aerosonde", help_extra: str = ""):
     return click.option(
         "--aircraft", "-a", "aircraft", default=default, show_default=default is not None,
         help="Aircraft: a file stem of aircraft_params/ (aerosonde, aerosonde_simple, advanced_plane, x8) "
-             "or a path to a TOML file.")
+             "or a path to a TOML file." + help_extra)
 
 
 format_option = click.option(
@@ -38,11 +38,28 @@ output_option = click.option(
     help="Output MCAP file.")
 
 
+class Vector3(click.ParamType):
+    """Three numbers written "N,E,D" (commas or spaces): ``--wind 8,0,0``."""
+
+    name = "N,E,D"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        parts = str(value).replace(",", " ").split()
+        try:
+            vals = tuple(float(v) for v in parts)
+        except ValueError:
+            vals = ()
+        if len(vals) != 3:
+            self.fail(f"expected three numbers N,E,D, got {value!r}", param, ctx)
+        return vals
+
+
 def wind_option(name: str = "--wind", help_extra: str = ""):
     return click.option(
-        name, "wind", nargs=3, type=float, default=(0.0, 0.0, 0.0), show_default=True,
-        metavar="N E D",
-        help="Constant wind in NED, m/s: the velocity of the air mass (the direction it blows TOWARDS, "
+        name, "wind", type=Vector3(), default="0,0,0", show_default=True,
+        help="Constant wind N,E,D in m/s: the velocity of the air mass (the direction it blows TOWARDS, "
              "as PX4 reports it, not the meteorological 'from')." + help_extra)
 
 

@@ -15,18 +15,19 @@ from fwctl.control.sampling import PROGRESS_MODES, STRATEGIES
 from fwctl.errors import ConfigError
 from fwctl.sim.closed_loop import Gust, Scenario
 from fwctl.sim.plant import perturbed_aircraft
-from fwctl.sim.runner import DEFAULT_WIND_NED, default_plan, simulate
+from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, default_plan, simulate
 
 
 @click.command("sim")
 @click.option("--plan", "plan_file", type=click.Path(dir_okay=False), default=None,
               help="plan.mcap from 'fwctl plan' (default: the built-in mission, a 150 m circle at 22 m/s).")
-@aircraft_option()
+@aircraft_option(default=None, help_extra=" The controller's model (default aerosonde, or the plan's aircraft); "
+                 "with --plan it re-inverts the plan's geometry for this aircraft.")
 @click.option("--plant-aircraft", default=None,
               help="Aircraft file of the simulated (true) aircraft, if it differs from the controller's model.")
 @click.option("--duration", type=float, default=None,
               help="Flight time, s (default: 60 s, or one pass of an open plan).")
-@wind_option("--wind", help_extra=" Default 0 8 0 (8 m/s towards east) for the built-in mission, else 0.")
+@wind_option("--wind", help_extra=" Default 0,8,0 (8 m/s towards east) for the built-in mission, else 0.")
 @click.option("--turbulence", type=click.Choice(["light", "moderate"]), default=None,
               help="Dryden turbulence (MIL-F-8785C low altitude).")
 @click.option("--gust", "gusts", type=float, nargs=5, multiple=True, metavar="START DURATION N E D",
@@ -79,13 +80,15 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
         cfg = dataclasses.replace(cfg, u_ref=u_ref)
     wind_given = click.get_current_context().get_parameter_source("wind") != click.core.ParameterSource.DEFAULT
     if plan_file is None:
-        plan = default_plan(load_aircraft(aircraft))
+        plan = default_plan(load_aircraft(aircraft or DEFAULT_AIRCRAFT))
         if not wind_given:
             wind = DEFAULT_WIND_NED
     else:
-        from fwctl.plan.planner import read_plan
+        from fwctl.plan.planner import read_plan, with_aircraft
 
         plan = read_plan(plan_file)
+        if aircraft is not None:
+            plan = with_aircraft(plan, load_aircraft(aircraft))
     if duration is None:
         duration = 60.0 if plan.closed else plan.duration_s
     lab = {}
@@ -114,7 +117,8 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     from fwctl.score.flight import load_flight
     from fwctl.score.metrics import compute_metrics
 
-    metrics = compute_metrics(load_flight(out.path), skip_s=min(10.0, duration / 3))
+    skip = min(10.0, duration / 3)
+    metrics = compute_metrics(load_flight(out.path), skip_s=skip)
     result = {"output": str(out.path), "aircraft": plan.aircraft.name, "duration_s": out.stats.steps * scn.control_period_s,
               "interrupted": out.stats.interrupted, "build": out.build_info, "solver": out.solver,
               "metrics": {k: m.value for k, m in metrics.items()}}
@@ -133,7 +137,7 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
         f"flew {result['duration_s']:.1f} s of {plan.aircraft.name}: {scn.sampling} sampling, wind {tuple(wind)} m/s"
         + (" (INTERRUPTED)" if out.stats.interrupted else ""),
         f"  position RMSE  {g('position_rmse_m', ' m')}   cross-track RMSE {g('cross_track_rmse_m', ' m')}"
-        "   (after the first 10 s)",
+        f"   (after the first {skip:g} s)",
         f"  airspeed error mean {g('airspeed_error_mean_m_s', ' m/s')}   max alpha {g('alpha_max_deg', ' deg')}",
         f"  NMPC  median {s.get('solve_time_median_ms', math.nan):.3f} ms   p99 {s.get('solve_time_p99_ms', math.nan):.3f} ms"
         f"   SQP iterations {s.get('sqp_iterations_mean', math.nan):.2f}   fallbacks {out.stats.fallbacks}",

@@ -648,3 +648,13 @@ def read_plan(path) -> Plan:
 
 __all__ = ["Plan", "make_plan", "write_plan", "read_plan", "reference_at", "shape_path", "path_jets",
            "invert_dense", "SHAPES", "SAMPLINGS"]
+
+
+def with_aircraft(plan: Plan, aircraft: Aircraft) -> Plan:
+    """The same geometry, airspeed and nominal wind, re-inverted for another aircraft (e.g. an
+    identified model); the feasibility report is recomputed for it."""
+    new = Plan(plan.path, aircraft, plan.airspeed_m_s, wind_ned_m_s=plan.wind_ned_m_s,
+               source={**plan.source, "aircraft_override": aircraft.name}, spacing_m=plan.spacing_m, jit=plan.jit)
+    wind_max = plan.feasibility.wind_max_m_s if plan.feasibility is not None else 0.0
+    new.feasibility = _assess(new, wind_max, 12, 0)
+    return new

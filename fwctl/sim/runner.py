@@ -22,6 +22,7 @@ from fwctl.plan.planner import Plan, make_plan
 from fwctl.sim.closed_loop import Scenario, SimStats, run
 from fwctl.sim.recorder import FlightRecorder, solver_summary
 
+DEFAULT_AIRCRAFT = "aerosonde"
 DEFAULT_MISSION = {"shape": "circle", "radius_m": 150.0, "airspeed_m_s": 22.0, "altitude_m": 100.0}
 DEFAULT_WIND_NED = (0.0, 8.0, 0.0)  # 8 m/s towards east
 
