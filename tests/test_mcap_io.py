@@ -6,7 +6,6 @@ import json
 import math
 import signal
 import threading
-import time
 from pathlib import Path
 
 import jsonschema
@@ -610,21 +609,17 @@ def test_require_names_the_file_and_missing_topics(tmp_path):
 # --- speed --------------------------------------------------------------------------------------
 
 
-def test_100k_rows_write_and_read_fast(tmp_path):
+def test_100k_rows_round_trip(tmp_path):
+    """A sim-sized table (100k rows) round-trips exactly (speed is measured in benchmarks/, not here)."""
     path = tmp_path / "big.mcap"
     n = 100_000
     rng = np.random.default_rng(RNG_SEED)
     values = rng.normal(size=(n, len(topics.COMMAND_FIELDS)))
     t = np.arange(n) * 0.01
-    start = time.perf_counter()
     with ArtifactWriter(path, kind="sim") as w:
         for k in range(n):
             w.write_row(topics.COMMAND, topics.COMMAND_SCHEMA, topics.COMMAND_FIELDS,
                         values[k], t[k])
-    written = time.perf_counter()
     table = read_artifact(path).table(topics.COMMAND)
-    done = time.perf_counter()
     np.testing.assert_array_equal(table["thrust_sp"], values[:, -1])
     np.testing.assert_array_equal(table["t_s"], t)
-    assert written - start < 6.0, f"writing 100k rows took {written - start:.2f} s"
-    assert done - written < 6.0, f"reading 100k rows took {done - written:.2f} s"
