@@ -96,10 +96,11 @@ def test_injected_discontinuities_are_recovered(tmp_path):
     fl = load_flight(out.path)
     assert np.nanmax(fl.alpha_rad) < ac.alpha_stall_rad - math.radians(2.0)
     t_last = 400.0 / 22.0
-    t_wrap = plan.length_m / 22.0  # on a closed path the offsets end when s wraps: a third jump
+    # on a closed path the offsets end when s wraps (a third jump), which the 2 s horizon previews
+    t_wrap = plan.length_m / 22.0
     err = np.linalg.norm(fl.position_ned - fl.ref_position_ned, axis=1)
-    window = (fl.t_s > t_last + 15.0) & (fl.t_s < t_wrap - 0.1)
-    assert window.sum() > 500
+    window = (fl.t_s > t_last + 15.0) & (fl.t_s < t_wrap - 2.0)
+    assert window.sum() > 300
     assert np.all(err[window] < 5.0)
     assert err[(fl.t_s > t_last) & (fl.t_s < t_last + 1.0)].max() > 10.0  # the jump really happened
 

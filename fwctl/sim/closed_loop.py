@@ -59,6 +59,7 @@ class Scenario:
     progress: str = "integrate"
     actuation: str = "surfaces"  # "surfaces" | "rates"
     rate_loop_hz: float = 50.0
+    rate_setpoint_lead_s: float = 0.1  # body-rate setpoint = the optimal trajectory's ω this far ahead
     initial_offset_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
     seed: int = 0
     horizon_every: int = 10  # record the NMPC prediction every n steps
@@ -218,12 +219,15 @@ def run(plan, scenario: Scenario, *, nmpc_config: NMPCConfig | None = None, plan
             res = mpc.step(x_hat, sampled.horizon, w_est)
             u_cmd = res.u.copy()
             if rate_loop is not None:
-                frac = Tc / mpc.dt
-                om_sp = (1 - frac) * res.predicted_states[0, 15:18] + frac * res.predicted_states[1, 15:18]
+                # the rate the optimal trajectory wants a moment ahead (its first node is the measured
+                # rate itself, which would give the inner loop nothing to do)
+                frac = min(scn.rate_setpoint_lead_s / mpc.dt, 1.0)
+                om = STATE.slice("omega")
+                om_sp = (1 - frac) * res.predicted_states[0, om] + frac * res.predicted_states[1, om]
                 va_hat = float(np.linalg.norm(STATE.get(x_hat, "v") - w_est))
                 u_cmd = rate_loop.command(t, om_sp, STATE.get(x_hat, "omega"), va_hat, res.u[INPUT.index("delta_t")])
             else:
-                om_sp = res.predicted_states[min(1, len(res.predicted_states) - 1), 15:18]
+                om_sp = res.predicted_states[1, STATE.slice("omega")]
             if excitation is not None:
                 u_cmd = np.clip(u_cmd + excitation(t), ac.input_lower, ac.input_upper)
             if recorder is not None:
