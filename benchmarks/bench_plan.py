@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import time
 
 import numpy as np
@@ -23,22 +21,10 @@ import numpy as np
 from fwctl.aircraft import load_aircraft
 from fwctl.plan.planner import make_plan, reference_at
 
+from _machine import describe_machine  # benchmarks/ is the script directory
+
 TARGET_PLAN_S = 0.100
 TARGET_INVERSION_S = 0.2e-3
-
-
-def machine() -> dict:
-    cpu = "unknown"
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return {"platform": platform.platform(), "python": platform.python_version(), "cpu": cpu,
-            "cores": os.cpu_count()}
 
 
 def waypoints_20(seed: int = 3) -> np.ndarray:
@@ -114,7 +100,7 @@ def main() -> None:
     a = ap.parse_args()
     ac = load_aircraft(a.aircraft)
     wp = waypoints_20()
-    result = {"machine": machine(), "aircraft": ac.name, "targets": {"plan_s": TARGET_PLAN_S,
+    result = {"machine": describe_machine(), "aircraft": ac.name, "targets": {"plan_s": TARGET_PLAN_S,
                                                                       "inversion_10_nodes_s": TARGET_INVERSION_S}}
     for jit in (False, True):
         key = "jit" if jit else "vm"

@@ -3,13 +3,13 @@ arc-length table, plus eval_s of a 50-node horizon. Prints median and p99 over r
 
 from __future__ import annotations
 
-import os
-import platform
 import time
 
 import numpy as np
 
 from fwctl.plan.geometry import BernsteinPath, Corridor, plan_geometry
+
+from _machine import describe_machine  # benchmarks/ is the script directory
 
 REPEATS = 200
 
@@ -33,8 +33,8 @@ def timed(fn, repeats: int = REPEATS) -> tuple[float, float]:
 
 
 def main() -> None:
-    print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} CPUs, Python {platform.python_version()}")
+    m = describe_machine()
+    print(f"machine: {m['platform']}, {m['cpu']}, {m['cores']} CPUs, Python {m['python']}")
     wp = waypoints(20)
     path = plan_geometry(wp)
     ctrl, dur = path.control_points, path.durations

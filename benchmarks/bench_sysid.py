@@ -5,8 +5,8 @@ aerosonde, light turbulence, default sensor noise) and written as a sim MCAP; th
 identify() from the file (read, align, bias estimation, regression, standard errors)."""
 
 import argparse
-import os
-import platform
+
+
 import tempfile
 import time
 from pathlib import Path
@@ -16,6 +16,8 @@ import numpy as np
 from fwctl.aircraft import load_aircraft
 from sysid.identify import identify
 from sysid.synthetic import fly
+
+from _machine import describe_machine  # benchmarks/ is the script directory
 
 
 def main() -> None:
@@ -33,9 +35,8 @@ def main() -> None:
             t0 = time.perf_counter()
             identify(p, ac)
             times.append(time.perf_counter() - t0)
-    cpu = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")),
-               platform.processor()) if os.path.exists("/proc/cpuinfo") else platform.processor()
-    print(f"machine: {cpu}, {os.cpu_count()} cpus, Python {platform.python_version()}")
+    m = describe_machine()
+    print(f"machine: {m['cpu']}, {m['cores']} cpus, Python {m['python']}, {m['platform']}")
     print(f"flight generation (not timed): {gen:.1f} s for 600 s at 100 Hz")
     print(f"identify 10 min @ 100 Hz: median {np.median(times):.2f} s, p99 {np.percentile(times, 99):.2f} s "
           f"over {len(times)} repeats (target < 10 s)")
