@@ -6,7 +6,8 @@
 #   3. fly the quickstart mission with the identified model in the controller and the true
 #      Aerosonde as the simulated plant, and once with the true model for comparison;
 #   4. pass only if the identified model's position RMSE is within 1.5x of the true model's.
-# Outputs go to ${OUT:-./out}; QUICK=1 shortens the flights (30 s identification, 20 s missions).
+# Outputs go to ${OUT:-./out}. QUICK=1 flies 20 s missions instead of 60 s; the identification
+# flight stays 60 s (a 30 s one identified worse: 1.58x, failing the check).
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -16,7 +17,8 @@ PYTHON="${PYTHON:-$(dirname "$(command -v fwctl)")/python}"
 [[ -x "$PYTHON" ]] || PYTHON=python3
 FACTOR="${FACTOR:-1.5}"
 mkdir -p "$OUT"
-if [[ "$QUICK" == "1" ]]; then EXCITE_S=30; MISSION_S=20; else EXCITE_S=60; MISSION_S=60; fi
+EXCITE_S=60
+if [[ "$QUICK" == "1" ]]; then MISSION_S=20; else MISSION_S=60; fi
 
 # 1. Identification flight: light Dryden turbulence, 4 m/s wind towards east. Amplitude 2: the
 #    ULog (like PX4) carries only the horizontal wind, so vertical gusts look like angle-of-attack
