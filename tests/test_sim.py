@@ -62,21 +62,28 @@ def test_zero_wind_spiral_tracks_within_2m(tmp_path, name, V):
     assert m["position_rmse_m"] < 2.0, m
 
 
+# 150 m circle in 8 m/s wind, mean airspeed error: wind-triangle < 0.5 m/s, wind-aware < 1.2 m/s
+# (the paper's formula has a crosswind floor, DESIGN §10), and 'time' (no sampling) at least
+# 2 m/s worse than wind-aware's bound — the paper's trend. One flight per test (they run in parallel).
+WIND_TREND_BOUNDS = {"wind-triangle": (None, 0.5), "wind-aware": (None, 1.2), "time": (1.2 + 2.0, None)}
+
+
 @pytest.mark.slow
+@pytest.mark.parametrize("sampling", list(WIND_TREND_BOUNDS))
 @pytest.mark.parametrize("name,V", [("aerosonde", 22.0), ("x8", 18.0)])
-def test_wind_sampling_trend_on_a_circle(tmp_path, name, V):
-    """150 m circle in 8 m/s wind: wind-triangle < 0.5 m/s, wind-aware < 1.2 m/s mean airspeed
-    error, and 'time' (no sampling) at least 2 m/s worse than wind-aware — the paper's trend."""
+def test_wind_sampling_trend_on_a_circle(tmp_path, name, V, sampling):
     ac = load_aircraft(name)
     plan = make_plan(ac, shape="circle", airspeed_m_s=V, shape_options={"radius_m": 150.0})
-    err = {}
-    for s in ("wind-triangle", "wind-aware", "time"):
-        out, m = _fly(tmp_path, plan, name=s, sampling=s, wind_ned=(0.0, 8.0, 0.0), duration_s=50.0)
-        assert out.stats.fallbacks == 0
-        err[s] = m["airspeed_error_mean_m_s"]
-    assert err["wind-triangle"] < 0.5, err
-    assert err["wind-aware"] < 1.2, err
-    assert err["time"] >= err["wind-aware"] + 2.0, err
+    out, m = _fly(tmp_path, plan, name=sampling, sampling=sampling, wind_ned=(0.0, 8.0, 0.0), duration_s=45.0,
+                  skip_s=8.0)
+    assert out.stats.fallbacks == 0
+    lo, hi = WIND_TREND_BOUNDS[sampling]
+    err = m["airspeed_error_mean_m_s"]
+    if hi is not None:
+        assert err < hi, (sampling, m)
+    if lo is not None:
+        assert err >= lo, (sampling, m)
+    assert m["alpha_max_deg"] < ac.envelope.alpha_stall_deg, m
 
 
 def test_wind_triangle_in_constant_wind_fast(tmp_path):
