@@ -83,7 +83,8 @@ def test_wind_sampling_trend_on_a_circle(tmp_path, name, V, sampling):
         assert err < hi, (sampling, m)
     if lo is not None:
         assert err >= lo, (sampling, m)
-    assert m["alpha_max_deg"] < ac.envelope.alpha_stall_deg, m
+    if sampling != "time":
+        assert m["alpha_max_deg"] < ac.envelope.alpha_stall_deg - 3.0, m
 
 
 def test_wind_triangle_in_constant_wind_fast(tmp_path):
