@@ -120,6 +120,25 @@ class DirectFunction:
             buf[...] = r.full().reshape(buf.shape, order="F")
 
 
+def compiled_source(source_path: str | os.PathLike, *, optimize: str = "-O2") -> ctypes.CDLL | None:
+    """A hand-written C file of the package compiled into the same cache (None without a compiler)."""
+    cc = compiler()
+    if cc is None:
+        return None
+    src = Path(source_path)
+    source = src.read_bytes()
+    flags = (optimize,) + CFLAGS
+    key = hashlib.sha256(source + " ".join((cc,) + flags).encode() + _cpu_id().encode()).hexdigest()[:16]
+    lib = cache_dir() / f"{src.stem}_{key}.so"
+    if not lib.exists():
+        tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
+        proc = subprocess.run([cc, *flags, str(src), "-o", str(tmp_lib), "-lm"], capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise SolverError(f"compiling {src.name} failed: {proc.stderr.strip().splitlines()[-1:]}")
+        os.replace(tmp_lib, lib)
+    return ctypes.CDLL(str(lib))
+
+
 def compiled_direct(fn: ca.Function, *, optimize: str = "-O1") -> tuple[DirectFunction, dict]:
     """Like :func:`compiled`, wrapped for direct calls (falls back to CasADi without a compiler)."""
     _, info = compiled(fn, optimize=optimize)

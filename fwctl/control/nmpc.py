@@ -23,9 +23,11 @@ function, so one build serves every aircraft.
 
 from __future__ import annotations
 
+import ctypes
 import functools
 import math
 import time
+from pathlib import Path
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -33,7 +35,7 @@ import daqp
 import numpy as np
 
 from fwctl.aircraft import Aircraft
-from fwctl.control.codegen import compiled_direct
+from fwctl.control.codegen import compiled_direct, compiled_source
 from fwctl.control.config import NMPCConfig, substeps_for
 from fwctl.errors import SolverError
 from fwctl.model.dynamics import NP, _P, air_data_expr, rk4_expr
@@ -84,7 +86,8 @@ def _airspeed_function() -> ca.Function:
 def linearization_function(N: int, substeps: int) -> ca.Function:
     """The per-iteration model work of the SQP as one Function: the N shooting maps and their
     Jacobians, the dynamics gaps, and the airspeed (value and gradient) at nodes 1..N.
-    Condensing happens in NumPy/BLAS (:meth:`NMPC._condense`)."""
+    Condensing happens in NumPy/BLAS (:meth:`NMPC._condense`): measured faster than the same
+    recursion in generated C (CasADi's dense products are plain loops)."""
     X = ca.MX.sym("X", NX, N + 1)
     U = ca.MX.sym("U", NU, N)
     w = ca.MX.sym("wind", 3)
@@ -93,26 +96,11 @@ def linearization_function(N: int, substeps: int) -> ca.Function:
     Xn, A_all, B_all = _node_function(substeps).map(N, "serial")(X[:, :N], U, w, p, h)
     Va, dVa = _airspeed_function().map(N, "serial")(X[:, 1:], w)
     gaps = Xn - X[:, 1:]
-    # condensing recursion Δx_{k+1} = A_k Δx_k + B_k Δu_k + d_k  →  Δx = G ΔU + a (dense blocks)
-    nU = NU * N
-    G_rows, a_rows = [], []
-    Gk = None
-    ak = ca.MX.zeros(NX, 1)
-    for k in range(N):
-        Ak = A_all[:, k * NX:(k + 1) * NX]
-        Bk = B_all[:, k * NU:(k + 1) * NU]
-        left = ca.mtimes(Ak, Gk) if k > 0 else None
-        Gk = Bk if left is None else ca.horzcat(left, Bk)
-        ak = ca.mtimes(Ak, ak) + gaps[:, k]
-        G_rows.append(ca.horzcat(Gk, ca.MX.zeros(NX, nU - (k + 1) * NU)) if k < N - 1 else Gk)
-        a_rows.append(ak)
-    G = ca.vertcat(*G_rows)
-    a = ca.vertcat(*a_rows)
     norms = ca.vertcat(ca.mmax(ca.fabs(gaps)), ca.sum1(ca.sum2(ca.fabs(gaps))))
     return ca.Function(
         f"fwctl_nmpc_lin_N{N}_s{substeps}", [X, U, w, p, h],
-        [ca.densify(v) for v in (G, a, norms, Va, dVa)],
-        ["X", "U", "wind", "params", "h"], ["G", "a", "gap_norms", "airspeed", "airspeed_gradient"])
+        [ca.densify(v) for v in (A_all, B_all, gaps, norms, Va, dVa)],
+        ["X", "U", "wind", "params", "h"], ["A", "B", "gaps", "gap_norms", "airspeed", "airspeed_gradient"])
 
 
 def _penalty_terms(X, Va, dVa, vb, N):
@@ -186,6 +174,37 @@ def rk4_substeps(aircraft: Aircraft, config: NMPCConfig) -> int:
     speeds = [v for v in (env.cruise_airspeed_m_s, 0.9 * env.airspeed_max_m_s) if v > 0]
     rate = max(fastest_mode_rate(aircraft, v) for v in speeds)
     return substeps_for(rate, config.dt_s)
+
+
+_CONDENSE_C = Path(__file__).with_name("condense.c")
+
+
+class _CondenseKernel:
+    """ctypes front end of condense.c on persistent buffers (None when there is no compiler)."""
+
+    def __init__(self, N: int, lin, kkt, qbar2, rbar2, q0, G, a):
+        lib = compiled_source(_CONDENSE_C, optimize="-O3")
+        self.lib = lib
+        if lib is None:
+            return
+        nU = NU * N
+        self.H = np.zeros((nU, nU))
+        self.g = np.zeros(nU)
+        self.g_red = np.zeros(nU)
+        self.cost = np.zeros(1)
+        self._keep = (qbar2, rbar2, q0)
+        fn = lib.fwctl_condense
+        fn.restype = None
+        fn.argtypes = [ctypes.c_int] * 3 + [ctypes.c_void_p] * 16
+        ptr = lambda arr: arr.ctypes.data  # noqa: E731
+        # lin.out: A, B, gaps; lin.inp: X, U; kkt.inp: Xr, Ur (both kept up to date by step())
+        self._args = (N, NX, NU, ptr(lin.out[0]), ptr(lin.out[1]), ptr(lin.out[2]), ptr(lin.inp[0]),
+                      ptr(kkt.inp[2]), ptr(lin.inp[1]), ptr(kkt.inp[3]), ptr(qbar2), ptr(rbar2), ptr(q0),
+                      ptr(G), ptr(a), ptr(self.H), ptr(self.g), ptr(self.g_red), ptr(self.cost))
+        self._fn = fn
+
+    def __call__(self) -> None:
+        self._fn(*self._args)
 
 
 @dataclass
@@ -278,6 +297,11 @@ class NMPC:
                                       np.full(len(self._om_rows), _DAQP_SOFT)]).astype(np.int32)
         self._lo_flat = np.tile(self.u_lo, N)
         self._hi_flat = np.tile(self.u_hi, N)
+        self._G3 = np.zeros((N, NX, NU * N))
+        self._G = self._G3.reshape(N * NX, NU * N)  # a view: rows of node k+1 are G3[k]
+        self._a2 = np.zeros((N, NX))
+        self._a = self._a2.reshape(N * NX)
+        self._kernel = _CondenseKernel(N, self._lin, self._kkt, self._qbar2, self._rbar2, self._q0, self._G, self._a)
         self._warm: _Warm | None = None
         self._sigma = _SIGMA0
         self.failures = 0
@@ -296,18 +320,34 @@ class NMPC:
         lin.set(0, X)
         lin.set(1, U)
         lin.evaluate()
-        G, a2, norms, Va, dVa = lin.out
-        a = a2[:, 0]
+        A_all, B_all, gaps, norms, Va, dVa = lin.out
         N, nU = self.N, NU * self.N
-        ex = (X[:, 1:] - Xr[:, 1:]).ravel(order="F")
-        eu = (U - Ur).ravel(order="F")
-        e0 = X[:, 0] - Xr[:, 0]
-        QG = self._qbar2[:, None] * G  # factor 2 of the Gauss-Newton Hessian folded into the weights
-        H = G.T @ QG
-        H.flat[:: nU + 1] += self._rbar2
-        g_red = QG.T @ ex + self._rbar2 * eu
-        g = g_red + QG.T @ a
-        cost = float(ex @ (self._qbar * ex) + eu @ (self._rbar * eu) + e0 @ (self._q0 * e0))
+        G, a = self._G, self._a
+        if self._kernel.lib is not None:
+            self._kernel()  # condense.c: G, a, H, g, g_red, cost
+            k = self._kernel
+            H, g, g_red, cost = k.H.copy(), k.g.copy(), k.g_red.copy(), float(k.cost[0])
+        else:
+            # Δx_{k+1} = A_k Δx_k + B_k Δu_k + d_k  →  Δx_{1..N} = G ΔU + a
+            G3, a2 = self._G3, self._a2
+            for k in range(N):
+                Ak = A_all[:, k * NX:(k + 1) * NX]
+                if k > 0:
+                    np.matmul(Ak, G3[k - 1, :, :k * NU], out=G3[k, :, :k * NU])
+                    np.matmul(Ak, a2[k - 1], out=a2[k])
+                    a2[k] += gaps[:, k]
+                else:
+                    a2[0] = gaps[:, 0]
+                G3[k, :, k * NU:(k + 1) * NU] = B_all[:, k * NU:(k + 1) * NU]
+            ex = (X[:, 1:] - Xr[:, 1:]).ravel(order="F")
+            eu = (U - Ur).ravel(order="F")
+            e0 = X[:, 0] - Xr[:, 0]
+            QG = self._qbar2[:, None] * G  # factor 2 of the Gauss-Newton Hessian folded into the weights
+            H = G.T @ QG
+            H.flat[:: nU + 1] += self._rbar2
+            g_red = QG.T @ ex + self._rbar2 * eu
+            g = g_red + QG.T @ a
+            cost = float(ex @ (self._qbar * ex) + eu @ (self._rbar * eu) + e0 @ (self._q0 * e0))
         va = Va[0]
         over = va - self._va_bounds[1]
         under = self._va_bounds[0] - va
@@ -398,8 +438,9 @@ class NMPC:
             u_flat = U.ravel(order="F")
             bu = np.concatenate([self._hi_flat - u_flat, self.omega_max - om - a_om])
             bl = np.concatenate([self._lo_flat - u_flat, -self.omega_max - om - a_om])
+            kw = {} if lam is None else {"dual_start": lam}  # warm active set: the last multipliers
             du, _, exitflag, info = daqp.solve(H, g, C, bu, bl, self._sense,
-                                               iter_limit=cfg.qp_max_iterations)
+                                               iter_limit=cfg.qp_max_iterations, **kw)
             qp_iters += int(info["iterations"])
             sqp_iters += 1
             if exitflag < 0 or not np.all(np.isfinite(du)):

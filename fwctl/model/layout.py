@@ -43,13 +43,18 @@ class Layout:
     def element_names(self) -> tuple[str, ...]:
         return tuple(e for _, el in self.blocks for e in el)
 
-    def slice(self, block: str) -> slice:
-        start = 0
+    def __post_init__(self):
+        slices, start = {}, 0
         for name, el in self.blocks:
-            if name == block:
-                return slice(start, start + len(el))
+            slices[name] = slice(start, start + len(el))
             start += len(el)
-        raise KeyError(f"no block '{block}' in layout {self.block_names}")
+        object.__setattr__(self, "_slices", slices)
+
+    def slice(self, block: str) -> slice:
+        try:
+            return self._slices[block]
+        except KeyError:
+            raise KeyError(f"no block '{block}' in layout {self.block_names}") from None
 
     def index(self, element: str) -> int:
         try:
