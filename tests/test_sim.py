@@ -172,3 +172,24 @@ def test_cli_errors_are_one_line_exit_2(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "nosuchplane" in err[0]
     assert not (tmp_path / "o.mcap").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name,V", [("aerosonde", 22.0), ("advanced_plane", 16.0)])
+def test_identified_model_flies_the_true_aircraft(tmp_path, name, V):
+    """sysid → aircraft TOML → loaded back → the NMPC with the identified model flies the true plant."""
+    from fwctl.aircraft import aircraft_to_toml
+    from sysid.identify import identify
+    from sysid.synthetic import default_excitation, fly
+
+    truth = load_aircraft(name)
+    f = fly(truth, duration_s=150.0, seed=4, excitation=default_excitation(truth, 150.0, amplitude_scale=2.5))
+    f.write_mcap(tmp_path / "id.mcap")
+    ident_path = tmp_path / "identified.toml"
+    ident_path.write_text(aircraft_to_toml(identify(tmp_path / "id.mcap", truth).aircraft))
+    model = load_aircraft(ident_path)
+    assert model.aero != truth.aero
+    plan = make_plan(model, shape="circle", airspeed_m_s=V, shape_options={"radius_m": 150.0})
+    out, m = _fly(tmp_path, plan, sampling="time", plant_aircraft=truth, initial_offset_ned=(0.0, 5.0, -3.0))
+    assert out.stats.fallbacks == 0
+    assert m["position_rmse_m"] < 1.0, m
