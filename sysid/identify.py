@@ -127,6 +127,13 @@ def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | 
         how = "frequency-domain slopes at the excited input lines, Newey-West standard errors"
     else:
         how = "time-domain least squares, Newey-West standard errors"
+    if not info.get("periods"):
+        warnings.append(
+            "no repeated excitation periods (fewer than 4): the slopes are plain least squares, which "
+            "noise in alpha/beta (gusts the wind estimate does not contain, e.g. the vertical wind PX4 "
+            "never estimates) biases toward zero; the 2-sigma intervals do not include that bias. Fly "
+            "at least 4 periods of the periodic multisine (fwctl sim --excite multisine, >= 2 min) for "
+            "the bias-compensated estimator")
     method = f"equation error, {how}; {len(data)} samples at {data.rate_hz:.1f} Hz"
     if opt.output_error:
         from sysid.output_error import refine
