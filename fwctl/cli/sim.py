@@ -137,7 +137,7 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
         f"flew {result['duration_s']:.1f} s of {plan.aircraft.name}: {scn.sampling} sampling, wind {tuple(wind)} m/s"
         + (" (INTERRUPTED)" if out.stats.interrupted else ""),
         f"  position RMSE  {g('position_rmse_m', ' m')}   cross-track RMSE {g('cross_track_rmse_m', ' m')}"
-        f"   (after the first {skip:g} s)",
+        f"   (after the first {skip:.3g} s)",
         f"  airspeed error mean {g('airspeed_error_mean_m_s', ' m/s')}   max alpha {g('alpha_max_deg', ' deg')}",
         f"  NMPC  median {s.get('solve_time_median_ms', math.nan):.3f} ms   p99 {s.get('solve_time_p99_ms', math.nan):.3f} ms"
         f"   SQP iterations {s.get('sqp_iterations_mean', math.nan):.2f}   fallbacks {out.stats.fallbacks}",

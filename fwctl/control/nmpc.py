@@ -305,6 +305,7 @@ class NMPC:
         self._warm: _Warm | None = None
         self._sigma = _SIGMA0
         self.failures = 0
+        self.backtracks = 0  # line-search step halvings (diagnostics)
 
     def set_params(self, aircraft: Aircraft) -> None:
         """Fly a different parameter set (e.g. a sysid result) with the same compiled build."""
@@ -464,6 +465,7 @@ class NMPC:
                 if math.isfinite(phi) and (phi <= phi0 + 1e-9 * abs(phi0) or small):
                     break
                 alpha *= 0.5
+                self.backtracks += 1
             X, U = Xt, Ut
             self._sigma = max(self._sigma, 2.0 * lam_inf) if math.isfinite(lam_inf) else self._sigma
             if alpha < 1.0:

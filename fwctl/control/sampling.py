@@ -189,6 +189,8 @@ class ReferenceSampler:
             ref = self.plan.reference_at(s_nodes, sampling_wind if self.strategy != "time" else self.plan.wind_ned_m_s,
                                          sampling=self.strategy, guess=self._guess)
             self._guess = ref.get("sample")
+            v = ref["x"][:, STATE.slice("v")]
+            self._t_guess = v / np.linalg.norm(v, axis=1, keepdims=True)  # ground velocity is along the path
         # the airspeed to track is the planned one (the paper's metric), whatever the sampling
         ref["airspeed_m_s"] = np.full(len(s_nodes), self.V)
         u = ref["u"][: self.N].copy() if self._trim_u is None else np.tile(self._trim_u, (self.N, 1))

@@ -70,6 +70,9 @@ class BernsteinPath:
         self.closed = bool(closed)
         self.degree = ctrl.shape[1] - 1
         self._basis = BernsteinBasis(self.degree)
+        self._exps = np.arange(self.degree + 1)
+        self._binoms = [np.array([math.comb(self.degree - r, k) for k in range(self.degree - r + 1)], float)
+                        for r in range(self.degree + 1)]
         self._sigma_knots = np.concatenate(([0.0], np.cumsum(dur)))
         n_seg = ctrl.shape[0]
         # σ-derivative control points of every order, scaled by T_i^-r: list of (N, m-r+1, 3)
@@ -143,17 +146,15 @@ class BernsteinPath:
     def _eval_seg(self, seg: np.ndarray, tau: np.ndarray, orders) -> list[np.ndarray]:
         m = self.degree
         t = tau[:, None]
-        powers_t = t ** np.arange(m + 1)
-        powers_u = (1.0 - t) ** np.arange(m + 1)
+        powers_t = t ** self._exps
+        powers_u = (1.0 - t) ** self._exps
         out = []
         for r in orders:
             if r > m:
                 out.append(np.zeros((tau.size, 3)))
                 continue
             n = m - r
-            i = np.arange(n + 1)
-            binom = np.array([math.comb(n, k) for k in i], float)
-            b = binom * powers_t[:, : n + 1] * powers_u[:, n - i]
+            b = self._binoms[r] * powers_t[:, : n + 1] * powers_u[:, n::-1]
             out.append(np.einsum("pj,pjd->pd", b, self._dctrl[r][seg]))
         return out
 

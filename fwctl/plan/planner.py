@@ -41,7 +41,7 @@ from fwctl.io import foxglove, topics
 from fwctl.io.mcap import ArtifactWriter, read_artifact, write_rows
 from fwctl.plan import shapes
 from fwctl.plan.feasibility import FeasibilityReport, WindCase, check_feasibility, total_excess
-from fwctl.plan.flatness import N_ANGLES, RATE_STEP_S, FlatInversion, ReferenceSample
+from fwctl.plan.flatness import N_ANGLES, RATE_STEP_S, FlatInversion, ReferenceSample, shift_jet
 from fwctl.plan.geometry import BernsteinPath, TimeLaw, plan_geometry
 
 SHAPES = ("circle", "ellipse", "figure8", "spiral", "racetrack", "lawnmower")
@@ -400,14 +400,12 @@ def reference_at(plan: Plan, s, wind=(0.0, 0.0, 0.0), *, sampling: str = "wind-t
 
 def _invert_nodes(inv: FlatInversion, path: BernsteinPath, s: np.ndarray, V: float, wind, sampling: str,
                   guess: ReferenceSample | None) -> ReferenceSample:
-    """Isolated nodes: exact flat jets at s(t ∓ h) from the path for the ±h rate stencil."""
-    h = RATE_STEP_S
+    """Isolated nodes (an NMPC horizon): the flat jets at t ∓ h of the ±h rate stencil come from
+    a Taylor shift of each node's jet (v, a, jerk, snap; crackle neglected, an O(h⁵) error with
+    h = 0.1 s), which saves a second path evaluation per control step."""
     p, jet, s1, s2, s3 = path_jets(path, s, airspeed_m_s=V, wind=wind, sampling=sampling)
     n = s.size
-    # both sides of the ±h stencil in one path evaluation
-    s_sides = np.concatenate([s - s1 * h + s2 * h**2 / 2 - s3 * h**3 / 6, s + s1 * h + s2 * h**2 / 2 + s3 * h**3 / 6])
-    side_jet = path_jets(path, s_sides, airspeed_m_s=V, wind=wind, sampling=sampling)[1]
-    sides = [side_jet[:n], side_jet[n:]]
+    sides = [shift_jet(jet, -RATE_STEP_S), shift_jet(jet, RATE_STEP_S)]
     args = (p, jet[:, 0:3], jet[:, 3:6], jet[:, 6:9], jet[:, 9:12], wind)
     if guess is not None and len(guess) == n:
         out = inv.invert(*args, guess, side_jets=(sides[0], sides[1]))
