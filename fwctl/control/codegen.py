@@ -141,31 +141,39 @@ def compiled_source(source_path: str | os.PathLike, *, optimize: str = "-O2") ->
 
 def compiled_direct(fn: ca.Function, *, optimize: str = "-O1") -> tuple[DirectFunction, dict]:
     """Like :func:`compiled`, wrapped for direct calls (falls back to CasADi without a compiler)."""
-    _, info = compiled(fn, optimize=optimize)
-    return DirectFunction(fn, info["library"]), info
+    if compiler() is None:
+        return DirectFunction(fn, None), {"compiled": False, "cached": False, "library": None}
+    lib, cached = _library(fn, optimize)
+    return DirectFunction(fn, str(lib)), {"compiled": True, "cached": cached, "library": str(lib)}
 
 
-def compiled(fn: ca.Function, *, optimize: str = "-O1") -> tuple[ca.Function, dict]:
-    """(callable Function, build info) — the compiled version of ``fn`` when a compiler exists."""
+def _library(fn: ca.Function, optimize: str) -> tuple[Path, bool]:
+    """(shared library path, was it cached). The key hashes the Function's serialisation (cheaper
+    than generating its C code, which happens only on a cache miss), the compiler command, the
+    CasADi version and the CPU."""
     cc = compiler()
-    if cc is None:
-        return fn, {"compiled": False, "cached": False, "library": None}
     flags = (optimize,) + CFLAGS
     name = fn.name()
+    key = hashlib.sha256(fn.serialize().encode() + " ".join((cc,) + flags).encode() + ca.__version__.encode()
+                         + _cpu_id().encode()).hexdigest()[:16]
+    lib = cache_dir() / f"{name}_{key}.so"
+    if lib.exists():
+        return lib, True
     with tempfile.TemporaryDirectory() as tmp:
         cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "mex": False})
         cg.add(fn)
         src_path = Path(cg.generate(tmp + os.sep))
-        source = src_path.read_bytes()
-        key = hashlib.sha256(source + " ".join((cc,) + flags).encode() + ca.__version__.encode()
-                             + _cpu_id().encode()).hexdigest()[:16]
-        lib = cache_dir() / f"{name}_{key}.so"
-        cached = lib.exists()
-        if not cached:
-            tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
-            cmd = [cc, *flags, str(src_path), "-o", str(tmp_lib), "-lm"]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise SolverError(f"compiling {name} failed: {proc.stderr.strip().splitlines()[-1:]}")
-            os.replace(tmp_lib, lib)
-    return ca.external(name, str(lib)), {"compiled": True, "cached": cached, "library": str(lib)}
+        tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
+        proc = subprocess.run([cc, *flags, str(src_path), "-o", str(tmp_lib), "-lm"], capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise SolverError(f"compiling {name} failed: {proc.stderr.strip().splitlines()[-1:]}")
+        os.replace(tmp_lib, lib)
+    return lib, False
+
+
+def compiled(fn: ca.Function, *, optimize: str = "-O1") -> tuple[ca.Function, dict]:
+    """(callable Function, build info) — the compiled version of ``fn`` when a compiler exists."""
+    if compiler() is None:
+        return fn, {"compiled": False, "cached": False, "library": None}
+    lib, cached = _library(fn, optimize)
+    return ca.external(fn.name(), str(lib)), {"compiled": True, "cached": cached, "library": str(lib)}
