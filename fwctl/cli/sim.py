@@ -140,7 +140,8 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
         f"   (after the first {skip:.3g} s)",
         f"  airspeed error mean {g('airspeed_error_mean_m_s', ' m/s')}   max alpha {g('alpha_max_deg', ' deg')}",
         f"  NMPC  median {s.get('solve_time_median_ms', math.nan):.3f} ms   p99 {s.get('solve_time_p99_ms', math.nan):.3f} ms"
-        f"   SQP iterations {s.get('sqp_iterations_mean', math.nan):.2f}   fallbacks {out.stats.fallbacks}",
+        f"   SQP iterations {s.get('sqp_iterations_mean', math.nan):.2f}   fallbacks {out.stats.fallbacks}"
+        + (f"   not converged in {out.stats.not_converged} steps (iteration limit)" if out.stats.not_converged else ""),
         f"  wrote {out.path}" + (f" and {ulog_file}" if ulog_file else ""),
     ])
     emit(result, fmt, text)
