@@ -51,6 +51,11 @@ STATUS_NAMES = {STATUS_CONVERGED: "converged", STATUS_MAX_ITER: "max_iterations"
 _DAQP_EQUALITY = 5  # DAQP sense flags: ACTIVE | IMMUTABLE
 _DAQP_SOFT = 8
 _FULL_STEP_SMALL = 0.05  # input step (rad or throttle) below which the full step is always taken
+# After a full step larger than this (rad or throttle) the KKT check is skipped and left to the
+# next linearisation, which computes the same measures: such iterates were never converged in
+# the measured runs (convergence came with steps of ~1e-6), so the check would only cost time.
+# Correctness does not depend on this value, only speed.
+_SKIP_CHECK_ABOVE = 1e-4
 _SIGMA0 = 100.0  # initial l1 merit weight on the dynamics gaps
 
 
@@ -455,6 +460,14 @@ class NMPC:
             # full step is always taken (the iterates are those of a full-step SQP).
             phi0 = cost_lin + self._sigma * gap_l1
             alpha = 1.0
+            du_inf = float(np.max(np.abs(du)))
+            if not rti and _SKIP_CHECK_ABOVE < du_inf < _FULL_STEP_SMALL:
+                # a full step that is always accepted and too large for the new iterate to be
+                # converged: skip the merit/KKT evaluation; the next linearisation checks it
+                X = X.copy()
+                X[:, 1:] += dX
+                U = U + dU
+                continue
             for _ in range(10):
                 Xt = X.copy()
                 Xt[:, 1:] += alpha * dX
