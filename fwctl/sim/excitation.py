@@ -16,6 +16,7 @@ to a trim input. Signals compose with ``+`` (sum) and are zero outside their tim
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -33,21 +34,17 @@ def _channel_index(channel: str) -> int:
     return INPUT.index(channel)
 
 
-class Excitation:
-    """Base class: ``__call__(t_s) -> (4,)`` offsets; ``a + b`` sums two signals."""
-
-    def value(self, t_s: float) -> float:
-        """The scalar signal on the subclass's own ``channel`` at ``t_s`` (s)."""
-        raise NotImplementedError
+class Excitation(ABC):
+    """A manoeuvre signal: ``signal(t_s) -> (4,)`` input offsets; ``a + b`` sums two signals."""
 
     @property
+    @abstractmethod
     def end_s(self) -> float:
-        raise NotImplementedError
+        """Time (s) after which the signal is zero."""
 
+    @abstractmethod
     def __call__(self, t_s: float) -> np.ndarray:
-        out = np.zeros(INPUT.size)
-        out[_channel_index(self.channel)] = self.value(float(t_s))
-        return out
+        """Offsets (4,) in the input layout at ``t_s`` (s)."""
 
     def sample(self, t_s: np.ndarray) -> np.ndarray:
         """Offsets at many times, shape (n, 4)."""
@@ -55,6 +52,21 @@ class Excitation:
 
     def __add__(self, other: Excitation) -> Excitation:
         return SumExcitation((self, other))
+
+
+class ChannelSignal(Excitation):
+    """A signal on one input channel (its ``channel`` attribute): subclasses give ``value``."""
+
+    channel: str
+
+    @abstractmethod
+    def value(self, t_s: float) -> float:
+        """The scalar signal on ``channel`` at ``t_s`` (s)."""
+
+    def __call__(self, t_s: float) -> np.ndarray:
+        out = np.zeros(INPUT.size)
+        out[_channel_index(self.channel)] = self.value(float(t_s))
+        return out
 
 
 class SumExcitation(Excitation):
@@ -82,7 +94,7 @@ class SumExcitation(Excitation):
 
 
 @dataclass(frozen=True, eq=False)
-class Doublet(Excitation):
+class Doublet(ChannelSignal):
     """+amplitude for ``pulse_s`` seconds from ``start_s``, then −amplitude for ``pulse_s``."""
 
     channel: str
@@ -107,7 +119,7 @@ class Doublet(Excitation):
 
 
 @dataclass(frozen=True, eq=False)
-class Maneuver3211(Excitation):
+class Maneuver3211(ChannelSignal):
     """3-2-1-1: +A for 3 units, −A for 2, +A for 1, −A for 1 (unit ``unit_s`` seconds)."""
 
     channel: str
@@ -138,7 +150,7 @@ class Maneuver3211(Excitation):
 
 
 @dataclass(frozen=True, eq=False)
-class Multisine(Excitation):
+class Multisine(ChannelSignal):
     """Σ_k A_k cos(2π f_k (t − start) + φ_k) on one channel over [start, start + duration).
 
     ``phases`` default to Schroeder's φ_k = −π k (k − 1) / K. With frequencies that are
