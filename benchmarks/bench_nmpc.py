@@ -112,7 +112,7 @@ def main() -> None:
                 rows.append(("acados_pcond", r))
     print(f"\nfirst build (empty cache): {first_build:.1f} s" if first_build is not None else "")
     print(f"cached build: {runs[-1]['build_s']:.2f} s")
-    print(f"\n| solver | run | median ms | p99 ms | max ms | SQP it. mean | success % | build s |")
+    print("\n| solver | run | median ms | p99 ms | max ms | SQP it. mean | success % | build s |")
     print("|---|---|---|---|---|---|---|---|")
     for k, (name, r) in enumerate(rows):
         print(f"| {name} | {k} | {r['median_ms']:.3f} | {r['p99_ms']:.3f} | {r['max_ms']:.2f} | "

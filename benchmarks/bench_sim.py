@@ -31,7 +31,7 @@ def main() -> None:
     a = ap.parse_args()
     print("machine:", json.dumps(describe_machine()))
     plan = default_plan(load_aircraft("aerosonde"))
-    print(f"\n| sampling | flight s | wall median s | wall max s | NMPC median ms | NMPC p99 ms | SQP it. |")
+    print("\n| sampling | flight s | wall median s | wall max s | NMPC median ms | NMPC p99 ms | SQP it. |")
     print("|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for sampling in ("wind-aware", "wind-triangle", "time"):

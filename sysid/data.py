@@ -159,7 +159,6 @@ def deflections_from_log(log, aircraft: Aircraft, warn) -> tuple[np.ndarray, np.
     de_max, da_max, dr_max = (math.radians(act.elevator_max_deg), math.radians(act.aileron_max_deg),
                               math.radians(act.rudder_max_deg))
     px4 = aircraft.actuator_map.px4
-    ap = aircraft.actuator_map.ardupilot
     s = _series(log, "servos")
     if log.format == "ulog" and s is not None and any(f"CA_SV_CS{i}_TYPE" in log.params for i in range(8)):
         t, v = s

@@ -3,7 +3,6 @@ PX4's +roll command rolls right wing down, +pitch pitches nose up, +yaw yaws nos
 
 import math
 
-import numpy as np
 import pytest
 
 from fwctl.aircraft import list_aircraft, load_aircraft

@@ -27,8 +27,8 @@ import ctypes
 import functools
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
-from dataclasses import dataclass, field
 
 import casadi as ca
 import daqp
@@ -37,9 +37,8 @@ import numpy as np
 from fwctl.aircraft import Aircraft
 from fwctl.control.codegen import compiled_direct, compiled_source
 from fwctl.control.config import NMPCConfig, substeps_for
-from fwctl.errors import SolverError
-from fwctl.model.dynamics import NP, _P, air_data_expr, rk4_expr
-from fwctl.model.layout import NU, NX, STATE, rotation_from_state
+from fwctl.model.dynamics import NP, air_data_expr, rk4_expr
+from fwctl.model.layout import NU, NX, STATE
 from fwctl.model.trim import fastest_mode_rate
 
 STATUS_CONVERGED = 0

@@ -85,7 +85,6 @@ def read_dataflash(path: Path) -> FlightLog:
         raise LogError(f"unreadable DataFlash log ({type(exc).__name__}: {exc})", path=path) from None
     wanted = sorted(set(topics_for("dataflash")) | set(_EXTRA_TYPES))
     msgs: dict[str, list] = defaultdict(list)
-    errors = 0
     try:
         _collect(reader, wanted, msgs, warn)
     finally:

@@ -28,7 +28,6 @@ from fwctl.control.nmpc import NMPC, STATUS_CONVERGED
 from fwctl.control.sampling import ReferenceSampler
 from fwctl.errors import ConfigError
 from fwctl.model.layout import INPUT, STATE, rotation_from_state
-from fwctl.model.rotation import R_to_quat
 from fwctl.sim.actuators import ActuatorModel
 from fwctl.sim.environment import CompositeWind, ConstantWind, DrydenTurbulence, OneMinusCosineGust, WindEstimator
 from fwctl.sim.plant import Plant
@@ -261,9 +260,3 @@ def _estimate(estimator: StateEstimate, x: np.ndarray) -> np.ndarray:
 
     return make_state(p, v, R, om)
 
-
-def quaternion(x: np.ndarray) -> np.ndarray:
-    return R_to_quat(rotation_from_state(x))
-
-
-__all__ = ["Scenario", "Gust", "RateController", "run", "SimStats", "INPUT"]

@@ -8,8 +8,6 @@ LINE_STRIP on ``/nmpc/horizon`` every ``horizon_every`` steps; the flown path (d
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from fwctl.io import foxglove as fx
@@ -93,5 +91,3 @@ def solver_summary(times_s, iterations) -> dict:
             "solve_time_max_ms": float(t.max()), "sqp_iterations_mean": float(np.mean(iterations)),
             "steps": int(t.size)}
 
-
-_ = math

@@ -9,7 +9,6 @@ render the seed's table (rows = wind speed, columns = sampling strategy).
 from __future__ import annotations
 
 import itertools
-import math
 import multiprocessing as mp
 import os
 from dataclasses import dataclass, replace
@@ -82,5 +81,3 @@ def run_sweep(outdir: str | Path, *, cases: list[SweepCase], base: Scenario, pla
                     progress(k + 1, len(todo))
     return write_sweep_index(out / "sweep.json", entries)
 
-
-_ = math
