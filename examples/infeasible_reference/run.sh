@@ -4,12 +4,7 @@
 # path and rejoins the reference. Outputs go to ${OUT:-./out}; QUICK=1 flies 16 s (first jump only).
 set -euo pipefail
 
-HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-OUT="${OUT:-./out}"
-QUICK="${QUICK:-0}"
-PYTHON="${PYTHON:-$(dirname "$(command -v fwctl)")/python}"
-[[ -x "$PYTHON" ]] || PYTHON=python3
-mkdir -p "$OUT"
+source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/../common.sh"
 if [[ "$QUICK" == "1" ]]; then DURATION=16; else DURATION=45; fi
 
 # 1. The 150 m circle at 22 m/s with three jumps (arc length S in m, then the offset N E D in m

@@ -6,13 +6,7 @@
 # (the reproduction targets are then printed but not enforced: 8 s is a fraction of a lap).
 set -euo pipefail
 
-HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-OUT="${OUT:-./out}"
-QUICK="${QUICK:-0}"
-# The Python that has fwctl installed (the one beside the fwctl script, else python3).
-PYTHON="${PYTHON:-$(dirname "$(command -v fwctl)")/python}"
-[[ -x "$PYTHON" ]] || PYTHON=python3
-mkdir -p "$OUT"
+source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/../common.sh"
 if [[ "$QUICK" == "1" ]]; then
     WINDS="2 10"; DIRECTIONS=1; DURATION=8
 else

@@ -11,10 +11,7 @@
 # Outputs go to ${OUT:-./out}; QUICK=1 makes the simulated log 20 s instead of 60 s.
 set -euo pipefail
 
-HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-OUT="${OUT:-./out}"
-QUICK="${QUICK:-0}"
-mkdir -p "$OUT"
+source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/../common.sh"
 if [[ "$QUICK" == "1" ]]; then DURATION=20; else DURATION=60; fi
 
 # --- your own log ----------------------------------------------------------------------------

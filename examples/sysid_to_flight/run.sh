@@ -10,13 +10,8 @@
 # flight stays 60 s (a 30 s one identified worse: 1.58x, failing the check).
 set -euo pipefail
 
-HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-OUT="${OUT:-./out}"
-QUICK="${QUICK:-0}"
-PYTHON="${PYTHON:-$(dirname "$(command -v fwctl)")/python}"
-[[ -x "$PYTHON" ]] || PYTHON=python3
+source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/../common.sh"
 FACTOR="${FACTOR:-1.5}"
-mkdir -p "$OUT"
 EXCITE_S=60
 if [[ "$QUICK" == "1" ]]; then MISSION_S=20; else MISSION_S=60; fi
 
