@@ -347,3 +347,13 @@ def test_time_law_closed_profile_repeats():
         TimeLaw(-3.0)
     with pytest.raises(ConfigError):
         TimeLaw(knots_s_m=[0.0, 0.0], speeds_m_s=[10.0, 12.0])
+
+
+def test_sigma_interpolant_stays_on_the_exact_arc_length(open20, closed12):
+    """The fast σ(s) the NMPC sampler uses: positions within 1e-7 m of the exact inversion on
+    random open/closed waypoint paths and the tight shapes, including beyond the ends."""
+    for path in (open20[1], closed12[1], shapes.figure8(100.0), shapes.lawnmower(400, 100, 3, 50)):
+        fast = path.sigma_interpolant()
+        s = np.linspace(-5.0, path.length_m + 5.0, 7001)
+        for a, b in zip(path.eval_s(s, 2, sigma_fn=fast), path.eval_s(s, 2)):
+            assert np.abs(a - b).max() < 1e-7

@@ -151,6 +151,11 @@ def test_config_file_unknown_key_and_bad_values(tmp_path):
     p.write_text("mode = 'fast'\n")
     with pytest.raises(ConfigError, match="mode"):
         load_config(p)
+    p.write_text("hessian = 'exact'\n")
+    with pytest.raises(ConfigError, match="hessian"):
+        load_config(p)
+    p.write_text("hessian = 'gauss-newton'\n")
+    assert load_config(p).hessian == "gauss-newton"
 
 
 def test_no_rudder_aircraft_keeps_rudder_at_zero():
@@ -163,3 +168,32 @@ def test_no_rudder_aircraft_keeps_rudder_at_zero():
     res = mpc.step(x0, hz, np.zeros(3))
     assert res.status == STATUS_CONVERGED
     assert np.all(res.predicted_inputs[:, INPUT.index("delta_r")] == 0.0)
+
+
+def test_secant_hessian_reaches_the_same_solutions_in_fewer_iterations():
+    """On the paper's wind-aware reference (the no-wind attitude kept in 8 m/s wind, so the
+    residuals stay large) Gauss-Newton converges linearly; the secant correction changes only
+    the steps: the same converged solutions, step after step, in fewer SQP iterations."""
+    from fwctl.control.sampling import ReferenceSampler
+    from fwctl.sim.runner import DEFAULT_WIND_NED, default_plan
+
+    ac = load_aircraft("aerosonde")
+    plan = default_plan(ac)
+    wind = np.asarray(DEFAULT_WIND_NED, dtype=float)
+    gn = NMPC(ac, NMPCConfig(hessian="gauss-newton"))
+    sec = NMPC(ac, NMPCConfig(hessian="secant"))
+    sampler = ReferenceSampler(plan, "wind-aware", horizon_steps=gn.N, dt_s=gn.dt)
+    plant = rk4_function(5)
+    p = ac.param_vector()
+    sampled = sampler.horizon(0.0, None, wind, advance_s=0.0)
+    x = sampled.horizon.x_ref[0].copy()
+    it_gn, it_sec = [], []
+    for k in range(150):
+        hz = sampler.horizon(0.01 * k, x, wind, advance_s=0.01).horizon
+        a, b = gn.step(x, hz, wind), sec.step(x, hz, wind)
+        assert a.status == STATUS_CONVERGED and b.status == STATUS_CONVERGED, k
+        np.testing.assert_allclose(b.predicted_inputs, a.predicted_inputs, atol=1e-3)
+        it_gn.append(a.sqp_iterations)
+        it_sec.append(b.sqp_iterations)
+        x = np.asarray(plant(x, a.u, wind, p, 0.01)).ravel()
+    assert np.mean(it_sec[50:]) < 0.8 * np.mean(it_gn[50:]), (np.mean(it_sec[50:]), np.mean(it_gn[50:]))

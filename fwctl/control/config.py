@@ -23,6 +23,9 @@ R = diag(10, 20, 20, 20), Q_N = 5 Q). Options: ``horizon_steps`` N = 10, ``horiz
 ``rk4_substeps`` ("auto": from the aircraft's fastest linear mode between cruise and 90 % of
 the maximum airspeed, so that |λ|·h ≤ 2.5, inside RK4's real-axis stability limit 2.79; at
 least 2), ``mode`` "sqp" (to convergence) or "rti",
+``hessian`` "secant" (the Gauss–Newton Hessian plus a structured secant correction for the
+curvature of the dynamics it leaves out, learnt from full steps between nearly feasible
+iterates and dropped whenever the line search has to shorten a step) or "gauss-newton",
 ``max_sqp_iterations`` 50, ``tol_primal`` 1e-6, ``tol_stationarity`` 1e-4 (absolute, on the
 Lagrangian gradient of the cost Σ‖·‖²), ``u_ref`` "reference" (the plan's nominal inputs) or
 "trim" (the paper's level-flight trim for all nodes).
@@ -67,12 +70,16 @@ class Weights:
         return INPUT.vector(delta_t=self.throttle, delta_e=self.elevator, delta_a=self.aileron, delta_r=self.rudder)
 
 
+HESSIANS = ("secant", "gauss-newton")
+
+
 @dataclass(frozen=True)
 class NMPCConfig:
     horizon_steps: int = 10
     horizon_s: float = 2.0
     rk4_substeps: int | str = "auto"
     mode: str = "sqp"
+    hessian: str = "secant"
     max_sqp_iterations: int = 50
     tol_primal: float = 1e-6
     tol_stationarity: float = 1e-4
@@ -124,6 +131,8 @@ def load_config(path: str | Path | None = None) -> NMPCConfig:
         raise ConfigError(str(exc), path=p) from None
     if cfg.mode not in ("sqp", "rti"):
         raise ConfigError(f"'mode' must be \"sqp\" or \"rti\", got {cfg.mode!r}", path=p)
+    if cfg.hessian not in HESSIANS:
+        raise ConfigError(f"'hessian' must be one of {', '.join(map(repr, HESSIANS))}, got {cfg.hessian!r}", path=p)
     if cfg.u_ref not in ("reference", "trim"):
         raise ConfigError(f"'u_ref' must be \"reference\" or \"trim\", got {cfg.u_ref!r}", path=p)
     if not (isinstance(cfg.horizon_steps, int) and cfg.horizon_steps >= 2):

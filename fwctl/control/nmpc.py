@@ -12,13 +12,22 @@ The airspeed bound of seed Table I is a soft constraint on V_a (not per velocity
 which would be infeasible) with a quadratic penalty, so the QP is never infeasible. The
 rotation-matrix error is the column difference, a proper attitude error.
 
-Solver: Gauss–Newton SQP with full steps. Each iteration calls ONE compiled C function that
-linearises the N RK4 maps and condenses the QP onto the 4N input increments
-(Δx = G Δu + a), then DAQP solves the dense QP. Convergence is checked at the start of each
-iteration, as acados does: primal residual (dynamics gaps, rate bounds) ≤ ``tol_primal`` and
-stationarity ‖∇_u L‖∞ ≤ ``tol_stationarity`` with the latest QP multipliers. ``mode = "rti"``
-does one QP per control step instead. Coefficients, wind and weights are inputs of the compiled
-function, so one build serves every aircraft.
+Solver: SQP, full steps near a solution, l1-merit backtracking far from one. Each iteration
+evaluates one compiled function that linearises the N RK4 maps, condenses the QP onto the 4N
+input increments (Δx = G Δu + a) in compiled C, then DAQP solves the dense QP. Convergence is
+checked at the start of each iteration, as acados does: primal residual (dynamics gaps, rate
+bounds) ≤ ``tol_primal`` and stationarity ‖∇_u L‖∞ ≤ ``tol_stationarity`` with the latest QP
+multipliers. ``mode = "rti"`` does one QP per control step instead. Coefficients, wind and
+weights are inputs of the compiled function, so one build serves every aircraft.
+
+Hessian: Gauss–Newton, which converges only linearly when the reference is not a trajectory of
+the model (the paper's wind-aware reference keeps the no-wind attitude, so the residuals stay
+large: ~0.25 contraction per iteration was measured). ``hessian = "secant"`` (default) adds a
+structured secant correction S of the condensed Hessian (Dennis–Gay–Welsch update with NL2SOL
+sizing, as for large-residual least squares): from pairs of nearly feasible iterates it learns
+the curvature of the dynamics that Gauss–Newton leaves out, and it is kept from step to step
+(consecutive problems differ little). S only changes the step, never the convergence test, and
+is dropped whenever the line search has to shorten a step or the QP rejects H_GN + S.
 """
 
 from __future__ import annotations
@@ -55,6 +64,10 @@ _FULL_STEP_SMALL = 0.05  # input step (rad or throttle) below which the full ste
 # the measured runs (convergence came with steps of ~1e-6), so the check would only cost time.
 # Correctness does not depend on this value, only speed.
 _SKIP_CHECK_ABOVE = 1e-4
+# Secant pairs come only from iterates whose dynamics gaps are below this (m, m/s, rad/s): there
+# the reduced gradient is the single-shooting gradient, so its change is curvature, not the
+# closing of gaps (pairs from the first, gap-closing iterations made the updates harmful).
+_SECANT_MAX_GAP = 1e-6
 _SIGMA0 = 100.0  # initial l1 merit weight on the dynamics gaps
 
 
@@ -307,6 +320,7 @@ class NMPC:
         self._a = self._a2.reshape(N * NX)
         self._kernel = _CondenseKernel(N, self._lin, self._kkt, self._qbar2, self._rbar2, self._q0, self._G, self._a)
         self._warm: _Warm | None = None
+        self._S = np.zeros((NU * N, NU * N))  # secant correction of the Gauss-Newton Hessian
         self._sigma = _SIGMA0
         self.failures = 0
         self.backtracks = 0  # line-search step halvings (diagnostics)
@@ -372,10 +386,30 @@ class NMPC:
             cost += self._w_va * float(r_va @ r_va)
         return H, g, g_red, G, a, cost, float(norms[0, 0]), float(norms[1, 0])
 
+    def _secant_update(self, s, y, H_gn) -> None:
+        """Structured secant (Dennis–Gay–Welsch, NL2SOL sizing) update of the correction S so
+        that (H_GN + S) s = y: the curvature the Gauss-Newton model leaves out."""
+        ys = float(y @ s)
+        ns, ny = float(np.linalg.norm(s)), float(np.linalg.norm(y))
+        if ns == 0.0 or ys <= 1e-8 * ns * ny:
+            return
+        S = self._S
+        y_sharp = y - H_gn @ s
+        Ss = S @ s
+        sSs = float(s @ Ss)
+        if sSs != 0.0:
+            tau = min(1.0, abs(float(s @ y_sharp)) / abs(sSs))
+            S *= tau
+            Ss *= tau
+        w = y_sharp - Ss
+        ws = float(w @ s)
+        S += (np.outer(w, y) + np.outer(y, w)) / ys - (ws / ys**2) * np.outer(y, y)
+
     # ---- warm start -----------------------------------------------------------------------------
     def reset(self) -> None:
         """Forget the previous solution: the next step starts from the sampled reference."""
         self._warm = None
+        self._S[:] = 0.0
 
     def _initial_guess(self, x0: np.ndarray, hz: Horizon) -> _Warm:
         if self._warm is None or hz.discontinuity:
@@ -428,8 +462,16 @@ class NMPC:
         qp_iters = sqp_iters = 0
         cost = pr = stat = math.nan
         failed = False
+        prev = None
+        secant = cfg.hessian == "secant" and not rti
         for _ in range(max_iter):
             H, g, red, G, a, cost_lin, gap_inf, gap_l1 = self._condense(X, U, Xr, Ur)
+            if secant:
+                u_now = U.ravel(order="F").copy()
+                if prev is not None and prev[2] < _SECANT_MAX_GAP:
+                    self._secant_update(u_now - prev[0], red - prev[1], H)
+                prev = (u_now, red, gap_inf)
+                H_gn, H = H, H + self._S
             om = X[STATE.slice("omega"), 1:].ravel(order="F")
             C = G[self._om_rows]
             if lam is not None and not rti:
@@ -448,6 +490,12 @@ class NMPC:
                                                iter_limit=cfg.qp_max_iterations, **kw)
             qp_iters += int(info["iterations"])
             sqp_iters += 1
+            if exitflag < 0 and secant and np.any(self._S):  # H_GN + S not positive definite
+                self._S[:] = 0.0
+                secant = False
+                H = H_gn
+                du, _, exitflag, info = daqp.solve(H, g, C, bu, bl, self._sense,
+                                                   iter_limit=cfg.qp_max_iterations, **kw)
             if exitflag < 0 or not np.all(np.isfinite(du)):
                 failed = True
                 status = STATUS_QP_FAILED
@@ -482,6 +530,9 @@ class NMPC:
             self._sigma = max(self._sigma, 2.0 * lam_inf) if math.isfinite(lam_inf) else self._sigma
             if alpha < 1.0:
                 lam = lam * alpha  # the multipliers of a shortened step are not those of the QP
+                if secant:  # far from a solution: the plain Gauss-Newton model, and forget S
+                    self._S[:] = 0.0
+                    secant = False
             if rti:
                 status = STATUS_RTI
                 break

@@ -66,6 +66,7 @@ class NominalTable:
         else:
             self._spline = CubicSpline(s, table, axis=0)
         self._s_max = s[-1]
+        self.sigma_fn = plan.path.sigma_interpolant()  # fast σ(s) for the path positions
 
     def evaluate(self, s_nodes: np.ndarray, p: np.ndarray | None = None) -> dict:
         """Reference at s_nodes; ``p`` (n,3) are the path positions there if already known."""
@@ -73,11 +74,11 @@ class NominalTable:
         T = self._spline(sq)
         n = len(s_nodes)
         if p is None:
-            p = self.path.eval_s(s_nodes, 0)[0]
+            p = self.path.eval_s(s_nodes, 0, sigma_fn=self.sigma_fn)[0]
         v, Rb, om, u, ang = T[:, 0:3], T[:, 3:12], T[:, 12:15], T[:, 15:19], T[:, 19:22]
         Rm = rotation_from_state(np.concatenate([np.zeros((n, 6)), Rb, np.zeros((n, 3))], axis=1))
-        U, _, Vt = np.linalg.svd(Rm)
-        Rm = U @ Vt
+        for _ in range(2):  # polar factor by Newton–Schulz (quadratic): the interpolated R is nearly orthonormal
+            Rm = 1.5 * Rm - 0.5 * Rm @ np.swapaxes(Rm, 1, 2) @ Rm
         x = np.empty((n, STATE.size))
         x[:, STATE.slice("p")] = p
         x[:, STATE.slice("v")] = v
@@ -178,7 +179,7 @@ class ReferenceSampler:
         sampling_wind = wind if self.strategy != "time" else np.zeros(3)
         s_nodes, v_s = self._nodes(s0, sampling_wind)
         if self._table is not None:
-            p, t = self.plan.path.eval_s(s_nodes, 1)
+            p, t = self.plan.path.eval_s(s_nodes, 1, sigma_fn=self._table.sigma_fn)
             self._t_guess = t
             ref = self._table.evaluate(s_nodes, p)
             if self.strategy == "wind-aware":  # the paper: only the reference velocity changes

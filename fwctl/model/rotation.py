@@ -34,30 +34,24 @@ def R_to_euler(R: np.ndarray) -> np.ndarray:
 
 
 def R_to_quat(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z), w ≥ 0, from R (..., 3, 3) (Shepperd's method, vectorised)."""
+    """Unit quaternion (w, x, y, z), w ≥ 0, from R (..., 3, 3) (Shepperd's method, vectorised).
+
+    For a rotation, K = 4 q qᵀ is linear in R; its row with the largest diagonal entry is
+    4 q_k q with |q_k| ≥ 1/2, the best-conditioned branch, and normalising it gives ±q."""
     R = np.asarray(R, dtype=float)
     shape = R.shape[:-2]
-    R = R.reshape(-1, 3, 3)
-    q = np.empty((R.shape[0], 4))
-    tr = np.trace(R, axis1=1, axis2=2)
-    diag = np.stack([tr, R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
-    k = np.argmax(diag, axis=1)
-    for i in range(R.shape[0]):
-        m = R[i]
-        if k[i] == 0:
-            s = 2.0 * np.sqrt(1.0 + tr[i])
-            q[i] = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
-        elif k[i] == 1:
-            s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-            q[i] = [(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s]
-        elif k[i] == 2:
-            s = 2.0 * np.sqrt(1.0 - m[0, 0] + m[1, 1] - m[2, 2])
-            q[i] = [(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s]
-        else:
-            s = 2.0 * np.sqrt(1.0 - m[0, 0] - m[1, 1] + m[2, 2])
-            q[i] = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s]
-    q *= np.where(q[:, :1] < 0, -1.0, 1.0)
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    m = R.reshape(-1, 9).T
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = m
+    d21, d02, d10 = r21 - r12, r02 - r20, r10 - r01
+    s01, s02, s12 = r01 + r10, r02 + r20, r12 + r21
+    K = np.stack([1.0 + r00 + r11 + r22, d21, d02, d10,
+                  d21, 1.0 + r00 - r11 - r22, s01, s02,
+                  d02, s01, 1.0 - r00 + r11 - r22, s12,
+                  d10, s02, s12, 1.0 - r00 - r11 + r22], axis=1).reshape(-1, 4, 4)
+    n = K.shape[0]
+    k = np.argmax(K.reshape(-1, 16)[:, ::5], axis=1)
+    q = K[np.arange(n), k]
+    q *= np.where(q[:, :1] < 0, -1.0, 1.0) / np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
     return q.reshape(shape + (4,))
 
 

@@ -275,7 +275,44 @@ class BernsteinPath:
         return sig.reshape(s_arr.shape)
 
     # --- arc-length evaluation -------------------------------------------------------------------
-    def eval_s(self, s, order: int = 4) -> tuple[np.ndarray, ...]:
+    def sigma_interpolant(self, spacing_m: float = 0.5, tol_m: float = 1e-9):
+        """A fast σ(s) for s in [0, L]: the cubic Hermite interpolant of the exact inversion
+        (with dσ/ds = 1/|dp/dσ|) on a grid of ``spacing_m`` and the segment joints, bisected
+        where the midpoint error along the path exceeds ``tol_m`` (σ changes fast where the
+        path bulges between waypoints); for controllers that evaluate a few points per step
+        (pass it to :meth:`eval_s` as ``sigma_fn``)."""
+        from scipy.interpolate import CubicHermiteSpline
+
+        L = self.length_m
+        n = max(4, int(math.ceil(L / spacing_m)))
+        s = np.union1d(np.linspace(0.0, L, n + 1), np.clip(self.joint_s, 0.0, L))
+
+        def exact(sq):
+            sig = self.sigma_of_s(sq)
+            if self.closed:  # s = L is σ_total, not its wrap 0
+                sig = np.where(sq >= L, self.sigma_length, sig)
+            return sig, 1.0 / self._speed_sigma(self.wrap_sigma(sig))
+
+        sig, dsig = exact(s)
+        knots = [(s, sig, dsig)]
+        a, b = (s[:-1], sig[:-1], dsig[:-1]), (s[1:], sig[1:], dsig[1:])  # intervals to check
+        for _ in range(20):
+            h = b[0] - a[0]
+            mid = 0.5 * (a[0] + b[0])
+            sig_mid, dsig_mid = exact(mid)
+            hermite = 0.5 * (a[1] + b[1]) + h * (a[2] - b[2]) / 8.0  # the interpolant at mid
+            bad = np.abs(hermite - sig_mid) / dsig_mid > tol_m  # error in metres along the path
+            if not bad.any():
+                break
+            m = (mid[bad], sig_mid[bad], dsig_mid[bad])
+            knots.append(m)
+            a, b = ([np.concatenate([x[bad], y]) for x, y in zip(a, m)],
+                    [np.concatenate([y, x[bad]]) for x, y in zip(b, m)])
+        s, sig, dsig = (np.concatenate(c) for c in zip(*knots))
+        order = np.argsort(s)
+        return CubicHermiteSpline(s[order], sig[order], dsig[order])
+
+    def eval_s(self, s, order: int = 4, *, sigma_fn=None) -> tuple[np.ndarray, ...]:
         """(p, dp/ds, d²p/ds², d³p/ds³, d⁴p/ds⁴)[:order+1] at arc length s (m), NED.
 
         Units m, 1, 1/m, 1/m², 1/m³; each output has shape s.shape + (3,). |dp/ds| = 1 up to
@@ -283,14 +320,15 @@ class BernsteinPath:
         σ-derivatives by the chain rule (Faà di Bruno with the inverse-function derivatives of
         s(σ)). Closed paths wrap s modulo :attr:`length_m`. Open paths continue beyond the
         ends along the end tangent (straight line; higher derivatives zero there). Positions
-        include the offsets of :meth:`with_jumps`; derivatives do not.
+        include the offsets of :meth:`with_jumps`; derivatives do not. ``sigma_fn`` replaces
+        the exact σ(s) inversion (e.g. :meth:`sigma_interpolant`; the points stay on the path).
         """
         if not 0 <= order <= MAX_ORDER:
             raise ValueError(f"order must be in [0, {MAX_ORDER}], got {order}")
         s_arr = np.asarray(s, dtype=float)
         raw = s_arr.ravel()
         flat = self.wrap_s(raw)
-        sig = self.sigma_of_s(flat)
+        sig = self.sigma_of_s(flat) if sigma_fn is None else self.wrap_sigma(sigma_fn(flat))
         seg, tau = self._locate(sig)
         need = max(order, 1)
         d = self._eval_seg(seg, tau, range(need + 1))
