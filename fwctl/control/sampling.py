@@ -66,7 +66,7 @@ class NominalTable:
         else:
             self._spline = CubicSpline(s, table, axis=0)
         self._s_max = s[-1]
-        self.sigma_fn = plan.path.sigma_interpolant()  # fast σ(s) for the path positions
+        self.sigma_fn = plan.sigma_fn  # fast σ(s) for the path positions
 
     def evaluate(self, s_nodes: np.ndarray, p: np.ndarray | None = None) -> dict:
         """Reference at s_nodes; ``p`` (n,3) are the path positions there if already known."""

@@ -120,12 +120,14 @@ def _speed_derivatives(d, wind, airspeed, sampling):
     return V, G1 * u1, G2 * u1**2 + G1 * u2, G3 * u1**3 + 3 * G2 * u1 * u2 + G1 * u3
 
 
-def path_jets(path: BernsteinPath, s, *, airspeed_m_s: float, wind=(0.0, 0.0, 0.0), sampling: str = "time"):
-    """(p (n,3), jet (n,12) = v, a, jerk, snap NED, ṡ (n,), s̈ (n,), s⃛ (n,)) at arc lengths s."""
+def path_jets(path: BernsteinPath, s, *, airspeed_m_s: float, wind=(0.0, 0.0, 0.0), sampling: str = "time",
+              sigma_fn=None):
+    """(p (n,3), jet (n,12) = v, a, jerk, snap NED, ṡ (n,), s̈ (n,), s⃛ (n,)) at arc lengths s
+    (``sigma_fn``: see :meth:`BernsteinPath.eval_s`)."""
     if sampling not in SAMPLINGS:
         raise ConfigError(f"unknown sampling {sampling!r} (known: {', '.join(SAMPLINGS)})")
     s = np.atleast_1d(np.asarray(s, dtype=float))
-    d = path.eval_s(s, 4)
+    d = path.eval_s(s, 4, sigma_fn=sigma_fn)
     V, V1, V2, V3 = _speed_derivatives(d, wind, airspeed_m_s, sampling)
     s1 = V
     s2 = V * V1
@@ -290,6 +292,7 @@ class Plan:
     jit: bool = True
     _inversion: FlatInversion | None = field(default=None, repr=False)
     _dense: tuple | None = field(default=None, repr=False)
+    _sigma_fn: object = field(default=None, repr=False)
 
     def __post_init__(self):
         self.airspeed_m_s = float(self.airspeed_m_s)
@@ -329,6 +332,14 @@ class Plan:
         L = self.length_m
         n = max(3, int(math.ceil(L / ds)))
         return np.linspace(0.0, L, n, endpoint=False) if self.closed else np.linspace(0.0, L, n + 1)
+
+    @property
+    def sigma_fn(self):
+        """The path's fast σ(s) (:meth:`BernsteinPath.sigma_interpolant`, built once): what the
+        per-step horizon evaluations use instead of the exact arc-length inversion."""
+        if self._sigma_fn is None:
+            self._sigma_fn = self.path.sigma_interpolant()
+        return self._sigma_fn
 
     def dense(self, ds_m: float | None = None) -> tuple[np.ndarray, ReferenceSample]:
         """(s, ReferenceSample) of the nominal reference on the uniform grid (cached)."""
@@ -384,13 +395,14 @@ def reference_at(plan: Plan, s, wind=(0.0, 0.0, 0.0), *, sampling: str = "wind-t
     w = np.asarray(wind, dtype=float).reshape(3)
     V = plan.airspeed_m_s
     inv = plan.inversion
+    sig = plan.sigma_fn
     if sampling == "wind-aware":
-        ref = _invert_nodes(inv, plan.path, s, V, np.zeros(3), "time", guess)
-        _, jet, gs, _, _ = path_jets(plan.path, s, airspeed_m_s=V, wind=w, sampling="wind-aware")
+        ref = _invert_nodes(inv, plan.path, s, V, np.zeros(3), "time", guess, sig)
+        _, jet, gs, _, _ = path_jets(plan.path, s, airspeed_m_s=V, wind=w, sampling="wind-aware", sigma_fn=sig)
         v = jet[:, 0:3]
         ref = dataclasses.replace(ref, v=v, airspeed=np.linalg.norm(v - w, axis=1))
     else:
-        ref = _invert_nodes(inv, plan.path, s, V, w, sampling, guess)
+        ref = _invert_nodes(inv, plan.path, s, V, w, sampling, guess, sig)
         gs = np.linalg.norm(ref.v, axis=1)
     out: dict = _reference_fields(s, ref)
     out.update(x=ref.x, u=ref.u.copy(), omega_dot_rad_s2=ref.omega_dot.copy(),
@@ -399,11 +411,11 @@ def reference_at(plan: Plan, s, wind=(0.0, 0.0, 0.0), *, sampling: str = "wind-t
 
 
 def _invert_nodes(inv: FlatInversion, path: BernsteinPath, s: np.ndarray, V: float, wind, sampling: str,
-                  guess: ReferenceSample | None) -> ReferenceSample:
+                  guess: ReferenceSample | None, sigma_fn=None) -> ReferenceSample:
     """Isolated nodes (an NMPC horizon): the flat jets at t ∓ h of the ±h rate stencil come from
     a Taylor shift of each node's jet (v, a, jerk, snap; crackle neglected, an O(h⁵) error with
     h = 0.1 s), which saves a second path evaluation per control step."""
-    p, jet, s1, s2, s3 = path_jets(path, s, airspeed_m_s=V, wind=wind, sampling=sampling)
+    p, jet, s1, s2, s3 = path_jets(path, s, airspeed_m_s=V, wind=wind, sampling=sampling, sigma_fn=sigma_fn)
     n = s.size
     sides = [shift_jet(jet, -RATE_STEP_S), shift_jet(jet, RATE_STEP_S)]
     args = (p, jet[:, 0:3], jet[:, 3:6], jet[:, 6:9], jet[:, 9:12], wind)
