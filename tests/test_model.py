@@ -9,7 +9,7 @@ from fwctl.aircraft import PARAM_NAMES, load_aircraft
 from fwctl.errors import InfeasibleError
 from fwctl.model.dynamics import Model, ode_function, rk4_function
 from fwctl.model.layout import INPUT, STATE, make_state, orthonormalize, rotation_from_state
-from fwctl.model.rotation import R_to_quat, euler_to_R, quat_to_R
+from fwctl.model.rotation import R_to_euler, R_to_quat, euler_to_R, quat_to_R
 from fwctl.model.trim import modes, trim
 
 SHIPPED = ["aerosonde", "aerosonde_simple", "advanced_plane", "x8"]
@@ -211,6 +211,10 @@ def test_quaternion_round_trip_including_half_turns():
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     q *= np.where(q[:, :1] < 0, -1.0, 1.0)
     np.testing.assert_allclose(R_to_quat(quat_to_R(q)), q, atol=1e-14)
+    np.testing.assert_allclose([R_to_quat(R) for R in quat_to_R(q[:200])], q[:200], atol=1e-14)  # one at a time
+    Rs = quat_to_R(q[:200])
+    np.testing.assert_allclose([R_to_euler(R) for R in Rs], R_to_euler(Rs), atol=1e-14)
+    np.testing.assert_allclose([euler_to_R(*e) for e in R_to_euler(Rs)], Rs, atol=1e-13)
     for angle in (math.pi, math.pi - 1e-9, 1e-12):
         for axis in np.eye(3):
             c, s = math.cos(angle / 2), math.sin(angle / 2)

@@ -5,6 +5,8 @@ Euler angles are ZYX (yaw ψ, pitch θ, roll φ): R = Rz(ψ) Ry(θ) Rx(φ).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -27,6 +29,9 @@ def euler_to_R(roll: float, pitch: float, yaw: float) -> np.ndarray:
 def R_to_euler(R: np.ndarray) -> np.ndarray:
     """(roll, pitch, yaw) in rad from R (..., 3, 3)."""
     R = np.asarray(R)
+    if R.shape == (3, 3):
+        return np.array([math.atan2(R[2, 1], R[2, 2]), -math.asin(min(1.0, max(-1.0, R[2, 0]))),
+                         math.atan2(R[1, 0], R[0, 0])])
     roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
     pitch = -np.arcsin(np.clip(R[..., 2, 0], -1.0, 1.0))
     yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
@@ -39,6 +44,8 @@ def R_to_quat(R: np.ndarray) -> np.ndarray:
     For a rotation, K = 4 q qᵀ is linear in R; its row with the largest diagonal entry is
     4 q_k q with |q_k| ≥ 1/2, the best-conditioned branch, and normalising it gives ±q."""
     R = np.asarray(R, dtype=float)
+    if R.shape == (3, 3):  # one rotation (every simulation step): the same in scalar arithmetic
+        return _quat_one(*R.ravel().tolist())
     shape = R.shape[:-2]
     m = R.reshape(-1, 9).T
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = m
@@ -53,6 +60,17 @@ def R_to_quat(R: np.ndarray) -> np.ndarray:
     q = K[np.arange(n), k]
     q *= np.where(q[:, :1] < 0, -1.0, 1.0) / np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
     return q.reshape(shape + (4,))
+
+
+def _quat_one(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> np.ndarray:
+    d21, d02, d10 = r21 - r12, r02 - r20, r10 - r01
+    s01, s02, s12 = r01 + r10, r02 + r20, r12 + r21
+    K = ((1.0 + r00 + r11 + r22, d21, d02, d10), (d21, 1.0 + r00 - r11 - r22, s01, s02),
+         (d02, s01, 1.0 - r00 + r11 - r22, s12), (d10, s02, s12, 1.0 - r00 - r11 + r22))
+    row = K[max(range(4), key=lambda i: K[i][i])]
+    n = math.sqrt(sum(c * c for c in row))
+    n = -n if row[0] < 0 else n
+    return np.array([c / n for c in row])
 
 
 def quat_to_R(q: np.ndarray) -> np.ndarray:
