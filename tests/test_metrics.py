@@ -278,6 +278,28 @@ def test_solver_statistics_and_their_window():
     assert "solver_time_median_ms" not in compute_metrics(level_flight())
 
 
+def test_windowed_flight_is_what_the_metrics_score():
+    """Flight.window (the figures of `fwctl score --from/--to/--skip`) keeps exactly the scored
+    samples and solves, and scoring the cut flight gives the same numbers."""
+    f = level_flight()
+    k = 100
+    f = Flight(**{**f.__dict__, "solver_t_s": np.linspace(0.0, 9.9, k), "solve_time_s": np.linspace(1e-3, 5e-3, k),
+                  "sqp_iterations": np.arange(k, dtype=float), "fallback": (np.arange(k) % 25 == 0).astype(float)})
+    f.airspeed_m_s = V + np.sin(f.t_s)
+    w = f.window(1.0, 6.0, skip_s=0.5)
+    assert w.t_s[0] == pytest.approx(1.5) and w.t_s[-1] == pytest.approx(6.0)
+    assert w.position_ned.shape == (w.t_s.size, 3) and w.ref_airspeed_m_s.size == w.t_s.size
+    assert w.solver_t_s.min() >= 1.5 - 1e-9 and w.solver_t_s.max() <= 6.0 + 1e-9
+    assert w.path_points is f.path_points
+    a, b = compute_metrics(f, t_from=1.0, t_to=6.0, skip_s=0.5), compute_metrics(w)
+    assert a.keys() == b.keys()
+    for name in a:
+        assert value(b, name) == pytest.approx(value(a, name)), name
+    assert f.window() is f
+    with pytest.raises(ConfigError, match="fewer than 2 samples"):
+        f.window(20.0)
+
+
 def test_score_row_carries_name_and_labels():
     f = level_flight(labels={"wind_m_s": 4, "sampling": "time"})
     name, labels, m = score_row(f, skip_s=1.0)

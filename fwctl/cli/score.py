@@ -142,8 +142,9 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
             out += "\n\n" + pivot_table.format(fmt).rstrip("\n")
         click.echo(out)
 
-    if plot_dir is not None:
-        written = _write_plots(resolved.flights, Path(plot_dir), stall_margin_deg)
+    if plot_dir is not None:  # the figures show the scored window
+        windowed = [f.window(t_from, t_to, skip_s) for f in resolved.flights]
+        written = _write_plots(windowed, Path(plot_dir), stall_margin_deg)
         click.echo(f"fwctl: wrote {len(written)} figure{'s' if len(written) != 1 else ''} "
                    f"to {plot_dir}", err=True)
 

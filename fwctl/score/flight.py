@@ -16,6 +16,7 @@ sample (zero-order hold). Outside a signal's own time span the value is NaN.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -152,6 +153,46 @@ class Flight:
     @property
     def has_solver_stats(self) -> bool:
         return self.solve_time_s is not None
+
+    def window_bounds(self, t_from: float | None = None, t_to: float | None = None,
+                      skip_s: float = 0.0) -> tuple[float, float]:
+        """(start, end) = (max(t_from, t_0) + skip_s, t_to or t_end), s on the flight time base."""
+        t = self.t_s
+        start = (t[0] if t_from is None else max(float(t_from), t[0])) + float(skip_s)
+        return float(start), float(t[-1] if t_to is None else t_to)
+
+    def window_mask(self, t_from: float | None = None, t_to: float | None = None,
+                    skip_s: float = 0.0) -> np.ndarray:
+        """Samples inside :meth:`window_bounds`; ConfigError when fewer than two."""
+        t = self.t_s
+        start, end = self.window_bounds(t_from, t_to, skip_s)
+        sel = (t >= start - 1e-12) & (t <= end + 1e-12)
+        if sel.sum() < 2:
+            raise ConfigError(f"flight {self.name!r}: scoring window [{start:.3f}, {end:.3f}] s "
+                              f"holds fewer than 2 samples (flight spans {t[0]:.3f}..{t[-1]:.3f} s)")
+        return sel
+
+    def solver_mask(self, t_from: float | None = None, t_to: float | None = None, skip_s: float = 0.0) -> np.ndarray:
+        """Solves (on ``solver_t_s``) inside :meth:`window_bounds`."""
+        start, end = self.window_bounds(t_from, t_to, skip_s)
+        return (self.solver_t_s >= start - 1e-12) & (self.solver_t_s <= end + 1e-12)
+
+    def window(self, t_from: float | None = None, t_to: float | None = None, skip_s: float = 0.0) -> Flight:
+        """The flight cut to :meth:`window_mask` (solver statistics to the same time span; the
+        reference path stays whole)."""
+        sel = self.window_mask(t_from, t_to, skip_s)
+        if sel.all():
+            return self
+        cut = {k: getattr(self, k)[sel] for k in _SAMPLE_FIELDS if getattr(self, k) is not None}
+        if self.solver_t_s is not None:
+            ssel = self.solver_mask(t_from, t_to, skip_s)
+            cut.update({k: getattr(self, k)[ssel] for k in _SOLVER_FIELDS if getattr(self, k) is not None})
+        return dataclasses.replace(self, **cut)
+
+
+_SAMPLE_FIELDS = ("t_s", "position_ned", "velocity_ned", "q_wxyz", "airspeed_m_s", "alpha_rad", "beta_rad",
+                  "inputs", "ref_position_ned", "ref_q_wxyz", "ref_airspeed_m_s", "ref_s_m", "wind_ned")
+_SOLVER_FIELDS = ("solver_t_s", "solve_time_s", "sqp_iterations", "qp_iterations", "fallback")
 
 
 def _checked(name: str, key: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:

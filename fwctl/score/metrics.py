@@ -289,14 +289,8 @@ def compute_metrics(
     :data:`METRIC_ORDER`; metrics whose data are unknown are left out. Raises ConfigError when
     the window holds fewer than two samples.
     """
-    t_all = flight.t_s
-    start = (t_all[0] if t_from is None else max(float(t_from), t_all[0])) + float(skip_s)
-    end = t_all[-1] if t_to is None else float(t_to)
-    sel = (t_all >= start - 1e-12) & (t_all <= end + 1e-12)
-    if sel.sum() < 2:
-        raise ConfigError(f"flight {flight.name!r}: scoring window [{start:.3f}, {end:.3f}] s "
-                          f"holds fewer than 2 samples (flight spans {t_all[0]:.3f}..{t_all[-1]:.3f} s)")
-    t = t_all[sel]
+    sel = flight.window_mask(t_from, t_to, skip_s)
+    t = flight.t_s[sel]
     out: dict[str, Metric] = {}
     put = out.__setitem__
 
@@ -373,7 +367,7 @@ def compute_metrics(
         put("throttle_integral_s", _metric("throttle_integral_s", hold_integral(t, inputs[:, 0])))
 
     if flight.solver_t_s is not None and flight.solve_time_s is not None:
-        ssel = (flight.solver_t_s >= start - 1e-12) & (flight.solver_t_s <= end + 1e-12)
+        ssel = flight.solver_mask(t_from, t_to, skip_s)
         st = _finite(flight.solve_time_s[ssel])
         if st.size:
             put("solver_time_median_ms", _metric("solver_time_median_ms", 1e3 * np.median(st)))
