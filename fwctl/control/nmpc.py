@@ -68,11 +68,6 @@ _SKIP_CHECK_ABOVE = 1e-4
 # the reduced gradient is the single-shooting gradient, so its change is curvature, not the
 # closing of gaps (pairs from the first, gap-closing iterations made the updates harmful).
 _SECANT_MAX_GAP = 1e-6
-# Trust region after a rejected full step: Δ = du_inf, shrunk by this factor per rejection
-# down to the minimum (rad or throttle), then plain backtracking (measured on the `time`
-# reference in 8 m/s wind, 20 s: 231 instead of 333 of 2000 solves at the iteration cap).
-_TRUST_SHRINK = 0.3
-_TRUST_RADIUS_MIN = 1e-3
 _SIGMA0 = 100.0  # initial l1 merit weight on the dynamics gaps
 
 
@@ -508,10 +503,8 @@ class NMPC:
             lam = np.asarray(info["lam"], dtype=float)
             dU = du.reshape(N, NU).T
             dX = (G @ du + a).reshape(N, NX).T
-            # globalisation: the l1 merit cost + σ‖gaps‖₁ must not increase, except for steps
-            # below _FULL_STEP_SMALL, which are always taken: near a solution the iterates are
-            # those of a full-step SQP (the merit would reject them for the gaps' second-order
-            # growth, the Maratos effect, and crawl).
+            # globalisation: backtracking on the l1 merit cost + σ‖gaps‖₁. Near a solution the
+            # full step is always taken (the iterates are those of a full-step SQP).
             phi0 = cost_lin + self._sigma * gap_l1
             alpha = 1.0
             du_inf = float(np.max(np.abs(du)))
@@ -522,9 +515,6 @@ class NMPC:
                 X[:, 1:] += dX
                 U = U + dU
                 continue
-            # a rejected full step: first shrink a box trust region |Δu| ≤ Δ on the same QP
-            # (a better direction than the scaled long step), then backtrack along the last one
-            radius = du_inf
             for _ in range(10):
                 Xt = X.copy()
                 Xt[:, 1:] += alpha * dX
@@ -534,21 +524,8 @@ class NMPC:
                 small = alpha * float(np.max(np.abs(du))) < _FULL_STEP_SMALL
                 if math.isfinite(phi) and (phi <= phi0 + 1e-9 * abs(phi0) or small):
                     break
-                self.backtracks += 1
-                if alpha == 1.0 and radius > _TRUST_RADIUS_MIN:
-                    radius *= _TRUST_SHRINK
-                    bu_t, bl_t = bu.copy(), bl.copy()
-                    bu_t[:nU] = np.minimum(bu[:nU], radius)
-                    bl_t[:nU] = np.maximum(bl[:nU], -radius)
-                    du_t, _, flag_t, info_t = daqp.solve(H, g, C, bu_t, bl_t, self._sense,
-                                                         iter_limit=cfg.qp_max_iterations)
-                    qp_iters += int(info_t["iterations"])
-                    if flag_t >= 0 and np.all(np.isfinite(du_t)):
-                        du, lam = du_t, np.asarray(info_t["lam"], dtype=float)
-                        dU = du.reshape(N, NU).T
-                        dX = (G @ du + a).reshape(N, NX).T
-                        continue
                 alpha *= 0.5
+                self.backtracks += 1
             X, U = Xt, Ut
             self._sigma = max(self._sigma, 2.0 * lam_inf) if math.isfinite(lam_inf) else self._sigma
             if alpha < 1.0:
