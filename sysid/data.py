@@ -15,7 +15,10 @@ MAVLink tlog, DataFlash — through :func:`fwctl.io.logs.read_log`) or an fwctl 
   logged attitude, unless disabled;
 * V_a = the logged true airspeed (m/s); α = atan2(w_r, u_r), β = asin(v_r/|v_a|) from the
   air-relative velocity v_a = Rᵀ (v − w) with w the log's WIND ESTIMATE (NED, "towards"; PX4
-  and ArduPilot estimate it horizontally only);
+  and ArduPilot estimate it horizontally only); the velocity v is the logged one below
+  ``fusion_hz`` (0.1 Hz) and the integrated, bias-corrected accelerometer above (a complementary
+  filter, for segments of at least 20 s at 20 Hz or more), which removes most of the GNSS/EKF
+  velocity noise from α and β at the excitation frequencies;
 * zero-phase smoothing (4th-order Butterworth run forwards and backwards) of every signal with
   the same cutoff, so that measured coefficients and regressors see the same filter; ω̇ by
   central differences of the smoothed rates;
@@ -45,6 +48,9 @@ from fwctl.io import topics
 MIN_SEGMENT_S = 5.0
 DEFAULT_MAX_RATE_HZ = 100.0
 DEFAULT_CUTOFF_HZ = 5.0
+# complementary velocity filter: inertial increments above, logged velocity below this (Hz)
+DEFAULT_FUSION_HZ = 0.1
+MIN_FUSION_RATE_HZ = 20.0
 
 # ArduPilot SERVOn_FUNCTION values
 AP_AILERON, AP_ELEVATOR, AP_RUDDER, AP_THROTTLE, AP_ELEVON_LEFT, AP_ELEVON_RIGHT = 4, 19, 21, 70, 77, 78
@@ -415,6 +421,21 @@ def estimate_accel_bias(t: np.ndarray, R: np.ndarray, f: np.ndarray, v: np.ndarr
     return basis @ b_knots
 
 
+def fuse_velocity(t: np.ndarray, R: np.ndarray, f: np.ndarray, v: np.ndarray, g: float,
+                  crossover_hz: float) -> np.ndarray:
+    """NED velocity from the (bias-corrected) accelerometer and the attitude, v_I = v0 + ∫ (R f +
+    [0, 0, g]) dt, held to the logged velocity below ``crossover_hz``: v_I + LP(v − v_I), LP the
+    zero-phase Butterworth of the other signals at the crossover (a complementary filter; the
+    drift of v_I from any remaining accelerometer bias is slow and goes to the logged side).
+    Above the crossover the inertial increments replace the logged velocity's noise (GNSS/EKF
+    velocity noise is otherwise the main sensor error of the inertial α and β)."""
+    acc = np.einsum("nij,nj->ni", R, f) + np.array([0.0, 0.0, g])
+    v_i = np.zeros_like(v)
+    v_i[1:] = np.cumsum(0.5 * (acc[1:] + acc[:-1]) * np.diff(t)[:, None], axis=0)
+    rate = 1.0 / float(np.median(np.diff(t)))
+    return v_i + _lowpass(v - v_i, crossover_hz, rate)
+
+
 def estimate_gyro_bias(t: np.ndarray, R: np.ndarray, gyro: np.ndarray, window_s: float = 1.0) -> np.ndarray:
     """Constant gyro bias (rad/s, body) from attitude increments over ``window_s`` windows."""
     rate = 1.0 / np.median(np.diff(t))
@@ -435,7 +456,7 @@ def estimate_gyro_bias(t: np.ndarray, R: np.ndarray, gyro: np.ndarray, window_s:
 def align(raw: RawFlight, aircraft: Aircraft, *, t_from_s: float | None = None, t_to_s: float | None = None,
           max_rate_hz: float = DEFAULT_MAX_RATE_HZ, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
           min_airspeed_m_s: float | None = None, imu_lever_arm_m=(0.0, 0.0, 0.0),
-          estimate_biases: bool = True) -> IdentificationData:
+          estimate_biases: bool = True, fusion_hz: float = DEFAULT_FUSION_HZ) -> IdentificationData:
     """Resample, correct and derive (module docstring)."""
     notes = list(raw.warnings)
     warn = notes.append
@@ -477,6 +498,9 @@ def align(raw: RawFlight, aircraft: Aircraft, *, t_from_s: float | None = None, 
             bg, ba = np.zeros(3), np.zeros((n, 3))
         gyro = gyro - bg
         f = f - ba
+        if (b - a) >= 20.0 and rate >= MIN_FUSION_RATE_HZ and fusion_hz > 0:
+            v = v.copy()
+            v[~bad] = fuse_velocity(t[~bad], R[~bad], f[~bad], v[~bad], g, fusion_hz)
         accel_bias_all.append(ba[~bad].mean(axis=0))
         gyro_bias_all.append(bg)
         # air-relative velocity, body axes
@@ -539,3 +563,42 @@ def load_identification_data(source, aircraft: Aircraft, **options) -> Identific
             raise LogError("file not found", path=p)
         raw = raw_from_sim_mcap(p) if is_sim_mcap(p) else raw_from_log(read_log(p), aircraft)
     return align(raw, aircraft, **options)
+
+
+def concatenate(parts: list[IdentificationData], gap_s: float = 1.0) -> IdentificationData:
+    """Several flights (or logs) as one data set: every segment of every part stays a segment of
+    its own, the time bases shifted so that they follow one another ``gap_s`` apart (an
+    identification campaign of several manoeuvre blocks, e.g. at several trim airspeeds)."""
+    if not parts:
+        raise LogError("no data to concatenate")
+    if len(parts) == 1:
+        return parts[0]
+    rates = {round(p.rate_hz, 6) for p in parts}
+    if len(rates) != 1:
+        raise LogError(f"cannot concatenate data at different rates ({sorted(rates)} Hz)")
+    arrays = {k: [] for k in ("t_s", "airspeed", "alpha", "beta", "rates", "omega_dot", "specific_force",
+                              "inputs", "rho", "segment")}
+    segs: list[tuple[float, float]] = []
+    offset = 0.0
+    notes: list[str] = []
+    for p in parts:
+        shift = offset - float(p.t_s[0]) if segs else 0.0
+        for k in arrays:
+            v = getattr(p, k)
+            if k == "t_s":
+                v = v + shift
+            elif k == "segment":
+                v = v + len(segs)
+            arrays[k].append(v)
+        segs.extend((a + shift, b + shift) for a, b in p.segments_s)
+        offset = float(p.t_s[-1]) + shift + gap_s
+        notes.extend(f"{Path(p.source).name}: {w}" for w in p.warnings)
+    cat = {k: np.concatenate(v) for k, v in arrays.items()}
+    n = np.array([len(p) for p in parts], dtype=float)
+    return IdentificationData(**cat, segments_s=segs, rate_hz=parts[0].rate_hz,
+                              source=" + ".join(str(p.source) for p in parts),
+                              source_format=parts[0].source_format,
+                              has_rudder_data=all(p.has_rudder_data for p in parts),
+                              accel_bias=np.average([p.accel_bias for p in parts], axis=0, weights=n),
+                              gyro_bias=np.average([p.gyro_bias for p in parts], axis=0, weights=n),
+                              warnings=notes)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fwctl.aircraft import Aircraft, Provenance
-from sysid.data import IdentificationData, load_identification_data
+from sysid.data import IdentificationData, concatenate, load_identification_data
 from sysid.regression import GROUPS, GroupFit, MeasuredCoefficients, equation_error, excitation_report
 
 COARSE_RATE_HZ = 20.0
@@ -32,6 +32,7 @@ class SysidOptions:
     domain: str = "auto"
     cutoff_hz: float = 5.0
     estimate_biases: bool = True
+    velocity_fusion_hz: float = 0.1
     significance: float = 2.0
     name: str | None = None
 
@@ -102,11 +103,18 @@ def _coarseness_warnings(data: IdentificationData, exc: dict, base: Aircraft) ->
 
 
 def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | None = None) -> SysidResult:
-    """Identify aerodynamic coefficients (module docstring); raises LogError/ArtifactError on bad input."""
+    """Identify aerodynamic coefficients (module docstring); raises LogError/ArtifactError on bad input.
+
+    ``log_path_or_data``: a log or sim MCAP path, loaded data, or a list of them (one campaign:
+    e.g. the same manoeuvres flown at several trim airspeeds; every flight's segments are kept as
+    segments of their own, :func:`sysid.data.concatenate`)."""
     opt = options or SysidOptions()
-    data = load_identification_data(log_path_or_data, base_aircraft, t_from_s=opt.t_from_s, t_to_s=opt.t_to_s,
-                                    imu_lever_arm_m=opt.imu_lever_arm_m, cutoff_hz=opt.cutoff_hz,
-                                    estimate_biases=opt.estimate_biases)
+    sources = list(log_path_or_data) if isinstance(log_path_or_data, (list, tuple)) else [log_path_or_data]
+    data = concatenate([load_identification_data(s, base_aircraft, t_from_s=opt.t_from_s, t_to_s=opt.t_to_s,
+                                                 imu_lever_arm_m=opt.imu_lever_arm_m, cutoff_hz=opt.cutoff_hz,
+                                                 estimate_biases=opt.estimate_biases,
+                                                 fusion_hz=opt.velocity_fusion_hz)
+                        for s in sources])
     fits, meas, info = equation_error(data, base_aircraft, significance=opt.significance, domain=opt.domain)
     exc = excitation_report(data)
     warnings = list(data.warnings) + _coarseness_warnings(data, exc, base_aircraft)
@@ -150,13 +158,14 @@ def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | 
                     estimates[r.name] = r.estimate
             method += "; output-error refinement of the moment coefficients (body-rate replay)"
     src = str(data.source)
+    names = ", ".join(Path(p).name for p in src.split(" + "))
     prov = Provenance(
-        source=f"fwctl sysid of {Path(src).name} with base aircraft {base_aircraft.name}",
+        source=f"fwctl sysid of {names} with base aircraft {base_aircraft.name}",
         notes=" ".join(warnings)[:2000], method=method, base_aircraft=base_aircraft.name, source_log=src,
         segments_s=tuple((round(a, 3), round(b, 3)) for a, b in data.segments_s),
         r_squared={g: round(f.r_squared, 6) for g, f in fits.items() if math.isfinite(f.r_squared)})
     ac = base_aircraft.with_aero(**estimates)
     ac = dataclasses.replace(ac, provenance=prov, name=opt.name or f"{base_aircraft.name}_sysid",
-                             description=f"{base_aircraft.description} — re-identified from {Path(src).name}")
+                             description=f"{base_aircraft.description} — re-identified from {names}")
     return SysidResult(aircraft=ac, table=table, warnings=warnings, fits=fits, data=data, measured=meas,
                        excitation=exc, info=info)
