@@ -27,7 +27,8 @@ lines, at least 4 whole periods) every period is one window; the turbulence that
 estimate leaves in α and β is then an errors-in-variables problem, and the least squares on the
 period-averaged spectra is bias-compensated with the window-to-window covariance of the
 regressors and the output (consistent without knowing the turbulent wind), lines weighted by
-their error variance, standard errors by a leave-one-period-out jackknife.
+their error variance, standard errors by a leave-one-period-out jackknife (of the intercept too,
+when that is the larger: the slow part of the turbulence moves the mean of a whole flight).
 
 Standard errors (time domain): the residuals of flight data are coloured (turbulence, smoothing), so the
 plain σ² (XᵀX)⁻¹ understates the uncertainty; the reported covariance is the
@@ -108,6 +109,7 @@ class MeasuredCoefficients:
     regressors: dict[str, np.ndarray]
     qbar: np.ndarray
     thrust: np.ndarray
+    body_force: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))  # (C_X, C_Z)
 
 
 def measured_coefficients(data: IdentificationData, aircraft: Aircraft) -> MeasuredCoefficients:
@@ -142,7 +144,7 @@ def measured_coefficients(data: IdentificationData, aircraft: Aircraft) -> Measu
         "delta_e": de, "delta_a": data.inputs[:, 2], "delta_r": data.inputs[:, 3],
         "alpha2": data.alpha**2, "beta2": data.beta**2, "delta_e2": de**2,
     }
-    return MeasuredCoefficients(values=values, regressors=regs, qbar=qbar, thrust=T)
+    return MeasuredCoefficients(values=values, regressors=regs, qbar=qbar, thrust=T, body_force=(cx, cz))
 
 
 @dataclass
@@ -284,9 +286,22 @@ def detect_periodicity(data: IdentificationData, freqs_hz: np.ndarray, *, min_pe
     bins = bins[bins > 0]
     if len(bins) < 3:
         return None
+    # line power of the inputs (each channel's periodogram normalised by its peak): the grid must
+    # hold ``min_fraction`` of it, so that a few weak spurious lines (broadband manoeuvres, the
+    # feedback's response to turbulence) do not hide the multisine's fundamental
+    seg = int(np.argmax(counts))
+    m_seg = data.segment == seg
+    power = np.zeros(len(bins))
+    for j in range(data.inputs.shape[1]):
+        x = data.inputs[m_seg, j] - data.inputs[m_seg, j].mean()
+        P = np.abs(np.fft.rfft(x)) ** 2
+        if P.max() > 0:
+            power += P[np.minimum(bins, len(P) - 1)] / P.max()
+    total = power.sum()
     for g in range(n // (min_periods * 2), 1, -1):
         on = bins % g == 0
-        if on.sum() >= min_fraction * len(bins) and on.sum() >= 3:
+        if on.sum() >= 3 and (power[on].sum() >= min_fraction * total if total > 0
+                              else on.sum() >= min_fraction * len(bins)):
             period = 1.0 / (g * df)
             m = period * data.rate_hz
             if abs(m - round(m)) > 0.01 * m or n // int(round(m)) < min_periods:
@@ -320,6 +335,21 @@ class Spectra:
                 if P:
                     idx.append(where[:P * m].reshape(P, m))
             self._idx = np.concatenate(idx, axis=0)
+            # windows in which the excitation is (mostly) absent — before it starts or after it
+            # ends — carry no periodic signal and would count their whole response as noise
+            U = np.fft.rfft(data.inputs[self._idx] - data.inputs[self._idx].mean(axis=1, keepdims=True),
+                            axis=1)[:, periodicity.harmonics, :]
+            Pw = np.sum(np.abs(U) ** 2, axis=1)  # (W, channels)
+            scale = np.maximum(np.median(Pw, axis=0), 1e-300)
+            score = np.sum(Pw / scale, axis=1) / Pw.shape[1]
+            keep = score >= 0.5 * np.median(score)
+            if keep.sum() >= 2:
+                self._idx = self._idx[keep]
+
+    @property
+    def window_indices(self) -> np.ndarray:
+        """(W, samples) sample indices of the windows (periodic excitation only)."""
+        return self._idx
 
     @property
     def windows(self) -> int:
@@ -385,6 +415,7 @@ def _fit_frequency(X_t, y_t, spectra: Spectra, max_lag):
     if th is not None:
         wts = _line_weights(Y - F @ th, spectra.freqs_hz)
         th = _bcls(F, Y, True, wts)
+    jk_full = None
     if th is not None:
         jk = [_bcls(np.delete(F, w, axis=0), np.delete(Y, w, axis=0), True, wts) for w in range(W)]
         if any(j is None for j in jk):
@@ -393,6 +424,17 @@ def _fit_frequency(X_t, y_t, spectra: Spectra, max_lag):
             J = np.array(jk)
             d = J - J.mean(axis=0)
             cov_s = (W - 1) / W * (d.T @ d)
+            # the intercept of every replicate too (mean residual without the left-out period):
+            # this covers the slow part of the turbulence (periods ≫ its correlation time), which
+            # a short-lag HAC of the mean misses
+            idx = spectra.window_indices
+            Sy, Sx = float(np.sum(y_t)), slopes.sum(axis=0)
+            Sy_w, Sx_w = y_t[idx].sum(axis=1), slopes[idx].sum(axis=1)
+            n_w = len(y_t) - idx.shape[1]
+            c_jk = (Sy - Sy_w - np.einsum("wp,wp->w", Sx - Sx_w, J)) / n_w
+            full = np.column_stack([c_jk, J])
+            dd = full - full.mean(axis=0)
+            jk_full = (W - 1) / W * (dd.T @ dd)
     if th is None:
         A = np.vstack([F.reshape(-1, F.shape[-1]).real, F.reshape(-1, F.shape[-1]).imag])
         b = np.concatenate([Y.ravel().real, Y.ravel().imag])
@@ -412,6 +454,9 @@ def _fit_frequency(X_t, y_t, spectra: Spectra, max_lag):
     cov[0, 0] = var_c0
     cov[1:, 1:] = cov_s
     cov[0, 1:] = cov[1:, 0] = -cov_s @ xbar
+    if jk_full is not None and jk_full[0, 0] > var_c0:
+        cov[0, 0] = jk_full[0, 0]
+        cov[0, 1:] = cov[1:, 0] = jk_full[0, 1:]
     return theta, cov, cov.copy(), e
 
 
@@ -492,6 +537,52 @@ def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs:
                     cov_white=cov_white)
 
 
+def _propagate_lift_uncertainty(drag: GroupFit, lift: GroupFit, est_l: dict[str, float], drag_data,
+                                base: Aircraft, max_lag: int, frequency: Spectra | None) -> None:
+    """Add to the drag covariance what the lift estimates it was built on contribute (in place).
+
+    The drag data depend on the identified lift (α̂ and the polar term), in particular on C_L_0,
+    whose error is the flight-mean of the turbulent α error: resolving the force with an α off by
+    a constant moves drag into lift by C_L times that constant. Linear propagation: the drag is
+    refitted (same free parameters) with the lift moved by ±1σ along each principal axis of its
+    covariance, and the outer products of the central differences are added."""
+    free_l = [p.regressor for p in lift.parameters if p.identified]
+    free_d = [p for p in drag.parameters if p.identified]
+    if not free_l or not free_d or lift.cov.shape[0] != len(free_l):
+        return
+    fixed = {p.regressor: p.reason for p in drag.parameters if not p.identified}
+    lam, V = np.linalg.eigh(0.5 * (lift.cov + lift.cov.T))
+    extra = np.zeros((len(free_d), len(free_d)))
+    for j in range(len(lam)):
+        if lam[j] <= 0:
+            continue
+        step = math.sqrt(lam[j]) * V[:, j]
+        thetas = []
+        for sgn in (1.0, -1.0):
+            est = dict(est_l)
+            for i, r in enumerate(free_l):
+                est[r] += sgn * step[i]
+            y, regs = drag_data(est)
+            f = fit_group("C_D", tuple(p.regressor for p in drag.parameters), y, regs, base, exclude=fixed,
+                          max_lag=max_lag, significance=0.0, frequency=frequency)
+            thetas.append(np.array([q.estimate for q in f.parameters if q.identified]))
+        if len(thetas[0]) != len(free_d) or len(thetas[1]) != len(free_d):
+            continue
+        d = 0.5 * (thetas[0] - thetas[1])
+        extra += np.outer(d, d)
+    _add_covariance(drag, extra)
+
+
+def _add_covariance(fit: GroupFit, extra: np.ndarray) -> None:
+    """Add ``extra`` (free parameters × free parameters) to a fit's covariance and standard errors."""
+    free = [p for p in fit.parameters if p.identified]
+    if fit.cov.shape != extra.shape:
+        return
+    fit.cov = fit.cov + extra
+    for i, p in enumerate(free):
+        p.std = float(math.sqrt(fit.cov[i, i]))
+
+
 def excitation_report(data: IdentificationData) -> dict[str, dict[str, float]]:
     """Ranges and standard deviations of the flight variables (SI; rates rad/s, angles rad)."""
     cols = {"airspeed": data.airspeed, "alpha": data.alpha, "beta": data.beta,
@@ -546,22 +637,41 @@ def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float
     info = {"domain": "frequency" if use_freq else "time", "lines_hz": freqs.tolist() if use_freq else [],
             "period_s": per.period_s if per is not None else None,
             "periods": fq.windows if per is not None else 0}
-    regs = meas.regressors
     max_lag = int(round(max_lag_s * data.rate_hz))
     no_rudder = {}
     if not (data.has_rudder_data and base.has_rudder):
         no_rudder = {"delta_r": "no rudder (absent in the base aircraft or not driven in the log)"}
+    regs = meas.regressors
     fits: dict[str, GroupFit] = {}
     for group in ("C_L", "C_Y", "C_l", "C_m", "C_n"):
         fits[group] = fit_group(group, GROUP_REGRESSORS[group], meas.values[group], regs, base,
                                 exclude=no_rudder if "delta_r" in GROUP_REGRESSORS[group] else None,
                                 max_lag=max_lag, significance=significance, frequency=group_fq[group])
-    y_d = meas.values["C_D"].copy()
-    if base.aero.oswald_efficiency > 0:
-        k = 1.0 / (math.pi * base.aero.oswald_efficiency * base.geometry.aspect_ratio)
-        est = {p.regressor: p.estimate for p in fits["C_L"].parameters}
-        y_d = y_d - k * (est["1"] + est["alpha"] * regs["alpha"]) ** 2
-    fits["C_D"] = fit_group("C_D", drag_regressors(base), y_d, regs, base, max_lag=max_lag,
+    # drag: with the identified lift, the angle of attack is reconstructed from the measured lift,
+    # α̂ = (C_L − C_L_q q̂ − C_L_δe δe − C_L_0) / C_L_α (the accelerometer sees the true, turbulent α
+    # that the mean-wind α misses), and used to resolve C_X, C_Z into drag and for the α regressors
+    # of the drag; the polar's k C_L² uses the measured lift without the q̂ and δe terms
+    lift = fits["C_L"]
+    use_a_hat = lift.parameters[1].identified and lift.parameters[1].estimate > 0
+    k_polar = (1.0 / (math.pi * base.aero.oswald_efficiency * base.geometry.aspect_ratio)
+               if base.aero.oswald_efficiency > 0 else 0.0)
+
+    def drag_data(est: dict[str, float]):
+        cl_lin = meas.values["C_L"] - est["q"] * regs["q"] - est["delta_e"] * regs["delta_e"]
+        y, r = meas.values["C_D"].copy(), regs
+        if use_a_hat:
+            a_hat = (cl_lin - est["1"]) / est["alpha"]
+            cx, cz = meas.body_force
+            y = -cx * np.cos(a_hat) - cz * np.sin(a_hat)
+            r = dict(regs, alpha=a_hat, alpha2=a_hat**2)
+        if k_polar > 0:
+            y = y - k_polar * cl_lin**2
+        return y, r
+
+    est_l = {p.regressor: p.estimate for p in lift.parameters}
+    y_d, regs_d = drag_data(est_l)
+    fits["C_D"] = fit_group("C_D", drag_regressors(base), y_d, regs_d, base, max_lag=max_lag,
                             significance=significance, frequency=group_fq["C_D"])
+    _propagate_lift_uncertainty(fits["C_D"], lift, est_l, drag_data, base, max_lag, group_fq["C_D"])
     fits = {g: fits[g] for g in GROUPS}
     return fits, meas, info
