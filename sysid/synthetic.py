@@ -124,7 +124,8 @@ def plant_step_function(substeps: int) -> ca.Function:
 
 
 def default_excitation(aircraft: Aircraft, duration_s: float, *, amplitude_scale: float = 1.0,
-                       start_s: float = 2.0, high_band_ratio: float = 0.8) -> Excitation:
+                       start_s: float = 2.0, high_band_ratio: float = 0.8,
+                       high_band_max_hz: float = 3.2, high_band_step: int = 3) -> Excitation:
     """Multi-axis excitation for ``duration_s`` seconds: orthogonal Schroeder multisines on
     elevator, aileron, rudder (if present) and throttle in 0.15–1.6 Hz (30 s period, repeated),
     an elevator-only multisine on every third harmonic from 1.6 to 3.2 Hz (peak
@@ -153,7 +154,7 @@ def default_excitation(aircraft: Aircraft, duration_s: float, *, amplitude_scale
     # elevator alone on every third harmonic above the shared band (up to 3.2 Hz): there the α
     # response rolls off while q̂ and δe do not, which separates C_L_delta_e, C_m_q and C_m_delta_e
     # from the α terms; still orthogonal to the other channels (no shared harmonic)
-    ks = tuple(range(math.floor(f_max * period) + 2, math.floor(2 * f_max * period) + 1, 3))
+    ks = tuple(range(math.floor(f_max * period) + 2, math.floor(high_band_max_hz * period) + 1, high_band_step))
     hi = Multisine("delta_e", tuple(k / period for k in ks), tuple([1.0] * len(ks)), start_s, period * reps)
     grid = np.linspace(0.0, period, 6000, endpoint=False)
     peak = max(abs(hi.value(start_s + s)) for s in grid)
@@ -168,6 +169,34 @@ def default_excitation(aircraft: Aircraft, duration_s: float, *, amplitude_scale
         t += 10.0
         k += 1
     return sig
+
+
+def campaign_airspeeds(aircraft: Aircraft) -> tuple[float, float, float]:
+    """Three trim airspeeds for an identification campaign (m/s, rounded to 0.5): below cruise
+    (halfway to the minimum), cruise, and above (60 % of the way to the maximum)."""
+    env = aircraft.envelope
+    vc = env.cruise_airspeed_m_s or 0.5 * (env.airspeed_min_m_s + env.airspeed_max_m_s)
+    lo = vc - 0.5 * (vc - env.airspeed_min_m_s)
+    hi = vc + 0.6 * (env.airspeed_max_m_s - vc)
+    return tuple(round(2 * v) / 2 for v in (lo, vc, hi))
+
+
+def fly_campaign(aircraft: Aircraft, *, duration_s: float = 300.0, airspeeds=None, amplitude_scale: float = 2.5,
+                 seed: int = 0, **fly_options) -> list[SyntheticFlight]:
+    """The same excitation (:func:`default_excitation`) flown at several trim airspeeds, one flight
+    each (seeds ``seed``, ``seed + 1000``, ...): α, q̂ and δe respond to the elevator in other
+    proportions at every airspeed, which separates C_L_alpha, C_L_q and C_L_delta_e (and the
+    pitching-moment terms) far better than a longer flight at one trim. The deflections are
+    scaled by min(1, (V_cruise / V)²) so that the load-factor excursions above cruise stay those
+    of the cruise flight."""
+    speeds = tuple(airspeeds) if airspeeds is not None else campaign_airspeeds(aircraft)
+    vc = aircraft.envelope.cruise_airspeed_m_s or speeds[len(speeds) // 2]
+    out = []
+    for i, v in enumerate(speeds):
+        scale = amplitude_scale * min(1.0, (vc / v) ** 2)
+        out.append(fly(aircraft, duration_s=duration_s, airspeed_m_s=v, seed=seed + 1000 * i,
+                       excitation=default_excitation(aircraft, duration_s, amplitude_scale=scale), **fly_options))
+    return out
 
 
 def fly(aircraft: Aircraft, *, duration_s: float = 180.0, airspeed_m_s: float | None = None,
