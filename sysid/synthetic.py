@@ -171,25 +171,32 @@ def default_excitation(aircraft: Aircraft, duration_s: float, *, amplitude_scale
     return sig
 
 
-def campaign_airspeeds(aircraft: Aircraft) -> tuple[float, float, float]:
-    """Three trim airspeeds for an identification campaign (m/s, rounded to 0.5): below cruise
-    (halfway to the minimum), cruise, and above (60 % of the way to the maximum)."""
+def campaign_airspeeds(aircraft: Aircraft, n: int = 3) -> tuple[float, ...]:
+    """``n`` trim airspeeds for an identification campaign (m/s, rounded to 0.5), evenly spaced
+    from halfway between the minimum and cruise to 60 % of the way from cruise to the maximum
+    (cruise among them when ``n`` is odd)."""
     env = aircraft.envelope
     vc = env.cruise_airspeed_m_s or 0.5 * (env.airspeed_min_m_s + env.airspeed_max_m_s)
     lo = vc - 0.5 * (vc - env.airspeed_min_m_s)
     hi = vc + 0.6 * (env.airspeed_max_m_s - vc)
-    return tuple(round(2 * v) / 2 for v in (lo, vc, hi))
+    if n <= 1:
+        return (vc,)
+    half = (n - 1) / 2
+    speeds = [vc + (lo - vc) * (half - i) / half if i < half else vc + (hi - vc) * (i - half) / half
+              for i in range(n)]
+    return tuple(round(2 * v) / 2 for v in speeds)
 
 
-def fly_campaign(aircraft: Aircraft, *, duration_s: float = 300.0, airspeeds=None, amplitude_scale: float = 2.5,
-                 seed: int = 0, **fly_options) -> list[SyntheticFlight]:
-    """The same excitation (:func:`default_excitation`) flown at several trim airspeeds, one flight
-    each (seeds ``seed``, ``seed + 1000``, ...): α, q̂ and δe respond to the elevator in other
-    proportions at every airspeed, which separates C_L_alpha, C_L_q and C_L_delta_e (and the
-    pitching-moment terms) far better than a longer flight at one trim. The deflections are
-    scaled by min(1, (V_cruise / V)²) so that the load-factor excursions above cruise stay those
-    of the cruise flight."""
-    speeds = tuple(airspeeds) if airspeeds is not None else campaign_airspeeds(aircraft)
+def fly_campaign(aircraft: Aircraft, *, duration_s: float = 300.0, airspeeds=None, n_airspeeds: int = 3,
+                 amplitude_scale: float = 2.5, seed: int = 0, **fly_options) -> list[SyntheticFlight]:
+    """An identification campaign: the same excitation (:func:`default_excitation`) flown at
+    several trim airspeeds (default :func:`campaign_airspeeds`), one flight of ``duration_s``
+    each, seeds ``seed``, ``seed + 1000``, ... — what a real campaign does to gather 15–25 min of
+    manoeuvres over the envelope instead of one very long flight at a single trim. Identified
+    together (``identify([...])``) every period of every flight is one window of the periodic
+    estimator. The deflections are scaled by min(1, (V_cruise / V)²) so that the load-factor
+    excursions above cruise stay those of the cruise flight."""
+    speeds = tuple(airspeeds) if airspeeds is not None else campaign_airspeeds(aircraft, n_airspeeds)
     vc = aircraft.envelope.cruise_airspeed_m_s or speeds[len(speeds) // 2]
     out = []
     for i, v in enumerate(speeds):
@@ -237,6 +244,7 @@ def fly(aircraft: Aircraft, *, duration_s: float = 180.0, airspeed_m_s: float | 
     ws = np.empty((n, 3))
     va = va_ref
     u_act = tr.u.copy()
+    u_exc = tr.u + exc.sample(np.arange(n) * dt)  # trim plus excitation at every control step
     for k in range(n):
         t = k * dt
         R = rotation_from_state(x)
@@ -247,7 +255,7 @@ def fly(aircraft: Aircraft, *, duration_s: float = 180.0, airspeed_m_s: float | 
         va_vec = R.T @ (x[STATE.slice("v")] - w)
         va = float(np.linalg.norm(va_vec))
         phi_ref = math.radians(bank_deg) * math.tanh(3.0 * math.sin(2 * math.pi * t / bank_period_s))
-        u = tr.u.copy() + exc(t)
+        u = u_exc[k].copy()
         u[i_e] += k_th * (pitch - theta_ref) + k_q * om[1]
         u[i_a] += -k_ph * (roll - phi_ref) - k_p * om[0]
         u[i_r] += k_r * om[2] * (1.0 if aircraft.aero.C_n_delta_r < 0 else -1.0)

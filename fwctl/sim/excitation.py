@@ -68,6 +68,16 @@ class ChannelSignal(Excitation):
         out[_channel_index(self.channel)] = self.value(float(t_s))
         return out
 
+    def values(self, t_s: np.ndarray) -> np.ndarray:
+        """The scalar signal at many times (n,); subclasses may vectorise it."""
+        return np.array([self.value(float(t)) for t in np.asarray(t_s, dtype=float).ravel()])
+
+    def sample(self, t_s: np.ndarray) -> np.ndarray:
+        t = np.asarray(t_s, dtype=float).ravel()
+        out = np.zeros((len(t), INPUT.size))
+        out[:, _channel_index(self.channel)] = self.values(t)
+        return out
+
 
 class SumExcitation(Excitation):
     """The sum of several signals (any channels)."""
@@ -90,6 +100,12 @@ class SumExcitation(Excitation):
         out = np.zeros(INPUT.size)
         for p in self.parts:
             out += p(t_s)
+        return out
+
+    def sample(self, t_s: np.ndarray) -> np.ndarray:
+        out = np.zeros((np.asarray(t_s).size, INPUT.size))
+        for p in self.parts:
+            out += p.sample(t_s)
         return out
 
 
@@ -116,6 +132,11 @@ class Doublet(ChannelSignal):
         if tau < 0 or tau >= 2 * self.pulse_s:
             return 0.0
         return self.amplitude if tau < self.pulse_s else -self.amplitude
+
+    def values(self, t_s: np.ndarray) -> np.ndarray:
+        tau = np.asarray(t_s, dtype=float) - self.start_s
+        return np.where((tau < 0) | (tau >= 2 * self.pulse_s), 0.0,
+                        np.where(tau < self.pulse_s, self.amplitude, -self.amplitude))
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,6 +168,11 @@ class Maneuver3211(ChannelSignal):
         if k < 6:
             return self.amplitude
         return -self.amplitude
+
+    def values(self, t_s: np.ndarray) -> np.ndarray:
+        k = (np.asarray(t_s, dtype=float) - self.start_s) / self.unit_s
+        a = self.amplitude
+        return np.select([k < 0, k < 3, k < 5, k < 6, k < 7], [0.0, a, -a, a, -a], 0.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -188,6 +214,13 @@ class Multisine(ChannelSignal):
         if tau < 0 or tau >= self.duration_s:
             return 0.0
         return float(np.dot(self._a, np.cos(self._f * tau + self._p)))
+
+    def values(self, t_s: np.ndarray) -> np.ndarray:
+        tau = np.asarray(t_s, dtype=float) - self.start_s
+        out = np.zeros(len(tau))
+        on = (tau >= 0) & (tau < self.duration_s)
+        out[on] = np.cos(np.outer(tau[on], self._f) + self._p) @ self._a
+        return out
 
     @property
     def peak_factor(self) -> float:
