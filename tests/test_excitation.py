@@ -48,3 +48,10 @@ def test_orthogonal_multisines_are_orthogonal_and_scaled():
 def test_bad_channel_rejected():
     with pytest.raises(ConfigError):
         Doublet("elevator", 0.1, 0.0, 1.0)
+
+
+def test_vectorised_sample_matches_calls():
+    sig = (orthogonal_multisines({"delta_e": 0.05, "delta_a": 0.08}, start_s=1.0, period_s=10.0, repeats=2)
+           + Maneuver3211("delta_r", 0.03, 2.0, 0.5) + Doublet("delta_e", 0.02, 5.0, 0.7))
+    t = np.arange(0.0, 25.0, 0.013)
+    assert np.allclose(sig.sample(t), np.array([sig(x) for x in t]), rtol=0, atol=1e-12)

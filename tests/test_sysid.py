@@ -6,13 +6,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwctl.aircraft import aircraft_to_toml, load_aircraft
+from fwctl.aircraft import PARAM_NAMES, aircraft_to_toml, load_aircraft
 from fwctl.errors import LogError
 from fwctl.io.px4_export import export_px4_ulog
 from fwctl.model.trim import trim
 from fwctl.sim.sensors import SensorModel
 from sysid.identify import SysidOptions, identify
-from sysid.synthetic import default_excitation, fly
+from sysid.synthetic import campaign_airspeeds, default_excitation, fly, fly_campaign
 
 PRIMARY = ("C_L_alpha", "C_L_delta_e", "C_m_alpha", "C_m_q", "C_m_delta_e", "C_Y_beta", "C_l_beta", "C_l_p",
            "C_l_delta_a", "C_n_beta", "C_n_r", "C_n_delta_r", "C_D_0")
@@ -109,25 +109,37 @@ def test_unidentifiable_terms_are_kept_from_base(noisy_flight):
         assert any(r.name in w for w in res.warnings)
 
 
-# Primaries that meet the issue's target (error < 5 %, 2σ half-width < 10 %) on a 300 s flight
-# (light Dryden, default sensor noise, 2.5x excitation, mean-wind estimate, seed 11), and for the
-# others the bounds that they do meet, with the measured values in the comments.
+def _perturbed_base(ac, factor=1.2):
+    """The true aircraft with every non-zero aerodynamic coefficient scaled by ``factor``: what the
+    data cannot identify is kept from a base file that is wrong, so that no truth leaks into the
+    identified primaries through the kept terms."""
+    a = ac.aero
+    return ac.with_aero(**{k: getattr(a, k) * factor for k in PARAM_NAMES
+                           if k.startswith("C_") and hasattr(a, k) and getattr(a, k) != 0})
+
+
+# Identification campaign: the default excitation (2.5x) flown for 300 s at each of several trim
+# airspeeds (sysid.synthetic.fly_campaign: 3 for the Aerosonde, 5 for the light and slow
+# advanced_plane whose lift response is weaker against the gusts), light Dryden, default sensor
+# noise, mean-wind estimate, seed 11, identified together against a base file whose aerodynamic
+# coefficients are all 20 % off.
+CAMPAIGN_AIRSPEEDS = {"aerosonde": 3, "advanced_plane": 5}
+# Primaries that meet the issue's target (error < 5 %, 2σ half-width < 10 %), and for the others
+# the bounds that they do meet, with the measured values in the comments.
 TARGET_MET = {
     "aerosonde": ("C_L_alpha", "C_m_alpha", "C_m_q", "C_m_delta_e", "C_Y_beta", "C_l_beta", "C_l_p",
                   "C_l_delta_a", "C_n_beta", "C_n_r", "C_n_delta_r", "C_D_0"),
-    "advanced_plane": ("C_m_delta_e", "C_Y_beta", "C_l_beta", "C_l_p", "C_l_delta_a", "C_n_beta", "C_n_r",
-                       "C_n_delta_r"),
+    "advanced_plane": ("C_L_alpha", "C_m_q", "C_m_delta_e", "C_Y_beta", "C_l_beta", "C_l_p", "C_l_delta_a",
+                       "C_n_beta", "C_n_r", "C_n_delta_r", "C_D_0"),
 }
-# name -> (error bound, 2σ half-width bound); measured numbers in the comments
+# name -> (error bound, 2σ half-width bound); measured numbers in the comments. C_L_delta_e: at the
+# elevator lines δe moves together with q̂ (and α), so it shares the uncertainty of C_L_q, which
+# the turbulent α leaves at ±30–50 %; C_m_alpha of the advanced_plane is within its 2σ but not
+# within 5 % on this seed (over seeds 31–34 its error was 0.6–3.6 %, ±7.7–8.7 %).
 TARGET_NOT_MET = {
-    "aerosonde": {"C_L_delta_e": (0.30, 0.40)},  # measured +13.6 %, 2σ ±28.8 %
-    # the lift group of the advanced_plane stays ill-conditioned (α, q̂ and δe nearly collinear at
-    # the lines even with the true wind: C_L_alpha -4.5 % ± 5.7 %), and C_m_alpha follows it
-    "advanced_plane": {"C_L_alpha": (0.15, 0.25),  # measured -8.0 %, 2σ ±16.5 %
-                       "C_L_delta_e": (0.40, 0.65),  # measured +25.1 %, 2σ ±52.5 %
-                       "C_m_alpha": (0.18, 0.25),  # measured +10.9 %, 2σ ±16.1 %
-                       "C_m_q": (0.08, 0.10),  # measured -4.6 %, 2σ ±6.9 %
-                       "C_D_0": (0.08, 0.08)},  # measured -4.7 %, 2σ ±4.3 %
+    "aerosonde": {"C_L_delta_e": (0.03, 0.25)},  # measured +1.8 %, 2σ ±21.9 %
+    "advanced_plane": {"C_L_delta_e": (0.04, 0.27),  # measured +2.3 %, 2σ ±24.1 %
+                       "C_m_alpha": (0.06, 0.08)},  # measured +5.3 %, 2σ ±6.8 %
 }
 
 
@@ -135,10 +147,12 @@ TARGET_NOT_MET = {
 @pytest.mark.parametrize("name", ["aerosonde", "advanced_plane"])
 def test_full_target_primary_within_5_percent(name, tmp_path):
     ac = load_aircraft(name)
-    f = fly(ac, duration_s=300.0, seed=11, excitation=default_excitation(ac, 300.0, amplitude_scale=2.5))
-    f.write_mcap(tmp_path / "f.mcap")
-    res = identify(tmp_path / "f.mcap", ac)
-    assert res.info["periods"] >= 9
+    paths = []
+    for i, f in enumerate(fly_campaign(ac, duration_s=300.0, n_airspeeds=CAMPAIGN_AIRSPEEDS[name], seed=11)):
+        paths.append(tmp_path / f"f{i}.mcap")
+        f.write_mcap(paths[-1])
+    res = identify(paths, _perturbed_base(ac))
+    assert res.info["periods"] >= 9 * CAMPAIGN_AIRSPEEDS[name]
     errs = _errors(res, ac)
     assert set(TARGET_MET[name]) | set(TARGET_NOT_MET[name]) == set(PRIMARY)
     bad = {n: errs[n] for n in TARGET_MET[name] if not (errs[n][2] and errs[n][0] < 0.05 and errs[n][1] < 0.10)}
@@ -172,6 +186,15 @@ def test_two_sigma_intervals_cover_the_truth_over_seeds(tmp_path):
                 misses.append((seed, n, r.estimate, r.low_2sigma, r.high_2sigma, t))
     assert total >= 40
     assert inside >= 0.85 * total, misses
+
+
+def test_campaign_airspeeds_span_the_envelope():
+    ac = load_aircraft("advanced_plane")
+    env = ac.envelope
+    for n in (3, 5):
+        v = campaign_airspeeds(ac, n)
+        assert len(v) == n and list(v) == sorted(v) and env.cruise_airspeed_m_s in v
+        assert env.airspeed_min_m_s < v[0] and v[-1] < env.airspeed_max_m_s
 
 
 def _log(name):
