@@ -11,9 +11,14 @@ aircraft (mass, inertia, geometry and thrust model are taken from the base file)
   C_l = m_Ax / (q̄ S b), C_m = m_Ay / (q̄ S c), C_n = m_Az / (q̄ S b).
 
 Each coefficient group is regressed on its Beard & McLain regressors (normalised rates
-p̂ = b p / 2V_a, q̂ = c q / 2V_a, r̂ = b r / 2V_a) by ordinary least squares. Drag with the
-polar (``oswald_efficiency`` > 0 in the base file) first removes k (C_L0 + C_Lα α)² with the
-identified lift; α², β², δe² terms are added where the base file has them.
+p̂ = b p / 2V_a, q̂ = c q / 2V_a, r̂ = b r / 2V_a) by ordinary least squares. Drag comes after
+the lift: the angle of attack is reconstructed from the measured lift and the identified lift
+model, α̂ = (C_L − C_L_q q̂ − C_L_δe δe − C_L_0) / C_L_α (the accelerometer senses the turbulent α
+that the mean-wind α misses, whose error would otherwise resolve lift into drag and bias C_D_0 by
+k C_L_α² var(α error) through the polar), C_X, C_Z are resolved with α̂, the polar
+(``oswald_efficiency`` > 0 in the base file) removes k (C_L − C_L_q q̂ − C_L_δe δe)², and the
+lift's covariance is propagated into the drag's (refits along its principal axes); α², β², δe²
+terms are added where the base file has them.
 
 Identifiability: a regressor whose standard deviation over the data is below a floor (α, β
 0.2°, normalised rates 2·10⁻⁴, surfaces 0.1°; throttle is not a regressor), the rudder when the
@@ -328,21 +333,24 @@ class Spectra:
         self._idx = None
         if periodicity is not None:
             m = periodicity.samples
-            idx = []
+            idx, keep = [], []
             for s in np.unique(data.segment):
                 where = np.flatnonzero(data.segment == s)
                 P = len(where) // m
-                if P:
-                    idx.append(where[:P * m].reshape(P, m))
+                if not P:
+                    continue
+                w_idx = where[:P * m].reshape(P, m)
+                idx.append(w_idx)
+                # windows of the segment in which the excitation is (mostly) absent — before it
+                # starts or after it ends — carry no periodic signal and would count their whole
+                # response as noise
+                x = data.inputs[w_idx]
+                U = np.fft.rfft(x - x.mean(axis=1, keepdims=True), axis=1)[:, periodicity.harmonics, :]
+                Pw = np.sum(np.abs(U) ** 2, axis=1)  # (P, channels)
+                score = np.mean(Pw / np.maximum(np.median(Pw, axis=0), 1e-300), axis=1)
+                keep.append(score >= 0.5 * np.median(score))
             self._idx = np.concatenate(idx, axis=0)
-            # windows in which the excitation is (mostly) absent — before it starts or after it
-            # ends — carry no periodic signal and would count their whole response as noise
-            U = np.fft.rfft(data.inputs[self._idx] - data.inputs[self._idx].mean(axis=1, keepdims=True),
-                            axis=1)[:, periodicity.harmonics, :]
-            Pw = np.sum(np.abs(U) ** 2, axis=1)  # (W, channels)
-            scale = np.maximum(np.median(Pw, axis=0), 1e-300)
-            score = np.sum(Pw / scale, axis=1) / Pw.shape[1]
-            keep = score >= 0.5 * np.median(score)
+            keep = np.concatenate(keep)
             if keep.sum() >= 2:
                 self._idx = self._idx[keep]
 

@@ -128,9 +128,9 @@ def default_excitation(aircraft: Aircraft, duration_s: float, *, amplitude_scale
                        high_band_max_hz: float = 3.2, high_band_step: int = 3) -> Excitation:
     """Multi-axis excitation for ``duration_s`` seconds: orthogonal Schroeder multisines on
     elevator, aileron, rudder (if present) and throttle in 0.15–1.6 Hz (30 s period, repeated),
-    an elevator-only multisine on every third harmonic from 1.6 to 3.2 Hz (peak
-    ``high_band_ratio`` × the elevator's), plus 3-2-1-1 manoeuvres on every surface every 10 s
-    for broadband content.
+    an elevator-only multisine on every third harmonic from 1.6 to ``high_band_max_hz`` (3.2 Hz;
+    peak ``high_band_ratio`` × the elevator's; the identification uses the lines up to 2.5 Hz),
+    plus 3-2-1-1 manoeuvres on every surface every 10 s for broadband content.
 
     Peak amplitudes scale with the aircraft's control power so that α/β swing by a few degrees.
     """
