@@ -27,7 +27,9 @@ structured secant correction S of the condensed Hessian (Dennis–Gay–Welsch u
 sizing, as for large-residual least squares): from pairs of nearly feasible iterates it learns
 the curvature of the dynamics that Gauss–Newton leaves out, and it is kept from step to step
 (consecutive problems differ little). S only changes the step, never the convergence test, and
-is dropped whenever the line search has to shorten a step or the QP rejects H_GN + S.
+is dropped whenever the line search has to shorten a step or the QP rejects H_GN + S. Far from
+a solution a Levenberg–Marquardt term μI damps the steps (raised when the line search shortens
+a step, lowered after full steps).
 """
 
 from __future__ import annotations
@@ -68,6 +70,13 @@ _SKIP_CHECK_ABOVE = 1e-4
 # the reduced gradient is the single-shooting gradient, so its change is curvature, not the
 # closing of gaps (pairs from the first, gap-closing iterations made the updates harmful).
 _SECANT_MAX_GAP = 1e-6
+# Levenberg–Marquardt damping μI (absolute: input units) of the QP Hessian, raised by _MU_UP
+# (from at least _MU_MIN) whenever the line search has to shorten a step and lowered by _MU_DOWN
+# (to 0 below _MU_MIN) after checked full steps; kept from step to step. Far-off problems (the `time`
+# reference in 8 m/s wind) make Gauss–Newton swing the throttle between its bounds; damping
+# measured there (20 s): 248 instead of 333 of 2000 solves at the iteration cap, NMPC time
+# 7.7 s instead of 10.9 s. It changes the steps only, never the convergence test.
+_MU_MIN, _MU_MAX, _MU_UP, _MU_DOWN = 1.0, 1e4, 4.0, 2.0
 _SIGMA0 = 100.0  # initial l1 merit weight on the dynamics gaps
 
 
@@ -322,6 +331,7 @@ class NMPC:
         self._warm: _Warm | None = None
         self._S = np.zeros((NU * N, NU * N))  # secant correction of the Gauss-Newton Hessian
         self._sigma = _SIGMA0
+        self._mu = 0.0  # Levenberg–Marquardt damping (see _MU_MIN)
         self.failures = 0
         self.backtracks = 0  # line-search step halvings (diagnostics)
 
@@ -410,6 +420,7 @@ class NMPC:
         """Forget the previous solution: the next step starts from the sampled reference."""
         self._warm = None
         self._S[:] = 0.0
+        self._mu = 0.0
 
     def _initial_guess(self, x0: np.ndarray, hz: Horizon) -> _Warm:
         if self._warm is None or hz.discontinuity:
@@ -481,6 +492,8 @@ class NMPC:
                     status = STATUS_CONVERGED
                     cost = cost_lin
                     break
+            if self._mu > 0.0:
+                H = H + self._mu * np.eye(nU)
             a_om = a[self._om_rows]
             u_flat = U.ravel(order="F")
             bu = np.concatenate([self._hi_flat - u_flat, self.omega_max - om - a_om])
@@ -528,6 +541,10 @@ class NMPC:
                 self.backtracks += 1
             X, U = Xt, Ut
             self._sigma = max(self._sigma, 2.0 * lam_inf) if math.isfinite(lam_inf) else self._sigma
+            if alpha < 1.0:
+                self._mu = min(_MU_MAX, max(self._mu * _MU_UP, _MU_MIN))
+            elif self._mu > 0.0:  # a checked full step (not the unchecked small ones above)
+                self._mu = 0.0 if self._mu <= _MU_MIN else self._mu / _MU_DOWN
             if alpha < 1.0:
                 lam = lam * alpha  # the multipliers of a shortened step are not those of the QP
                 if secant:  # far from a solution: the plain Gauss-Newton model, and forget S
