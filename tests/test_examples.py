@@ -133,7 +133,8 @@ def test_real_log_scoring(tmp_path):
     assert_png(tmp_path / "sim_px4_plots" / "path_3d.png")
     if not (SHARED_LOGS / "fw_quadplane_sitl_ap310.tlog").is_file():
         pytest.skip(f"shared logs not present at {SHARED_LOGS}")
-    assert "exit code 2" in (tmp_path / "ap310_no_plan_summary.txt").read_text()
+    no_plan = (tmp_path / "ap310_no_plan.txt").read_text()  # its own airspeed target only
+    assert "log-setpoints" in no_plan and "airspeed_error_mean [m/s]" in no_plan and "position_rmse" not in no_plan
     assert "nearest-path-point" in (tmp_path / "ap310_score.txt").read_text()
     assert_png(tmp_path / "ap310_plots" / "path_3d.png")
 

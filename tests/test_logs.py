@@ -139,7 +139,8 @@ def test_euler_to_quaternion_known_angles():
 
 
 # --- MAVLink: a synthetic tlog ---------------------------------------------------------------------
-def _write_tlog(path: Path, *, wind_from_deg: float, wind_speed: float, garbage: bool = False):
+def _write_tlog(path: Path, *, wind_from_deg: float, wind_speed: float, garbage: bool = False,
+                aspd_error_cm_s: float | None = None, press_hpa: float | None = None):
     from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
     mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
@@ -154,6 +155,12 @@ def _write_tlog(path: Path, *, wind_from_deg: float, wind_speed: float, garbage:
             mavlink2.MAVLink_vfr_hud_message(20.0, 21.0, 90, 50, 100.0, 0.0),
             mavlink2.MAVLink_wind_message(wind_from_deg, wind_speed, 0.5),
         ]
+        if aspd_error_cm_s is not None:  # ArduPlane's target − measured, cm/s
+            msgs.append(mavlink2.MAVLink_nav_controller_output_message(0.0, 0.0, 90, 90, 100, 0.0,
+                                                                       aspd_error_cm_s, 0.0))
+            msgs.append(mavlink2.MAVLink_local_position_ned_message(boot_ms, 0.0, 2.1 * k, -100.0, 0.0, 21.0, 0.0))
+        if press_hpa is not None:
+            msgs.append(mavlink2.MAVLink_scaled_pressure_message(boot_ms, press_hpa, 0.0, 2000))
         for i, msg in enumerate(msgs):
             out += struct.pack(">Q", stamp + i) + msg.pack(mav)
         if garbage and k == 20:
@@ -201,6 +208,34 @@ def test_tlog_times_follow_the_vehicle_clock_and_survive_garbage(tmp_path):
     np.testing.assert_allclose(asp.column("true_m_s"), 20.0)  # no pressure: TAS = CAS, warned
     assert any("true airspeed unknown" in w for w in log.warnings)
     assert log.fixed_wing_segments == [(0.0, pytest.approx(log.duration_s))]
+
+
+def test_ardupilot_airspeed_setpoint_from_the_navigation_error(tmp_path):
+    """NAV_CONTROLLER_OUTPUT.aspd_error (ArduPlane: cm/s of equivalent airspeed) becomes a true
+    airspeed target with the log's own TAS/CAS ratio; `fwctl score` scores against it."""
+    from fwctl.io.logs import isa_density_from_pressure, RHO0_KG_M3
+    from fwctl.score.flight import flight_from_log
+    from fwctl.score.metrics import compute_metrics
+
+    path = tmp_path / "sp.tlog"
+    _write_tlog(path, wind_from_deg=0.0, wind_speed=0.0, aspd_error_cm_s=150.0, press_hpa=900.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LogWarning)
+        log = read_log(path)
+    ratio = math.sqrt(RHO0_KG_M3 / isa_density_from_pressure(np.array([90000.0]))[0])
+    sp = log.series["airspeed_setpoint"].column("true_m_s")
+    np.testing.assert_allclose(sp, (20.0 + 1.5) * ratio, rtol=1e-6)  # VFR_HUD CAS 20 m/s
+    np.testing.assert_allclose(log.series["airspeed"].column("true_m_s"), 20.0 * ratio, rtol=1e-6)
+    assert compute_metrics(flight_from_log(log))["airspeed_error_mean_m_s"].value == pytest.approx(1.5 * ratio, rel=1e-5)
+
+
+def test_px4_tecs_true_airspeed_setpoint(tmp_path):
+    topics = _ulog_topics(100)
+    t = topics["vehicle_attitude"]["timestamp"]
+    topics["tecs_status"] = {"timestamp": t, "true_airspeed_sp": np.linspace(15.0, 18.0, t.size)}
+    write_ulog(tmp_path / "tecs.ulg", topics)
+    sp = read_log(tmp_path / "tecs.ulg").series["airspeed_setpoint"]
+    np.testing.assert_allclose(sp.column("true_m_s"), np.linspace(15.0, 18.0, t.size), rtol=1e-6)
 
 
 # --- real third-party logs (../shared/data/logs, skipped when absent) ---------------------------
@@ -260,6 +295,11 @@ def test_quadplane_tlog(quadplane):
     assert np.median(dot) > 0.999
     lat0, lon0, alt0 = log.origin
     assert -35.37 < lat0 < -35.35 and 149.16 < lon0 < 149.17 and 500 < alt0 < 700
+    # the airspeed target in fixed-wing flight lies in the aircraft's configured range
+    sp = log.series["airspeed_setpoint"]
+    for t0, t1 in log.fixed_wing_segments:
+        target = sp.window(t0, t1).column("true_m_s")
+        assert log.params["ARSPD_FBW_MIN"] - 1 < np.median(target) < log.params["ARSPD_FBW_MAX"] + 2
 
 
 def test_px4_sitl_events_is_multicopter():

@@ -496,5 +496,5 @@ def test_flight_from_log_with_own_setpoints_and_errors():
     assert value(compute_metrics(flight), "position_rmse_horizontal_m") == pytest.approx(3.0)
     with pytest.raises(LogError, match="attitude"):
         flight_from_log(_log(t, with_attitude=False, position_setpoint=sp))
-    with pytest.raises(LogError, match="position_setpoint"):
+    with pytest.raises(LogError, match="no position, attitude or airspeed setpoints"):
         flight_from_log(_log(t))

@@ -483,7 +483,7 @@ def test_real_log_without_setpoints_or_plan_says_what_is_missing(tmp_path, capsy
     log = _fixed_wing_ulog(tmp_path / "fw.ulg")
     code, out, err = run(capsys, "score", log)
     assert code == 2 and out == ""
-    assert_one_error_line(err, "fw.ulg", "position_setpoint", "no plan")
+    assert_one_error_line(err, "fw.ulg", "setpoints", "no plan")
 
 
 def _shared_log(name: str) -> Path:

@@ -48,17 +48,9 @@ if [[ ! -f "$TLOG" ]]; then
     echo "shared logs not found (${SHARED_LOGS:-unset}); skipped the ArduPlane log" >&2
     exit 0
 fi
-# a) Without a plan: this telemetry log carries no position or attitude setpoints, so there is
-#    nothing to score against; fwctl says so on one line and exits with code 2.
-set +e
-fwctl score "$TLOG" > /dev/null 2> "$OUT/ap310_no_plan.txt"
-rc=$?
-set -e
-echo "without a plan: exit code $rc: $(grep 'error' "$OUT/ap310_no_plan.txt")" | tee "$OUT/ap310_no_plan_summary.txt"
-if [[ "$rc" != "2" ]]; then
-    echo "expected exit code 2 for a log without setpoints" >&2
-    exit 1
-fi
+# a) Without a plan: this telemetry log carries ArduPlane's airspeed target (NAV_CONTROLLER_OUTPUT)
+#    but no position or attitude setpoints, so it is scored on airspeed and alpha only.
+fwctl score "$TLOG" 2> /dev/null | tee "$OUT/ap310_no_plan.txt"
 # b) Against a route (route.csv: NED from home, m) planned at 20 m/s: the log's transit from
 #    its lower loiter to its upper one, scored by the nearest path point.
 fwctl plan --aircraft aerosonde --waypoints "$HERE/route.csv" --open --airspeed 20 \

@@ -113,6 +113,7 @@ def read_dataflash(path: Path) -> FlightLog:
                            raw_imu_mg_known=True)
 
     series = {}
+    ctx.series = series  # later transforms may refer to earlier series
     for name, sources in ALIASES["dataflash"].items():
         for src in sources:
             if src.vehicles is not None and vehicle not in src.vehicles:

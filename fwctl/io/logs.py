@@ -64,6 +64,7 @@ CANONICAL_FIELDS: dict[str, tuple[str, ...]] = {
     "attitude_setpoint": ("qw", "qx", "qy", "qz"),
     "rates_setpoint": ("p_rad_s", "q_rad_s", "r_rad_s"),
     "position_setpoint": ("north_m", "east_m", "down_m"),
+    "airspeed_setpoint": ("true_m_s",),  # the autopilot's airspeed target, as true airspeed
     "truth_attitude": ("qw", "qx", "qy", "qz"),  # simulator ground truth (ArduPilot SIMSTATE/SIM)
     "truth_position_geodetic": ("lat_deg", "lon_deg", "alt_m"),  # alt NaN when not logged
 }
@@ -150,6 +151,7 @@ ALIASES: dict[str, dict[str, tuple[Source, ...]]] = {
             Source("trajectory_setpoint", (("position[0]", "x"), ("position[1]", "y"),
                                            ("position[2]", "z"))),
         ),
+        "airspeed_setpoint": (Source("tecs_status", (("true_airspeed_sp",),)),),
     },
     "tlog": {
         "attitude": (
@@ -191,6 +193,11 @@ ALIASES: dict[str, dict[str, tuple[Source, ...]]] = {
                                   transform="euler_to_quat"),),
         "truth_position_geodetic": (Source("SIMSTATE", (("lat",), ("lng",), ("alt",)),
                                            transform="deg_e7_latlon"),),
+        # ArduPlane sends NAV_CONTROLLER_OUTPUT.aspd_error as target − measured in cm/s of
+        # equivalent airspeed (not the m/s of the message definition: in the project's SITL log
+        # it reads −30 at 12.35 m/s in CIRCLE with TRIM_ARSPD_CM = 1200)
+        "airspeed_setpoint": (Source("NAV_CONTROLLER_OUTPUT", _plain("aspd_error"), scale=0.01,
+                                     transform="airspeed_error_to_setpoint"),),
     },
     "dataflash": {
         "attitude": (
@@ -226,6 +233,7 @@ ALIASES: dict[str, dict[str, tuple[Source, ...]]] = {
         "truth_attitude": (Source("SIM", _plain("Roll", "Pitch", "Yaw"), scale=_DEG,
                                   transform="euler_to_quat"),),
         "truth_position_geodetic": (Source("SIM", _plain("Lat", "Lng", "Alt")),),
+        "airspeed_setpoint": (Source("TECS", _plain("spdem")),),  # AP_TECS logs its true-airspeed demand
     },
 }
 
@@ -394,6 +402,7 @@ class TransformContext:
     origin: tuple[float, float, float] | None = None
     pressure: Series | None = None  # static pressure, single column in Pa
     raw_imu_mg_known: bool = False
+    series: dict | None = None  # the canonical series read so far (in ALIASES order)
 
 
 def apply_transform(name: str | None, raw: np.ndarray, ctx: TransformContext) -> np.ndarray | None:
@@ -425,6 +434,17 @@ def apply_transform(name: str | None, raw: np.ndarray, ctx: TransformContext) ->
         else:
             lat, lon, alt = raw[:, 0], raw[:, 1], raw[:, 2]
         return geodetic_to_ned(lat, lon, alt, ctx.origin)
+    if name == "airspeed_error_to_setpoint":
+        # target − measured equivalent airspeed → the true airspeed target, with the log's own
+        # true/indicated ratio at those times
+        air = (ctx.series or {}).get("airspeed")
+        if air is None or len(air) < 2:
+            ctx.warn("airspeed setpoint dropped: the log has no airspeed series to refer it to")
+            return None
+        true_m_s = np.interp(ctx.t_s, air.t_s, air.values[:, 0])
+        ind_m_s = np.interp(ctx.t_s, air.t_s, air.values[:, 1])
+        ratio = np.where(ind_m_s > 1.0, true_m_s / np.where(ind_m_s > 1.0, ind_m_s, 1.0), 1.0)
+        return ((raw[:, 0] + ind_m_s) * ratio)[:, None]
     if name == "cas_to_tas":
         cas = raw[:, 0]
         p = ctx.pressure

@@ -275,6 +275,7 @@ def read_tlog(path: Path) -> FlightLog:
                            raw_imu_mg_known=autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA)
 
     series = {}
+    ctx.series = series  # later transforms may refer to earlier series
     for name, sources in ALIASES["tlog"].items():
         for src in sources:
             if src.vehicles is not None and vehicle not in src.vehicles:

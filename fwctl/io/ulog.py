@@ -187,6 +187,7 @@ def read_ulog(path: Path) -> FlightLog:
 
     ctx = TransformContext(warn=warn, t_s=np.empty(0), origin=origin)
     series = {}
+    ctx.series = series  # later transforms may refer to earlier series
     for name, sources in ALIASES["ulog"].items():
         for src in sources:
             if src.vehicles is not None and vehicle not in src.vehicles:

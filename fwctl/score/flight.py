@@ -562,7 +562,8 @@ def flight_from_log(
     plan point nearest to the aircraft, so position error then equals the cross-track error).
     The plan's positions are shifted by ``plan_origin`` relative to the log's EKF origin when
     both are known (lat_deg, lon_deg, alt_m). Without a plan the log's own ``position_setpoint``
-    / ``attitude_setpoint`` series are used (``labels["alignment"] = "log-setpoints"``).
+    / ``attitude_setpoint`` / ``airspeed_setpoint`` series are used
+    (``labels["alignment"] = "log-setpoints"``).
     Raises LogError naming the missing series.
     """
     where = getattr(flight_log, "path", None)
@@ -673,9 +674,9 @@ def flight_from_log(
             raise ConfigError(f"unknown alignment {alignment!r} (use {ALIGN_TIME!r} or {ALIGN_NEAREST!r})")
         labels["alignment"] = alignment
     else:
-        if "position_setpoint" not in series and "attitude_setpoint" not in series:
-            raise LogError("log has no position_setpoint or attitude_setpoint series and no plan "
-                           "was given: nothing to score against", path=where)
+        if not any(k in series for k in ("position_setpoint", "attitude_setpoint", "airspeed_setpoint")):
+            raise LogError("log has no position, attitude or airspeed setpoints and no plan was "
+                           "given: nothing to score against", path=where)
         if "position_setpoint" in series:
             t_sp, sp = _series_columns(flight_log, "position_setpoint", _POS_FIELDS)
             ref_pos = interp_hold(t_sp, sp, t)
@@ -690,6 +691,9 @@ def flight_from_log(
         if "attitude_setpoint" in series:
             t_qs, qs = _series_columns(flight_log, "attitude_setpoint", _Q_FIELDS)
             ref_q = interp_quaternion(t_qs, qs, t)
+        if "airspeed_setpoint" in series:
+            t_vs, vs = _series_columns(flight_log, "airspeed_setpoint", ("true_m_s",))
+            ref_va = interp_hold(t_vs, vs[:, 0], t)
         labels["alignment"] = ALIGN_SETPOINTS
 
     if name is None:
