@@ -31,8 +31,9 @@ def main() -> None:
     a = ap.parse_args()
     print("machine:", json.dumps(describe_machine()))
     plan = default_plan(load_aircraft("aerosonde"))
-    print("\n| sampling | flight s | wall median s | wall max s | NMPC median ms | NMPC p99 ms | SQP it. |")
-    print("|---|---|---|---|---|---|---|")
+    print("\n| sampling | flight s | wall median s | wall max s | NMPC median ms | NMPC p99 ms | SQP it. "
+          "| not converged % |")
+    print("|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for sampling in ("wind-aware", "wind-triangle", "time"):
             walls, solver = [], None
@@ -45,7 +46,7 @@ def main() -> None:
                     solver = out.solver
             print(f"| {sampling} | {a.duration:g} | {np.median(walls):.2f} | {max(walls):.2f} | "
                   f"{solver['solve_time_median_ms']:.3f} | {solver['solve_time_p99_ms']:.3f} | "
-                  f"{solver['sqp_iterations_mean']:.2f} |")
+                  f"{solver['sqp_iterations_mean']:.2f} | {100.0 * solver['not_converged'] / solver['steps']:.1f} |")
     print("\ntarget: a 60 s flight at 100 Hz in <= 15 s wall")
 
 
