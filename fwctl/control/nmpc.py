@@ -71,11 +71,11 @@ _SKIP_CHECK_ABOVE = 1e-4
 # closing of gaps (pairs from the first, gap-closing iterations made the updates harmful).
 _SECANT_MAX_GAP = 1e-6
 # Levenberg–Marquardt damping μI (absolute: input units) of the QP Hessian, raised by _MU_UP
-# (from at least _MU_MIN) whenever the line search has to shorten a step and lowered by _MU_DOWN
-# (to 0 below _MU_MIN) after checked full steps; kept from step to step. Far-off problems (the `time`
-# reference in 8 m/s wind) make Gauss–Newton swing the throttle between its bounds; damping
-# measured there (20 s): 248 instead of 333 of 2000 solves at the iteration cap, NMPC time
-# 7.7 s instead of 10.9 s. It changes the steps only, never the convergence test.
+# (from at least _MU_MIN) whenever the line search has to shorten a step and lowered by
+# _MU_DOWN (to 0 below _MU_MIN) after checked full steps; kept from step to step. Far-off
+# problems (the `time` reference in 8 m/s wind) make Gauss–Newton swing the throttle between its
+# bounds; damping measured there (20 s): 248 instead of 333 of 2000 solves at the iteration cap,
+# NMPC time 7.7 s instead of 10.9 s. It changes the steps only, never the convergence test.
 _MU_MIN, _MU_MAX, _MU_UP, _MU_DOWN = 1.0, 1e4, 4.0, 2.0
 _SIGMA0 = 100.0  # initial l1 merit weight on the dynamics gaps
 
@@ -492,8 +492,8 @@ class NMPC:
                     status = STATUS_CONVERGED
                     cost = cost_lin
                     break
-            if self._mu > 0.0:
-                H = H + self._mu * np.eye(nU)
+            damping = self._mu * np.eye(nU) if self._mu > 0.0 else 0.0
+            H = H + damping
             a_om = a[self._om_rows]
             u_flat = U.ravel(order="F")
             bu = np.concatenate([self._hi_flat - u_flat, self.omega_max - om - a_om])
@@ -506,7 +506,7 @@ class NMPC:
             if exitflag < 0 and secant and np.any(self._S):  # H_GN + S not positive definite
                 self._S[:] = 0.0
                 secant = False
-                H = H_gn
+                H = H_gn + damping
                 du, _, exitflag, info = daqp.solve(H, g, C, bu, bl, self._sense,
                                                    iter_limit=cfg.qp_max_iterations, **kw)
             if exitflag < 0 or not np.all(np.isfinite(du)):
@@ -543,13 +543,12 @@ class NMPC:
             self._sigma = max(self._sigma, 2.0 * lam_inf) if math.isfinite(lam_inf) else self._sigma
             if alpha < 1.0:
                 self._mu = min(_MU_MAX, max(self._mu * _MU_UP, _MU_MIN))
-            elif self._mu > 0.0:  # a checked full step (not the unchecked small ones above)
-                self._mu = 0.0 if self._mu <= _MU_MIN else self._mu / _MU_DOWN
-            if alpha < 1.0:
                 lam = lam * alpha  # the multipliers of a shortened step are not those of the QP
                 if secant:  # far from a solution: the plain Gauss-Newton model, and forget S
                     self._S[:] = 0.0
                     secant = False
+            elif self._mu > 0.0:  # a checked full step (not the unchecked small ones above)
+                self._mu = 0.0 if self._mu <= _MU_MIN else self._mu / _MU_DOWN
             if rti:
                 status = STATUS_RTI
                 break

@@ -77,7 +77,7 @@ class NominalTable:
             p = self.path.eval_s(s_nodes, 0, sigma_fn=self.sigma_fn)[0]
         v, Rb, om, u, ang = T[:, 0:3], T[:, 3:12], T[:, 12:15], T[:, 15:19], T[:, 19:22]
         Rm = rotation_from_state(np.concatenate([np.zeros((n, 6)), Rb, np.zeros((n, 3))], axis=1))
-        for _ in range(2):  # polar factor by Newton–Schulz (quadratic): the interpolated R is nearly orthonormal
+        for _ in range(2):  # polar factor (Newton–Schulz): the interpolated R is nearly orthonormal
             Rm = 1.5 * Rm - 0.5 * Rm @ np.swapaxes(Rm, 1, 2) @ Rm
         x = np.empty((n, STATE.size))
         x[:, STATE.slice("p")] = p
