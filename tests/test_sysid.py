@@ -118,28 +118,27 @@ def _perturbed_base(ac, factor=1.2):
                            if k.startswith("C_") and hasattr(a, k) and getattr(a, k) != 0})
 
 
-# Identification campaign: the default excitation (2.5x) flown for 300 s at each of several trim
-# airspeeds (sysid.synthetic.fly_campaign: 3 for the Aerosonde, 5 for the light and slow
-# advanced_plane whose lift response is weaker against the gusts), light Dryden, default sensor
-# noise, mean-wind estimate, seed 11, identified together against a base file whose aerodynamic
-# coefficients are all 20 % off.
+# Identification campaign: the default excitation (2.5x) flown at each of several trim airspeeds
+# (sysid.synthetic.fly_campaign: 3 × 300 s for the Aerosonde, 5 × 600 s for the light and slow
+# advanced_plane whose lift and pitch responses are weaker against the gusts: with 5 × 300 s its
+# C_m_alpha was +5.3 % ± 6.8 %), light Dryden, default sensor noise, mean-wind estimate, seed 11,
+# identified together against a base file whose aerodynamic coefficients are all 20 % off.
 CAMPAIGN_AIRSPEEDS = {"aerosonde": 3, "advanced_plane": 5}
+CAMPAIGN_DURATION_S = {"aerosonde": 300.0, "advanced_plane": 600.0}
 # Primaries that meet the target (error < 5 %, 2σ half-width < 10 %), and for the others
 # the bounds that they do meet, with the measured values in the comments.
 TARGET_MET = {
     "aerosonde": ("C_L_alpha", "C_m_alpha", "C_m_q", "C_m_delta_e", "C_Y_beta", "C_l_beta", "C_l_p",
                   "C_l_delta_a", "C_n_beta", "C_n_r", "C_n_delta_r", "C_D_0"),
-    "advanced_plane": ("C_L_alpha", "C_m_q", "C_m_delta_e", "C_Y_beta", "C_l_beta", "C_l_p", "C_l_delta_a",
-                       "C_n_beta", "C_n_r", "C_n_delta_r", "C_D_0"),
+    "advanced_plane": ("C_L_alpha", "C_m_alpha", "C_m_q", "C_m_delta_e", "C_Y_beta", "C_l_beta", "C_l_p",
+                       "C_l_delta_a", "C_n_beta", "C_n_r", "C_n_delta_r", "C_D_0"),
 }
 # name -> (error bound, 2σ half-width bound); measured numbers in the comments. C_L_delta_e: at the
 # elevator lines δe moves together with q̂ (and α), so it shares the uncertainty of C_L_q, which
-# the turbulent α leaves at ±30–50 %; C_m_alpha of the advanced_plane is within its 2σ but not
-# within 5 % on this seed (over seeds 31–34 its error was 0.6–3.6 %, ±7.7–8.7 %).
+# the turbulent α leaves at ±15–50 % (with the true wind the same data gives ±1.6–6 %).
 TARGET_NOT_MET = {
     "aerosonde": {"C_L_delta_e": (0.03, 0.25)},  # measured +1.8 %, 2σ ±21.9 %
-    "advanced_plane": {"C_L_delta_e": (0.04, 0.27),  # measured +2.3 %, 2σ ±24.1 %
-                       "C_m_alpha": (0.06, 0.08)},  # measured +5.3 %, 2σ ±6.8 %
+    "advanced_plane": {"C_L_delta_e": (0.04, 0.16)},  # measured +3.0 %, 2σ ±14.6 %
 }
 
 
@@ -148,7 +147,8 @@ TARGET_NOT_MET = {
 def test_full_target_primary_within_5_percent(name, tmp_path):
     ac = load_aircraft(name)
     paths = []
-    for i, f in enumerate(fly_campaign(ac, duration_s=300.0, n_airspeeds=CAMPAIGN_AIRSPEEDS[name], seed=11)):
+    for i, f in enumerate(fly_campaign(ac, duration_s=CAMPAIGN_DURATION_S[name], n_airspeeds=CAMPAIGN_AIRSPEEDS[name],
+                                       seed=11)):
         paths.append(tmp_path / f"f{i}.mcap")
         f.write_mcap(paths[-1])
     res = identify(paths, _perturbed_base(ac))
