@@ -131,12 +131,17 @@ def compiled_source(source_path: str | os.PathLike, *, optimize: str = "-O2") ->
     key = hashlib.sha256(source + " ".join((cc,) + flags).encode() + _cpu_id().encode()).hexdigest()[:16]
     lib = cache_dir() / f"{src.stem}_{key}.so"
     if not lib.exists():
-        tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
-        proc = subprocess.run([cc, *flags, str(src), "-o", str(tmp_lib), "-lm"], capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise SolverError(f"compiling {src.name} failed: {proc.stderr.strip().splitlines()[-1:]}")
-        os.replace(tmp_lib, lib)
+        _compile(cc, flags, src, lib)
     return ctypes.CDLL(str(lib))
+
+
+def _compile(cc: str, flags: tuple[str, ...], src: Path, lib: Path) -> None:
+    """Compile ``src`` into the shared library ``lib`` atomically (a temporary file, then rename)."""
+    tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
+    proc = subprocess.run([cc, *flags, str(src), "-o", str(tmp_lib), "-lm"], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SolverError(f"compiling {src.name} failed: {proc.stderr.strip().splitlines()[-1:]}")
+    os.replace(tmp_lib, lib)
 
 
 def compiled_direct(fn: ca.Function, *, optimize: str = "-O1") -> tuple[DirectFunction, dict]:
@@ -162,12 +167,7 @@ def _library(fn: ca.Function, optimize: str) -> tuple[Path, bool]:
     with tempfile.TemporaryDirectory() as tmp:
         cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "mex": False})
         cg.add(fn)
-        src_path = Path(cg.generate(tmp + os.sep))
-        tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
-        proc = subprocess.run([cc, *flags, str(src_path), "-o", str(tmp_lib), "-lm"], capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise SolverError(f"compiling {name} failed: {proc.stderr.strip().splitlines()[-1:]}")
-        os.replace(tmp_lib, lib)
+        _compile(cc, flags, Path(cg.generate(tmp + os.sep)), lib)
     return lib, False
 
 
