@@ -112,8 +112,9 @@ def _airspeed_function() -> ca.Function:
 def linearization_function(N: int, substeps: int) -> ca.Function:
     """The per-iteration model work of the SQP as one Function: the N shooting maps and their
     Jacobians, the dynamics gaps, and the airspeed (value and gradient) at nodes 1..N.
-    Condensing happens in NumPy/BLAS (:meth:`NMPC._condense`): measured faster than the same
-    recursion in generated C (CasADi's dense products are plain loops)."""
+    Condensing happens in the hand-written ``condense.c`` (:class:`_CondenseKernel`; NumPy
+    without a compiler): measured faster than the same recursion in CasADi-generated C, whose
+    dense products are plain loops."""
     X = ca.MX.sym("X", NX, N + 1)
     U = ca.MX.sym("U", NU, N)
     w = ca.MX.sym("wind", 3)
@@ -415,6 +416,12 @@ class NMPC:
         ws = float(w @ s)
         S += (np.outer(w, y) + np.outer(y, w)) / ys - (ws / ys**2) * np.outer(y, y)
 
+    def _forget_secant(self) -> bool:
+        """Drop the secant correction (it is learnt again from later steps); returns False, the
+        step's new ``secant`` flag."""
+        self._S[:] = 0.0
+        return False
+
     # ---- warm start -----------------------------------------------------------------------------
     def reset(self) -> None:
         """Forget the previous solution: the next step starts from the sampled reference."""
@@ -492,8 +499,9 @@ class NMPC:
                     status = STATUS_CONVERGED
                     cost = cost_lin
                     break
-            damping = self._mu * np.eye(nU) if self._mu > 0.0 else 0.0
-            H = H + damping
+            damping = self._mu * np.eye(nU) if self._mu > 0.0 else None
+            if damping is not None:
+                H = H + damping
             a_om = a[self._om_rows]
             u_flat = U.ravel(order="F")
             bu = np.concatenate([self._hi_flat - u_flat, self.omega_max - om - a_om])
@@ -504,9 +512,8 @@ class NMPC:
             qp_iters += int(info["iterations"])
             sqp_iters += 1
             if exitflag < 0 and secant and np.any(self._S):  # H_GN + S not positive definite
-                self._S[:] = 0.0
-                secant = False
-                H = H_gn + damping
+                secant = self._forget_secant()
+                H = H_gn if damping is None else H_gn + damping
                 du, _, exitflag, info = daqp.solve(H, g, C, bu, bl, self._sense,
                                                    iter_limit=cfg.qp_max_iterations, **kw)
             if exitflag < 0 or not np.all(np.isfinite(du)):
@@ -544,9 +551,8 @@ class NMPC:
             if alpha < 1.0:
                 self._mu = min(_MU_MAX, max(self._mu * _MU_UP, _MU_MIN))
                 lam = lam * alpha  # the multipliers of a shortened step are not those of the QP
-                if secant:  # far from a solution: the plain Gauss-Newton model, and forget S
-                    self._S[:] = 0.0
-                    secant = False
+                if secant:  # far from a solution: the plain Gauss-Newton model
+                    secant = self._forget_secant()
             elif self._mu > 0.0:  # a checked full step (not the unchecked small ones above)
                 self._mu = 0.0 if self._mu <= _MU_MIN else self._mu / _MU_DOWN
             if rti:
