@@ -29,6 +29,7 @@ from fwctl.errors import ConfigError, InfeasibleError
 from fwctl.model.layout import STATE, rotation_from_state, rotation_to_block
 from fwctl.model.rotation import R_to_quat
 from fwctl.model.trim import trim
+from fwctl.plan.planner import reference_columns
 
 STRATEGIES = ("time", "wind-aware", "wind-triangle")
 PROGRESS_MODES = ("integrate", "project")
@@ -47,8 +48,6 @@ class NominalTable:
     for the strategies whose attitude and inputs do not depend on the current wind (``time``,
     ``wind-aware``): evaluating it is cheap and exactly consistent from step to step. Positions
     come from the path itself (so injected jumps stay sharp); R is re-orthonormalised."""
-
-    _FIELDS = ("alpha_rad", "beta_rad", "bank_rad")
 
     def __init__(self, plan):
         s, ref = plan.dense()
@@ -84,14 +83,8 @@ class NominalTable:
         x[:, STATE.slice("v")] = v
         x[:, STATE.slice("R")] = rotation_to_block(Rm)
         x[:, STATE.slice("omega")] = om
-        q = R_to_quat(Rm)
-        out = {"s_m": s_nodes, "north_m": p[:, 0], "east_m": p[:, 1], "down_m": p[:, 2],
-               "vn_m_s": v[:, 0], "ve_m_s": v[:, 1], "vd_m_s": v[:, 2],
-               "qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3],
-               "p_rad_s": om[:, 0], "q_rad_s": om[:, 1], "r_rad_s": om[:, 2],
-               "airspeed_m_s": np.linalg.norm(v, axis=1), "alpha_rad": ang[:, 0], "beta_rad": ang[:, 1],
-               "bank_rad": ang[:, 2], "delta_t": u[:, 0], "delta_e_rad": u[:, 1], "delta_a_rad": u[:, 2],
-               "delta_r_rad": u[:, 3]}
+        out = reference_columns(s_nodes, p, v, R_to_quat(Rm), om, np.linalg.norm(v, axis=1), ang[:, 0], ang[:, 1],
+                                ang[:, 2], u, copy=False)
         out["x"] = x
         out["u"] = u
         return out

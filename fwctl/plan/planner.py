@@ -260,16 +260,25 @@ def invert_dense(inv: FlatInversion, path: BernsteinPath, s: np.ndarray, *, airs
 REFERENCE_TABLE_FIELDS = ("t_s",) + topics.REFERENCE_FIELDS
 
 
-def _reference_fields(s: np.ndarray, ref: ReferenceSample) -> dict[str, np.ndarray]:
+def reference_columns(s, p, v, quat, omega, airspeed, alpha, beta, bank, u, *, copy: bool = True) -> dict:
+    """The ``topics.REFERENCE_FIELDS`` columns from arrays over n points: s (n,) m, p and v (n, 3)
+    NED m and m/s, quat (n, 4) w-first, omega (n, 3) rad/s, airspeed, alpha, beta, bank (n,),
+    u (n, 4) in the input layout. ``copy=False`` returns views (for per-step callers)."""
     cols = {
-        "s_m": s, "north_m": ref.p[:, 0], "east_m": ref.p[:, 1], "down_m": ref.p[:, 2],
-        "vn_m_s": ref.v[:, 0], "ve_m_s": ref.v[:, 1], "vd_m_s": ref.v[:, 2],
-        "qw": ref.quat[:, 0], "qx": ref.quat[:, 1], "qy": ref.quat[:, 2], "qz": ref.quat[:, 3],
-        "p_rad_s": ref.omega[:, 0], "q_rad_s": ref.omega[:, 1], "r_rad_s": ref.omega[:, 2],
-        "airspeed_m_s": ref.airspeed, "alpha_rad": ref.alpha, "beta_rad": ref.beta, "bank_rad": ref.bank,
-        "delta_t": ref.u[:, 0], "delta_e_rad": ref.u[:, 1], "delta_a_rad": ref.u[:, 2], "delta_r_rad": ref.u[:, 3],
+        "s_m": s, "north_m": p[:, 0], "east_m": p[:, 1], "down_m": p[:, 2],
+        "vn_m_s": v[:, 0], "ve_m_s": v[:, 1], "vd_m_s": v[:, 2],
+        "qw": quat[:, 0], "qx": quat[:, 1], "qy": quat[:, 2], "qz": quat[:, 3],
+        "p_rad_s": omega[:, 0], "q_rad_s": omega[:, 1], "r_rad_s": omega[:, 2],
+        "airspeed_m_s": airspeed, "alpha_rad": alpha, "beta_rad": beta, "bank_rad": bank,
+        "delta_t": u[:, 0], "delta_e_rad": u[:, 1], "delta_a_rad": u[:, 2], "delta_r_rad": u[:, 3],
     }
-    return {k: np.array(cols[k], dtype=float) for k in topics.REFERENCE_FIELDS}
+    as_array = np.array if copy else np.asarray
+    return {k: as_array(cols[k], dtype=float) for k in topics.REFERENCE_FIELDS}
+
+
+def _reference_fields(s: np.ndarray, ref: ReferenceSample) -> dict[str, np.ndarray]:
+    return reference_columns(s, ref.p, ref.v, ref.quat, ref.omega, ref.airspeed, ref.alpha, ref.beta, ref.bank,
+                             ref.u)
 
 
 @dataclass
@@ -656,10 +665,6 @@ def read_plan(path) -> Plan:
         raise ArtifactError(f"malformed {topics.PLAN_GEOMETRY} message ({exc})", path=path) from None
 
 
-__all__ = ["Plan", "make_plan", "write_plan", "read_plan", "reference_at", "shape_path", "path_jets",
-           "invert_dense", "SHAPES", "SAMPLINGS"]
-
-
 def with_aircraft(plan: Plan, aircraft: Aircraft) -> Plan:
     """The same geometry, airspeed and nominal wind, re-inverted for another aircraft (e.g. an
     identified model); the feasibility report is recomputed for it."""
@@ -668,3 +673,7 @@ def with_aircraft(plan: Plan, aircraft: Aircraft) -> Plan:
     wind_max = plan.feasibility.wind_max_m_s if plan.feasibility is not None else 0.0
     new.feasibility = _assess(new, wind_max, 12, 0)
     return new
+
+
+__all__ = ["Plan", "make_plan", "with_aircraft", "write_plan", "read_plan", "reference_at", "reference_columns",
+           "shape_path", "path_jets", "invert_dense", "SHAPES", "SAMPLINGS"]
