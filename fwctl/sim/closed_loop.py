@@ -196,12 +196,11 @@ def run(plan, scenario: Scenario, *, nmpc_config: NMPCConfig | None = None, plan
     n_steps = int(round(scn.duration_s / scn.control_period_s))
     Tc = scn.control_period_s
     stats = SimStats()
-    t_wind = [0.0]
-    period_state = {}  # position, airspeed and attitude at the start of the control period
+    period = {}  # time, position, airspeed and attitude at the start of the control period
 
-    def wind_fn(dt_offset, x):
+    def wind_fn(dt_offset):
         # the plant samples the wind with the state at the start of the period (see Plant.step)
-        w = wind_model.wind_ned(t_wind[0] + dt_offset, period_state["p"], period_state["va"], period_state["R"])
+        w = wind_model.wind_ned(period["t"] + dt_offset, period["p"], period["va"], period["R"])
         wind_model.step(plant.dt_s)
         return w
 
@@ -209,12 +208,10 @@ def run(plan, scenario: Scenario, *, nmpc_config: NMPCConfig | None = None, plan
     try:
         for k in range(n_steps):
             t = k * Tc
-            t_wind[0] = t
             x = plant.x
             R_true = rotation_from_state(x)
             w_true = wind_model.wind_ned(t, STATE.get(x, "p"), plan.airspeed_m_s, R_true)
-            period_state.update(p=STATE.get(x, "p"), R=R_true,
-                                va=float(np.linalg.norm(STATE.get(x, "v") - w_true)))
+            period.update(t=t, p=STATE.get(x, "p"), R=R_true, va=float(np.linalg.norm(STATE.get(x, "v") - w_true)))
             w_est = wind_est_model.estimate(t, w_true, Tc)
             x_hat = _estimate(estimator, x)
             sampled = sampler.horizon(t, x_hat, w_est, advance_s=Tc)

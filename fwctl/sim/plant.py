@@ -1,8 +1,9 @@
 """The simulated aircraft: the dynamics core integrated at a fine step (default 1 kHz).
 
-``plant.step(u, dt, wind_fn)`` advances the true state by ``dt`` seconds with RK4 steps of
-``plant.dt_s``, sampling the wind at every sub-step (zero-order hold over one sub-step) and
-holding the actuator positions that ``actuators`` produce. R is re-orthonormalised after every
+``plant.step(actuators, u_cmd, dt, wind_fn)`` advances the true state by one control period
+``dt`` (s) in one compiled call of RK4 steps of ``plant.dt_s``, sampling the wind at every
+sub-step (zero-order hold over one sub-step) and holding the actuator positions that
+``actuators`` produce. R is re-orthonormalised after every
 call (SVD projection onto SO(3)), which bounds the drift RK4 would otherwise accumulate.
 A perturbed plant (scaled coefficients, mass, inertia) is built with :func:`perturbed_aircraft`.
 """
@@ -78,15 +79,15 @@ class Plant:
         """Advance ``duration_s`` (a whole control period) in RK4 sub-steps of ``dt_s``.
 
         ``actuators.step(u_cmd, dt)`` gives the applied input of each sub-step (actuator dynamics do
-        not depend on the state) and ``wind_fn(t_offset, x)`` the wind of each sub-step, sampled
-        with the state at the start of the period (the aircraft moves ~0.2 m in 10 ms, against
+        not depend on the state) and ``wind_fn(t_offset)`` the wind of each sub-step (s after the
+        start of the period), sampled with the state at the start of the period (the aircraft moves ~0.2 m in 10 ms, against
         turbulence scales of 50-200 m). Returns the last applied input."""
         n = max(1, int(round(duration_s / self.dt_s)))
         if n != self.n_sub:
             raise ValueError(f"plant built for {self.n_sub} sub-steps per call, asked for {n}")
         for i in range(n):
             self._U[:, i] = actuators.step(u_cmd, self.dt_s)
-            self._W[:, i] = wind_fn(i * self.dt_s, self.x)
+            self._W[:, i] = wind_fn(i * self.dt_s)
         rk4 = self._rk4
         rk4.set(0, self.x)
         rk4.set(1, self._U)
