@@ -5,8 +5,6 @@ aerosonde, light turbulence, default sensor noise) and written as a sim MCAP; th
 identify() from the file (read, align, bias estimation, regression, standard errors)."""
 
 import argparse
-
-
 import tempfile
 import time
 from pathlib import Path

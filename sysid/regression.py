@@ -660,7 +660,8 @@ def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float
     # that the mean-wind α misses), and used to resolve C_X, C_Z into drag and for the α regressors
     # of the drag; the polar's k C_L² uses the measured lift without the q̂ and δe terms
     lift = fits["C_L"]
-    use_a_hat = lift.parameters[1].identified and lift.parameters[1].estimate > 0
+    lift_alpha = next(p for p in lift.parameters if p.regressor == "alpha")
+    use_a_hat = lift_alpha.identified and lift_alpha.estimate > 0
     k_polar = (1.0 / (math.pi * base.aero.oswald_efficiency * base.geometry.aspect_ratio)
                if base.aero.oswald_efficiency > 0 else 0.0)
 

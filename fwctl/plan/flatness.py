@@ -466,8 +466,6 @@ class FlatInversion:
         return self._sample(p, jet, w, out, rates), r, out["jacobian"], out["jacobian_rates"]
 
 
-
-
 def input_dict(u: np.ndarray) -> dict[str, np.ndarray]:
     """Inputs (n, 4) as named columns (``delta_t``, ``delta_e``, ...)."""
     return {name: u[:, INPUT.slice(name)].ravel() for name in INPUT.block_names}
