@@ -124,3 +124,19 @@ def test_invalid_configuration_and_commands():
         act.step([0.5, math.nan, 0.0, 0.0], 0.01)
     with pytest.raises(ConfigError, match="expected 4"):
         act.step([0.5, 0.0, 0.0], 0.01)
+
+
+def test_for_aircraft_reads_limits_lags_and_rates_from_the_aircraft_file():
+    from fwctl.aircraft import load_aircraft
+
+    for name in ("aerosonde", "x8"):
+        ac = load_aircraft(name)
+        act = ac.actuators
+        m = ActuatorModel.for_aircraft(ac)
+        np.testing.assert_array_equal(m.lower, ac.input_lower)
+        np.testing.assert_array_equal(m.upper, ac.input_upper)
+        assert m.time_constant_s[m.index("delta_t")] == act.throttle_time_constant_s
+        assert m.rate_limit[m.index("delta_t")] == act.throttle_rate_max_per_s
+        for ch in ("delta_e", "delta_a", "delta_r"):
+            assert m.time_constant_s[m.index(ch)] == act.surface_time_constant_s
+            assert m.rate_limit[m.index(ch)] == pytest.approx(math.radians(act.surface_rate_max_deg_s))

@@ -13,7 +13,9 @@ from fwctl.sim.environment import (
     ConstantWind,
     DrydenTurbulence,
     OneMinusCosineGust,
+    RANDOM_STREAMS,
     WindEstimator,
+    random_stream,
     wind_from_speed_direction,
 )
 
@@ -248,3 +250,24 @@ def test_parse_spec():
             WindEstimator.parse(bad)
     with pytest.raises(ConfigError):
         WindEstimator.lagged(-1.0)
+
+
+def test_random_streams_are_spawned_children_reproducible_and_distinct():
+    draws = {name: random_stream(7, name).standard_normal(4) for name in RANDOM_STREAMS}
+    for i, name in enumerate(RANDOM_STREAMS):
+        np.testing.assert_array_equal(draws[name], random_stream(7, name).standard_normal(4))
+        child = np.random.SeedSequence(7).spawn(len(RANDOM_STREAMS))[i]
+        np.testing.assert_array_equal(draws[name], np.random.default_rng(child).standard_normal(4))
+    names = list(draws)
+    for a in range(len(names)):
+        for b in range(a + 1, len(names)):
+            assert np.max(np.abs(draws[names[a]] - draws[names[b]])) > 1e-3, (names[a], names[b])
+    # neighbouring seeds share no stream (seed + 1 would have reused the sensors' stream as the next one's)
+    assert not np.allclose(random_stream(7, "wind_estimate").standard_normal(4),
+                           random_stream(8, "turbulence").standard_normal(4))
+    # a campaign's child sequence spawns the same way
+    seq = np.random.SeedSequence(11).spawn(3)[2]
+    np.testing.assert_array_equal(random_stream(seq, "sensors").standard_normal(3),
+                                  np.random.default_rng(seq.spawn(4)[3]).standard_normal(3))
+    with pytest.raises(ConfigError, match="stream"):
+        random_stream(0, "gusts")

@@ -2,7 +2,7 @@
 
 Channels are the aircraft inputs in the order of the input layout, (delta_t, delta_e, delta_a,
 delta_r) by default: throttle in [0, 1], surface deflections in rad (Beard & McLain signs,
-DESIGN.md §2). They are addressed by name through the ``names`` tuple; per-channel settings may
+docs/conventions.md). They are addressed by name through the ``names`` tuple; per-channel settings may
 be given either in ``names`` order or as a mapping name -> value.
 
 One :meth:`ActuatorModel.step` over ``dt`` (s) does, per channel:
@@ -14,6 +14,8 @@ One :meth:`ActuatorModel.step` over ``dt`` (s) does, per channel:
 4. clamp again (a no-op unless ``reset`` was given an out-of-range value).
 
 A channel with lower = upper (e.g. the rudder of a flying wing, 0 = 0) therefore stays there.
+:meth:`ActuatorModel.for_aircraft` builds the model of an aircraft file (its limits, surface
+and throttle time constants and rate limits): the one actuator model of every simulated flight.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from fwctl.aircraft import Aircraft
 from fwctl.errors import ConfigError, SolverError
 
 __all__ = ["ActuatorModel", "INPUT_NAMES"]
@@ -106,6 +109,17 @@ class ActuatorModel:
         self._alpha: list[float] = []
         self._max_step: list[float] = []
         self.reset()
+
+    @classmethod
+    def for_aircraft(cls, aircraft: Aircraft) -> ActuatorModel:
+        """The actuators of ``aircraft``: its input limits, ``throttle_time_constant_s`` and
+        ``surface_time_constant_s`` (s), ``throttle_rate_max_per_s`` (1/s) and
+        ``surface_rate_max_deg_s`` (deg/s, the same for every surface)."""
+        act = aircraft.actuators
+        surf_rate = math.radians(act.surface_rate_max_deg_s)
+        return cls(aircraft.input_lower, aircraft.input_upper,
+                   rate_limit=[act.throttle_rate_max_per_s, surf_rate, surf_rate, surf_rate],
+                   time_constant_s=[act.throttle_time_constant_s] + [act.surface_time_constant_s] * 3)
 
     # -- naming --
     def index(self, name: str) -> int:

@@ -39,6 +39,8 @@ __all__ = [
     "CompositeWind",
     "WindEstimator",
     "as_generator",
+    "RANDOM_STREAMS",
+    "random_stream",
 ]
 
 
@@ -59,6 +61,26 @@ def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
     if seed is None or isinstance(seed, (int, np.integer)):
         return np.random.default_rng(seed)
     raise ConfigError(f"random seed must be an int or numpy.random.Generator, got {type(seed).__name__}")
+
+
+#: The independent random streams of one simulated flight, all derived from its one seed: the
+#: i-th name is the i-th child of ``numpy.random.SeedSequence(seed)`` (append new names at the
+#: end, so that the existing streams keep their realisations).
+RANDOM_STREAMS = ("turbulence", "wind_estimate", "state_estimate", "sensors", "perturbation")
+
+
+def random_stream(seed: int | np.random.SeedSequence, name: str) -> np.random.Generator:
+    """The generator of stream ``name`` (one of :data:`RANDOM_STREAMS`) of a flight seeded with
+    ``seed``: the child ``SeedSequence(seed).spawn(...)[i]`` for the stream's index i. Streams of
+    one seed are statistically independent of each other and of every other seed's streams
+    (unlike ``seed + 1``, ``seed + 2``, … which share them between neighbouring seeds). A
+    ``SeedSequence`` (e.g. one flight's child of a campaign's sequence) spawns the same way."""
+    if name not in RANDOM_STREAMS:
+        raise ConfigError(f"unknown random stream {name!r} (streams are {', '.join(RANDOM_STREAMS)})")
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
+    child = np.random.SeedSequence(seq.entropy, spawn_key=tuple(seq.spawn_key) + (RANDOM_STREAMS.index(name),),
+                                   pool_size=seq.pool_size)
+    return np.random.default_rng(child)
 
 
 def _vector3(value, what: str) -> np.ndarray:

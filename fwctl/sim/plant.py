@@ -20,12 +20,20 @@ from fwctl.control.codegen import compiled_direct
 from fwctl.errors import SolverError
 from fwctl.model.dynamics import NP, forces_function, rk4_expr
 from fwctl.model.layout import NU, NX, STATE, orthonormalize
+from fwctl.sim.environment import random_stream
 
 _PLANT_CACHE: dict = {}
 
 
+#: outputs of the plant's measurement function, in its output order
+MEASURED = ("specific_force_body", "omega_dot", "airspeed", "alpha", "beta")
+
+
 def _plant_step_function(n: int):
-    """n RK4 steps in one call, with per-step inputs U (4 x n) and winds W (3 x n)."""
+    """``fwctl_plant_rk4_x{n}(x, U, W, params, h) -> x_next``: n RK4 steps of h in one call, with
+    per-step inputs U (4 x n) and winds W (3 x n); and ``fwctl_plant_forces(x, u, wind, params)``
+    with the outputs :data:`MEASURED`. Both compiled, with the indices of their inputs and
+    outputs by name."""
     key = ("rk4", n)
     if key not in _PLANT_CACHE:
         x, p = ca.SX.sym("x", NX), ca.SX.sym("params", NP)
@@ -34,16 +42,20 @@ def _plant_step_function(n: int):
         xk = x
         for i in range(n):
             xk = step(xk, U[:, i], W[:, i], p, h)
-        f = ca.Function(f"fwctl_plant_rk4_x{n}", [x, U, W, p, h], [xk])
-        _PLANT_CACHE[key] = compiled_direct(f)[0]
+        f = ca.Function(f"fwctl_plant_rk4_x{n}", [x, U, W, p, h], [xk], ["x", "U", "W", "params", "h"], ["x_next"])
+        _PLANT_CACHE[key] = (compiled_direct(f)[0], _names(f))
     if "forces" not in _PLANT_CACHE:
         x, u, w, p = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("wind", 3), ca.SX.sym("params", NP)
-        ff = forces_function()
-        outs = ff.call({"x": x, "u": u, "wind": w, "params": p})
-        g = ca.Function("fwctl_plant_forces", [x, u, w, p],
-                        [outs["specific_force_body"], outs["omega_dot"], outs["airspeed"], outs["alpha"], outs["beta"]])
-        _PLANT_CACHE["forces"] = compiled_direct(g)[0]
+        outs = forces_function().call({"x": x, "u": u, "wind": w, "params": p})
+        g = ca.Function("fwctl_plant_forces", [x, u, w, p], [outs[k] for k in MEASURED],
+                        ["x", "u", "wind", "params"], list(MEASURED))
+        _PLANT_CACHE["forces"] = (compiled_direct(g)[0], _names(g))
     return _PLANT_CACHE[key], _PLANT_CACHE["forces"]
+
+
+def _names(fn: ca.Function) -> tuple[dict[str, int], dict[str, int]]:
+    """Index of every input and output of ``fn`` by name (resolved once, not per call)."""
+    return ({k: i for i, k in enumerate(fn.name_in())}, {k: i for i, k in enumerate(fn.name_out())})
 
 
 @dataclass
@@ -68,10 +80,14 @@ class Plant:
         self.dt_s = dt_s
         self.n_sub = max(1, int(round(period_s / dt_s)))
         self.x = np.array(x0, dtype=float)
-        self._rk4, self._forces = _plant_step_function(self.n_sub)
-        self._rk4.set(3, self.params)
-        self._rk4.set(4, dt_s)
-        self._forces.set(3, self.params)
+        (self._rk4, (rk4_in, rk4_out)), (self._forces, (f_in, f_out)) = _plant_step_function(self.n_sub)
+        self._rk4.set(rk4_in["params"], self.params)
+        self._rk4.set(rk4_in["h"], dt_s)
+        self._forces.set(f_in["params"], self.params)
+        self._rk4_x, self._rk4_U, self._rk4_W = rk4_in["x"], rk4_in["U"], rk4_in["W"]
+        self._x_next = self._rk4.out[rk4_out["x_next"]]
+        self._f_x, self._f_u, self._f_wind = f_in["x"], f_in["u"], f_in["wind"]
+        self._measured = tuple(self._forces.out[f_out[k]] for k in MEASURED)
         self._U = np.zeros((NU, self.n_sub), order="F")
         self._W = np.zeros((3, self.n_sub), order="F")
 
@@ -89,11 +105,11 @@ class Plant:
             self._U[:, i] = actuators.step(u_cmd, self.dt_s)
             self._W[:, i] = wind_fn(i * self.dt_s)
         rk4 = self._rk4
-        rk4.set(0, self.x)
-        rk4.set(1, self._U)
-        rk4.set(2, self._W)
+        rk4.set(self._rk4_x, self.x)
+        rk4.set(self._rk4_U, self._U)
+        rk4.set(self._rk4_W, self._W)
         rk4.evaluate()
-        self.x = rk4.out[0][:, 0].copy()
+        self.x = self._x_next[:, 0].copy()
         u_app = self._U[:, -1].copy()
         if not np.all(np.isfinite(self.x)):
             raise SolverError("plant state became non-finite (the aircraft left the model's validity)")
@@ -102,13 +118,19 @@ class Plant:
 
     def measure(self, u: np.ndarray, wind: np.ndarray) -> Measurements:
         f = self._forces
-        f.set(0, self.x)
-        f.set(1, u)
-        f.set(2, wind)
+        f.set(self._f_x, self.x)
+        f.set(self._f_u, u)
+        f.set(self._f_wind, wind)
         f.evaluate()
-        o = f.out
-        return Measurements(o[0][:, 0].copy(), o[1][:, 0].copy(), float(o[2][0, 0]), float(o[3][0, 0]),
-                            float(o[4][0, 0]))
+        sf, wdot, va, alpha, beta = self._measured
+        return Measurements(sf[:, 0].copy(), wdot[:, 0].copy(), float(va[0, 0]), float(alpha[0, 0]),
+                            float(beta[0, 0]))
+
+    @property
+    def substep_inputs(self) -> np.ndarray:
+        """The inputs (4, n_sub) the last :meth:`step` held over each of its sub-steps (a copy;
+        sub-step i is held at the actuator position at its end)."""
+        return self._U.copy()
 
     @property
     def position(self) -> np.ndarray:
@@ -122,8 +144,10 @@ MAIN_COEFFICIENTS = ("C_L_alpha", "C_L_delta_e", "C_D_0", "C_m_0", "C_m_alpha", 
 def perturbed_aircraft(aircraft: Aircraft, *, scale: float, seed: int, mass_scale: float = 1.0,
                        inertia_scale: float = 1.0, coefficients=MAIN_COEFFICIENTS) -> Aircraft:
     """A copy with each listed coefficient multiplied by a random factor in [1 − scale, 1 + scale]
-    (seeded, reproducible) and mass/inertia scaled — the robustness plant."""
-    rng = np.random.default_rng(seed)
+    (seeded, reproducible: the ``"perturbation"`` stream of :func:`fwctl.sim.environment.random_stream`,
+    independent of the flight's turbulence and noise of the same seed) and mass/inertia scaled —
+    the robustness plant."""
+    rng = random_stream(seed, "perturbation")
     unknown = set(coefficients) - set(AERO_COEFFICIENTS)
     if unknown:
         raise ValueError(f"unknown coefficients {sorted(unknown)}")
