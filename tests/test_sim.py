@@ -13,7 +13,12 @@ from fwctl.io import topics
 from fwctl.plan.planner import make_plan
 from fwctl.score.flight import load_flight
 from fwctl.score.metrics import compute_metrics
-from fwctl.sim.closed_loop import Scenario
+from fwctl.model.layout import INPUT, STATE, rotation_from_state
+from fwctl.model.rotation import R_to_euler
+from fwctl.model.trim import trim
+from fwctl.sim.closed_loop import ClosedLoop, Scenario
+from fwctl.sim.excitation import Doublet
+from fwctl.sim.stabilizer import AttitudeHoldStabilizer
 from fwctl.sim.plant import perturbed_aircraft
 from fwctl.sim.runner import simulate
 
@@ -193,3 +198,70 @@ def test_identified_model_flies_the_true_aircraft(tmp_path, name, V):
     out, m = _fly(tmp_path, plan, sampling="time", plant_aircraft=truth, initial_offset_ned=(0.0, 5.0, -3.0))
     assert out.stats.fallbacks == 0
     assert m["position_rmse_m"] < 1.0, m
+
+
+class _Rows:
+    """A recorder keeping what the closed loop hands it."""
+
+    def __init__(self):
+        self.rows = []
+
+    def record(self, **kw):
+        self.rows.append(kw)
+
+    def log(self, t, text):
+        raise AssertionError(f"unexpected log at {t}: {text}")
+
+
+def test_stabilizer_signs_follow_the_conventions():
+    ac = load_aircraft("aerosonde")
+    tr = trim(ac, 22.0)
+    stab = AttitudeHoldStabilizer(ac, tr, bank_deg=0.0)
+    base = stab.step(0.0, tr.x, np.zeros(3)).u
+    np.testing.assert_allclose(base, tr.u, atol=1e-9)  # at trim: the trim input
+    x = tr.x.copy()
+    x[STATE.slice("omega")] = (0.0, 0.2, 0.0)  # pitching up -> trailing edge down (+δe)
+    assert stab.step(0.0, x, np.zeros(3)).u[INPUT.index("delta_e")] > base[INPUT.index("delta_e")]
+    x = tr.x.copy()
+    x[STATE.slice("omega")] = (0.3, 0.0, 0.0)  # rolling right -> left aileron command (−δa)
+    assert stab.step(0.0, x, np.zeros(3)).u[INPUT.index("delta_a")] < base[INPUT.index("delta_a")]
+    # a tail wind of 2 m/s is 2 m/s less airspeed: more throttle
+    v = STATE.get(tr.x, "v")
+    wind = 2.0 * v / np.linalg.norm(v)
+    assert stab.step(0.0, tr.x, wind).u[INPUT.index("delta_t")] == pytest.approx(
+        base[INPUT.index("delta_t")] + stab.gains.k_v * 2.0, rel=1e-6)
+
+
+def test_closed_loop_flies_the_stabilizer_with_excitation_on_its_commands():
+    """The same block diagram as fwctl sim with the identification autopilot: from trim, an
+    elevator doublet on the commands, then back to trim attitude and airspeed while the roll
+    follows the bank reference."""
+    ac = load_aircraft("aerosonde")
+    tr = trim(ac, 22.0)
+    stab = AttitudeHoldStabilizer(ac, tr, bank_deg=10.0, bank_period_s=40.0)
+    exc = Doublet("delta_e", 0.05, 2.0, 0.5)
+    rec = _Rows()
+    loop = ClosedLoop(Scenario(duration_s=30.0, sensor_noise=False), ac, stab, nominal_airspeed_m_s=22.0,
+                      excitation=exc, recorder=rec)
+    loop.start(tr.x, tr.u)
+    stats = loop.fly()
+    assert stats.steps == 3000 == len(rec.rows) and stats.solve_times_s == []
+    t = np.array([r["t"] for r in rec.rows])
+    np.testing.assert_allclose(t, np.arange(3000) * 0.01)
+    ie = INPUT.index("delta_e")
+    u_cmd = np.array([r["u_cmd"] for r in rec.rows])
+    u_app = np.array([r["u_applied"] for r in rec.rows])
+    # the doublet steps the commands (+0.05 at 2 s, −0.1 at 2.5 s); the applied surface follows
+    # through the actuator lag (τ = 20 ms: 39 % of a step after one 10 ms period)
+    assert u_cmd[200, ie] - u_cmd[199, ie] == pytest.approx(0.05, abs=0.005)
+    assert u_cmd[250, ie] - u_cmd[249, ie] == pytest.approx(-0.1, abs=0.01)
+    assert 0.3 * 0.05 < u_app[201, ie] - u_app[200, ie] < 0.5 * 0.05
+    eul = np.array([R_to_euler(rotation_from_state(r["x"])) for r in rec.rows])
+    va = np.array([r["meas"].airspeed_m_s for r in rec.rows])
+    pitch_dev = np.degrees(np.abs(eul[:, 1] - tr.euler[1]))
+    assert pitch_dev[(t > 2.0) & (t < 4.0)].max() > 1.0  # the doublet moved the nose
+    late = t > 20.0
+    phi_ref = np.array([stab.roll_reference(s) for s in t])
+    assert np.degrees(np.abs(eul[late, 0] - phi_ref[late])).max() < 3.0
+    assert pitch_dev[late].max() < 2.0
+    assert np.abs(va[late] - 22.0).max() < 1.0

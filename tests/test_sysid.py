@@ -12,7 +12,8 @@ from fwctl.io.px4_export import export_px4_ulog
 from fwctl.model.trim import trim
 from fwctl.sim.sensors import SensorModel
 from sysid.identify import SysidOptions, identify
-from sysid.synthetic import campaign_airspeeds, default_excitation, fly, fly_campaign
+from fwctl.sim.excitation import default_excitation
+from sysid.synthetic import fly, fly_campaign
 
 PRIMARY = ("C_L_alpha", "C_L_delta_e", "C_m_alpha", "C_m_q", "C_m_delta_e", "C_Y_beta", "C_l_beta", "C_l_p",
            "C_l_delta_a", "C_n_beta", "C_n_r", "C_n_delta_r", "C_D_0")
@@ -51,6 +52,24 @@ def test_noise_free_still_air_recovers_every_primary_derivative(tmp_path):
     for n, (err, _, ident) in _errors(res, ac).items():
         assert ident, n
         assert err < 0.01, (n, err)
+
+
+def test_identification_flight_is_flown_through_the_aircraft_actuators():
+    """sysid.synthetic flies fwctl sim's plant and actuators: a slow surface rate limit in the
+    aircraft file bounds the recorded surface rates (the default excitation's 3-2-1-1 steps ask
+    for far more)."""
+    import dataclasses
+
+    ac = load_aircraft("aerosonde")
+    slow = dataclasses.replace(ac, actuators=dataclasses.replace(ac.actuators, surface_rate_max_deg_s=20.0))
+    for craft, bound_deg_s in ((ac, None), (slow, 20.0)):
+        f = fly(craft, duration_s=16.0, turbulence=None, sensors=_quiet_sensors(), seed=1,
+                excitation=default_excitation(craft, 16.0, amplitude_scale=2.5))
+        rate = np.degrees(np.abs(np.diff(f.u[:, 1:], axis=0))) * f.rate_hz
+        if bound_deg_s is None:
+            assert rate.max() > 60.0  # what the manoeuvres ask for without a tight limit
+        else:
+            assert rate.max() <= bound_deg_s * (1 + 1e-9), rate.max()
 
 
 def test_noisy_turbulent_flight_lateral_directional(noisy_flight):
@@ -186,15 +205,6 @@ def test_two_sigma_intervals_cover_the_truth_over_seeds(tmp_path):
                 misses.append((seed, n, r.estimate, r.low_2sigma, r.high_2sigma, t))
     assert total >= 40
     assert inside >= 0.85 * total, misses
-
-
-def test_campaign_airspeeds_span_the_envelope():
-    ac = load_aircraft("advanced_plane")
-    env = ac.envelope
-    for n in (3, 5):
-        v = campaign_airspeeds(ac, n)
-        assert len(v) == n and list(v) == sorted(v) and env.cruise_airspeed_m_s in v
-        assert env.airspeed_min_m_s < v[0] and v[-1] < env.airspeed_max_m_s
 
 
 def _log(name):

@@ -8,7 +8,8 @@ from fwctl.aircraft import load_aircraft
 from fwctl.cli.main import cli
 from fwctl.io.mcap import read_artifact
 from fwctl.model.trim import trim
-from sysid.synthetic import default_excitation, fly
+from fwctl.sim.excitation import default_excitation
+from sysid.synthetic import fly
 
 LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
 

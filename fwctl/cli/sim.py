@@ -106,7 +106,7 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
         truth = perturbed_aircraft(truth or plan.aircraft, scale=perturb, seed=seed)
     excitation = None
     if excite == "multisine":
-        from sysid.synthetic import default_excitation
+        from fwctl.sim.excitation import default_excitation
 
         excitation = default_excitation(plan.aircraft, duration, amplitude_scale=excite_amplitude)
         lab.setdefault("excitation", "multisine")

@@ -11,6 +11,11 @@ to a trim input. Signals compose with ``+`` (sum) and are zero outside their tim
 * :func:`orthogonal_multisines` — one multisine per channel on interleaved harmonics of
   1/period (mutually orthogonal over a period: every channel can be excited at the same time
   and the regressors stay uncorrelated), as in Morelli's multi-axis designs.
+* :func:`default_excitation` — the identification manoeuvre of ``fwctl sim --excite multisine``
+  and of the synthetic identification flights, sized from the aircraft's control power;
+  :func:`campaign_airspeeds` — the trim airspeeds an identification campaign flies it at.
+* :class:`SampledExcitation` — a signal evaluated once on the control grid and looked up per
+  step (what a closed loop of many thousand steps wants from a sum of dozens of manoeuvres).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from typing import Sequence
 
 import numpy as np
 
+from fwctl.aircraft import Aircraft
 from fwctl.errors import ConfigError
 from fwctl.model.layout import INPUT
 
@@ -52,6 +58,10 @@ class Excitation(ABC):
 
     def __add__(self, other: Excitation) -> Excitation:
         return SumExcitation((self, other))
+
+    def on_grid(self, dt_s: float, n: int) -> SampledExcitation:
+        """This signal evaluated once at t_k = k·``dt_s`` (s), k = 0 … n − 1 (:class:`SampledExcitation`)."""
+        return SampledExcitation(dt_s, self.sample(np.arange(n) * dt_s), self.end_s)
 
 
 class ChannelSignal(Excitation):
@@ -87,10 +97,6 @@ class SumExcitation(Excitation):
         for p in parts:
             flat.extend(p.parts if isinstance(p, SumExcitation) else [p])
         self.parts = tuple(flat)
-
-    @property
-    def start_s(self) -> float:  # type: ignore[override]
-        return min((p.start_s for p in self.parts), default=0.0)
 
     @property
     def end_s(self) -> float:
@@ -260,6 +266,90 @@ def orthogonal_multisines(channels: dict[str, float], *, start_s: float, period_
     return SumExcitation(parts)
 
 
-def zero_excitation() -> Excitation:
-    """A signal that is zero everywhere (the neutral element of ``+``)."""
-    return SumExcitation(())
+class SampledExcitation(Excitation):
+    """A signal tabulated on a uniform grid t_k = k·``dt_s`` (s): ``values`` (n, 4) offsets in the
+    input layout. A call at time t returns the row of the nearest grid time (zero beyond the
+    table), so it reproduces the signal exactly on the grid it was sampled on (a closed loop's
+    control instants) and holds it between grid points."""
+
+    def __init__(self, dt_s: float, values: np.ndarray, end_s: float):
+        if not dt_s > 0:
+            raise ConfigError(f"sampled excitation needs a grid step > 0 s, got {dt_s!r}")
+        self.dt_s = float(dt_s)
+        self.values = np.asarray(values, dtype=float).reshape(-1, INPUT.size)
+        self._end_s = float(end_s)
+        self._zero = np.zeros(INPUT.size)
+
+    @property
+    def end_s(self) -> float:
+        return self._end_s
+
+    def __call__(self, t_s: float) -> np.ndarray:
+        k = int(round(t_s / self.dt_s))
+        if 0 <= k < len(self.values):
+            return self.values[k].copy()
+        return self._zero.copy()
+
+
+def default_excitation(aircraft: Aircraft, duration_s: float, *, amplitude_scale: float = 1.0,
+                       start_s: float = 2.0, high_band_ratio: float = 0.8,
+                       high_band_max_hz: float = 3.2, high_band_step: int = 3) -> Excitation:
+    """Multi-axis excitation for ``duration_s`` seconds: orthogonal Schroeder multisines on
+    elevator, aileron, rudder (if present) and throttle in 0.15–1.6 Hz (30 s period, repeated),
+    an elevator-only multisine on every third harmonic from 1.6 to ``high_band_max_hz`` (3.2 Hz;
+    peak ``high_band_ratio`` × the elevator's; the identification uses the lines up to 2.5 Hz),
+    plus 3-2-1-1 manoeuvres on every surface every 10 s for broadband content.
+
+    Peak amplitudes scale with the aircraft's control power so that α/β swing by a few degrees.
+    """
+    a = aircraft.aero
+    # peak deflection that moves the trim alpha by ~2.5 deg (elevator) and gives ~40 deg/s roll rate
+    # (at least 3 deg: with weak static stability the pitch feedback, not C_m_alpha, sets the α swing)
+    de = min(max(math.radians(4.0) * abs(a.C_m_alpha) / max(abs(a.C_m_delta_e), 1e-6), math.radians(3.0)),
+             math.radians(8.0))
+    da = min(math.radians(3.5) * abs(a.C_l_p) / max(abs(a.C_l_delta_a), 1e-6), math.radians(10.0))
+    dr = min(math.radians(5.0) * abs(a.C_n_beta) / max(abs(a.C_n_delta_r), 1e-6), math.radians(12.0)) \
+        if aircraft.has_rudder and a.C_n_delta_r != 0 else 0.0
+    chans = {"delta_e": de, "delta_a": da, "delta_t": 0.12}
+    if dr > 0:
+        chans["delta_r"] = dr
+    chans = {k: v * amplitude_scale for k, v in chans.items()}
+    period = 30.0
+    reps = max(1, int((duration_s - start_s) // period))
+    f_max = 1.6
+    sig = orthogonal_multisines(chans, start_s=start_s, period_s=period, repeats=reps,
+                                f_min_hz=0.15, f_max_hz=f_max)
+    # elevator alone on every third harmonic above the shared band (up to 3.2 Hz): there the α
+    # response rolls off while q̂ and δe do not, which separates C_L_delta_e, C_m_q and C_m_delta_e
+    # from the α terms; still orthogonal to the other channels (no shared harmonic)
+    ks = tuple(range(math.floor(f_max * period) + 2, math.floor(high_band_max_hz * period) + 1, high_band_step))
+    hi = Multisine("delta_e", tuple(k / period for k in ks), tuple([1.0] * len(ks)), start_s, period * reps)
+    grid = np.linspace(0.0, period, 6000, endpoint=False)
+    peak = max(abs(hi.value(start_s + s)) for s in grid)
+    amp = high_band_ratio * chans["delta_e"] / peak
+    sig = sig + Multisine("delta_e", hi.frequencies_hz, tuple([amp] * len(ks)), start_s, period * reps)
+    t = start_s + 1.0
+    k = 0
+    surfaces = [c for c in ("delta_e", "delta_a", "delta_r") if c in chans]
+    while t + 3.0 < duration_s:
+        c = surfaces[k % len(surfaces)]
+        sig = sig + Maneuver3211(c, 0.6 * chans[c], t, 0.25 if c == "delta_e" else 0.4)
+        t += 10.0
+        k += 1
+    return sig
+
+
+def campaign_airspeeds(aircraft: Aircraft, n: int = 3) -> tuple[float, ...]:
+    """``n`` trim airspeeds for an identification campaign (m/s, rounded to 0.5), evenly spaced
+    from halfway between the minimum and cruise to 60 % of the way from cruise to the maximum
+    (cruise among them when ``n`` is odd)."""
+    env = aircraft.envelope
+    vc = env.cruise_airspeed_m_s or 0.5 * (env.airspeed_min_m_s + env.airspeed_max_m_s)
+    lo = vc - 0.5 * (vc - env.airspeed_min_m_s)
+    hi = vc + 0.6 * (env.airspeed_max_m_s - vc)
+    if n <= 1:
+        return (vc,)
+    half = (n - 1) / 2
+    speeds = [vc + (lo - vc) * (half - i) / half if i < half else vc + (hi - vc) * (i - half) / half
+              for i in range(n)]
+    return tuple(round(2 * v) / 2 for v in speeds)
