@@ -17,7 +17,7 @@ from fwctl.model.layout import INPUT, STATE, rotation_from_state
 from fwctl.model.rotation import R_to_euler
 from fwctl.model.trim import trim
 from fwctl.sim.closed_loop import ClosedLoop, Scenario
-from fwctl.sim.excitation import Doublet
+from fwctl.sim.excitation import Doublet, default_excitation
 from fwctl.sim.stabilizer import AttitudeHoldStabilizer
 from fwctl.sim.plant import perturbed_aircraft
 from fwctl.sim.runner import simulate
@@ -185,13 +185,14 @@ def test_identified_model_flies_the_true_aircraft(tmp_path, name, V):
     """sysid → aircraft TOML → loaded back → the NMPC with the identified model flies the true plant."""
     from fwctl.aircraft import aircraft_to_toml
     from sysid.identify import identify
-    from sysid.synthetic import default_excitation, fly
+    from sysid.synthetic import fly
+    from test_sysid import perturbed_base
 
     truth = load_aircraft(name)
     f = fly(truth, duration_s=150.0, seed=4, excitation=default_excitation(truth, 150.0, amplitude_scale=2.5))
     f.write_mcap(tmp_path / "id.mcap")
     ident_path = tmp_path / "identified.toml"
-    ident_path.write_text(aircraft_to_toml(identify(tmp_path / "id.mcap", truth).aircraft))
+    ident_path.write_text(aircraft_to_toml(identify(tmp_path / "id.mcap", perturbed_base(truth)).aircraft))
     model = load_aircraft(ident_path)
     assert model.aero != truth.aero
     plan = make_plan(model, shape="circle", airspeed_m_s=V, shape_options={"radius_m": 150.0})

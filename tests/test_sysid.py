@@ -25,6 +25,16 @@ def _quiet_sensors():
                        velocity_noise=0, gyro_bias=0, gyro_bias_walk=0, accel_bias=0, accel_bias_walk=0)
 
 
+def perturbed_base(ac, factor=1.2):
+    """The true aircraft with every non-zero aerodynamic coefficient scaled by ``factor``: the base
+    of every identification test, so that what the data cannot identify is kept from a base that
+    is wrong and no truth leaks into the identified terms through the kept ones (also used by
+    test_sysid_cli and test_sim)."""
+    a = ac.aero
+    return ac.with_aero(**{k: getattr(a, k) * factor for k in PARAM_NAMES
+                           if k.startswith("C_") and hasattr(a, k) and getattr(a, k) != 0})
+
+
 def _errors(result, truth):
     out = {}
     for n in PRIMARY:
@@ -48,7 +58,7 @@ def test_noise_free_still_air_recovers_every_primary_derivative(tmp_path):
     ac = load_aircraft("aerosonde")
     f = fly(ac, duration_s=60.0, turbulence=None, sensors=_quiet_sensors(), seed=1)
     f.write_mcap(tmp_path / "q.mcap")
-    res = identify(tmp_path / "q.mcap", ac)
+    res = identify(tmp_path / "q.mcap", perturbed_base(ac))
     for n, (err, _, ident) in _errors(res, ac).items():
         assert ident, n
         assert err < 0.01, (n, err)
@@ -77,7 +87,7 @@ def test_noisy_turbulent_flight_lateral_directional(noisy_flight):
     lateral-directional primaries land within 10 % (C_n_beta 8.2 % measured); the longitudinal ones do not (see the slow
     test for the full-length numbers)."""
     ac, f, p = noisy_flight
-    res = identify(p, ac)
+    res = identify(p, perturbed_base(ac))
     assert res.info["domain"] == "frequency"
     errs = _errors(res, ac)
     for n in ("C_Y_beta", "C_l_beta", "C_l_p", "C_l_delta_a", "C_n_beta", "C_n_delta_r"):
@@ -93,10 +103,10 @@ def test_noisy_turbulent_flight_lateral_directional(noisy_flight):
 
 def test_ulog_path_matches_mcap_path(noisy_flight, tmp_path):
     ac, f, p = noisy_flight
-    a = identify(p, ac)
+    a = identify(p, perturbed_base(ac))
     out = tmp_path / "f.ulg"
     export_px4_ulog(p, ac, out)
-    b = identify(out, ac)
+    b = identify(out, perturbed_base(ac))
     for ra, rb in zip(a.table, b.table):
         assert ra.identified == rb.identified, ra.name
         if ra.identified:
@@ -105,7 +115,7 @@ def test_ulog_path_matches_mcap_path(noisy_flight, tmp_path):
 
 def test_identified_aircraft_loads_and_trims(noisy_flight, tmp_path):
     ac, f, p = noisy_flight
-    res = identify(p, ac, SysidOptions(output_error=True))
+    res = identify(p, perturbed_base(ac), SysidOptions(output_error=True))
     assert res.info["output_error"]["rms_after_rad_s"] <= res.info["output_error"]["rms_before_rad_s"]
     path = tmp_path / "id.toml"
     path.write_text(aircraft_to_toml(res.aircraft))
@@ -120,21 +130,14 @@ def test_identified_aircraft_loads_and_trims(noisy_flight, tmp_path):
 
 def test_unidentifiable_terms_are_kept_from_base(noisy_flight):
     ac, f, p = noisy_flight
-    res = identify(p, ac)
+    base = perturbed_base(ac)
+    res = identify(p, base)
     kept = [r for r in res.table if not r.identified]
     assert kept, "some weak terms (e.g. C_L_q) must be flagged"
     for r in kept:
-        assert r.estimate == r.base and r.reason
+        assert r.estimate == r.base == getattr(base.aero, r.name) and r.reason
+        assert getattr(res.aircraft.aero, r.name) == r.base
         assert any(r.name in w for w in res.warnings)
-
-
-def _perturbed_base(ac, factor=1.2):
-    """The true aircraft with every non-zero aerodynamic coefficient scaled by ``factor``: what the
-    data cannot identify is kept from a base file that is wrong, so that no truth leaks into the
-    identified primaries through the kept terms."""
-    a = ac.aero
-    return ac.with_aero(**{k: getattr(a, k) * factor for k in PARAM_NAMES
-                           if k.startswith("C_") and hasattr(a, k) and getattr(a, k) != 0})
 
 
 # Identification campaign: the default excitation (2.5x) flown at each of several trim airspeeds
@@ -170,7 +173,7 @@ def test_full_target_primary_within_5_percent(name, tmp_path):
                                        seed=11)):
         paths.append(tmp_path / f"f{i}.mcap")
         f.write_mcap(paths[-1])
-    res = identify(paths, _perturbed_base(ac))
+    res = identify(paths, perturbed_base(ac))
     assert res.info["periods"] >= 9 * CAMPAIGN_AIRSPEEDS[name]
     errs = _errors(res, ac)
     assert set(TARGET_MET[name]) | set(TARGET_NOT_MET[name]) == set(PRIMARY)
@@ -191,7 +194,7 @@ def test_two_sigma_intervals_cover_the_truth_over_seeds(tmp_path):
     for seed in (21, 22, 23, 24):
         f = fly(ac, duration_s=150.0, seed=seed, excitation=default_excitation(ac, 150.0, amplitude_scale=2.5))
         f.write_mcap(tmp_path / f"f{seed}.mcap")
-        res = identify(tmp_path / f"f{seed}.mcap", ac)
+        res = identify(tmp_path / f"f{seed}.mcap", perturbed_base(ac))
         assert res.info["periods"] >= 4
         for n in PRIMARY:
             r = res.row(n)

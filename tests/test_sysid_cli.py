@@ -4,12 +4,13 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from fwctl.aircraft import load_aircraft
+from fwctl.aircraft import aircraft_to_toml, load_aircraft
 from fwctl.cli.main import cli
 from fwctl.io.mcap import read_artifact
 from fwctl.model.trim import trim
 from fwctl.sim.excitation import default_excitation
 from sysid.synthetic import fly
+from test_sysid import perturbed_base
 
 LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
 
@@ -23,10 +24,18 @@ def sim_mcap(tmp_path_factory):
     return p
 
 
-def test_cli_writes_toml_report_and_plots(sim_mcap, tmp_path):
+@pytest.fixture(scope="module")
+def wrong_base(tmp_path_factory):
+    """A base aircraft file 20 % off in every aerodynamic coefficient (the truth must not leak in)."""
+    p = tmp_path_factory.mktemp("base") / "advanced_plane_wrong.toml"
+    p.write_text(aircraft_to_toml(perturbed_base(load_aircraft("advanced_plane"))))
+    return p
+
+
+def test_cli_writes_toml_report_and_plots(sim_mcap, wrong_base, tmp_path):
     out = tmp_path / "my_plane.toml"
     rep = tmp_path / "sysid.mcap"
-    r = CliRunner().invoke(cli, ["sysid", str(sim_mcap), "--base", "advanced_plane", "-o", str(out),
+    r = CliRunner().invoke(cli, ["sysid", str(sim_mcap), "--base", str(wrong_base), "-o", str(out),
                                  "--report", str(rep), "--plot", str(tmp_path / "plots"), "--format", "json"])
     assert r.exit_code == 0, r.output
     summary = json.loads(r.stdout[r.stdout.index("{"):])
@@ -40,8 +49,8 @@ def test_cli_writes_toml_report_and_plots(sim_mcap, tmp_path):
     assert len(list((tmp_path / "plots").glob("*.png"))) == 6
 
 
-def test_cli_text_table_and_window(sim_mcap, tmp_path):
-    r = CliRunner().invoke(cli, ["sysid", str(sim_mcap), "--base", "advanced_plane", "-o", str(tmp_path / "a.toml"),
+def test_cli_text_table_and_window(sim_mcap, wrong_base, tmp_path):
+    r = CliRunner().invoke(cli, ["sysid", str(sim_mcap), "--base", str(wrong_base), "-o", str(tmp_path / "a.toml"),
                                  "--from", "5", "--to", "40"])
     assert r.exit_code == 0, r.output
     assert "C_l_p" in r.output and "2σ interval" in r.output
