@@ -457,7 +457,8 @@ def align(raw: RawFlight, aircraft: Aircraft, *, t_from_s: float | None = None, 
           max_rate_hz: float = DEFAULT_MAX_RATE_HZ, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
           min_airspeed_m_s: float | None = None, imu_lever_arm_m=(0.0, 0.0, 0.0),
           estimate_biases: bool = True, fusion_hz: float = DEFAULT_FUSION_HZ) -> IdentificationData:
-    """Resample, correct and derive (module docstring)."""
+    """Resample, correct and derive (module docstring): every in-flight segment on its own
+    (:func:`_align_segment`), then the segments concatenated."""
     notes = list(raw.warnings)
     warn = notes.append
     va_min = 0.8 * aircraft.envelope.airspeed_min_m_s if min_airspeed_m_s is None else min_airspeed_m_s
@@ -468,63 +469,18 @@ def align(raw: RawFlight, aircraft: Aircraft, *, t_from_s: float | None = None, 
     t_att = raw.rates[0]
     rate = 1.0 / float(np.median(np.diff(t_att))) if len(t_att) > 1 else 1.0
     rate = min(rate, max_rate_hz)
-    g = aircraft.environment.gravity_m_s2
-    r_arm = np.asarray(imu_lever_arm_m, dtype=float)
     parts = []
     accel_bias_all, gyro_bias_all = [], []
     for iseg, (a, b) in enumerate(segs):
-        n = int(math.floor((b - a) * rate)) + 1
-        t = a + np.arange(n) / rate
-        q = _quat_interp(t, *raw.attitude)
-        R = quat_to_R_batch(q)
-        gyro = _interp(t, *raw.rates)
-        f = _interp(t, *raw.specific_force)
-        v = _interp(t, *raw.velocity_ned)
-        va = _interp(t, *raw.airspeed)[:, 0]
-        w = _interp(t, *raw.wind) if raw.wind is not None else np.zeros((n, 3))
-        w = np.nan_to_num(w)
-        rho = _interp(t, *raw.rho)[:, 0] if raw.rho is not None else np.full(n, np.nan)
-        u = _interp(t, *raw.inputs)
-        bad = ~np.all(np.isfinite(np.column_stack([gyro, f, v, va, u, q])), axis=1)
-        if bad.all():
+        out = _align_segment(raw, aircraft, a, b, rate, warn, cutoff_hz=cutoff_hz, imu_lever_arm_m=imu_lever_arm_m,
+                             estimate_biases=estimate_biases, fusion_hz=fusion_hz)
+        if out is None:
             continue
-        if bad.any():
-            warn(f"segment {a:.1f}-{b:.1f} s: {int(bad.sum())} samples with missing values dropped")
-        if estimate_biases and (b - a) >= 20.0:
-            bg = estimate_gyro_bias(t[~bad], R[~bad], gyro[~bad])
-            ba = np.zeros((n, 3))
-            ba[~bad] = estimate_accel_bias(t[~bad], R[~bad], f[~bad], v[~bad], g)
-        else:
-            bg, ba = np.zeros(3), np.zeros((n, 3))
-        gyro = gyro - bg
-        f = f - ba
-        if (b - a) >= 20.0 and rate >= MIN_FUSION_RATE_HZ and fusion_hz > 0:
-            v = v.copy()
-            v[~bad] = fuse_velocity(t[~bad], R[~bad], f[~bad], v[~bad], g, fusion_hz)
-        accel_bias_all.append(ba[~bad].mean(axis=0))
-        gyro_bias_all.append(bg)
-        # air-relative velocity, body axes
-        va_b = np.einsum("nji,nj->ni", R, v - w)
-        alpha = np.arctan2(va_b[:, 2], va_b[:, 0])
-        beta = np.arcsin(np.clip(va_b[:, 1] / np.maximum(np.linalg.norm(va_b, axis=1), 1e-3), -1, 1))
-        if not np.isfinite(rho).any():
-            rho = np.full(n, aircraft.environment.rho_kg_m3)
-        else:
-            rho = np.where(np.isfinite(rho), rho, np.nanmedian(rho))
-        sig = np.column_stack([gyro, f, va, alpha, beta, u])
-        sig[bad] = np.nan
-        good = ~bad
-        # fill gaps linearly before filtering, then drop them again
-        for j in range(sig.shape[1]):
-            sig[bad, j] = np.interp(t[bad], t[good], sig[good, j])
-        sig = _lowpass(sig, cutoff_hz, rate)
-        gyro_f, f_f, va_f, al_f, be_f, u_f = (sig[:, 0:3], sig[:, 3:6], sig[:, 6], sig[:, 7], sig[:, 8], sig[:, 9:13])
-        wdot = np.gradient(gyro_f, t, axis=0)
-        if np.any(r_arm != 0):
-            f_f = f_f - np.cross(wdot, r_arm) - np.cross(gyro_f, np.cross(gyro_f, r_arm))
-        parts.append(dict(t_s=t[good], airspeed=va_f[good], alpha=al_f[good], beta=be_f[good],
-                          rates=gyro_f[good], omega_dot=wdot[good], specific_force=f_f[good],
-                          inputs=u_f[good], rho=rho[good], segment=np.full(int(good.sum()), iseg)))
+        part, accel_bias, gyro_bias = out
+        part["segment"] = np.full(len(part["t_s"]), iseg)
+        parts.append(part)
+        accel_bias_all.append(accel_bias)
+        gyro_bias_all.append(gyro_bias)
     if not parts:
         raise LogError("no usable samples in the in-flight segments", path=raw.path)
     cat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
@@ -535,6 +491,87 @@ def align(raw: RawFlight, aircraft: Aircraft, *, t_from_s: float | None = None, 
                               accel_bias=np.mean(accel_bias_all, axis=0) if accel_bias_all else np.zeros(3),
                               gyro_bias=np.mean(gyro_bias_all, axis=0) if gyro_bias_all else np.zeros(3),
                               warnings=notes)
+
+
+def _align_segment(raw: RawFlight, aircraft: Aircraft, a: float, b: float, rate: float, warn, *, cutoff_hz: float,
+                   imu_lever_arm_m, estimate_biases: bool, fusion_hz: float):
+    """One in-flight segment [a, b] (s) at ``rate`` (Hz): resampled (:func:`_resample`), the
+    sensor biases removed and the velocity fused (:func:`_correct`), α and β from the
+    air-relative velocity, every signal low-passed, ω̇ differentiated, the accelerometer moved
+    to the CG. Returns (columns of :class:`IdentificationData` but ``segment``, mean accelerometer
+    bias, gyro bias), or None when no sample is complete."""
+    n = int(math.floor((b - a) * rate)) + 1
+    t = a + np.arange(n) / rate
+    q, R, gyro, f, v, va, w, rho, u = _resample(raw, t)
+    bad = ~np.all(np.isfinite(np.column_stack([gyro, f, v, va, u, q])), axis=1)
+    if bad.all():
+        return None
+    if bad.any():
+        warn(f"segment {a:.1f}-{b:.1f} s: {int(bad.sum())} samples with missing values dropped")
+    g = aircraft.environment.gravity_m_s2
+    gyro, f, v, bg, ba = _correct(t, R, gyro, f, v, bad, g, rate, long_enough=(b - a) >= 20.0,
+                                  estimate_biases=estimate_biases, fusion_hz=fusion_hz)
+    # air-relative velocity, body axes
+    va_b = np.einsum("nji,nj->ni", R, v - w)
+    alpha = np.arctan2(va_b[:, 2], va_b[:, 0])
+    beta = np.arcsin(np.clip(va_b[:, 1] / np.maximum(np.linalg.norm(va_b, axis=1), 1e-3), -1, 1))
+    if not np.isfinite(rho).any():
+        rho = np.full(n, aircraft.environment.rho_kg_m3)
+    else:
+        rho = np.where(np.isfinite(rho), rho, np.nanmedian(rho))
+    sig = np.column_stack([gyro, f, va, alpha, beta, u])
+    sig[bad] = np.nan
+    good = ~bad
+    # fill gaps linearly before filtering, then drop them again
+    for j in range(sig.shape[1]):
+        sig[bad, j] = np.interp(t[bad], t[good], sig[good, j])
+    sig = _lowpass(sig, cutoff_hz, rate)
+    gyro_f, f_f, va_f, al_f, be_f, u_f = (sig[:, 0:3], sig[:, 3:6], sig[:, 6], sig[:, 7], sig[:, 8], sig[:, 9:13])
+    wdot = np.gradient(gyro_f, t, axis=0)
+    r_arm = np.asarray(imu_lever_arm_m, dtype=float)
+    if np.any(r_arm != 0):
+        f_f = f_f - np.cross(wdot, r_arm) - np.cross(gyro_f, np.cross(gyro_f, r_arm))
+    part = dict(t_s=t[good], airspeed=va_f[good], alpha=al_f[good], beta=be_f[good], rates=gyro_f[good],
+                omega_dot=wdot[good], specific_force=f_f[good], inputs=u_f[good], rho=rho[good])
+    return part, ba[good].mean(axis=0), bg
+
+
+def _resample(raw: RawFlight, t: np.ndarray):
+    """Every raw series at the times ``t`` (s): quaternion (n, 4) and its rotations (n, 3, 3),
+    gyro, specific force, NED velocity, airspeed (n,), wind (zero where not logged), ρ (NaN
+    where not logged), inputs."""
+    n = len(t)
+    q = _quat_interp(t, *raw.attitude)
+    R = quat_to_R_batch(q)
+    gyro = _interp(t, *raw.rates)
+    f = _interp(t, *raw.specific_force)
+    v = _interp(t, *raw.velocity_ned)
+    va = _interp(t, *raw.airspeed)[:, 0]
+    w = _interp(t, *raw.wind) if raw.wind is not None else np.zeros((n, 3))
+    w = np.nan_to_num(w)
+    rho = _interp(t, *raw.rho)[:, 0] if raw.rho is not None else np.full(n, np.nan)
+    u = _interp(t, *raw.inputs)
+    return q, R, gyro, f, v, va, w, rho, u
+
+
+def _correct(t, R, gyro, f, v, bad, g: float, rate: float, *, long_enough: bool, estimate_biases: bool,
+             fusion_hz: float):
+    """Gyro and accelerometer bias removed (segments of at least 20 s, ``long_enough``) and the
+    velocity fused with the inertial increments (also at least ``MIN_FUSION_RATE_HZ``), on the
+    complete samples (``~bad``). Returns (gyro, f, v, gyro bias (3,), accelerometer bias (n, 3))."""
+    n = len(t)
+    if estimate_biases and long_enough:
+        bg = estimate_gyro_bias(t[~bad], R[~bad], gyro[~bad])
+        ba = np.zeros((n, 3))
+        ba[~bad] = estimate_accel_bias(t[~bad], R[~bad], f[~bad], v[~bad], g)
+    else:
+        bg, ba = np.zeros(3), np.zeros((n, 3))
+    gyro = gyro - bg
+    f = f - ba
+    if long_enough and rate >= MIN_FUSION_RATE_HZ and fusion_hz > 0:
+        v = v.copy()
+        v[~bad] = fuse_velocity(t[~bad], R[~bad], f[~bad], v[~bad], g, fusion_hz)
+    return gyro, f, v, bg, ba
 
 
 def is_sim_mcap(path: str | Path) -> bool:

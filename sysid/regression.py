@@ -93,7 +93,8 @@ def _thrust_function() -> ca.Function:
     i = PARAM_NAMES.index("rho_kg_m3")
     p2 = ca.vertcat(p[:i], rho, p[i + 1:])
     thrust, torque = propulsion_expr(dt, va, _P(p2))
-    return ca.Function("sysid_thrust", [dt, va, rho, p], [thrust, torque])
+    return ca.Function("sysid_thrust", [dt, va, rho, p], [thrust, torque],
+                       ["delta_t", "airspeed", "rho", "params"], ["thrust", "torque"])
 
 
 def thrust_and_torque(aircraft: Aircraft, delta_t: np.ndarray, airspeed: np.ndarray,
@@ -101,9 +102,9 @@ def thrust_and_torque(aircraft: Aircraft, delta_t: np.ndarray, airspeed: np.ndar
     """Thrust (N, body x) and propeller torque (N m) of the base propulsion model, per sample."""
     n = len(delta_t)
     f = _thrust_function().map(n)
-    T, Q = f(np.asarray(delta_t)[None, :], np.asarray(airspeed)[None, :], np.asarray(rho)[None, :],
-             aircraft.param_vector())
-    return np.asarray(T).ravel(), np.asarray(Q).ravel()
+    out = f(delta_t=np.asarray(delta_t)[None, :], airspeed=np.asarray(airspeed)[None, :],
+            rho=np.asarray(rho)[None, :], params=aircraft.param_vector())
+    return np.asarray(out["thrust"]).ravel(), np.asarray(out["torque"]).ravel()
 
 
 @dataclass
@@ -168,10 +169,6 @@ class ParameterEstimate:
     def interval_2sigma(self) -> tuple[float, float]:
         return (self.estimate - 2 * self.std, self.estimate + 2 * self.std)
 
-    @property
-    def relative_2sigma(self) -> float:
-        return 2 * self.std / abs(self.estimate) if self.estimate != 0 else math.inf
-
 
 @dataclass
 class GroupFit:
@@ -180,9 +177,7 @@ class GroupFit:
     group: str
     parameters: list[ParameterEstimate]
     r_squared: float
-    rms_residual: float
     condition_number: float
-    correlation: dict[str, dict[str, float]]
     fitted: np.ndarray
     measured: np.ndarray
     cov: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
@@ -511,7 +506,7 @@ def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs:
                 if r != "1" and abs(theta[i]) < significance * std[i]]
         if not weak:
             break
-        tstat, worst = min(weak)
+        _, worst = min(weak)
         fixed[worst] = (f"not significant: estimate {theta[free.index(worst)]:.3g} ± "
                         f"{2 * std[free.index(worst)]:.2g} (2σ) is not distinguishable from zero")
     free = [r for r in regressor_names if r not in fixed]
@@ -528,21 +523,15 @@ def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs:
     fitted = y - e
     ss_tot = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(e @ e) / ss_tot if ss_tot > 0 else math.nan
-    # conditioning and correlation of the free regressors
+    # conditioning of the free regressors
     if free:
         Xf = np.column_stack([regs[r] for r in free])
         Xn = Xf / np.maximum(np.linalg.norm(Xf, axis=0), 1e-300)
         cond = float(np.linalg.cond(Xn))
     else:
         cond = math.nan
-    nonconst = [r for r in regressor_names if r != "1" and np.std(regs[r]) > 0]
-    corr = {}
-    if len(nonconst) >= 2:
-        cm = np.corrcoef(np.column_stack([regs[r] for r in nonconst]).T)
-        corr = {a: {b: float(cm[i, j]) for j, b in enumerate(nonconst)} for i, a in enumerate(nonconst)}
-    return GroupFit(group=group, parameters=params, r_squared=r2, rms_residual=float(np.sqrt(np.mean(e**2))),
-                    condition_number=cond, correlation=corr, fitted=fitted, measured=y, cov=cov,
-                    cov_white=cov_white)
+    return GroupFit(group=group, parameters=params, r_squared=r2, condition_number=cond, fitted=fitted, measured=y,
+                    cov=cov, cov_white=cov_white)
 
 
 def _propagate_lift_uncertainty(drag: GroupFit, lift: GroupFit, est_l: dict[str, float], drag_data,

@@ -295,7 +295,7 @@ class DrydenTurbulence:
                 return  # frozen field: no distance flown
             raise ConfigError(f"Dryden step needs dt_s >= 0, got {dt_s!r}")
         n0, n1, n2, n3, n4 = self._normals()
-        su, sv, sw = self.sigmas_m_s
+        su = self.sigmas_m_s[0]  # the transverse sigmas scale the output (gust_body), not the state
         lu, lv, lw = self.lengths_m
         # longitudinal: AR(1) with exact stationary variance sigma_u^2
         hu = dist / lu
@@ -480,7 +480,6 @@ class _Noisy:
             raise ConfigError(f"wind estimate noise correlation time must be >= 0 s, got {tau_s!r}")
         self.sigma_m_s = sig
         self.tau_s = float(tau_s)
-        self._seed = seed
         self._rng = as_generator(seed)
         self._e = np.zeros(3)
         self._started = False
