@@ -262,7 +262,7 @@ def test_random_streams_are_spawned_children_reproducible_and_distinct():
     for a in range(len(names)):
         for b in range(a + 1, len(names)):
             assert np.max(np.abs(draws[names[a]] - draws[names[b]])) > 1e-3, (names[a], names[b])
-    # neighbouring seeds share no stream (seed + 1 would have reused the sensors' stream as the next one's)
+    # neighbouring seeds share no stream (with seed + 1 per stream, seed 7's wind estimate was seed 8's turbulence)
     assert not np.allclose(random_stream(7, "wind_estimate").standard_normal(4),
                            random_stream(8, "turbulence").standard_normal(4))
     # a campaign's child sequence spawns the same way
