@@ -214,4 +214,4 @@ def fly(aircraft: Aircraft, *, duration_s: float = 180.0, airspeed_m_s: float | 
                            sensors=rows, rate_hz=rate_hz,
                            info={"trim_airspeed_m_s": va_trim, "turbulence": turbulence or "none",
                                  "seed": seed if isinstance(seed, int) else repr(seed), "duration_s": duration_s,
-                                 "steps": stats.steps})
+                                 "steps": stats.steps, "log": record.notes})
