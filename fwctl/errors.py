@@ -41,3 +41,15 @@ class InfeasibleError(FwctlError):
 
 class SolverError(FwctlError):
     """A numerical solve (trim, QP, NLP) failed in a way the caller cannot recover from."""
+
+
+class FwctlWarning(UserWarning):
+    """Base class of every warning meant for the user: a file was read only in part, or a value
+    had to be assumed. Library code issues it with :func:`warnings.warn`; the CLI shows it as
+    one line ``fwctl: warning: <file>: <message>``. ``str(w)`` is ``"<file>: <message>"`` (just
+    the message when no file is known)."""
+
+    def __init__(self, message: str, *, path: str | Path | None = None):
+        self.path = None if path is None else str(path)
+        self.message = message
+        super().__init__(f"{self.path}: {message}" if self.path else message)

@@ -1,6 +1,6 @@
 """Flight data for identification: a flight log or a sim MCAP → aligned, resampled arrays.
 
-:func:`load_identification_data` reads either a :class:`fwctl.io.logs.FlightLog` (PX4 ULog,
+:func:`load_identification_data` reads either a :class:`fwctl.io.log_types.FlightLog` (PX4 ULog,
 MAVLink tlog, DataFlash — through :func:`fwctl.io.logs.read_log`) or an fwctl sim MCAP (the
 :data:`fwctl.io.topics.SENSORS` topic) and returns :class:`IdentificationData`:
 
@@ -266,7 +266,7 @@ def _ardupilot_deflections(pwm: np.ndarray, params: dict, aircraft: Aircraft, wa
 
 
 def raw_from_log(log, aircraft: Aircraft) -> RawFlight:
-    """Raw series from a :class:`fwctl.io.logs.FlightLog` (refuses multicopters)."""
+    """Raw series from a :class:`fwctl.io.log_types.FlightLog` (refuses multicopters)."""
     notes: list[str] = []
     if log.vehicle_type == "multicopter":
         raise LogError("multicopter log: fwctl sysid identifies fixed-wing aerodynamics and this "
@@ -549,7 +549,8 @@ def is_sim_mcap(path: str | Path) -> bool:
 
 def load_identification_data(source, aircraft: Aircraft, **options) -> IdentificationData:
     """``source``: a path (log or sim MCAP), a FlightLog, or a RawFlight; ``options`` go to :func:`align`."""
-    from fwctl.io.logs import FlightLog, read_log
+    from fwctl.io.log_types import FlightLog
+    from fwctl.io.logs import read_log
 
     if isinstance(source, IdentificationData):
         return source

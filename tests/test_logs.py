@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from fwctl.errors import LogError
-from fwctl.io.logs import FlightLog, LogWarning, Series, euler_to_quat, read_log
+from fwctl.io.log_types import FlightLog, LogWarning, Series, euler_to_quat
+from fwctl.io.logs import read_log
 from fwctl.io.ulog_writer import write_ulog
 
 SHARED_LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
@@ -213,7 +214,7 @@ def test_tlog_times_follow_the_vehicle_clock_and_survive_garbage(tmp_path):
 def test_ardupilot_airspeed_setpoint_from_the_navigation_error(tmp_path):
     """NAV_CONTROLLER_OUTPUT.aspd_error (ArduPlane: cm/s of equivalent airspeed) becomes a true
     airspeed target with the log's own TAS/CAS ratio; `fwctl score` scores against it."""
-    from fwctl.io.logs import isa_density_from_pressure, RHO0_KG_M3
+    from fwctl.io.log_types import isa_density_from_pressure, RHO0_KG_M3
     from fwctl.score.flight import flight_from_log
     from fwctl.score.metrics import compute_metrics
 

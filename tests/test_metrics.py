@@ -431,13 +431,13 @@ def test_artifact_without_state_is_an_artifact_error(tmp_path):
 
 
 def _series(t, cols, fields):
-    from fwctl.io.logs import Series
+    from fwctl.io.log_types import Series
 
     return Series(np.asarray(t, float), np.column_stack(cols), tuple(fields))
 
 
 def _log(t, with_attitude=True, **extra):
-    from fwctl.io.logs import CANONICAL_FIELDS, FlightLog
+    from fwctl.io.log_types import CANONICAL_FIELDS, FlightLog
 
     v = 18.0
     n = t.size

@@ -1,4 +1,4 @@
-"""ArduPilot DataFlash binary log (.bin) → :class:`fwctl.io.logs.FlightLog` (pymavlink DFReader).
+"""ArduPilot DataFlash binary log (.bin) → :class:`fwctl.io.log_types.FlightLog` (pymavlink DFReader).
 
 Timestamps are ``TimeUS`` (µs since boot); ``t_s`` counts from the first one read. Instanced
 messages (IMU ``I``, EKF core ``C``, ARSP ``I``) use instance 0.
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from fwctl.errors import LogError
-from fwctl.io.logs import (
+from fwctl.io.log_types import (
     ALIASES,
     FlightLog,
     Series,

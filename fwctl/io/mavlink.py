@@ -1,4 +1,4 @@
-"""MAVLink telemetry log (.tlog) → :class:`fwctl.io.logs.FlightLog` (through pymavlink).
+"""MAVLink telemetry log (.tlog) → :class:`fwctl.io.log_types.FlightLog` (through pymavlink).
 
 A .tlog stores each MAVLink frame (v1 or v2, mixed) behind a big-endian uint64 unix time in µs,
 the time the ground station received it. Reception times are bursty (seconds of radio/SITL
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from fwctl.errors import LogError
-from fwctl.io.logs import (
+from fwctl.io.log_types import (
     ALIASES,
     FlightLog,
     Series,

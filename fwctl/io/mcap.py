@@ -39,7 +39,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
 from fwctl import __version__
-from fwctl.errors import ArtifactError
+from fwctl.errors import ArtifactError, FwctlWarning
 from fwctl.io import foxglove, topics
 
 LIBRARY_PREFIX = "fwctl"
@@ -55,8 +55,9 @@ RUN_FWCTL_VERSION = "fwctl_version"
 RUN_KIND = "kind"
 
 
-class TruncatedArtifactWarning(UserWarning):
-    """An artifact was cut short; only the complete chunks before the cut were read."""
+class TruncatedArtifactWarning(FwctlWarning):
+    """An artifact was cut short; only the complete chunks before the cut were read. ``path``
+    names the file."""
 
 
 # --- JSON helpers --------------------------------------------------------------------------------
@@ -767,9 +768,10 @@ def _read_stream(p: Path, f: BinaryIO, size: int, allow_truncated: bool) -> Arti
             raise ArtifactError(f"truncated or damaged MCAP file ({damage}); no complete "
                                 "chunk to recover", path=p)
         n = sum(len(m) for m in raw_by_topic.values())
-        warnings.warn(f"{p}: truncated or damaged MCAP file ({damage}); read the {chunks} "
-                      f"complete chunk{'s' if chunks != 1 else ''} ({n} messages) before the "
-                      "damage", TruncatedArtifactWarning, stacklevel=3)
+        warnings.warn(TruncatedArtifactWarning(
+            f"truncated or damaged MCAP file ({damage}); read the {chunks} complete "
+            f"chunk{'s' if chunks != 1 else ''} ({n} messages) before the damage", path=p),
+            stacklevel=3)
 
     return Artifact(p, library, metadata, attachments, topic_schema, schema_defs, raw_by_topic,
                     truncated=damage is not None)

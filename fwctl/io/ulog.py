@@ -1,4 +1,4 @@
-"""PX4 ULog → :class:`fwctl.io.logs.FlightLog` (through pyulog, always with a topic filter).
+"""PX4 ULog → :class:`fwctl.io.log_types.FlightLog` (through pyulog, always with a topic filter).
 
 Timestamps are µs since boot; ``t_s`` counts from the ULog header's start time (or from the first
 sample when the header time is unusable). Multi-instance topics use instance 0 unless the alias
@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from fwctl.errors import LogError
-from fwctl.io.logs import (
+from fwctl.io.log_types import (
     ALIASES,
     FlightLog,
     Source,
