@@ -215,7 +215,7 @@ def test_ardupilot_airspeed_setpoint_from_the_navigation_error(tmp_path):
     """NAV_CONTROLLER_OUTPUT.aspd_error (ArduPlane: cm/s of equivalent airspeed) becomes a true
     airspeed target with the log's own TAS/CAS ratio; `fwctl score` scores against it."""
     from fwctl.io.log_types import isa_density_from_pressure, RHO0_KG_M3
-    from fwctl.score.flight import flight_from_log
+    from fwctl.io.log_flight import flight_from_log
     from fwctl.score.metrics import compute_metrics
 
     path = tmp_path / "sp.tlog"

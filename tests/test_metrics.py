@@ -10,7 +10,9 @@ import pytest
 
 from fwctl.errors import ArtifactError, ConfigError, LogError
 from fwctl.io import topics
-from fwctl.score.flight import Flight, air_data_from_kinematics, flight_from_artifact, flight_from_log
+from fwctl.io.flight_artifact import flight_from_artifact
+from fwctl.io.log_flight import flight_from_log
+from fwctl.score.flight import Flight, air_data_from_kinematics
 from fwctl.score.metrics import METRIC_INFO, PolylinePath, compute_metrics, quaternion_angle, score_row
 
 DT = 0.01

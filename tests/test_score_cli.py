@@ -15,13 +15,8 @@ import pytest
 from fwctl.cli.main import main
 from fwctl.io import topics
 from fwctl.io.mcap import ArtifactWriter
-from fwctl.score.inputs import (
-    ORIGIN_ALIGNED,
-    ORIGIN_PLAN_UNKNOWN,
-    SweepEntry,
-    read_sweep_index,
-    write_sweep_index,
-)
+from fwctl.io.score_inputs import ORIGIN_ALIGNED, ORIGIN_PLAN_UNKNOWN
+from fwctl.io.sweep_index import SweepEntry, read_sweep_index, write_sweep_index
 
 LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
 

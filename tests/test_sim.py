@@ -11,7 +11,7 @@ from fwctl.aircraft import load_aircraft
 from fwctl.io.mcap import read_artifact
 from fwctl.io import topics
 from fwctl.plan.planner import make_plan
-from fwctl.score.flight import load_flight
+from fwctl.io.flight_artifact import load_flight
 from fwctl.score.metrics import compute_metrics
 from fwctl.sim.closed_loop import Scenario
 from fwctl.sim.plant import perturbed_aircraft

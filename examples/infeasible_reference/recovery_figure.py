@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from fwctl.score.flight import load_flight
+from fwctl.io.flight_artifact import load_flight
 
 REJOIN_M = 2.0
 

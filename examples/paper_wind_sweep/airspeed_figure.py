@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 
 from fwctl.report.plots import plot_airspeed_comparison
-from fwctl.score.flight import load_flight
+from fwctl.io.flight_artifact import load_flight
 
 
 def main() -> None:

@@ -1,6 +1,6 @@
 """``fwctl score``: metrics of one or more flights, side by side, with thresholds and plots.
 
-Thin glue: :func:`fwctl.score.inputs.resolve_inputs` loads the flights,
+Thin glue: :func:`fwctl.io.score_inputs.resolve_inputs` loads the flights,
 :func:`fwctl.score.metrics.score_row` scores them, :mod:`fwctl.score.table` formats them and
 checks thresholds, :mod:`fwctl.report.plots` draws them. Results go to stdout; reader warnings
 ("fwctl: warning: ...") and threshold failures ("fwctl: threshold: ...") go to stderr.
@@ -16,8 +16,8 @@ from pathlib import Path
 import click
 
 from fwctl.errors import ConfigError
-from fwctl.score.flight import ALIGN_TIME
-from fwctl.score.inputs import ALIGNMENTS, resolve_inputs
+from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS
+from fwctl.io.score_inputs import resolve_inputs
 from fwctl.score.metrics import score_row
 from fwctl.score.table import (
     FORMATS,

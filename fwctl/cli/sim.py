@@ -114,7 +114,7 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     with progress_bar(n_steps, "flying") as bar:
         out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, excitation=excitation,
                        labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]))
-    from fwctl.score.flight import load_flight
+    from fwctl.io.flight_artifact import load_flight
     from fwctl.score.metrics import compute_metrics
 
     skip = min(10.0, duration / 3)

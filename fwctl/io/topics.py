@@ -15,17 +15,22 @@ AIRCRAFT_POSE = "/aircraft/pose"  # foxglove.PoseInFrame, frame "ned"
 REFERENCE_PATH = "/reference/path"  # foxglove.PosesInFrame, whole planned path, frame "ned"
 FLOWN_PATH = "/aircraft/path"  # foxglove.PosesInFrame, flown path so far (decimated)
 HORIZON = "/nmpc/horizon"  # foxglove.SceneUpdate, NMPC prediction as a LINE_STRIP
-LOCATION = "/aircraft/location"  # foxglove.LocationFix (when a geodetic origin is known)
 LOG = "/log"  # foxglove.Log
+
+# --- field groups shared by several flat schemas -------------------------------------------------
+POSITION_FIELDS = ("north_m", "east_m", "down_m")  # NED position relative to home, m
+VELOCITY_FIELDS = ("vn_m_s", "ve_m_s", "vd_m_s")  # NED ground velocity, m/s
+QUATERNION_FIELDS = ("qw", "qx", "qy", "qz")  # body(FRD)-to-NED attitude, w first
+RATE_FIELDS = ("p_rad_s", "q_rad_s", "r_rad_s")  # body FRD angular velocity, rad/s
 
 # --- flat fwctl.* schemas ------------------------------------------------------------------------
 STATE = "/fwctl/state"
 STATE_SCHEMA = "fwctl.State"
 STATE_FIELDS = (
-    "north_m", "east_m", "down_m",
-    "vn_m_s", "ve_m_s", "vd_m_s",
-    "qw", "qx", "qy", "qz",
-    "p_rad_s", "q_rad_s", "r_rad_s",
+    *POSITION_FIELDS,
+    *VELOCITY_FIELDS,
+    *QUATERNION_FIELDS,
+    *RATE_FIELDS,
     "airspeed_m_s", "alpha_rad", "beta_rad",
     "roll_rad", "pitch_rad", "yaw_rad",
     "fx_m_s2", "fy_m_s2", "fz_m_s2",  # specific force, body FRD (what an ideal IMU measures)
@@ -54,7 +59,8 @@ COMMAND_FIELDS = INPUT_FIELDS + ("p_sp_rad_s", "q_sp_rad_s", "r_sp_rad_s", "thru
 
 WIND = "/fwctl/wind"
 WIND_SCHEMA = "fwctl.Wind"
-WIND_FIELDS = ("wn_m_s", "we_m_s", "wd_m_s", "est_wn_m_s", "est_we_m_s", "est_wd_m_s")
+WIND_TRUTH_FIELDS = ("wn_m_s", "we_m_s", "wd_m_s")  # the wind the plant flew in, NED towards, m/s
+WIND_FIELDS = WIND_TRUTH_FIELDS + ("est_wn_m_s", "est_we_m_s", "est_wd_m_s")  # + the NMPC's estimate
 
 SOLVER = "/fwctl/solver"
 SOLVER_SCHEMA = "fwctl.SolverStats"

@@ -6,21 +6,17 @@ The MCAP is written atomically: it appears only when complete, and an interrupte
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from fwctl import __version__
-from fwctl.aircraft import Aircraft, aircraft_to_toml
+from fwctl.aircraft import Aircraft
 from fwctl.control.config import NMPCConfig
 from fwctl.control.nmpc import NMPC
-from fwctl.io import topics
-from fwctl.io.mcap import ArtifactWriter
+from fwctl.io.flight_artifact import FlightRecorder, FlightRun
 from fwctl.plan.planner import Plan, make_plan
 from fwctl.sim.closed_loop import Scenario, SimStats, run
-from fwctl.sim.recorder import FlightRecorder, solver_summary
 
 DEFAULT_AIRCRAFT = "aerosonde"
 DEFAULT_MISSION = {"shape": "circle", "radius_m": 150.0, "airspeed_m_s": 22.0, "altitude_m": 100.0}
@@ -40,61 +36,61 @@ def default_plan(aircraft: Aircraft, *, airspeed_m_s: float | None = None) -> Pl
 
 @dataclass
 class SimOutcome:
+    """What :func:`simulate` did: the MCAP written (None if aborted), the closed loop's
+    statistics, the NMPC's build information and the solver summary (:func:`solver_summary`)."""
+
     path: Path | None
     stats: SimStats
     build_info: dict
     solver: dict
 
 
+def solver_summary(times_s, iterations) -> dict:
+    """Median, 99th percentile and max solve time (ms), mean SQP iterations and the number of
+    steps, from per-step solve times (s) and iteration counts; empty without steps."""
+    t = np.asarray(times_s, dtype=float) * 1e3
+    if t.size == 0:
+        return {}
+    return {"solve_time_median_ms": float(np.median(t)), "solve_time_p99_ms": float(np.percentile(t, 99)),
+            "solve_time_max_ms": float(t.max()), "sqp_iterations_mean": float(np.mean(iterations)),
+            "steps": int(t.size)}
+
+
 def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config: NMPCConfig | None = None,
              plant_aircraft: Aircraft | None = None, excitation=None, progress=None, labels: dict | None = None,
              command_line: str | None = None, controller: NMPC | None = None) -> SimOutcome:
+    """Fly ``plan`` under ``scenario`` with the NMPC and write the flight artifact ``output``
+    (:mod:`fwctl.io.flight_artifact`).
+
+    ``plant_aircraft``: the simulated aircraft when it differs from the plan's (the controller's
+    model); ``excitation(t) -> (4,)``: manoeuvres added to the commands; ``progress(step,
+    n_steps)``: called every step; ``labels``: stored with the flight (over the defaults
+    aircraft, sampling, actuation, wind_m_s, seed); ``controller``: an NMPC to reuse.
+    """
     cfg = nmpc_config or NMPCConfig()
     ac = plan.aircraft
     mpc = controller or NMPC(ac, cfg, control_period_s=scenario.control_period_s)
     lab = {"aircraft": ac.name, "sampling": scenario.sampling, "actuation": scenario.actuation,
            "wind_m_s": round(float(np.linalg.norm(scenario.wind_ned)), 3), "seed": scenario.seed}
     lab.update(labels or {})
-    meta = {
-        "aircraft": ac.name,
-        "plant_aircraft": (plant_aircraft or ac).name,
-        "labels": json.dumps(lab),
-        "alpha_stall_rad": repr(ac.alpha_stall_rad),
-        "input_lower": json.dumps(ac.input_lower.tolist()),
-        "input_upper": json.dumps(ac.input_upper.tolist()),
-        "scenario": json.dumps(scenario.as_dict()),
-        "nmpc": json.dumps({"horizon_steps": mpc.N, "horizon_s": cfg.horizon_s, "rk4_substeps": mpc.substeps,
-                            "mode": cfg.mode, "u_ref": cfg.u_ref, "weights": cfg.weights.__dict__}),
-        "plan": json.dumps(plan.summary(), default=float),
-        "fwctl_version": __version__,
-    }
-    if command_line is not None:
-        meta["command_line"] = command_line
-    writer = ArtifactWriter(str(output), kind="sim", metadata=meta)
+    flight_run = FlightRun(
+        aircraft=ac, plant_aircraft=plant_aircraft, labels=lab, scenario=scenario.as_dict(),
+        nmpc={"horizon_steps": mpc.N, "horizon_s": cfg.horizon_s, "rk4_substeps": mpc.substeps,
+              "mode": cfg.mode, "u_ref": cfg.u_ref, "weights": cfg.weights.__dict__},
+        plan=plan.summary(), command_line=command_line)
+    recorder = FlightRecorder(output, flight_run, plan.sample(), horizon_every=scenario.horizon_every,
+                              pose_every=scenario.pose_every)
     try:
-        writer.attach(topics.ATTACHMENT_AIRCRAFT, aircraft_to_toml(ac).encode(), "application/toml")
-        if plant_aircraft is not None:
-            writer.attach("plant_aircraft.toml", aircraft_to_toml(plant_aircraft).encode(), "application/toml")
-        writer.attach(topics.ATTACHMENT_SCENARIO, json.dumps(scenario.as_dict(), indent=1).encode(),
-                      "application/json")
-        rec = FlightRecorder(writer, rho=ac.environment.rho_kg_m3, horizon_every=scenario.horizon_every,
-                             pose_every=scenario.pose_every)
-        table = plan.sample()
-        rec.write_static(table)
-        from fwctl.io.mcap import write_rows
-
-        write_rows(writer, topics.PLAN_REFERENCE, topics.REFERENCE_SCHEMA, topics.REFERENCE_FIELDS,
-                   table["t_s"], np.column_stack([table[f] for f in topics.REFERENCE_FIELDS]))
-        stats = run(plan, scenario, nmpc_config=cfg, plant_aircraft=plant_aircraft, controller=mpc, recorder=rec,
-                    progress=progress, excitation=excitation)
+        stats = run(plan, scenario, nmpc_config=cfg, plant_aircraft=plant_aircraft, controller=mpc,
+                    recorder=recorder, progress=progress, excitation=excitation)
         summary = solver_summary(stats.solve_times_s, stats.sqp_iterations)
         summary.update(fallbacks=stats.fallbacks, not_converged=stats.not_converged, interrupted=stats.interrupted)
-        writer.add_metadata("fwctl.sim_summary", {k: json.dumps(v) for k, v in summary.items()})
+        recorder.write_summary(summary)
     except KeyboardInterrupt:
-        writer.close()
+        recorder.close()
         raise
     except BaseException:
-        writer.abort()
+        recorder.abort()
         raise
-    path = writer.close()
+    path = recorder.close()
     return SimOutcome(path=path, stats=stats, build_info=mpc.build_info, solver=summary)

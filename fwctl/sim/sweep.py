@@ -2,7 +2,7 @@
 
 ``run_sweep`` flies every combination of wind speed × sampling strategy × wind direction × seed
 on one plan, in parallel worker processes, writes one MCAP per flight into a folder, and a
-``sweep.json`` index (format: :mod:`fwctl.score.inputs`) whose labels let ``fwctl score``
+``sweep.json`` index (format: :mod:`fwctl.io.sweep_index`) whose labels let ``fwctl score``
 render the seed's table (rows = wind speed, columns = sampling strategy).
 """
 
@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from fwctl.errors import ConfigError
-from fwctl.score.inputs import SweepEntry, write_sweep_index
+from fwctl.io.sweep_index import SweepEntry, write_sweep_index
 from fwctl.sim.closed_loop import Scenario
 from fwctl.sim.environment import wind_from_speed_direction
 

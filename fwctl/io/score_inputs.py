@@ -3,29 +3,13 @@
 Three kinds of input, told apart by their content (not their extension):
 
 * a ``fwctl sim`` MCAP (magic ``\\x89MCAP0``, run metadata ``kind = "sim"`` or a ``/fwctl/state``
-  topic): it holds its own reference, see :func:`fwctl.score.flight.flight_from_artifact`;
+  topic): it holds its own reference, see :func:`fwctl.io.flight_artifact.flight_from_artifact`;
 * a real flight log (PX4 ULog, MAVLink .tlog, ArduPilot DataFlash .bin, read by
   :func:`fwctl.io.logs.read_log`), scored against a ``plan.mcap`` (its ``/plan/reference`` rows)
-  or, without a plan, against the setpoints the log recorded;
-* a sweep index (a JSON file, first non-blank character ``{``), see below.
-
-Sweep index format (``sweep.json``, written by :func:`write_sweep_index`)::
-
-    {
-      "kind": "fwctl.sweep",
-      "version": 1,
-      "flights": [
-        {"path": "wind_4/time.mcap", "labels": {"wind_m_s": 4, "sampling": "time"}},
-        {"path": "/abs/path/flight.mcap", "labels": {...}, "name": "optional column name"}
-      ]
-    }
-
-``path`` is relative to the folder of the index file (or absolute) and names a sim MCAP or a
-flight log (not another index). ``labels`` maps sweep parameters to JSON strings, numbers or
-booleans (``wind_m_s``, ``sampling``, ``wind_dir_deg``, ``seed``, ...); they are stored as text
-(integral numbers without a decimal point, booleans as ``true``/``false``) and override labels
-of the same name in the flight's own run metadata. ``name`` is optional (default: the file stem,
-made unique across the sweep).
+  or, without a plan, against the setpoints the log recorded
+  (:func:`fwctl.io.log_flight.flight_from_log`);
+* a sweep index (a JSON file, first non-blank character ``{``; format in
+  :mod:`fwctl.io.sweep_index`): its flights, with their sweep labels.
 
 Plan origin: a plan artifact may state the geodetic origin (WGS-84 latitude/longitude in deg,
 altitude AMSL in m) of its NED frame in its ``fwctl.run`` metadata, either as ``origin`` = JSON
@@ -34,10 +18,10 @@ list ``[lat_deg, lon_deg, alt_m]`` or as the three keys ``origin_lat_deg``, ``or
 onto the log's frame (label ``origin = "plan-to-ekf"``); otherwise the plan is taken to be in the
 log's local NED frame as it is (label ``origin`` says which origin was unknown).
 
-Library code: nothing here prints. Warnings of the readers (:class:`fwctl.io.logs.LogWarning`,
-:class:`fwctl.io.mcap.TruncatedArtifactWarning`) and notes of this module are returned as text
-lines in :attr:`ResolvedFlights.warnings`; errors are :class:`fwctl.errors.FwctlError` subclasses
-with one-line messages naming the file.
+Library code: nothing here prints. Warnings of the readers (:class:`fwctl.errors.FwctlWarning`:
+:class:`fwctl.io.log_types.LogWarning`, :class:`fwctl.io.mcap.TruncatedArtifactWarning`) and
+notes of this module are returned as text lines in :attr:`ResolvedFlights.warnings`; errors are
+:class:`fwctl.errors.FwctlError` subclasses with one-line messages naming the file.
 """
 
 from __future__ import annotations
@@ -46,32 +30,23 @@ import contextlib
 import json
 import math
 import os
-import re
-import tempfile
 import warnings as _warnings
-from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from fwctl.errors import ArtifactError, ConfigError, LogError
+from fwctl.errors import ArtifactError, ConfigError, FwctlWarning, LogError
 from fwctl.io import topics
-from fwctl.score.flight import (
-    ALIGN_NEAREST,
-    ALIGN_TIME,
-    Flight,
-    flight_from_artifact,
-    flight_from_log,
-    origin_offset_ned,
-)
-
-SWEEP_KIND = "fwctl.sweep"
-SWEEP_VERSION = 1
-ALIGNMENTS = (ALIGN_TIME, ALIGN_NEAREST)
-"""Ways of pairing a real log with a plan: by time since the start of fixed-wing flight, or each
-sample with the nearest plan point."""
+from fwctl.io.flight_artifact import flight_from_artifact
+from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS, Origin, flight_from_log, origin_offset_ned
+from fwctl.io.log_types import FlightLog
+from fwctl.io.logs import read_log
+from fwctl.io.mcap import MCAP_MAGIC, Artifact, read_artifact
+from fwctl.io.sweep_index import SweepEntry, read_sweep_index
+from fwctl.score.flight import Flight
 
 INPUT_SIM = "sim"
 INPUT_LOG = "log"
@@ -83,148 +58,9 @@ ORIGIN_LOG_UNKNOWN = "ekf-origin-unknown"
 FAR_ORIGIN_M = 50_000.0
 """A plan origin farther than this (m, horizontal) from the log's EKF origin is reported."""
 
-_MCAP_MAGIC = b"\x89MCAP0\r\n"
 _FORMAT_NAMES = {"ulog": "ULog", "tlog": "MAVLink telemetry log", "dataflash": "DataFlash log"}
 _NON_FLIGHT_KINDS = {"plan": "a plan artifact (give it with --plan next to a real flight log)",
                      "sysid": "a sysid artifact, not a flight"}
-
-
-# --- sweep index --------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class SweepEntry:
-    """One flight of a sweep: its file, its sweep labels (str -> str) and an optional name."""
-
-    path: Path
-    labels: Mapping[str, str] = field(default_factory=dict)
-    name: str | None = None
-
-
-def label_text(value: Any) -> str:
-    """A label value as text: integral numbers without ``.0``, booleans ``true``/``false``."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float) and math.isfinite(value) and value.is_integer():
-        return str(int(value))
-    return str(value)
-
-
-def read_sweep_index(path: str | Path) -> list[SweepEntry]:
-    """Read a sweep index (module docstring) and return its entries with absolute paths.
-
-    Raises ConfigError (naming the file and the offending entry) when the file is missing, is
-    not JSON, is not of kind ``fwctl.sweep``, or an entry lacks a path or has malformed labels.
-    Whether the flight files exist is checked when they are loaded, not here.
-    """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError("file not found", path=p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read sweep index ({exc})", path=p) from exc
-    try:
-        doc = json.loads(text)
-    except ValueError as exc:
-        raise ConfigError(f"sweep index is not valid JSON ({exc})", path=p) from exc
-    if not isinstance(doc, dict) or doc.get("kind") != SWEEP_KIND:
-        kind = doc.get("kind") if isinstance(doc, dict) else None
-        raise ConfigError(f"JSON file is not an fwctl sweep index (kind {kind!r}, expected "
-                          f"{SWEEP_KIND!r})", path=p)
-    version = doc.get("version", SWEEP_VERSION)
-    if not isinstance(version, int) or version > SWEEP_VERSION:
-        raise ConfigError(f"sweep index version {version!r} is not supported (this fwctl reads "
-                          f"version {SWEEP_VERSION})", path=p)
-    flights = doc.get("flights")
-    if not isinstance(flights, list) or not flights:
-        raise ConfigError("sweep index has no 'flights' list (or it is empty)", path=p)
-    base = p.resolve().parent
-    entries = []
-    for i, item in enumerate(flights):
-        where = f"flights[{i}]"
-        if not isinstance(item, dict):
-            raise ConfigError(f"{where} is not an object", path=p)
-        unknown = sorted(set(item) - {"path", "labels", "name"})
-        if unknown:
-            raise ConfigError(f"{where} has unknown key(s) {', '.join(unknown)} "
-                              "(allowed: path, labels, name)", path=p)
-        fp = item.get("path")
-        if not isinstance(fp, str) or not fp:
-            raise ConfigError(f"{where} has no 'path' string", path=p)
-        labels = item.get("labels", {})
-        if not isinstance(labels, dict):
-            raise ConfigError(f"{where}.labels is not an object", path=p)
-        for k, v in labels.items():
-            if isinstance(v, (dict, list)) or v is None:
-                raise ConfigError(f"{where}.labels.{k} must be a string, number or boolean",
-                                  path=p)
-        name = item.get("name")
-        if name is not None and (not isinstance(name, str) or not name):
-            raise ConfigError(f"{where}.name must be a non-empty string", path=p)
-        target = Path(fp)
-        entries.append(SweepEntry(path=target if target.is_absolute() else base / target,
-                                  labels={str(k): label_text(v) for k, v in labels.items()},
-                                  name=name))
-    return entries
-
-
-def _json_label(value: Any) -> Any:
-    """Labels are written as JSON numbers when their text is a plain number, else as text."""
-    if isinstance(value, bool):
-        return value
-    if isinstance(value, (int, float)):
-        return value if math.isfinite(float(value)) else str(value)
-    text = str(value)
-    if re.fullmatch(r"-?\d+", text):
-        return int(text)
-    if re.fullmatch(r"-?(\d+\.\d*|\.\d+|\d+)([eE][-+]?\d+)?", text):
-        return float(text)
-    return text
-
-
-def write_sweep_index(path: str | Path, entries: Iterable[SweepEntry | Mapping[str, Any]]) -> Path:
-    """Write a sweep index (module docstring) atomically and return its path.
-
-    ``entries`` are :class:`SweepEntry` objects or mappings with ``path``, optional ``labels``
-    and ``name``. Paths below the index's folder are stored relative to it (the sweep folder
-    can then be moved as a whole), others absolute. Label values that read as numbers are
-    stored as JSON numbers. Raises ConfigError for an empty sweep or an entry without a path.
-    """
-    p = Path(path)
-    base = p.resolve().parent
-    flights = []
-    for i, e in enumerate(entries):
-        if isinstance(e, SweepEntry):
-            fp, labels, name = e.path, dict(e.labels), e.name
-        elif isinstance(e, Mapping) and e.get("path"):
-            fp, labels, name = e["path"], dict(e.get("labels") or {}), e.get("name")
-        else:
-            raise ConfigError(f"sweep entry {i} has no path", path=p)
-        target = Path(fp).resolve()
-        try:
-            stored = target.relative_to(base).as_posix()
-        except ValueError:
-            stored = str(target)
-        item: dict[str, Any] = {"path": stored,
-                                "labels": {str(k): _json_label(v) for k, v in labels.items()}}
-        if name:
-            item["name"] = str(name)
-        flights.append(item)
-    if not flights:
-        raise ConfigError("a sweep index needs at least one flight", path=p)
-    doc = {"kind": SWEEP_KIND, "version": SWEEP_VERSION, "flights": flights}
-    text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".partial", dir=p.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, p)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return p
 
 
 # --- detection and warnings ---------------------------------------------------------------------
@@ -242,7 +78,7 @@ def input_kind(path: str | Path) -> str:
             head = fh.read(512)
     except OSError as exc:
         raise ConfigError(f"cannot open: {exc.strerror or exc}", path=p) from exc
-    if head.startswith(_MCAP_MAGIC):
+    if head.startswith(MCAP_MAGIC):
         return INPUT_SIM
     if head.lstrip(b" \t\r\n\xef\xbb\xbf").startswith(b"{"):
         return INPUT_SWEEP
@@ -251,11 +87,9 @@ def input_kind(path: str | Path) -> str:
 
 @contextlib.contextmanager
 def collect_warnings(sink: list[str]) -> Iterator[None]:
-    """Append the text of reader warnings (log and MCAP warnings, which name their file)
-    raised inside the block to ``sink``, once each; other warnings pass on unchanged."""
-    from fwctl.io.logs import LogWarning
-    from fwctl.io.mcap import TruncatedArtifactWarning
-
+    """Append the text (``"<file>: <message>"``) of reader warnings (:class:`FwctlWarning`:
+    log and MCAP warnings) raised inside the block to ``sink``, once each; other warnings pass
+    on unchanged."""
     caught: list[_warnings.WarningMessage] = []
     try:
         with _warnings.catch_warnings(record=True) as caught:
@@ -263,7 +97,7 @@ def collect_warnings(sink: list[str]) -> Iterator[None]:
             yield
     finally:  # also when the block raises: the warnings explain the error
         for w in caught:
-            if issubclass(w.category, (LogWarning, TruncatedArtifactWarning)):
+            if issubclass(w.category, FwctlWarning):
                 text = str(w.message)
                 if text not in sink:
                     sink.append(text)
@@ -280,8 +114,6 @@ def load_sim_flight(path: str | Path, *, name: str | None = None) -> Flight:
     Raises ArtifactError for a foreign, truncated or damaged MCAP, for a plan or sysid artifact
     given as a flight, and for an MCAP without the ``/fwctl/state`` topic.
     """
-    from fwctl.io.mcap import read_artifact
-
     p = Path(path)
     art = read_artifact(p, allow_truncated=False)
     kind = art.kind
@@ -294,12 +126,12 @@ def load_sim_flight(path: str | Path, *, name: str | None = None) -> Flight:
     return flight_from_artifact(art, name=name or p.stem)
 
 
-def plan_origin(artifact: Any) -> tuple[float, float, float] | None:
+def plan_origin(artifact: Artifact) -> Origin | None:
     """Geodetic origin (lat_deg, lon_deg, alt_m AMSL) of a plan artifact's NED frame from its
     run metadata (module docstring), or None when it does not say. Raises ArtifactError for a
     malformed origin."""
-    run = (getattr(artifact, "metadata", None) or {}).get(topics.METADATA_RUN, {})
-    where = getattr(artifact, "path", None)
+    run = artifact.metadata.get(topics.METADATA_RUN, {})
+    where = artifact.path
     keys = ("origin_lat_deg", "origin_lon_deg", "origin_alt_m")
     try:
         if "origin" in run:
@@ -348,11 +180,11 @@ def _fmt_origin(origin: Sequence[float]) -> str:
     return f"({origin[0]:.6f} deg, {origin[1]:.6f} deg, {origin[2]:.1f} m)"
 
 
-def _segments_unknown(log: Any) -> bool:
-    return any("fixed-wing segments unknown" in w for w in getattr(log, "warnings", ()))
+def _segments_unknown(log: FlightLog) -> bool:
+    return any("fixed-wing segments unknown" in w for w in log.warnings)
 
 
-def check_scorable_log(log: Any) -> None:
+def check_scorable_log(log: FlightLog) -> None:
     """Refuse logs without fixed-wing flight: a multicopter, or a VTOL whose logged modes show
     no fixed-wing segment. Raises LogError naming the file."""
     fmt = _FORMAT_NAMES.get(log.format, log.format)
@@ -366,7 +198,7 @@ def check_scorable_log(log: Any) -> None:
 
 def load_log_flight(
     path: str | Path,
-    plan: Any = None,
+    plan: Artifact | None = None,
     *,
     alignment: str = ALIGN_TIME,
     name: str | None = None,
@@ -376,14 +208,12 @@ def load_log_flight(
     :func:`load_plan`) or, when ``plan`` is None, to the log's own setpoints.
 
     With a plan, ``alignment`` is ``"time"`` or ``"nearest-path-point"``
-    (:func:`fwctl.score.flight.flight_from_log`) and the label ``origin`` records how the plan's
+    (:func:`fwctl.io.log_flight.flight_from_log`) and the label ``origin`` records how the plan's
     NED frame was placed (module docstring); a plan origin more than
     :data:`FAR_ORIGIN_M` from the log's EKF origin adds a line to ``notes``. Raises LogError
     for unreadable, multicopter or incomplete logs (naming the missing series), ArtifactError
     for an unusable plan.
     """
-    from fwctl.io.logs import read_log
-
     if alignment not in ALIGNMENTS:
         raise ConfigError(f"unknown alignment {alignment!r} (use {' or '.join(ALIGNMENTS)})")
     p = Path(path)
@@ -422,7 +252,7 @@ class ResolvedFlights:
     from_sweep: bool = False
 
 
-def _flight_file(path: Path, plan: Any, alignment: str, name: str | None, notes: list[str],
+def _flight_file(path: Path, plan: Artifact | None, alignment: str, name: str | None, notes: list[str],
                  plan_path: Path | None) -> Flight:
     kind = input_kind(path)
     if kind == INPUT_SWEEP:

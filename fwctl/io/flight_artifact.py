@@ -1,0 +1,437 @@
+"""The flight artifact (``flight.mcap`` of ``fwctl sim``): its writer and its reader.
+
+:class:`FlightRecorder` writes a simulated flight: run metadata and attachments, flat fwctl.*
+rows (Plot-ready) and Foxglove 3D topics. Topics (see :mod:`fwctl.io.topics`): STATE, REFERENCE,
+INPUT, COMMAND, WIND, SOLVER, SENSORS every control step; ``/aircraft/pose`` every ``pose_every``
+steps; the NMPC prediction as a LINE_STRIP on ``/nmpc/horizon`` every ``horizon_every`` steps;
+the flown path (decimated, 1 Hz) on ``/aircraft/path``; the planned path once on
+``/reference/path`` and its dense reference rows on ``/plan/reference``; fallbacks on ``/log``.
+
+:func:`flight_from_artifact` / :func:`load_flight` read such a file back into a
+:class:`~fwctl.score.flight.Flight` (resampling rules in :mod:`fwctl.score.flight`).
+
+Run metadata (``fwctl.run``) of a flight, as written and read here: ``aircraft`` and
+``plant_aircraft`` (names), ``labels`` (JSON object), ``alpha_stall_rad`` (a number),
+``input_lower`` / ``input_upper`` (JSON lists of 4 in the order
+:data:`~fwctl.score.flight.INPUT_NAMES`, null = unknown), ``scenario``, ``nmpc`` and ``plan``
+(JSON objects describing the run). The closing record ``fwctl.sim_summary`` holds the solver
+summary, one JSON value per key.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fwctl.aircraft import Aircraft, aircraft_to_toml
+from fwctl.errors import ArtifactError
+from fwctl.io import foxglove as fx
+from fwctl.io import topics
+from fwctl.io.mcap import Artifact, ArtifactWriter, read_artifact, write_rows
+from fwctl.model.layout import STATE, rotation_from_state
+from fwctl.model.rotation import R_to_euler, R_to_quat
+from fwctl.score.flight import (
+    DEFAULT_INPUT_LOWER,
+    DEFAULT_INPUT_UPPER,
+    Flight,
+    air_data_from_kinematics,
+    arc_length,
+    interp_hold,
+    interp_linear,
+    interp_quaternion,
+    label_text,
+)
+
+SIM_SUMMARY = "fwctl.sim_summary"
+"""Metadata record written when the flight ends: solver summary, one JSON value per key."""
+
+ATTACHMENT_PLANT_AIRCRAFT = "plant_aircraft.toml"
+"""Attachment holding the simulated aircraft when it differs from the controller's model."""
+
+_SOLVER_STATS = ("solve_time_s", "sqp_iterations", "qp_iterations", "fallback")
+"""SOLVER columns a :class:`Flight` keeps (one value per solve)."""
+
+
+# --- writer -------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FlightRun:
+    """What a flight artifact records about its run besides the time series.
+
+    ``aircraft``: the controller's model; ``plant_aircraft``: the simulated aircraft when it
+    differs (else None); ``labels``: sweep parameters (str -> JSON value); ``scenario``,
+    ``nmpc``, ``plan``: JSON-ready descriptions of the scenario, the NMPC set-up and the plan;
+    ``command_line``: replaces the one taken from ``sys.argv`` when given.
+    """
+
+    aircraft: Aircraft
+    labels: Mapping[str, Any]
+    scenario: Mapping[str, Any]
+    nmpc: Mapping[str, Any]
+    plan: Mapping[str, Any]
+    plant_aircraft: Aircraft | None = None
+    command_line: str | None = None
+
+    def metadata(self) -> dict[str, str]:
+        """The run metadata (``fwctl.run``, str -> str) of the artifact (module docstring)."""
+        ac = self.aircraft
+        meta = {
+            "aircraft": ac.name,
+            "plant_aircraft": (self.plant_aircraft or ac).name,
+            "labels": json.dumps(dict(self.labels)),
+            "alpha_stall_rad": repr(ac.alpha_stall_rad),
+            "input_lower": json.dumps(ac.input_lower.tolist()),
+            "input_upper": json.dumps(ac.input_upper.tolist()),
+            "scenario": json.dumps(dict(self.scenario)),
+            "nmpc": json.dumps(dict(self.nmpc)),
+            "plan": json.dumps(dict(self.plan), default=float),
+        }
+        if self.command_line is not None:
+            meta["command_line"] = self.command_line
+        return meta
+
+
+class FlightRecorder:
+    """Writes one flight artifact atomically (see :class:`~fwctl.io.mcap.ArtifactWriter`).
+
+    Opening writes the run metadata, the aircraft (and plant aircraft) TOML and the scenario as
+    attachments, the world→ned transform, the planned path and the plan's dense reference rows
+    ``plan_table`` (columns :data:`~fwctl.io.topics.REFERENCE_FIELDS` and ``t_s``, s). Then
+    :meth:`record` once per control step, :meth:`log` for events, :meth:`write_summary` and
+    :meth:`close` (or :meth:`abort`: no file). ``horizon_every`` / ``pose_every``: write the NMPC
+    prediction / the aircraft pose every that many steps; ``path_every_s``: spacing (s) of the
+    flown-path poses.
+    """
+
+    def __init__(self, path: str | Path, run: FlightRun, plan_table: Mapping[str, np.ndarray], *,
+                 horizon_every: int = 10, pose_every: int = 5, path_every_s: float = 1.0):
+        self.w = ArtifactWriter(str(path), kind="sim", metadata=run.metadata())
+        self.rho = run.aircraft.environment.rho_kg_m3
+        self.horizon_every = max(1, horizon_every)
+        self.pose_every = max(1, pose_every)
+        self.path_every_s = path_every_s
+        self._k = 0
+        self._path: list[tuple[np.ndarray, np.ndarray]] = []
+        self._next_path_t = 0.0
+        try:
+            self._write_run(run)
+            self._write_plan(plan_table)
+        except KeyboardInterrupt:  # keep what was written, as an interrupted flight does
+            self.w.close()
+            raise
+        except BaseException:
+            self.w.abort()
+            raise
+
+    def _write_run(self, run: FlightRun) -> None:
+        w = self.w
+        w.attach(topics.ATTACHMENT_AIRCRAFT, aircraft_to_toml(run.aircraft).encode(), "application/toml")
+        if run.plant_aircraft is not None:
+            w.attach(ATTACHMENT_PLANT_AIRCRAFT, aircraft_to_toml(run.plant_aircraft).encode(),
+                     "application/toml")
+        w.attach(topics.ATTACHMENT_SCENARIO, json.dumps(dict(run.scenario), indent=1).encode(),
+                 "application/json")
+
+    def _write_plan(self, plan_table: Mapping[str, np.ndarray]) -> None:
+        """The world→ned transform, the planned path (positions and attitudes, at most ~2000
+        poses) and the plan's reference rows."""
+        w = self.w
+        w.write_message(topics.TF, "foxglove.FrameTransform", fx.frame_transform_world_ned(0.0), 0.0)
+        pts = np.column_stack([plan_table[f] for f in topics.POSITION_FIELDS])
+        qs = np.column_stack([plan_table[f] for f in topics.QUATERNION_FIELDS])
+        step = max(1, len(pts) // 2000)
+        w.write_message(topics.REFERENCE_PATH, "foxglove.PosesInFrame",
+                        fx.poses_in_frame(0.0, pts[::step], qs[::step]), 0.0)
+        write_rows(w, topics.PLAN_REFERENCE, topics.REFERENCE_SCHEMA, topics.REFERENCE_FIELDS,
+                   plan_table["t_s"], np.column_stack([plan_table[f] for f in topics.REFERENCE_FIELDS]))
+
+    def log(self, t: float, text: str, level: str = "WARNING") -> None:
+        """A text event at flight time ``t`` (s) on ``/log``."""
+        self.w.write_message(topics.LOG, "foxglove.Log", fx.log_message(t, level, text), t)
+
+    def record(self, *, t, x, x_hat, u_applied, u_cmd, omega_sp, wind, wind_est, sampled, result, meas,
+               sensors) -> None:
+        """One control step at flight time ``t`` (s).
+
+        ``x``: true plant state (:data:`fwctl.model.layout.STATE`); ``u_applied``: inputs the
+        plant received, ``u_cmd``: what the controller asked for (order ``INPUT``); ``omega_sp``:
+        body-rate set-point (rad/s, FRD); ``wind`` / ``wind_est``: true and estimated wind (NED,
+        towards, m/s); ``sampled.reference``: the reference row (columns REFERENCE_FIELDS);
+        ``result``: the NMPC solve (``u``, solver statistics, ``predicted_states``); ``meas``:
+        the plant's air data, specific force and angular acceleration; ``sensors``: a sensor
+        model whose ``measure`` gives the SENSORS row, or None. ``x_hat`` is not recorded.
+        """
+        w = self.w
+        R = rotation_from_state(x)
+        q = R_to_quat(R)
+        eul = R_to_euler(R)
+        p, v, om = STATE.get(x, "p"), STATE.get(x, "v"), STATE.get(x, "omega")
+        w.write_row(topics.STATE, topics.STATE_SCHEMA, topics.STATE_FIELDS, (
+            *p, *v, *q, *om, meas.airspeed_m_s, meas.alpha_rad, meas.beta_rad, *eul,
+            *meas.specific_force_body, *meas.omega_dot), t)
+        ref = sampled.reference
+        w.write_row(topics.REFERENCE, topics.REFERENCE_SCHEMA, topics.REFERENCE_FIELDS,
+                    tuple(float(ref[f][0]) for f in topics.REFERENCE_FIELDS), t)
+        w.write_row(topics.INPUT, topics.INPUT_SCHEMA, topics.INPUT_FIELDS, tuple(u_applied), t)
+        thrust = float(result.u[0])
+        w.write_row(topics.COMMAND, topics.COMMAND_SCHEMA, topics.COMMAND_FIELDS,
+                    (*u_cmd, *omega_sp, thrust), t)
+        w.write_row(topics.WIND, topics.WIND_SCHEMA, topics.WIND_FIELDS, (*wind, *wind_est), t)
+        w.write_row(topics.SOLVER, topics.SOLVER_SCHEMA, topics.SOLVER_FIELDS, (
+            result.solve_time_s, result.sqp_iterations, result.qp_iterations, result.status, result.cost,
+            result.primal_residual, result.stationarity, int(result.fallback)), t)
+        if sensors is not None:
+            m = sensors.measure({"q_wxyz": q, "omega_body": om, "specific_force_body": meas.specific_force_body,
+                                 "p_ned": p, "v_ned": v, "airspeed": meas.airspeed_m_s, "wind_est_ned": wind_est,
+                                 "rho": self.rho, "inputs": u_applied})
+            w.write_row(topics.SENSORS, topics.SENSORS_SCHEMA, topics.SENSORS_FIELDS,
+                        tuple(m[f] for f in topics.SENSORS_FIELDS), t)
+        self._write_3d(t, p, q, result.predicted_states)
+        self._k += 1
+
+    def _write_3d(self, t: float, p: np.ndarray, q: np.ndarray, predicted_states: np.ndarray) -> None:
+        """The Foxglove 3D topics of one step: pose, NMPC horizon, flown path (decimated)."""
+        w = self.w
+        if self._k % self.pose_every == 0:
+            w.write_message(topics.AIRCRAFT_POSE, "foxglove.PoseInFrame", fx.pose_in_frame(t, p, q), t)
+        if self._k % self.horizon_every == 0:
+            pts = predicted_states[:, 0:3]
+            if np.all(np.isfinite(pts)):
+                w.write_message(topics.HORIZON, "foxglove.SceneUpdate",
+                                fx.line_strip_scene(t, "nmpc_horizon", pts, (0.1, 0.8, 0.2, 1.0)), t)
+        if t >= self._next_path_t:
+            self._path.append((p.copy(), q.copy()))
+            self._next_path_t = t + self.path_every_s
+            pts = np.array([a for a, _ in self._path])
+            qs = np.array([b for _, b in self._path])
+            w.write_message(topics.FLOWN_PATH, "foxglove.PosesInFrame", fx.poses_in_frame(t, pts, qs), t)
+
+    def write_summary(self, summary: Mapping[str, Any]) -> None:
+        """The solver summary of the whole flight (:data:`SIM_SUMMARY`, one JSON value per key)."""
+        self.w.add_metadata(SIM_SUMMARY, {k: json.dumps(v) for k, v in summary.items()})
+
+    def close(self) -> Path | None:
+        """Seal the file and rename it onto its path; returns the path (None when aborted).
+        Safe from a KeyboardInterrupt handler (see :meth:`ArtifactWriter.close`)."""
+        return self.w.close()
+
+    def abort(self) -> None:
+        """Stop writing and delete the partial file (nothing appears at the path)."""
+        self.w.abort()
+
+
+# --- reader -------------------------------------------------------------------------------------
+
+def _stack(table: Mapping[str, np.ndarray], names: Sequence[str], n: int) -> np.ndarray:
+    """Columns ``names`` of a flat table as (n, len(names)); absent columns are NaN."""
+    cols = [np.asarray(table[f], float) if f in table else np.full(n, np.nan) for f in names]
+    return np.column_stack(cols) if cols else np.empty((n, 0))
+
+
+def path_from_reference_rows(table: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The dense reference path (m, 3) NED and its arc length (m,) m from fwctl.Reference rows:
+    sorted by ``s_m`` when the rows carry it (repeated arc lengths dropped), else in row order
+    with chord lengths. None when fewer than two finite points remain."""
+    pts = _stack(table, topics.POSITION_FIELDS, len(table["t_s"]))
+    ok = np.all(np.isfinite(pts), axis=1)
+    if "s_m" in table:
+        s = np.asarray(table["s_m"], float)
+        ok &= np.isfinite(s)
+        order = np.argsort(s[ok], kind="stable")
+        pts, s = pts[ok][order], s[ok][order]
+        keep = np.concatenate([[True], np.diff(s) > 0])
+        pts, s = pts[keep], s[keep]
+    else:
+        pts = pts[ok]
+        s = arc_length(pts)
+    if pts.shape[0] < 2:
+        return None
+    return pts, s
+
+
+def _path_from_poses(messages: list[tuple[float, dict]], where: str) -> np.ndarray | None:
+    """Positions (m, 3) of the last foxglove.PosesInFrame message, None when too short."""
+    if not messages:
+        return None
+    _, msg = messages[-1]
+    try:
+        pts = np.array([[p["position"]["x"], p["position"]["y"], p["position"]["z"]]
+                        for p in msg["poses"]], dtype=float)
+    except (KeyError, TypeError) as exc:
+        raise ArtifactError(f"{topics.REFERENCE_PATH} message lacks poses/position ({exc})",
+                            path=where) from exc
+    return pts if pts.shape[0] >= 2 else None
+
+
+def _state_table(artifact: Artifact, where: str) -> dict[str, np.ndarray]:
+    """The STATE rows (the flight's time base); ArtifactError when absent, empty or lacking
+    position or attitude."""
+    if not artifact.has(topics.STATE):
+        raise ArtifactError(f"artifact has no {topics.STATE} topic (not a sim flight?)", path=where)
+    state = artifact.table(topics.STATE)
+    if np.asarray(state["t_s"]).size == 0:
+        raise ArtifactError(f"{topics.STATE} has no messages", path=where)
+    for f in topics.POSITION_FIELDS + topics.QUATERNION_FIELDS:
+        if f not in state:
+            raise ArtifactError(f"{topics.STATE} lacks field {f}", path=where)
+    return state
+
+
+def _wind_truth(artifact: Artifact, t: np.ndarray) -> np.ndarray | None:
+    """True wind (n, 3) NED towards, m/s, on ``t``; None without a WIND topic."""
+    if not artifact.has(topics.WIND):
+        return None
+    wt = artifact.table(topics.WIND)
+    return interp_linear(wt["t_s"], _stack(wt, topics.WIND_TRUTH_FIELDS, len(wt["t_s"])), t)
+
+
+def _air_data(state: Mapping[str, np.ndarray], velocity: np.ndarray, wind: np.ndarray | None,
+              q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Airspeed (m/s), α, β (rad): as recorded in STATE, else from kinematics (no wind topic:
+    still air)."""
+    if all(f in state for f in ("airspeed_m_s", "alpha_rad", "beta_rad")):
+        return (np.asarray(state["airspeed_m_s"], float), np.asarray(state["alpha_rad"], float),
+                np.asarray(state["beta_rad"], float))
+    w = wind if wind is not None else np.zeros((velocity.shape[0], 3))
+    return air_data_from_kinematics(velocity, w, q)
+
+
+def _inputs(artifact: Artifact, t: np.ndarray) -> np.ndarray:
+    """Applied inputs (n, 4) held (zero-order) onto ``t``; NaN without an INPUT topic."""
+    if not artifact.has(topics.INPUT):
+        return np.full((t.size, 4), np.nan)
+    it = artifact.table(topics.INPUT)
+    return interp_hold(it["t_s"], _stack(it, topics.INPUT_FIELDS, len(it["t_s"])), t)
+
+
+def _reference(artifact: Artifact, t: np.ndarray, where: str) -> dict[str, np.ndarray | None]:
+    """The reference as :class:`Flight` keyword arguments (None = unknown): REFERENCE rows
+    resampled onto ``t``, and the dense reference path from PLAN_REFERENCE rows if present, else
+    from the last REFERENCE_PATH message, else from the REFERENCE rows themselves. The
+    reference's arc length is kept only when the path's arc length is on the same scale."""
+    ref: dict[str, np.ndarray | None] = dict.fromkeys(
+        ("ref_position_ned", "ref_q_wxyz", "ref_airspeed_m_s", "ref_s_m", "path_points", "path_s"))
+    if artifact.has(topics.REFERENCE):
+        rt = artifact.table(topics.REFERENCE)
+        rn = len(rt["t_s"])
+        if "s_m" in rt:
+            ref["ref_s_m"] = interp_linear(rt["t_s"], rt["s_m"], t)
+        ref["ref_position_ned"] = interp_linear(rt["t_s"], _stack(rt, topics.POSITION_FIELDS, rn), t)
+        if all(f in rt for f in topics.QUATERNION_FIELDS):
+            ref["ref_q_wxyz"] = interp_quaternion(rt["t_s"], _stack(rt, topics.QUATERNION_FIELDS, rn), t)
+        if "airspeed_m_s" in rt:
+            ref["ref_airspeed_m_s"] = interp_linear(rt["t_s"], rt["airspeed_m_s"], t)
+
+    s_consistent = False  # is path_s on the same arc-length scale as REFERENCE.s_m?
+    if artifact.has(topics.PLAN_REFERENCE):
+        plan_rows = artifact.table(topics.PLAN_REFERENCE)
+        found = path_from_reference_rows(plan_rows)
+        if found is not None:
+            ref["path_points"], ref["path_s"] = found
+            s_consistent = "s_m" in plan_rows
+    if ref["path_points"] is None and artifact.has(topics.REFERENCE_PATH):
+        ref["path_points"] = _path_from_poses(artifact.messages(topics.REFERENCE_PATH), where)
+    if ref["path_points"] is None and artifact.has(topics.REFERENCE):
+        ref_rows = artifact.table(topics.REFERENCE)
+        found = path_from_reference_rows(ref_rows)
+        if found is not None:
+            ref["path_points"], ref["path_s"] = found
+            s_consistent = "s_m" in ref_rows
+    if not s_consistent:
+        ref["ref_s_m"] = None
+    return ref
+
+
+def _solver_stats(artifact: Artifact) -> dict[str, np.ndarray]:
+    """Per-solve statistics on their own time base ``solver_t_s``; empty without solve times."""
+    if not artifact.has(topics.SOLVER):
+        return {}
+    st = artifact.table(topics.SOLVER)
+    stats = {"solver_t_s": np.asarray(st["t_s"], float)}
+    for key in _SOLVER_STATS:
+        if key in st:
+            stats[key] = np.asarray(st[key], float)
+    return stats if "solve_time_s" in stats else {}
+
+
+def _json_field(run: Mapping[str, str], key: str, where: str) -> Any:
+    try:
+        return json.loads(run[key])
+    except (TypeError, ValueError) as exc:
+        raise ArtifactError(f"metadata {topics.METADATA_RUN}.{key} is not valid JSON ({exc})",
+                            path=where) from exc
+
+
+def _labels(run: Mapping[str, str], where: str) -> dict[str, str]:
+    if "labels" not in run:
+        return {}
+    parsed = _json_field(run, "labels", where)
+    if not isinstance(parsed, dict):
+        raise ArtifactError(f"metadata {topics.METADATA_RUN}.labels must be a JSON object",
+                            path=where)
+    return {str(k): label_text(v) for k, v in parsed.items()}
+
+
+def _alpha_stall(run: Mapping[str, str], where: str) -> float | None:
+    if "alpha_stall_rad" not in run:
+        return None
+    try:
+        return float(run["alpha_stall_rad"])
+    except ValueError as exc:
+        raise ArtifactError(f"metadata {topics.METADATA_RUN}.alpha_stall_rad is not a number",
+                            path=where) from exc
+
+
+def _limits(run: Mapping[str, str], key: str, default: np.ndarray, where: str) -> np.ndarray:
+    if key not in run:
+        return default.copy()
+    value = _json_field(run, key, where)
+    arr = np.array([np.nan if v is None else v for v in value], dtype=float) \
+        if isinstance(value, list) else None
+    if arr is None or arr.shape != (4,):
+        raise ArtifactError(f"metadata {topics.METADATA_RUN}.{key} must be a JSON list of 4 numbers",
+                            path=where)
+    return arr
+
+
+def flight_from_artifact(artifact: Artifact, *, name: str | None = None) -> Flight:
+    """Build a :class:`Flight` from a sim MCAP artifact (see :mod:`fwctl.io.topics`).
+
+    Reads STATE (the time base; required), REFERENCE, INPUT, WIND (truth columns) and SOLVER.
+    The dense reference path comes from PLAN_REFERENCE rows if present, else from the last
+    REFERENCE_PATH message, else from the REFERENCE rows themselves (sorted by ``s_m``).
+    Run metadata (module docstring) gives the labels, the stall angle and the input limits.
+    ``name`` defaults to the file stem. Raises ArtifactError when STATE is missing or metadata is
+    malformed.
+    """
+    where = str(artifact.path)
+    state = _state_table(artifact, where)
+    t = np.asarray(state["t_s"], float)
+    n = t.size
+    position = _stack(state, topics.POSITION_FIELDS, n)
+    velocity = _stack(state, topics.VELOCITY_FIELDS, n)
+    q = _stack(state, topics.QUATERNION_FIELDS, n)
+    wind = _wind_truth(artifact, t)
+    airspeed, alpha, beta = _air_data(state, velocity, wind, q)
+    reference = _reference(artifact, t, where)
+    run = dict(artifact.metadata.get(topics.METADATA_RUN, {}))
+    return Flight(
+        t_s=t, position_ned=position, velocity_ned=velocity, q_wxyz=q,
+        airspeed_m_s=airspeed, alpha_rad=alpha, beta_rad=beta, inputs=_inputs(artifact, t),
+        input_lower=_limits(run, "input_lower", DEFAULT_INPUT_LOWER, where),
+        input_upper=_limits(run, "input_upper", DEFAULT_INPUT_UPPER, where),
+        wind_ned=wind, **reference,
+        alpha_stall_rad=_alpha_stall(run, where), name=Path(where).stem if name is None else name,
+        labels=_labels(run, where), **_solver_stats(artifact),
+    )
+
+
+def load_flight(path: str | Path, *, name: str | None = None) -> Flight:
+    """Read a sim MCAP file (:func:`fwctl.io.mcap.read_artifact`) and build its :class:`Flight`
+    (``name`` defaults to the file stem)."""
+    return flight_from_artifact(read_artifact(path), name=name or Path(path).stem)
