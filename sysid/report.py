@@ -1,5 +1,7 @@
-"""Identification reports: ``--report sysid.mcap`` (residual time series + tables as JSON) and
-``--plot DIR`` (measured vs fitted coefficients, PNG with labelled axes and units)."""
+"""Identification reports: ``--report sysid.mcap`` (residual time series + tables as JSON; the
+artifact is written by :func:`fwctl.io.sysid_report.write_sysid_report` from
+:func:`report_data`) and ``--plot DIR`` (measured vs fitted coefficients, PNG with labelled axes
+and units)."""
 
 from __future__ import annotations
 
@@ -7,56 +9,26 @@ from pathlib import Path
 
 import numpy as np
 
-from fwctl.aircraft import aircraft_to_toml
-from fwctl.io import topics
-from fwctl.io.mcap import ArtifactWriter
-
-FIT_TOPIC = "/sysid/fit"
-FIT_SCHEMA = "fwctl.SysidFit"
-TABLE_TOPIC = "/sysid/table"
-TABLE_SCHEMA = "fwctl.SysidTable"
+from fwctl.io.sysid_report import GroupFitSeries, SysidReport
+from sysid.identify import SysidResult
 
 
-def fit_fields(groups) -> tuple[str, ...]:
-    out = []
-    for g in groups:
-        out += [f"{g}_measured", f"{g}_fitted", f"{g}_residual"]
-    return tuple(out) + ("airspeed_m_s", "alpha_rad", "beta_rad")
-
-
-def write_report(result, path: str | Path) -> None:
-    """Write the sysid MCAP: one fit row per sample (measured/fitted/residual per group, air
-    data), the coefficient table and summary as one JSON message, and the new aircraft TOML."""
-    fits = result.fits
-    groups = list(fits)
-    fields = fit_fields(groups)
-    cols = []
-    for g in groups:
-        cols += [fits[g].measured, fits[g].fitted, fits[g].residual]
+def report_data(result: SysidResult) -> SysidReport:
+    """The plain data of the sysid report artifact: per-group measured/fitted coefficients and
+    the air data on the identification samples, the coefficient table and summary
+    (:meth:`SysidResult.as_dict`) and the identified aircraft."""
     d = result.data
-    cols += [d.airspeed, d.alpha, d.beta]
-    rows = np.column_stack(cols)
-    with ArtifactWriter(str(path), kind="sysid", metadata={"aircraft": result.aircraft.name,
-                                                           "source_log": str(d.source)}) as w:
-        for t, row in zip(d.t_s.tolist(), rows):
-            w.write_row(FIT_TOPIC, FIT_SCHEMA, fields, row, max(t, 0.0))
-        summary = result.as_dict()
-        w.write_message(TABLE_TOPIC, TABLE_SCHEMA, {"json": _json(summary)}, max(float(d.t_s[0]), 0.0),
-                        schema={"type": "object", "properties": {"json": {"type": "string"}}})
-        w.attach(topics.ATTACHMENT_AIRCRAFT, aircraft_to_toml(result.aircraft).encode(), "application/toml")
-
-
-def _json(obj) -> str:
-    import json
-
-    return json.dumps(obj, allow_nan=False, default=float)
+    return SysidReport(
+        aircraft=result.aircraft, source_log=str(d.source), t_s=d.t_s,
+        fits={g: GroupFitSeries(measured=f.measured, fitted=f.fitted) for g, f in result.fits.items()},
+        airspeed_m_s=d.airspeed, alpha_rad=d.alpha, beta_rad=d.beta, summary=result.as_dict())
 
 
 UNITS_LABEL = {"C_L": "lift coefficient C_L (-)", "C_D": "drag coefficient C_D (-)", "C_Y": "side-force C_Y (-)",
                "C_l": "rolling moment C_l (-)", "C_m": "pitching moment C_m (-)", "C_n": "yawing moment C_n (-)"}
 
 
-def write_plots(result, directory: str | Path) -> list[Path]:
+def write_plots(result: SysidResult, directory: str | Path) -> list[Path]:
     """One PNG per group: measured and fitted vs time, and fitted vs measured (scatter)."""
     import matplotlib
 

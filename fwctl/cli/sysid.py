@@ -71,9 +71,10 @@ def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_erro
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(out)
     if report:
-        from sysid.report import write_report
+        from fwctl.io.sysid_report import write_sysid_report
+        from sysid.report import report_data
 
-        write_report(result, report)
+        write_sysid_report(report, report_data(result))
     if plot_dir:
         from sysid.report import write_plots
 

@@ -86,6 +86,12 @@ PLAN_GEOMETRY = "/plan/geometry"  # fwctl.PlanGeometry: one message, control poi
 PLAN_FEASIBILITY = "/plan/feasibility"  # fwctl.Feasibility: one message
 PLAN_REFERENCE = "/plan/reference"  # fwctl.Reference rows, dense samples along the plan
 
+# --- sysid report artifacts (sysid.mcap) ---------------------------------------------------------
+SYSID_FIT = "/sysid/fit"  # one row per sample: measured, fitted, residual per coefficient group
+SYSID_FIT_SCHEMA = "fwctl.SysidFit"
+SYSID_TABLE = "/sysid/table"  # one message: the coefficient table and summary as a JSON string
+SYSID_TABLE_SCHEMA = "fwctl.SysidTable"
+
 # --- metadata / attachments ----------------------------------------------------------------------
 METADATA_RUN = "fwctl.run"  # command line, fwctl version, kind (plan|sim|sysid), aircraft name
 ATTACHMENT_AIRCRAFT = "aircraft.toml"
