@@ -1,25 +1,57 @@
-"""Options and error handling shared by every subcommand (defined once here)."""
+"""Options, error and warning reporting shared by every subcommand (defined once here)."""
 
 from __future__ import annotations
 
-import functools
+import contextlib
 import json
 import sys
+import warnings
+from collections.abc import Iterator
 
 import click
 
-from fwctl.errors import FwctlError
+from fwctl.errors import FwctlError, FwctlWarning
 
 
 class FwctlGroup(click.Group):
-    """A click group whose commands turn :class:`FwctlError` into one line and an exit code."""
+    """A click group whose commands turn :class:`FwctlError` into one line and an exit code,
+    and show warnings as one line each (:func:`user_warnings`)."""
 
     def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except FwctlError as exc:
-            click.echo(f"fwctl: error: {exc}", err=True)
-            ctx.exit(exc.exit_code)
+        with user_warnings():
+            try:
+                return super().invoke(ctx)
+            except FwctlError as exc:
+                click.echo(f"fwctl: error: {exc}", err=True)
+                ctx.exit(exc.exit_code)
+
+
+def warn_user(text: str) -> None:
+    """Print ``fwctl: warning: <text>`` on stderr."""
+    click.echo(f"fwctl: warning: {text}", err=True)
+
+
+def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                  file=None, line=None) -> None:
+    """:func:`warnings.showwarning` for the CLI: ``<file>: <message>`` for a
+    :class:`FwctlWarning`, ``<Category>: <message>`` for any other, never the source line."""
+    if isinstance(message, FwctlWarning):
+        warn_user(str(message))
+    else:
+        warn_user(f"{category.__name__}: {message}")
+
+
+@contextlib.contextmanager
+def user_warnings() -> Iterator[None]:
+    """Inside the block, warnings issued with :func:`warnings.warn` reach the user as one line
+    ``fwctl: warning: <file>: <message>`` on stderr (not Python's ``path.py:123: Category: ...``
+    with the source line); the previous :func:`warnings.showwarning` is restored afterwards."""
+    previous = warnings.showwarning
+    warnings.showwarning = _show_warning
+    try:
+        yield
+    finally:
+        warnings.showwarning = previous
 
 
 def aircraft_option(default: str | None = "aerosonde", help_extra: str = ""):
@@ -73,20 +105,6 @@ def emit(result: dict, fmt: str, text: str) -> None:
 
 def progress_enabled() -> bool:
     return sys.stderr.isatty()
-
-
-def handle_errors(fn):
-    """Decorator for commands used outside the group (tests calling the function directly)."""
-
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        try:
-            return fn(*args, **kwargs)
-        except FwctlError as exc:
-            click.echo(f"fwctl: error: {exc}", err=True)
-            sys.exit(exc.exit_code)
-
-    return wrapper
 
 
 class _Bar:

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import click
 
+from fwctl.cli.common import warn_user
 from fwctl.errors import ConfigError
 from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS
 from fwctl.io.score_inputs import resolve_inputs
@@ -33,10 +34,6 @@ DEFAULT_PIVOT = ("wind_m_s", "sampling")
 PIVOT_METRICS = ("airspeed_error_mean_m_s", "alpha_max_deg")
 PIVOT_COL_ORDER = ("wind-aware", "wind-triangle", "time")
 """Sampling strategies first in this order: the seed's "with | without sampling"."""
-
-
-def _warn(message: str) -> None:
-    click.echo(f"fwctl: warning: {message}", err=True)
 
 
 def _threshold_options(fn):
@@ -109,7 +106,7 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
         resolved = resolve_inputs(flights, plan=plan, alignment=alignment, warnings=notes)
     finally:
         for line in notes:
-            _warn(line)
+            warn_user(line)
 
     rows = [score_row(f, t_from=t_from, t_to=t_to, skip_s=skip_s,
                       stall_margin_deg=stall_margin_deg) for f in resolved.flights]
@@ -123,7 +120,7 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
         except ConfigError as exc:
             if pivot:
                 raise
-            _warn(f"no sweep pivot: {exc}")
+            warn_user(f"no sweep pivot: {exc}")
 
     failures = [(name, line) for name, _, metrics in rows
                 for line in check_thresholds(metrics, thresholds)]
