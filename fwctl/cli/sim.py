@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import shlex
 import sys
@@ -10,12 +11,16 @@ import click
 
 from fwctl.aircraft import load_aircraft
 from fwctl.cli.common import aircraft_option, emit, format_option, progress_bar, wind_option
-from fwctl.control.config import load_config
+from fwctl.control.config import NMPCConfig, load_config
 from fwctl.control.sampling import PROGRESS_MODES, STRATEGIES
 from fwctl.errors import ConfigError
+from fwctl.io.flight_artifact import load_flight
+from fwctl.io.px4_export import export_px4_ulog
+from fwctl.plan.planner import Plan, read_plan, with_aircraft
+from fwctl.score.metrics import Metric, compute_metrics
 from fwctl.sim.closed_loop import Gust, Scenario
 from fwctl.sim.plant import perturbed_aircraft
-from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, default_plan, simulate
+from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, default_plan, simulate
 
 
 @click.command("sim")
@@ -71,32 +76,12 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     With no options: the Aerosonde on a 150 m circle at 22 m/s in 8 m/s wind (towards east),
     60 s, the paper's wind-aware sampling. Wind is NED, the velocity of the air mass (towards).
     """
-    import dataclasses
-
-    cfg = load_config(config_file)
-    if mode is not None:
-        cfg = dataclasses.replace(cfg, mode=mode)
-    if u_ref is not None:
-        cfg = dataclasses.replace(cfg, u_ref=u_ref)
+    cfg = _nmpc_config(config_file, mode, u_ref)
     wind_given = click.get_current_context().get_parameter_source("wind") != click.core.ParameterSource.DEFAULT
-    if plan_file is None:
-        plan = default_plan(load_aircraft(aircraft or DEFAULT_AIRCRAFT))
-        if not wind_given:
-            wind = DEFAULT_WIND_NED
-    else:
-        from fwctl.plan.planner import read_plan, with_aircraft
-
-        plan = read_plan(plan_file)
-        if aircraft is not None:
-            plan = with_aircraft(plan, load_aircraft(aircraft))
+    plan, wind = _plan_and_wind(plan_file, aircraft, wind, wind_given)
     if duration is None:
         duration = 60.0 if plan.closed else plan.duration_s
-    lab = {}
-    for item in labels:
-        if "=" not in item:
-            raise ConfigError(f"--label wants KEY=VALUE, got {item!r}")
-        k, v = item.split("=", 1)
-        lab[k] = v
+    lab = _parse_labels(labels)
     scn = Scenario(duration_s=duration, wind_ned=tuple(wind), turbulence=turbulence,
                    gusts=tuple(Gust(g[0], g[1], tuple(g[2:])) for g in gusts), wind_estimate=wind_estimate,
                    state_estimate=state_estimate, sampling=sampling, progress=progress_mode, actuation=actuation,
@@ -114,36 +99,72 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     with progress_bar(n_steps, "flying") as bar:
         out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, excitation=excitation,
                        labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]))
-    from fwctl.io.flight_artifact import load_flight
-    from fwctl.score.metrics import compute_metrics
-
     skip = min(10.0, duration / 3)
     metrics = compute_metrics(load_flight(out.path), skip_s=skip)
     result = {"output": str(out.path), "aircraft": plan.aircraft.name, "duration_s": out.stats.steps * scn.control_period_s,
               "interrupted": out.stats.interrupted, "build": out.build_info, "solver": out.solver,
               "metrics": {k: m.value for k, m in metrics.items()}}
     if ulog_file:
-        from fwctl.io.px4_export import export_px4_ulog
-
         export_px4_ulog(out.path, plan.aircraft, ulog_file)
         result["ulog"] = str(ulog_file)
+    emit(result, fmt, _summary_text(out, plan.aircraft.name, scn, wind, metrics, skip, ulog_file))
+    if out.stats.interrupted:
+        raise click.exceptions.Exit(130)
+
+
+def _nmpc_config(config_file: str | None, mode: str | None, u_ref: str | None) -> NMPCConfig:
+    """The NMPC configuration file (or the defaults) with the command line's overrides."""
+    cfg = load_config(config_file)
+    if mode is not None:
+        cfg = dataclasses.replace(cfg, mode=mode)
+    if u_ref is not None:
+        cfg = dataclasses.replace(cfg, u_ref=u_ref)
+    return cfg
+
+
+def _plan_and_wind(plan_file: str | None, aircraft: str | None, wind: tuple[float, float, float],
+                   wind_given: bool) -> tuple[Plan, tuple[float, float, float]]:
+    """The plan to fly (``--plan``, re-inverted for ``--aircraft`` when given, else the built-in
+    mission) and the wind (NED towards, m/s): the built-in mission's wind unless ``--wind`` was
+    given."""
+    if plan_file is None:
+        plan = default_plan(load_aircraft(aircraft or DEFAULT_AIRCRAFT))
+        return plan, (wind if wind_given else DEFAULT_WIND_NED)
+    plan = read_plan(plan_file)
+    if aircraft is not None:
+        plan = with_aircraft(plan, load_aircraft(aircraft))
+    return plan, wind
+
+
+def _parse_labels(items: tuple[str, ...]) -> dict[str, str]:
+    """``--label KEY=VALUE`` options as a dict; ConfigError for an item without ``=``."""
+    lab = {}
+    for item in items:
+        if "=" not in item:
+            raise ConfigError(f"--label wants KEY=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        lab[k] = v
+    return lab
+
+
+def _summary_text(out: SimOutcome, aircraft_name: str, scn: Scenario, wind: tuple[float, float, float],
+                  metrics: dict[str, Metric], skip_s: float, ulog_file: str | None) -> str:
+    """The human-readable summary of a flight in ``wind`` (NED towards, m/s): tracking metrics
+    after ``skip_s`` and NMPC timing."""
 
     def g(name, unit="", d=2):
         m = metrics.get(name)
         return "n/a" if m is None or not math.isfinite(m.value) else f"{m.value:.{d}f}{unit}"
 
     s = out.solver
-    text = "\n".join([
-        f"flew {result['duration_s']:.1f} s of {plan.aircraft.name}: {scn.sampling} sampling, wind {tuple(wind)} m/s"
-        + (" (INTERRUPTED)" if out.stats.interrupted else ""),
+    return "\n".join([
+        f"flew {out.stats.steps * scn.control_period_s:.1f} s of {aircraft_name}: {scn.sampling} sampling, "
+        f"wind {tuple(wind)} m/s" + (" (INTERRUPTED)" if out.stats.interrupted else ""),
         f"  position RMSE  {g('position_rmse_m', ' m')}   cross-track RMSE {g('cross_track_rmse_m', ' m')}"
-        f"   (after the first {skip:.3g} s)",
+        f"   (after the first {skip_s:.3g} s)",
         f"  airspeed error mean {g('airspeed_error_mean_m_s', ' m/s')}   max alpha {g('alpha_max_deg', ' deg')}",
         f"  NMPC  median {s.get('solve_time_median_ms', math.nan):.3f} ms   p99 {s.get('solve_time_p99_ms', math.nan):.3f} ms"
         f"   SQP iterations {s.get('sqp_iterations_mean', math.nan):.2f}   fallbacks {out.stats.fallbacks}"
         + (f"   not converged in {out.stats.not_converged} steps (iteration limit)" if out.stats.not_converged else ""),
         f"  wrote {out.path}" + (f" and {ulog_file}" if ulog_file else ""),
     ])
-    emit(result, fmt, text)
-    if out.stats.interrupted:
-        raise click.exceptions.Exit(130)
