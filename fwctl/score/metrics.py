@@ -1,4 +1,4 @@
-"""Per-flight tracking metrics (DESIGN.md section 10, seed table "NMPC airspeed tracking and AoA
+"""Per-flight tracking metrics (docs/scoring.md; the paper's table "NMPC airspeed tracking and AoA
 performance").
 
 :func:`compute_metrics` turns a :class:`~fwctl.score.flight.Flight` into a dict of named
@@ -291,65 +291,95 @@ def compute_metrics(
     """
     sel = flight.window_mask(t_from, t_to, skip_s)
     t = flight.t_s[sel]
-    out: dict[str, Metric] = {}
-    put = out.__setitem__
+    values: dict[str, float] = {"duration_s": t[-1] - t[0]}
+    values.update(_air_data_metrics(flight, sel, t, stall_margin_deg))
+    values.update(_position_metrics(flight, sel))
+    values.update(_path_metrics(flight, sel))
+    values.update(_attitude_metrics(flight, sel))
+    values.update(_input_metrics(flight, sel, t))
+    if flight.solver_t_s is not None and flight.solve_time_s is not None:
+        values.update(_solver_metrics(flight, flight.solver_mask(t_from, t_to, skip_s)))
+    return {k: _metric(k, values[k]) for k in METRIC_ORDER if k in values}
 
-    put("duration_s", _metric("duration_s", t[-1] - t[0]))
 
+def _air_data_metrics(flight: Flight, sel: np.ndarray, t: np.ndarray,
+                      stall_margin_deg: float) -> dict[str, float]:
+    """Airspeed error against the reference (m/s), maximum α and time near stall, |β| (deg)."""
+    out: dict[str, float] = {}
     if flight.ref_airspeed_m_s is not None:
         err = _finite(np.abs(flight.airspeed_m_s[sel] - flight.ref_airspeed_m_s[sel]))
         if err.size:
-            put("airspeed_error_mean_m_s", _metric("airspeed_error_mean_m_s", err.mean()))
-            put("airspeed_error_max_m_s", _metric("airspeed_error_max_m_s", err.max()))
-
+            out["airspeed_error_mean_m_s"] = err.mean()
+            out["airspeed_error_max_m_s"] = err.max()
     alpha = flight.alpha_rad[sel]
     if np.isfinite(alpha).any():
-        put("alpha_max_deg", _metric("alpha_max_deg", np.degrees(np.nanmax(alpha))))
+        out["alpha_max_deg"] = np.degrees(np.nanmax(alpha))
         if flight.alpha_stall_rad is not None and np.isfinite(flight.alpha_stall_rad):
             threshold = flight.alpha_stall_rad - np.radians(stall_margin_deg)
-            put("time_near_stall_s", _metric("time_near_stall_s", time_above(t, alpha, threshold)))
-
+            out["time_near_stall_s"] = time_above(t, alpha, threshold)
     beta = _finite(np.abs(flight.beta_rad[sel]))
     if beta.size:
-        put("beta_mean_abs_deg", _metric("beta_mean_abs_deg", np.degrees(beta.mean())))
-        put("beta_max_abs_deg", _metric("beta_max_abs_deg", np.degrees(beta.max())))
+        out["beta_mean_abs_deg"] = np.degrees(beta.mean())
+        out["beta_max_abs_deg"] = np.degrees(beta.max())
+    return out
 
-    pos = flight.position_ned[sel]
-    if flight.ref_position_ned is not None:
-        e = pos - flight.ref_position_ned[sel]
-        ok = np.all(np.isfinite(e), axis=1)
-        if ok.any():
-            e = e[ok]
-            h2 = e[:, 0] ** 2 + e[:, 1] ** 2
-            v2 = e[:, 2] ** 2
-            put("position_rmse_m", _metric("position_rmse_m", np.sqrt(np.mean(h2 + v2))))
-            put("position_rmse_horizontal_m", _metric("position_rmse_horizontal_m", np.sqrt(np.mean(h2))))
-            put("position_rmse_vertical_m", _metric("position_rmse_vertical_m", np.sqrt(np.mean(v2))))
-            put("position_error_max_m", _metric("position_error_max_m", np.sqrt(np.max(h2 + v2))))
 
-    if flight.path_points is not None:
-        path = PolylinePath(flight.path_points, flight.path_s)
-        s_ref = None
-        if flight.ref_s_m is not None:
-            s_ref = flight.ref_s_m[sel]
-        elif flight.ref_position_ned is not None:
-            s_ref = path.project(flight.ref_position_ned[sel]).s
-        proj = path.project(pos, s_hint=s_ref, k=16)
-        ct = _finite(proj.distance)
-        if ct.size:
-            put("cross_track_rmse_m", _metric("cross_track_rmse_m", np.sqrt(np.mean(ct ** 2))))
-            put("cross_track_max_m", _metric("cross_track_max_m", ct.max()))
-        if s_ref is not None:
-            lag = _finite(path.wrap(s_ref - proj.s))
-            if lag.size:
-                put("along_track_lag_m", _metric("along_track_lag_m", lag.mean()))
+def _position_metrics(flight: Flight, sel: np.ndarray) -> dict[str, float]:
+    """RMS and maximum distance (m) to the reference point: 3D, horizontal, vertical."""
+    if flight.ref_position_ned is None:
+        return {}
+    e = flight.position_ned[sel] - flight.ref_position_ned[sel]
+    ok = np.all(np.isfinite(e), axis=1)
+    if not ok.any():
+        return {}
+    e = e[ok]
+    h2 = e[:, 0] ** 2 + e[:, 1] ** 2
+    v2 = e[:, 2] ** 2
+    return {"position_rmse_m": np.sqrt(np.mean(h2 + v2)),
+            "position_rmse_horizontal_m": np.sqrt(np.mean(h2)),
+            "position_rmse_vertical_m": np.sqrt(np.mean(v2)),
+            "position_error_max_m": np.sqrt(np.max(h2 + v2))}
 
-    if flight.ref_q_wxyz is not None:
-        ang = _finite(quaternion_angle(flight.q_wxyz[sel], flight.ref_q_wxyz[sel]))
-        if ang.size:
-            put("attitude_error_mean_deg", _metric("attitude_error_mean_deg", np.degrees(ang.mean())))
-            put("attitude_error_max_deg", _metric("attitude_error_max_deg", np.degrees(ang.max())))
 
+def _path_metrics(flight: Flight, sel: np.ndarray) -> dict[str, float]:
+    """Cross-track error to the reference path (m) and the along-track lag behind the reference
+    point (m), projecting onto the lap the reference's arc length points to."""
+    if flight.path_points is None:
+        return {}
+    out: dict[str, float] = {}
+    path = PolylinePath(flight.path_points, flight.path_s)
+    s_ref = None
+    if flight.ref_s_m is not None:
+        s_ref = flight.ref_s_m[sel]
+    elif flight.ref_position_ned is not None:
+        s_ref = path.project(flight.ref_position_ned[sel]).s
+    proj = path.project(flight.position_ned[sel], s_hint=s_ref, k=16)
+    ct = _finite(proj.distance)
+    if ct.size:
+        out["cross_track_rmse_m"] = np.sqrt(np.mean(ct ** 2))
+        out["cross_track_max_m"] = ct.max()
+    if s_ref is not None:
+        lag = _finite(path.wrap(s_ref - proj.s))
+        if lag.size:
+            out["along_track_lag_m"] = lag.mean()
+    return out
+
+
+def _attitude_metrics(flight: Flight, sel: np.ndarray) -> dict[str, float]:
+    """Mean and maximum geodesic angle (deg) between attitude and reference attitude."""
+    if flight.ref_q_wxyz is None:
+        return {}
+    ang = _finite(quaternion_angle(flight.q_wxyz[sel], flight.ref_q_wxyz[sel]))
+    if not ang.size:
+        return {}
+    return {"attitude_error_mean_deg": np.degrees(ang.mean()),
+            "attitude_error_max_deg": np.degrees(ang.max())}
+
+
+def _input_metrics(flight: Flight, sel: np.ndarray, t: np.ndarray) -> dict[str, float]:
+    """Time (s) each input spends within :data:`SATURATION_TOL` of a known limit, and the
+    throttle's time integral (s)."""
+    out: dict[str, float] = {}
     inputs = flight.inputs[sel]
     for i, name in enumerate(INPUT_NAMES):
         u = inputs[:, i]
@@ -362,25 +392,28 @@ def compute_metrics(
                 sat |= u <= lo + SATURATION_TOL
             if np.isfinite(hi):
                 sat |= u >= hi - SATURATION_TOL
-        put(_sat_name(name), _metric(_sat_name(name), hold_time(t, sat)))
+        out[_sat_name(name)] = hold_time(t, sat)
     if np.isfinite(inputs[:, 0]).any():
-        put("throttle_integral_s", _metric("throttle_integral_s", hold_integral(t, inputs[:, 0])))
+        out["throttle_integral_s"] = hold_integral(t, inputs[:, 0])
+    return out
 
-    if flight.solver_t_s is not None and flight.solve_time_s is not None:
-        ssel = flight.solver_mask(t_from, t_to, skip_s)
-        st = _finite(flight.solve_time_s[ssel])
-        if st.size:
-            put("solver_time_median_ms", _metric("solver_time_median_ms", 1e3 * np.median(st)))
-            put("solver_time_p99_ms", _metric("solver_time_p99_ms", 1e3 * np.percentile(st, 99)))
-        if flight.sqp_iterations is not None:
-            it = _finite(flight.sqp_iterations[ssel])
-            if it.size:
-                put("sqp_iterations_mean", _metric("sqp_iterations_mean", it.mean()))
-        if flight.fallback is not None:
-            fb = _finite(flight.fallback[ssel])
-            put("solver_fallbacks", _metric("solver_fallbacks", np.count_nonzero(fb)))
 
-    return {k: out[k] for k in METRIC_ORDER if k in out}
+def _solver_metrics(flight: Flight, ssel: np.ndarray) -> dict[str, float]:
+    """Median and 99th percentile solve time (ms), mean SQP iterations, number of fallbacks,
+    over the solves ``ssel`` (on ``solver_t_s``)."""
+    out: dict[str, float] = {}
+    st = _finite(flight.solve_time_s[ssel])
+    if st.size:
+        out["solver_time_median_ms"] = 1e3 * np.median(st)
+        out["solver_time_p99_ms"] = 1e3 * np.percentile(st, 99)
+    if flight.sqp_iterations is not None:
+        it = _finite(flight.sqp_iterations[ssel])
+        if it.size:
+            out["sqp_iterations_mean"] = it.mean()
+    if flight.fallback is not None:
+        fb = _finite(flight.fallback[ssel])
+        out["solver_fallbacks"] = np.count_nonzero(fb)
+    return out
 
 
 def score_row(flight: Flight, **window: float | None) -> tuple[str, dict[str, str], dict[str, Metric]]:
