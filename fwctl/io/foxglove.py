@@ -133,6 +133,8 @@ SCENE_PRIMITIVE_LISTS = ("arrows", "cubes", "spheres", "cylinders", "lines", "tr
 
 
 def _scene_entity_schema() -> dict[str, Any]:
+    """foxglove.SceneEntity with its eight primitive types. Long because it is a schema literal
+    transcribed field by field from Foxglove's definition, not because it holds logic."""
     arrow = _obj("foxglove.ArrowPrimitive", "A primitive representing an arrow", {
         "pose": _pose("Position of the arrow's tail and orientation of the arrow"),
         "shaft_length": _number("Length of the arrow shaft"),

@@ -675,72 +675,116 @@ _READ_ERRORS = (McapError, struct.error, ValueError, EOFError, UnicodeDecodeErro
                 IndexError, OverflowError, MemoryError)
 
 
+class _Records:
+    """What one pass over an MCAP stream collected: schema and channel records by id, raw
+    message payloads per channel id ``(log_time_ns, data)``, metadata (merged per name),
+    attachments, the writer's library string, how many chunks were read whole, and the
+    description of the damage that stopped the pass (None for an intact file)."""
+
+    def __init__(self) -> None:
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+        self.raw: dict[int, list[tuple[int, bytes]]] = {}
+        self.metadata: dict[str, dict[str, str]] = {}
+        self.attachments: dict[str, bytes] = {}
+        self.library: str | None = None
+        self.damage: str | None = None
+        self.chunks = 0
+
+    def take(self, record: Any) -> None:
+        """Keep a schema, channel or message record (top level or from inside a chunk)."""
+        if isinstance(record, Schema):
+            self.schemas[record.id] = record
+        elif isinstance(record, Channel):
+            self.channels[record.id] = record
+        elif isinstance(record, Message):
+            self.raw.setdefault(record.channel_id, []).append((record.log_time, record.data))
+
+
 def _read_stream(p: Path, f: BinaryIO, size: int, allow_truncated: bool) -> Artifact:
+    """Read the records of an fwctl MCAP (:func:`_scan_records`), group the messages by topic
+    (:func:`_messages_by_topic`) and decide what a damaged file gives: ArtifactError, or the
+    complete chunks before the damage with a :class:`TruncatedArtifactWarning`."""
+    rec = _scan_records(p, f, size)
+    topic_schema, schema_defs, raw_by_topic = _messages_by_topic(p, rec)
+    if rec.damage is not None:
+        if not allow_truncated:
+            raise ArtifactError(f"truncated or damaged MCAP file ({rec.damage})", path=p)
+        if not raw_by_topic:
+            raise ArtifactError(f"truncated or damaged MCAP file ({rec.damage}); no complete "
+                                "chunk to recover", path=p)
+        n = sum(len(m) for m in raw_by_topic.values())
+        warnings.warn(TruncatedArtifactWarning(
+            f"truncated or damaged MCAP file ({rec.damage}); read the {rec.chunks} complete "
+            f"chunk{'s' if rec.chunks != 1 else ''} ({n} messages) before the damage", path=p),
+            stacklevel=3)
+    return Artifact(p, rec.library, rec.metadata, rec.attachments, topic_schema, schema_defs,
+                    raw_by_topic, truncated=rec.damage is not None)
+
+
+def _scan_records(p: Path, f: BinaryIO, size: int) -> _Records:
+    """One pass over the stream up to the footer or the first damaged record or chunk.
+
+    The first record must be a header written by fwctl (else ArtifactError); chunks are
+    decompressed and CRC-checked, a bad one ends the pass with ``damage`` set.
+    """
     import zstandard  # the mcap reader's chunk codec; its errors mean a damaged chunk
 
     errors = _READ_ERRORS + (zstandard.ZstdError,)
     records = StreamReader(f, emit_chunks=True, validate_crcs=False,
                            record_size_limit=max(size, 1)).records
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    raw: dict[int, list[tuple[int, bytes]]] = {}
-    metadata: dict[str, dict[str, str]] = {}
-    attachments: dict[str, bytes] = {}
-    library: str | None = None
-    damage: str | None = None
-    chunks = 0
-
-    def take(record: Any) -> None:
-        if isinstance(record, Schema):
-            schemas[record.id] = record
-        elif isinstance(record, Channel):
-            channels[record.id] = record
-        elif isinstance(record, Message):
-            raw.setdefault(record.channel_id, []).append((record.log_time, record.data))
-
+    rec = _Records()
     while True:
         try:
             record = next(records)
         except StopIteration:
             break
         except errors as exc:
-            damage = _describe_damage(exc)
+            rec.damage = _describe_damage(exc)
             break
-        if library is None:
+        if rec.library is None:
             if not isinstance(record, Header):
                 raise ArtifactError("damaged MCAP file: no header record", path=p)
-            library = record.library
-            if not (library == LIBRARY_PREFIX or library.startswith(LIBRARY_PREFIX + " ")):
+            rec.library = record.library
+            if not (rec.library == LIBRARY_PREFIX or rec.library.startswith(LIBRARY_PREFIX + " ")):
                 raise ArtifactError(f"MCAP file not written by fwctl (library "
-                                    f"{library!r}); fwctl reads only its own artifacts", path=p)
+                                    f"{rec.library!r}); fwctl reads only its own artifacts", path=p)
             continue
         if isinstance(record, Chunk):
             try:
                 inner = breakup_chunk(record, validate_crc=True)
             except errors as exc:
-                damage = _describe_damage(exc)
+                rec.damage = _describe_damage(exc)
                 break
             for item in inner:
-                take(item)
-            chunks += 1
+                rec.take(item)
+            rec.chunks += 1
         elif isinstance(record, Metadata):
-            metadata.setdefault(record.name, {}).update(record.metadata)
+            rec.metadata.setdefault(record.name, {}).update(record.metadata)
         elif isinstance(record, Attachment):
-            attachments[record.name] = record.data
+            rec.attachments[record.name] = record.data
         elif isinstance(record, Footer):
             break
         else:
-            take(record)
+            rec.take(record)
+    if rec.library is None:
+        raise ArtifactError(f"damaged MCAP file ({rec.damage or 'empty'})", path=p)
+    return rec
 
-    if library is None:
-        raise ArtifactError(f"damaged MCAP file ({damage or 'empty'})", path=p)
 
+def _messages_by_topic(p: Path, rec: _Records) -> tuple[dict[str, str], dict[str, dict[str, Any]],
+                                                      dict[str, list[tuple[int, bytes]]]]:
+    """(topic -> schema name, schema name -> JSON schema, topic -> time-sorted raw messages).
+
+    ArtifactError for a channel that is not JSON, a schema that is not a JSON schema, and a
+    topic on two channels.
+    """
     topic_schema: dict[str, str] = {}
     schema_defs: dict[str, dict[str, Any]] = {}
     raw_by_topic: dict[str, list[tuple[int, bytes]]] = {}
     decoders = JsonDecoderFactory()
-    for channel_id, channel in channels.items():
-        schema = schemas.get(channel.schema_id)
+    for channel_id, channel in rec.channels.items():
+        schema = rec.schemas.get(channel.schema_id)
         if decoders.decoder_for(channel.message_encoding, schema) is None:
             raise ArtifactError(f"topic {channel.topic} uses message encoding "
                                 f"{channel.message_encoding!r}; fwctl artifacts are JSON", path=p)
@@ -753,28 +797,14 @@ def _read_stream(p: Path, f: BinaryIO, size: int, allow_truncated: bool) -> Arti
                 schema_defs[name] = json.loads(schema.data)
             except (ValueError, UnicodeDecodeError) as exc:
                 raise ArtifactError(f"schema {name} is not valid JSON", path=p) from exc
-        messages = raw.get(channel_id, [])
+        messages = rec.raw.get(channel_id, [])
         if any(messages[i][0] > messages[i + 1][0] for i in range(len(messages) - 1)):
             messages.sort(key=lambda m: m[0])
         if channel.topic in raw_by_topic:
             raise ArtifactError(f"topic {channel.topic} appears on two channels", path=p)
         topic_schema[channel.topic] = name
         raw_by_topic[channel.topic] = messages
-
-    if damage is not None:
-        if not allow_truncated:
-            raise ArtifactError(f"truncated or damaged MCAP file ({damage})", path=p)
-        if not raw_by_topic:
-            raise ArtifactError(f"truncated or damaged MCAP file ({damage}); no complete "
-                                "chunk to recover", path=p)
-        n = sum(len(m) for m in raw_by_topic.values())
-        warnings.warn(TruncatedArtifactWarning(
-            f"truncated or damaged MCAP file ({damage}); read the {chunks} complete "
-            f"chunk{'s' if chunks != 1 else ''} ({n} messages) before the damage", path=p),
-            stacklevel=3)
-
-    return Artifact(p, library, metadata, attachments, topic_schema, schema_defs, raw_by_topic,
-                    truncated=damage is not None)
+    return topic_schema, schema_defs, raw_by_topic
 
 
 def _describe_damage(exc: BaseException) -> str:
