@@ -136,7 +136,7 @@ def read_dataflash(path: Path) -> FlightLog:
                 break
 
     log = FlightLog(path=str(path), format="dataflash", vehicle_type=vehicle, series=series,
-                    params=params, origin=origin, warnings=warn.messages, start_time_us=t0_us)
+                    params=params, origin=origin, warnings=warn.messages)
     t_end = log.duration_s
     if vehicle == "fixed_wing":
         log.fixed_wing_segments = [(0.0, t_end)] if t_end > 0 else []

@@ -276,8 +276,6 @@ class FlightLog:
     ``origin`` is the geodetic origin (lat_deg, lon_deg, alt_m AMSL) of ``position_ned``, or None.
     ``fixed_wing_segments`` lists (t0_s, t1_s) intervals in fixed-wing flight (whole log for a plain
     fixed wing, the fixed-wing-mode intervals for a VTOL/QuadPlane, empty for a multicopter).
-    ``start_time_us`` is the log's own clock at t_s = 0 (µs since boot for ULog/DataFlash, unix µs
-    for a tlog).
     """
 
     path: str
@@ -288,7 +286,6 @@ class FlightLog:
     origin: tuple[float, float, float] | None = None
     fixed_wing_segments: list[tuple[float, float]] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
-    start_time_us: int = 0
 
     @property
     def duration_s(self) -> float:

@@ -145,9 +145,10 @@ def _vehicle_system(records) -> tuple[int | None, int | None, int | None]:
     return sysid, mav_type, autopilot
 
 
-def _unified_times(records) -> tuple[np.ndarray, float]:
-    """Time of every record on the vehicle's clock (module docstring), as (seconds after a
-    reference unix time, that reference); relative values keep µs resolution in float64."""
+def _unified_times(records) -> np.ndarray:
+    """Time of every record on the vehicle's clock (module docstring), in seconds after a
+    reference unix time (the earliest plausible reception time); relative values keep µs
+    resolution in float64."""
     n = len(records)
     recv = np.array([r[1] for r in records], dtype=float)
     recv[(recv < _PLAUSIBLE_UNIX_S[0]) | (recv > _PLAUSIBLE_UNIX_S[1])] = np.nan
@@ -192,7 +193,7 @@ def _unified_times(records) -> tuple[np.ndarray, float]:
                 out[i] = min(last_time + max(gap, 0.0), max(next_time[j] - 1e-3, last_time))
             elif np.isfinite(recv[i]):
                 out[i] = min(recv[i] - latency, next_time[j] - 1e-3)
-    return out, ref
+    return out
 
 
 def _origin(by_type, warn) -> tuple[float, float, float] | None:
@@ -239,7 +240,7 @@ def read_tlog(path: Path) -> FlightLog:
         records = [r for r in records if r[0].get_srcSystem() == sysid]
     if not records:
         return FlightLog(path=str(path), format="tlog", warnings=warn.messages)
-    t_abs, ref = _unified_times(records)
+    t_abs = _unified_times(records)
     finite = np.isfinite(t_abs)
     t0 = float(np.min(t_abs[finite])) if finite.any() else 0.0
 
@@ -297,8 +298,7 @@ def read_tlog(path: Path) -> FlightLog:
                 break
 
     log = FlightLog(path=str(path), format="tlog", vehicle_type=vehicle, series=series,
-                    params=params, origin=origin, warnings=warn.messages,
-                    start_time_us=int(round((ref + t0) * 1e6)))
+                    params=params, origin=origin, warnings=warn.messages)
     log.fixed_wing_segments = _fixed_wing_segments(log, by_type, times, autopilot, warn)
     return log
 

@@ -228,17 +228,18 @@ def write_plots(flight: Flight, outdir: str | Path, *, dpi: int = 110,
     no inputs, no α) are skipped."""
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
-    makers = [
-        ("path_3d.png", np.isfinite(flight.position_ned).all(axis=1).sum() >= 2, lambda: plot_path_3d(flight)),
-        ("airspeed.png", np.isfinite(flight.airspeed_m_s).any(), lambda: plot_airspeed(flight)),
-        ("alpha.png", np.isfinite(flight.alpha_rad).any(),
-         lambda: plot_alpha(flight, stall_margin_deg=stall_margin_deg)),
-        ("inputs.png", np.isfinite(flight.inputs).any(), lambda: plot_inputs(flight)),
-        ("solver_time.png", flight.solve_time_s is not None and np.isfinite(flight.solve_time_s).any(),
-         lambda: plot_solver_times(flight)),
-    ]
+    makers = {  # file name -> (its data are present, figure)
+        "path_3d.png": (np.isfinite(flight.position_ned).all(axis=1).sum() >= 2, lambda: plot_path_3d(flight)),
+        "airspeed.png": (np.isfinite(flight.airspeed_m_s).any(), lambda: plot_airspeed(flight)),
+        "alpha.png": (np.isfinite(flight.alpha_rad).any(),
+                      lambda: plot_alpha(flight, stall_margin_deg=stall_margin_deg)),
+        "inputs.png": (np.isfinite(flight.inputs).any(), lambda: plot_inputs(flight)),
+        "solver_time.png": (flight.solve_time_s is not None and np.isfinite(flight.solve_time_s).any(),
+                            lambda: plot_solver_times(flight)),
+    }
     written = []
-    for filename, available, make in makers:
+    for filename in PLOT_FILES:
+        available, make = makers[filename]
         if not available:
             continue
         path = out / filename

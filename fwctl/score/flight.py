@@ -150,10 +150,6 @@ class Flight:
     def has_reference(self) -> bool:
         return self.ref_position_ned is not None
 
-    @property
-    def has_solver_stats(self) -> bool:
-        return self.solve_time_s is not None
-
     def window_bounds(self, t_from: float | None = None, t_to: float | None = None,
                       skip_s: float = 0.0) -> tuple[float, float]:
         """(start, end) = (max(t_from, t_0) + skip_s, t_to or t_end), s on the flight time base."""

@@ -131,12 +131,11 @@ def time_above(t: np.ndarray, x: np.ndarray, threshold: float) -> float:
 
 @dataclass(frozen=True)
 class PathProjection:
-    """Nearest points on a polyline: ``distance`` (n,) m, arc length ``s`` (n,) m and the
-    projected points (n, 3). NaN rows where the query point is not finite."""
+    """Nearest points on a polyline: ``distance`` (n,) m and arc length ``s`` (n,) m. NaN rows
+    where the query point is not finite."""
 
     distance: np.ndarray
     s: np.ndarray
-    point: np.ndarray
 
 
 class PolylinePath:
@@ -179,7 +178,6 @@ class PolylinePath:
         n = q_all.shape[0]
         dist_out = np.full(n, np.nan)
         s_out = np.full(n, np.nan)
-        pt_out = np.full((n, 3), np.nan)
         rows = np.flatnonzero(np.all(np.isfinite(q_all), axis=1))
         m = self.points.shape[0]
         kk = min(k, m)
@@ -189,15 +187,14 @@ class PolylinePath:
             chunk = max(1, _CANDIDATE_BUDGET // (2 * kk))  # bounds the (rows, 2k, 3) temporaries
             for start in range(0, rows.size, chunk):
                 part = rows[start:start + chunk]
-                dist, s_best, pt, ok = self._project_rows(q_all[part], kk, m,
+                dist, s_best, ok = self._project_rows(q_all[part], kk, m,
                                                           None if hint_all is None else hint_all[part])
                 dist_out[part[ok]] = dist[ok]
                 s_out[part[ok]] = s_best[ok]
-                pt_out[part[ok]] = pt[ok]
                 pending.append(part[~ok])
             rows = np.concatenate(pending)
             kk = min(2 * kk, m)
-        return PathProjection(dist_out, s_out, pt_out)
+        return PathProjection(dist_out, s_out)
 
     def _project_rows(self, q: np.ndarray, kk: int, m: int, hint: np.ndarray | None):
         """One round of candidate projection for rows ``q`` with ``kk`` nearest vertices;
@@ -219,7 +216,7 @@ class PolylinePath:
             best = self._pick_branch(dist, s_cand, best, dist[r, best], hint)
         d_best = dist[r, best]
         ok = (kk >= m) | (dv[:, -1] > d_best + 2.0 * self._half_max)
-        return d_best, s_cand[r, best], proj[r, best], ok
+        return d_best, s_cand[r, best], ok
 
     def _pick_branch(self, dist, s_cand, best, d_best, hint):
         """Choose between path branches that pass (almost) equally near a point.
