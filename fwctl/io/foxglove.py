@@ -21,6 +21,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 # --- schema building blocks ----------------------------------------------------------------------
 
@@ -420,14 +421,14 @@ def foxglove_time(t_s: float) -> dict[str, int]:
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 
-def _xyz(p: Any, what: str) -> dict[str, float]:
+def _xyz(p: ArrayLike, what: str) -> dict[str, float]:
     a = np.asarray(p, dtype=float).reshape(-1)
     if a.shape != (3,):
         raise ValueError(f"{what} must have 3 components (north, east, down), got {a.size}")
     return {"x": float(a[0]), "y": float(a[1]), "z": float(a[2])}
 
 
-def quat_wxyz_to_foxglove(q_wxyz: Any) -> dict[str, float]:
+def quat_wxyz_to_foxglove(q_wxyz: ArrayLike) -> dict[str, float]:
     """A w-first quaternion (fwctl/PX4 order) as Foxglove's ``{"x","y","z","w"}``."""
     q = np.asarray(q_wxyz, dtype=float).reshape(-1)
     if q.shape != (4,):
@@ -435,7 +436,7 @@ def quat_wxyz_to_foxglove(q_wxyz: Any) -> dict[str, float]:
     return {"x": float(q[1]), "y": float(q[2]), "z": float(q[3]), "w": float(q[0])}
 
 
-def _color_dict(rgba: Any) -> dict[str, float]:
+def _color_dict(rgba: ArrayLike) -> dict[str, float]:
     c = np.asarray(rgba, dtype=float).reshape(-1)
     if c.shape != (4,):
         raise ValueError(f"color must be (r, g, b, a) in [0, 1], got {c.size} components")
@@ -470,7 +471,7 @@ def pose_in_frame(t_s: float, p_ned: Any, q_wxyz: Any, frame: str = NED_FRAME) -
     }
 
 
-def poses_in_frame(t_s: float, positions: Any, quats_wxyz: Any,
+def poses_in_frame(t_s: float, positions: ArrayLike, quats_wxyz: ArrayLike,
                    frame: str = NED_FRAME) -> dict[str, Any]:
     """foxglove.PosesInFrame of a path: ``positions`` (n, 3) in m (NED), ``quats_wxyz`` (n, 4)
     body(FRD) -> NED, w-first."""
@@ -487,7 +488,7 @@ def poses_in_frame(t_s: float, positions: Any, quats_wxyz: Any,
     return {"timestamp": foxglove_time(t_s), "frame_id": frame, "poses": poses}
 
 
-def line_strip_scene(t_s: float, entity_id: str, points: Any, color: Any,
+def line_strip_scene(t_s: float, entity_id: str, points: ArrayLike, color: ArrayLike,
                      frame: str = NED_FRAME, *, thickness: float = 3.0,
                      scale_invariant: bool = True) -> dict[str, Any]:
     """foxglove.SceneUpdate with one entity holding one LINE_STRIP through ``points`` (n, 3), m.

@@ -34,7 +34,7 @@ from typing import Any, BinaryIO
 import numpy as np
 from mcap.decoder import DecoderFactory
 from mcap.exceptions import McapError
-from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, Chunk, Footer, Header, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
@@ -691,7 +691,7 @@ class _Records:
         self.damage: str | None = None
         self.chunks = 0
 
-    def take(self, record: Any) -> None:
+    def take(self, record: McapRecord) -> None:
         """Keep a schema, channel or message record (top level or from inside a chunk)."""
         if isinstance(record, Schema):
             self.schemas[record.id] = record

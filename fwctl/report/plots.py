@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
@@ -40,7 +41,7 @@ def _figure(figsize: tuple[float, float]) -> Figure:
     return fig
 
 
-def _axes(ax: Any, figsize: tuple[float, float], **kw: Any) -> tuple[Figure, Any]:
+def _axes(ax: Axes | None, figsize: tuple[float, float], **kw: Any) -> tuple[Figure, Axes]:
     if ax is not None:
         return ax.figure, ax
     fig = _figure(figsize)
@@ -64,7 +65,7 @@ def position_error(flight: Flight) -> tuple[np.ndarray | None, str]:
     return None, ""
 
 
-def plot_path_3d(flight: Flight, ax: Any = None, *, inset: bool = True) -> Figure:
+def plot_path_3d(flight: Flight, ax: Axes | None = None, *, inset: bool = True) -> Figure:
     """Flown path in 3D coloured by position error, with the reference path dashed and a
     top-down (east/north) inset, as the seed's trajectory figures. ``ax`` must be a 3D axes."""
     fig, ax = _axes(ax, (8.0, 6.5), projection="3d")
@@ -119,7 +120,7 @@ def plot_path_3d(flight: Flight, ax: Any = None, *, inset: bool = True) -> Figur
     return fig
 
 
-def plot_airspeed(flight: Flight, ax: Any = None) -> Figure:
+def plot_airspeed(flight: Flight, ax: Axes | None = None) -> Figure:
     """Airspeed V_a and its reference over time, with the wind speed |w| (all m/s)."""
     fig, ax = _axes(ax, (8.0, 3.5))
     ax.plot(flight.t_s, flight.airspeed_m_s, color="tab:blue", label="airspeed $V_a$")
@@ -136,7 +137,7 @@ def plot_airspeed(flight: Flight, ax: Any = None) -> Figure:
     return fig
 
 
-def plot_alpha(flight: Flight, ax: Any = None, *, stall_margin_deg: float = 3.0) -> Figure:
+def plot_alpha(flight: Flight, ax: Axes | None = None, *, stall_margin_deg: float = 3.0) -> Figure:
     """Angle of attack (deg) over time with the stall angle and the near-stall margin band."""
     fig, ax = _axes(ax, (8.0, 3.5))
     ax.plot(flight.t_s, np.degrees(flight.alpha_rad), color="tab:blue", label="α")
@@ -153,7 +154,7 @@ def plot_alpha(flight: Flight, ax: Any = None, *, stall_margin_deg: float = 3.0)
     return fig
 
 
-def plot_inputs(flight: Flight, ax: Sequence[Any] | None = None) -> Figure:
+def plot_inputs(flight: Flight, ax: Sequence[Axes] | None = None) -> Figure:
     """The four inputs over time (throttle [-], surfaces in deg) with their limits dashed.
     ``ax`` is a sequence of four axes when given."""
     if ax is None:
@@ -177,7 +178,7 @@ def plot_inputs(flight: Flight, ax: Sequence[Any] | None = None) -> Figure:
     return fig
 
 
-def plot_solver_times(flight: Flight, ax: Any = None, *, bins: int = 50) -> Figure:
+def plot_solver_times(flight: Flight, ax: Axes | None = None, *, bins: int = 50) -> Figure:
     """Histogram of NMPC solve wall times (ms) with the median and the 99th percentile."""
     if flight.solve_time_s is None or not np.isfinite(flight.solve_time_s).any():
         raise ConfigError(f"flight {flight.name!r} has no solver statistics to plot")
@@ -194,7 +195,7 @@ def plot_solver_times(flight: Flight, ax: Any = None, *, bins: int = 50) -> Figu
     return fig
 
 
-def plot_airspeed_comparison(flights: Sequence[Flight], labels: Sequence[str], ax: Any = None) -> Figure:
+def plot_airspeed_comparison(flights: Sequence[Flight], labels: Sequence[str], ax: Axes | None = None) -> Figure:
     """Airspeed tracking of several flights (e.g. with vs without wind-aware sampling), as the
     seed's comparison figure: one panel per flight sharing the axes, or all overlaid in ``ax``."""
     flights = list(flights)

@@ -18,14 +18,17 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 from fwctl.errors import ConfigError
 from fwctl.score.metrics import METRIC_INFO, METRIC_ORDER, Metric
 
 FORMATS = ("text", "json", "csv", "markdown")
 
-Row = tuple[str, Mapping[str, str], Mapping[str, Any]]
+MetricValue = Metric | float | None
+"""A metric in a row: a :class:`Metric`, a plain float (unit from :data:`METRIC_INFO`) or None."""
+
+Row = tuple[str, Mapping[str, str], Mapping[str, MetricValue]]
 
 _UNIT_SUFFIXES = {"m/s": "_m_s", "deg": "_deg", "ms": "_ms", "m": "_m", "s": "_s"}
 
@@ -57,13 +60,13 @@ THRESHOLD_OPTIONS: dict[str, ThresholdOption] = {
 
 # --- values -------------------------------------------------------------------------------------
 
-def _unit(name: str, metric: Any) -> str:
+def _unit(name: str, metric: MetricValue) -> str:
     if isinstance(metric, Metric):
         return metric.unit
     return METRIC_INFO.get(name, ("", ""))[0]
 
 
-def _value(metric: Any) -> float | None:
+def _value(metric: MetricValue) -> float | None:
     if metric is None:
         return None
     v = metric.value if isinstance(metric, Metric) else metric
@@ -287,7 +290,7 @@ def pivot_sweep(
         raise ConfigError("no flights to pivot")
     row_vals: list[str] = []
     col_vals: list[str] = []
-    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+    groups: dict[tuple[str, str], list[Mapping[str, MetricValue]]] = {}
     for name, labels, m in rows:
         missing = [k for k in (row_key, col_key) if k not in labels]
         if missing:
@@ -335,7 +338,7 @@ def thresholds_from_options(options: Mapping[str, float | None]) -> dict[str, fl
     return out
 
 
-def check_thresholds(metrics: Mapping[str, Any], thresholds: Mapping[str, float]) -> list[str]:
+def check_thresholds(metrics: Mapping[str, MetricValue], thresholds: Mapping[str, float]) -> list[str]:
     """One line per failed threshold (``metric name -> maximum allowed value``); empty = pass.
 
     A threshold on a metric this flight could not compute (no reference, no solver statistics)
