@@ -10,7 +10,6 @@ Exit codes: 0 all good, 2 an input could not be scored, 3 a threshold failed.
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import click
@@ -42,21 +41,6 @@ def _threshold_options(fn):
                           metavar=spec.unit.upper() if spec.unit not in ("", "-") else "X",
                           help=spec.help + "; exit code 3 on failure.")(fn)
     return fn
-
-
-def _write_plots(flights, outdir: Path, stall_margin_deg: float) -> list[Path]:
-    from fwctl.report.plots import plot_airspeed_comparison, write_plots
-
-    written: list[Path] = []
-    if len(flights) == 1:
-        return write_plots(flights[0], outdir, stall_margin_deg=stall_margin_deg)
-    for flight in flights:
-        folder = outdir / (re.sub(r"[^\w.+-]", "_", flight.name).lstrip(".") or "flight")
-        written += write_plots(flight, folder, stall_margin_deg=stall_margin_deg)
-    comparison = outdir / "airspeed_comparison.png"
-    plot_airspeed_comparison(flights, [f.name for f in flights]).savefig(comparison, dpi=110)
-    written.append(comparison)
-    return written
 
 
 @click.command("score")
@@ -140,8 +124,10 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
         click.echo(out)
 
     if plot_dir is not None:  # the figures show the scored window
+        from fwctl.report.plots import write_score_plots
+
         windowed = [f.window(t_from, t_to, skip_s) for f in resolved.flights]
-        written = _write_plots(windowed, Path(plot_dir), stall_margin_deg)
+        written = write_score_plots(windowed, Path(plot_dir), stall_margin_deg=stall_margin_deg)
         click.echo(f"fwctl: wrote {len(written)} figure{'s' if len(written) != 1 else ''} "
                    f"to {plot_dir}", err=True)
 

@@ -11,6 +11,7 @@ the top-down view reads like a map (north up, east right).
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -246,4 +247,22 @@ def write_plots(flight: Flight, outdir: str | Path, *, dpi: int = 110,
         path = out / filename
         make().savefig(path, dpi=dpi)
         written.append(path)
+    return written
+
+
+def write_score_plots(flights: Sequence[Flight], outdir: str | Path, *, dpi: int = 110,
+                      stall_margin_deg: float = 3.0) -> list[Path]:
+    """The figures of ``fwctl score --plot``: for one flight its :func:`write_plots` in
+    ``outdir``; for several, one sub-folder per flight (named after it) and
+    ``airspeed_comparison.png``. Returns the paths written."""
+    out = Path(outdir)
+    if len(flights) == 1:
+        return write_plots(flights[0], out, dpi=dpi, stall_margin_deg=stall_margin_deg)
+    written: list[Path] = []
+    for flight in flights:
+        folder = out / (re.sub(r"[^\w.+-]", "_", flight.name).lstrip(".") or "flight")
+        written += write_plots(flight, folder, dpi=dpi, stall_margin_deg=stall_margin_deg)
+    comparison = out / "airspeed_comparison.png"
+    plot_airspeed_comparison(flights, [f.name for f in flights]).savefig(comparison, dpi=dpi)
+    written.append(comparison)
     return written
