@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 import multiprocessing as mp
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -22,6 +23,9 @@ from fwctl.sim.environment import wind_from_speed_direction
 
 @dataclass(frozen=True)
 class SweepCase:
+    """One flight of a sweep: wind speed (m/s) blowing towards ``towards_deg`` (deg from north,
+    clockwise), a sampling strategy and a seed."""
+
     wind_m_s: float
     towards_deg: float
     sampling: str
@@ -29,21 +33,27 @@ class SweepCase:
 
     @property
     def name(self) -> str:
+        """File stem of the case's flight, e.g. ``w4_d90_wind-aware_s0``."""
         return f"w{self.wind_m_s:g}_d{self.towards_deg:g}_{self.sampling}_s{self.seed}"
 
     def labels(self) -> dict:
+        """The sweep labels stored with the flight and in the index."""
         return {"wind_m_s": f"{self.wind_m_s:g}", "wind_towards_deg": f"{self.towards_deg:g}",
                 "sampling": self.sampling, "seed": str(self.seed)}
 
 
 def sweep_cases(winds, samplings, directions: int, seeds) -> list[SweepCase]:
+    """Every combination of wind speed × sampling × ``directions`` evenly spaced wind directions
+    (from north) × seed, in that nesting order."""
     if directions < 1:
         raise ConfigError("need at least one wind direction")
     dirs = [360.0 * k / directions for k in range(directions)]
     return [SweepCase(float(w), d, s, int(seed)) for w, s, d, seed in itertools.product(winds, samplings, dirs, seeds)]
 
 
-def _fly(job):
+def _fly(job: tuple[str | None, str, Scenario, SweepCase, str, str | None]) -> tuple[str, int]:
+    """Fly one case in a worker: (plan file or None, aircraft, base scenario, case, output MCAP,
+    NMPC config file or None) -> (path written, number of fallbacks)."""
     plan_file, aircraft_path, base, case, out, cfg_path = job
     from fwctl.aircraft import load_aircraft
     from fwctl.control.config import load_config
@@ -60,24 +70,26 @@ def _fly(job):
 def run_sweep(outdir: str | Path, *, cases: list[SweepCase], base: Scenario, plan_file: str | None = None,
               aircraft: str = "aerosonde", config_file: str | None = None, jobs: int | None = None,
               progress=None) -> Path:
-    """Fly every case; returns the path of the written ``sweep.json``."""
+    """Fly every case (``jobs`` worker processes, default one per core) into ``outdir`` and
+    write its ``sweep.json``; returns the index's path. ``progress(done, total)`` after each
+    flight."""
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     todo = [(plan_file, aircraft, base, c, str(out / f"{c.name}.mcap"), config_file) for c in cases]
     jobs = max(1, min(jobs or (os.cpu_count() or 1), len(todo)))
-    entries = []
     if jobs == 1:
-        results = map(_fly, todo)
-        for k, (path, _) in enumerate(results):
-            entries.append(SweepEntry(Path(path), todo[k][3].labels(), todo[k][3].name))
-            if progress:
-                progress(k + 1, len(todo))
+        entries = _entries(map(_fly, todo), cases, progress)
     else:
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(jobs) as pool:
-            for k, (path, _) in enumerate(pool.imap(_fly, todo)):
-                entries.append(SweepEntry(Path(path), todo[k][3].labels(), todo[k][3].name))
-                if progress:
-                    progress(k + 1, len(todo))
+        with mp.get_context("spawn").Pool(jobs) as pool:
+            entries = _entries(pool.imap(_fly, todo), cases, progress)
     return write_sweep_index(out / "sweep.json", entries)
 
+
+def _entries(results: Iterable[tuple[str, int]], cases: list[SweepCase], progress) -> list[SweepEntry]:
+    """Index entries of the flown cases, in case order, reporting progress as they finish."""
+    entries = []
+    for k, (path, _) in enumerate(results):
+        entries.append(SweepEntry(Path(path), cases[k].labels(), cases[k].name))
+        if progress:
+            progress(k + 1, len(cases))
+    return entries
