@@ -24,7 +24,7 @@ import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -58,6 +58,43 @@ _SOLVER_STATS = ("solve_time_s", "sqp_iterations", "qp_iterations", "fallback")
 
 
 # --- writer -------------------------------------------------------------------------------------
+
+class SolveResult(Protocol):
+    """What the recorder reads of one NMPC solve (:class:`fwctl.control.nmpc.ControlResult`)."""
+
+    u: np.ndarray  # applied first input (4,), order INPUT
+    solve_time_s: float
+    sqp_iterations: int
+    qp_iterations: int
+    status: int
+    cost: float
+    primal_residual: float
+    stationarity: float
+    fallback: bool
+    predicted_states: np.ndarray  # (N+1, nx), STATE layout
+
+
+class PlantMeasurements(Protocol):
+    """The plant's air data and accelerations at a state (:meth:`fwctl.sim.plant.Plant.measure`)."""
+
+    airspeed_m_s: float
+    alpha_rad: float
+    beta_rad: float
+    specific_force_body: np.ndarray  # (3,) m/s², body FRD
+    omega_dot: np.ndarray  # (3,) rad/s², body FRD
+
+
+class ReferenceSample(Protocol):
+    """The sampled reference horizon (:class:`fwctl.control.sampling.SampledHorizon`)."""
+
+    reference: Mapping[str, np.ndarray]  # REFERENCE_FIELDS columns at the nodes; node 0 is "now"
+
+
+class SensorModel(Protocol):
+    """A noisy sensor view of the truth (:class:`fwctl.sim.sensors.SensorModel`)."""
+
+    def measure(self, truth: Mapping[str, object]) -> Mapping[str, float]: ...
+
 
 @dataclass(frozen=True)
 class FlightRun:
@@ -154,8 +191,9 @@ class FlightRecorder:
         """A text event at flight time ``t`` (s) on ``/log``."""
         self.w.write_message(topics.LOG, "foxglove.Log", fx.log_message(t, level, text), t)
 
-    def record(self, *, t, x, x_hat, u_applied, u_cmd, omega_sp, wind, wind_est, sampled, result, meas,
-               sensors) -> None:
+    def record(self, *, t: float, x: np.ndarray, x_hat: np.ndarray, u_applied: np.ndarray, u_cmd: np.ndarray,
+               omega_sp: np.ndarray, wind: np.ndarray, wind_est: np.ndarray, sampled: ReferenceSample,
+               result: SolveResult, meas: PlantMeasurements, sensors: SensorModel | None) -> None:
         """One control step at flight time ``t`` (s).
 
         ``x``: true plant state (:data:`fwctl.model.layout.STATE`); ``u_applied``: inputs the

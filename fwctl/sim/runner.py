@@ -6,6 +6,7 @@ The MCAP is written atomically: it appears only when complete, and an interrupte
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,7 +46,7 @@ class SimOutcome:
     solver: dict
 
 
-def solver_summary(times_s, iterations) -> dict:
+def solver_summary(times_s: Sequence[float], iterations: Sequence[float]) -> dict:
     """Median, 99th percentile and max solve time (ms), mean SQP iterations and the number of
     steps, from per-step solve times (s) and iteration counts; empty without steps."""
     t = np.asarray(times_s, dtype=float) * 1e3
@@ -57,7 +58,8 @@ def solver_summary(times_s, iterations) -> dict:
 
 
 def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config: NMPCConfig | None = None,
-             plant_aircraft: Aircraft | None = None, excitation=None, progress=None, labels: dict | None = None,
+             plant_aircraft: Aircraft | None = None, excitation: Callable[[float], np.ndarray] | None = None,
+             progress: Callable[[int, int], None] | None = None, labels: Mapping[str, object] | None = None,
              command_line: str | None = None, controller: NMPC | None = None) -> SimOutcome:
     """Fly ``plan`` under ``scenario`` with the NMPC and write the flight artifact ``output``
     (:mod:`fwctl.io.flight_artifact`).
