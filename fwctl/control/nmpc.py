@@ -36,17 +36,17 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import importlib.resources
 import math
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import casadi as ca
 import daqp
 import numpy as np
 
 from fwctl.aircraft import Aircraft
-from fwctl.control.codegen import compiled_direct, compiled_source
+from fwctl.codegen import compiled_direct, compiled_source
 from fwctl.control.config import NMPCConfig, substeps_for
 from fwctl.model.dynamics import NP, air_data_expr, rk4_expr
 from fwctl.model.layout import NU, NX, STATE
@@ -203,7 +203,7 @@ def rk4_substeps(aircraft: Aircraft, config: NMPCConfig) -> int:
     return substeps_for(rate, config.dt_s)
 
 
-_CONDENSE_C = Path(__file__).with_name("condense.c")
+_CONDENSE_C = importlib.resources.files("fwctl.control") / "condense.c"  # package data (pyproject.toml)
 
 
 class _CondenseKernel:

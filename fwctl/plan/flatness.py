@@ -286,8 +286,8 @@ class _PackedCall:
         self.node_inputs = node_inputs
         self._fn = F
         if compile_c:
-            # compiled once per machine and cached on disk (fwctl.control.codegen)
-            from fwctl.control.codegen import compiled_direct
+            # compiled once per machine and cached on disk (fwctl.codegen)
+            from fwctl.codegen import compiled_direct
 
             direct, _ = compiled_direct(F)
             self.xin = direct.inp[0][:, 0]
@@ -363,7 +363,7 @@ class FlatInversion:
     the straight trim (``cold`` = (iterations, passes), default (6, 2)).
 
     ``jit=True`` (default) compiles the Functions to C with the system compiler once per machine
-    (a few seconds per Function, then cached on disk by :mod:`fwctl.control.codegen`) — what a
+    (a few seconds per Function, then cached on disk by :mod:`fwctl.codegen`) — what a
     100 Hz controller needs; without it (or without a compiler) the same Functions run in
     CasADi's SX virtual machine (~10-25x slower).
     """

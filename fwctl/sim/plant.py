@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from fwctl.aircraft import AERO_COEFFICIENTS, Aircraft
-from fwctl.control.codegen import compiled_direct
+from fwctl.codegen import compiled_direct
 from fwctl.errors import SolverError
 from fwctl.model.dynamics import NP, forces_function, rk4_expr
 from fwctl.model.layout import NU, NX, STATE, orthonormalize

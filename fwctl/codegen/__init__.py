@@ -1,21 +1,29 @@
-"""Compile CasADi Functions to C once and reuse the shared library from an on-disk cache.
+"""Code generation and the compile cache: CasADi Functions and hand-written C, compiled once.
 
-The cache key is a hash of the generated C source, the compiler command and the CasADi version,
-so a change of model code or flags rebuilds and everything else reuses the library. Location:
-``$FWCTL_CACHE_DIR`` or ``~/.cache/fwctl``. Libraries are written to a temporary name and
-renamed into place, so concurrent builds never load a half-written file. Without a C compiler
-(or with ``FWCTL_NO_COMPILE=1``) the Function is used as is through CasADi's virtual machine:
-correct, but slower.
+Shared infrastructure of the planner (flatness inversion), the NMPC and the simulator's plant.
+CasADi Functions are generated to C and compiled into shared libraries; hand-written C files
+shipped inside the package (``condense.c``) are read with :mod:`importlib.resources` and
+compiled into the same cache.
+
+The cache key is a hash of the C source (for generated code: the Function's serialisation),
+the compiler command, the CasADi version and the CPU, so a change of model code or flags
+rebuilds and everything else reuses the library. Location: ``$FWCTL_CACHE_DIR`` or
+``~/.cache/fwctl``. Libraries are written to a temporary name and renamed into place, so
+concurrent builds never load a half-written file. Without a C compiler (or with
+``FWCTL_NO_COMPILE=1``) the Function is used as is through CasADi's virtual machine: correct,
+but slower; :func:`compiled_source` then returns None and its caller uses its NumPy path.
 """
 
 from __future__ import annotations
 
 import ctypes
 import hashlib
+import importlib.resources
 import os
 import shutil
 import subprocess
 import tempfile
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 import casadi as ca
@@ -120,18 +128,22 @@ class DirectFunction:
             buf[...] = r.full().reshape(buf.shape, order="F")
 
 
-def compiled_source(source_path: str | os.PathLike, *, optimize: str = "-O2") -> ctypes.CDLL | None:
-    """A hand-written C file of the package compiled into the same cache (None without a compiler)."""
+def compiled_source(source: Traversable | str | os.PathLike, *, optimize: str = "-O2") -> ctypes.CDLL | None:
+    """A hand-written C file compiled into the same cache (None without a compiler).
+
+    ``source`` is a package resource, e.g. ``importlib.resources.files("fwctl.control") /
+    "condense.c"`` (so the file is found in a wheel as in a checkout), or a file path."""
     cc = compiler()
     if cc is None:
         return None
-    src = Path(source_path)
-    source = src.read_bytes()
+    src = Path(source) if isinstance(source, (str, os.PathLike)) else source
+    code = src.read_bytes()
     flags = (optimize,) + CFLAGS
-    key = hashlib.sha256(source + " ".join((cc,) + flags).encode() + _cpu_id().encode()).hexdigest()[:16]
-    lib = cache_dir() / f"{src.stem}_{key}.so"
+    key = hashlib.sha256(code + " ".join((cc,) + flags).encode() + _cpu_id().encode()).hexdigest()[:16]
+    lib = cache_dir() / f"{Path(src.name).stem}_{key}.so"
     if not lib.exists():
-        _compile(cc, flags, src, lib)
+        with importlib.resources.as_file(src) as path:  # a real file for the compiler
+            _compile(cc, flags, path, lib)
     return ctypes.CDLL(str(lib))
 
 
