@@ -9,4 +9,6 @@ Conventions used everywhere in the package (see README "Conventions"):
 * wind is the velocity of the air mass in NED ("towards", like PX4's estimate).
 """
 
+# The one place the version is written: pyproject.toml reads it (dynamic version), so the installed
+# distribution's metadata and ``fwctl --version`` agree with it.
 __version__ = "0.1.0"

@@ -12,15 +12,21 @@ Internal deflection signs follow Beard & McLain: +δe trailing edge down (nose-d
 C_mδe < 0), +δa gives a positive (right-wing-down) rolling moment when C_lδa > 0, +δr gives a
 nose-left moment when C_nδr < 0.
 
-:func:`load_aircraft` accepts a file stem of ``aircraft_params/`` (``"aerosonde"``) or a path.
+:func:`load_aircraft` accepts an aircraft name (``"aerosonde"``), looked up on the search path
+(:func:`aircraft_search_path`: ``$FWCTL_AIRCRAFT_PATH``, the user's config directory, then the
+files shipped with fwctl from the repository's ``aircraft_params/``), or a path to a TOML file.
 :meth:`Aircraft.param_vector` gives the ordered numeric parameter vector (``PARAM_NAMES``) that
 the CasADi model takes as an input, so one compiled build serves every aircraft.
 """
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import dataclasses
+import importlib.resources
 import math
+import os
 import tomllib
 import typing
 from dataclasses import dataclass, field, fields, replace
@@ -31,7 +37,15 @@ import numpy as np
 from fwctl.errors import AircraftFileError
 
 SCHEMA_VERSION = 1
-AIRCRAFT_DIR = Path(__file__).resolve().parent.parent / "aircraft_params"
+
+# The aircraft files shipped with fwctl: the repository's aircraft_params/ folder, installed as the
+# package fwctl.aircraft_params (pyproject.toml). as_file gives a real directory (the installed
+# one itself on a file system), kept until the interpreter exits.
+_RESOURCES = contextlib.ExitStack()
+atexit.register(_RESOURCES.close)
+AIRCRAFT_DIR: Path = _RESOURCES.enter_context(
+    importlib.resources.as_file(importlib.resources.files("fwctl.aircraft_params")))
+AIRCRAFT_PATH_ENV = "FWCTL_AIRCRAFT_PATH"
 
 
 # --------------------------------------------------------------------------------------------
@@ -354,22 +368,91 @@ _REQUIRED_SECTIONS = ("provenance", "mass", "geometry", "aero", "propulsion", "e
 _TOP_KEYS = {"schema_version", "name", "description"} | set(_SECTIONS)
 
 
+# --------------------------------------------------------------------------------------------
+# Finding aircraft files by name
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class AircraftDir:
+    """One directory of the aircraft search path. ``origin``: ``"env"`` (an entry of
+    ``$FWCTL_AIRCRAFT_PATH``), ``"user"`` (the user's config directory) or ``"shipped"``."""
+
+    origin: str
+    path: Path
+
+
+@dataclass(frozen=True)
+class AircraftFile:
+    """An aircraft file found on the search path. ``shadowed_by`` is the file of the same name
+    earlier on the path, which is the one used (None: this file is used)."""
+
+    name: str
+    path: Path
+    origin: str
+    shadowed_by: Path | None = None
+
+
+def user_aircraft_dir() -> Path:
+    """The user's aircraft directory: ``$XDG_CONFIG_HOME/fwctl/aircraft``, by default
+    ``~/.config/fwctl/aircraft`` (a relative ``XDG_CONFIG_HOME`` is ignored, as the XDG base
+    directory specification says)."""
+    base = os.environ.get("XDG_CONFIG_HOME", "")
+    root = Path(base) if base and Path(base).is_absolute() else Path.home() / ".config"
+    return root / "fwctl" / "aircraft"
+
+
+def aircraft_search_path() -> list[AircraftDir]:
+    """The directories an aircraft name is looked up in, first match wins: the entries of
+    ``$FWCTL_AIRCRAFT_PATH`` (separated by :data:`os.pathsep`, in order, empty entries ignored),
+    then :func:`user_aircraft_dir`, then the shipped files. Directories that do not exist are
+    listed too (and skipped by the lookup)."""
+    entries = os.environ.get(AIRCRAFT_PATH_ENV, "").split(os.pathsep)
+    dirs = [AircraftDir("env", Path(e).expanduser()) for e in entries if e]
+    dirs.append(AircraftDir("user", user_aircraft_dir()))
+    dirs.append(AircraftDir("shipped", AIRCRAFT_DIR))
+    return dirs
+
+
+def aircraft_files() -> list[AircraftFile]:
+    """Every ``*.toml`` file on the search path, sorted by name and, within a name, in search
+    order: the first of each name is used, the others are shadowed. A directory that appears
+    twice on the path is read once."""
+    files: list[AircraftFile] = []
+    used: dict[str, Path] = {}
+    seen: set[Path] = set()
+    for d in aircraft_search_path():
+        real = d.path.resolve()
+        if real in seen or not d.path.is_dir():
+            continue
+        seen.add(real)
+        for f in sorted(d.path.glob("*.toml")):
+            if f.is_file():
+                winner = used.setdefault(f.stem, f)
+                files.append(AircraftFile(f.stem, f, d.origin, None if winner == f else winner))
+    return sorted(files, key=lambda a: a.name)  # stable: search order kept within a name
+
+
+def list_aircraft() -> list[str]:
+    """The aircraft names the search path resolves, sorted."""
+    return sorted({a.name for a in aircraft_files()})
+
+
 def resolve_aircraft_path(name_or_path: str | Path) -> Path:
-    """A file stem of ``aircraft_params/`` or a path to a TOML file."""
+    """A path to a TOML file (given with a ``.toml`` suffix or a directory part, or an existing
+    file), or an aircraft name looked up on :func:`aircraft_search_path`."""
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.exists() or len(p.parts) > 1:
         if not p.is_file():
             raise AircraftFileError("no such aircraft file", path=p)
         return p
-    candidate = AIRCRAFT_DIR / f"{p.name}.toml"
-    if not candidate.is_file():
-        known = ", ".join(sorted(q.stem for q in AIRCRAFT_DIR.glob("*.toml")))
-        raise AircraftFileError(f"unknown aircraft '{name_or_path}' (known: {known}; or give a path)")
-    return candidate
-
-
-def list_aircraft() -> list[str]:
-    return sorted(q.stem for q in AIRCRAFT_DIR.glob("*.toml"))
+    search = aircraft_search_path()
+    for d in search:
+        candidate = d.path / f"{p.name}.toml"
+        if candidate.is_file():
+            return candidate
+    known = ", ".join(list_aircraft())
+    searched = ", ".join(f"{d.path} ({AIRCRAFT_PATH_ENV if d.origin == 'env' else d.origin})" for d in search)
+    raise AircraftFileError(f"unknown aircraft '{name_or_path}' (known: {known}; searched: {searched}; "
+                            "or give a path to a TOML file)")
 
 
 def load_aircraft(name_or_path: str | Path) -> Aircraft:

@@ -1,4 +1,4 @@
-"""``fwctl aircraft show|trim|modes``: inspect an aircraft file."""
+"""``fwctl aircraft list|show|trim|modes``: find and inspect aircraft files."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 
 import click
 
-from fwctl.aircraft import list_aircraft, load_aircraft
+from fwctl.aircraft import aircraft_files, aircraft_search_path, load_aircraft
 from fwctl.cli.common import aircraft_option, emit, format_option
 from fwctl.model.trim import modes, trim
 
@@ -20,9 +20,30 @@ def aircraft_group() -> None:
 @aircraft_group.command("list")
 @format_option
 def list_command(fmt: str) -> None:
-    """List the aircraft shipped in aircraft_params/."""
-    names = list_aircraft()
-    emit({"aircraft": names}, fmt, "\n".join(names))
+    """List the aircraft files on the search path and where each comes from.
+
+    \b
+    Search path, first match wins:
+      $FWCTL_AIRCRAFT_PATH   directories separated by ':' (env)
+      ~/.config/fwctl/aircraft   or $XDG_CONFIG_HOME/fwctl/aircraft (user)
+      the files shipped with fwctl (shipped)
+    A file shadowed by one of the same name earlier on the path is marked.
+    """
+    files = aircraft_files()
+    search = aircraft_search_path()
+    result = {
+        "aircraft": [{"name": a.name, "origin": a.origin, "path": str(a.path), "used": a.shadowed_by is None,
+                      "shadowed_by": None if a.shadowed_by is None else str(a.shadowed_by)} for a in files],
+        "search_path": [{"origin": d.origin, "path": str(d.path), "exists": d.path.is_dir()} for d in search],
+    }
+    width = max([len(a.name) for a in files] + [4])
+    lines = [f"{'name':<{width}}  origin   path"]
+    for a in files:
+        mark = "" if a.shadowed_by is None else f"  (shadowed by {a.shadowed_by})"
+        lines.append(f"{a.name:<{width}}  {a.origin:<7}  {a.path}{mark}")
+    lines += ["", "search path (first match wins):"]
+    lines += [f"  {d.origin:<7}  {d.path}" + ("" if d.path.is_dir() else "  (does not exist)") for d in search]
+    emit(result, fmt, "\n".join(lines))
 
 
 @aircraft_group.command("show")
