@@ -1,0 +1,100 @@
+"""fwctl.codegen, the one home of code generation and the compile cache: compiled and
+uncompiled Functions agree, libraries are cached, packaged C is found, and without a C compiler
+the NMPC (CasADi's virtual machine and the NumPy condensing) gives the compiled solutions."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from fwctl.aircraft import load_aircraft
+from fwctl.codegen import compiled, compiled_direct, compiled_source, compiler
+from fwctl.control.config import NMPCConfig
+from fwctl.control.nmpc import _CONDENSE_C, NMPC
+from fwctl.control.reference import SteadyTrimReference
+from fwctl.model.dynamics import rk4_function
+from fwctl.model.layout import STATE
+
+needs_cc = pytest.mark.skipif(compiler() is None, reason="no C compiler")
+
+
+def _function() -> ca.Function:
+    x, y = ca.SX.sym("x", 3), ca.SX.sym("y", 2)
+    J = ca.densify(ca.jacobian(ca.sin(x) * y[0], x))  # diagonal: DirectFunction wants dense outputs
+    return ca.Function("fwctl_test_codegen", [x, y], [ca.sin(x) * y[0] + y[1], J], ["x", "y"], ["f", "J"])
+
+
+def test_no_compile_switch(monkeypatch):
+    monkeypatch.setenv("FWCTL_NO_COMPILE", "1")
+    assert compiler() is None
+    assert compiled_source(_CONDENSE_C) is None
+    fn, info = compiled(_function())
+    assert info == {"compiled": False, "cached": False, "library": None}
+    direct, info = compiled_direct(_function())
+    assert info["compiled"] is False
+    direct.set(0, [0.1, 0.2, 0.3])
+    direct.set(1, [2.0, 1.0])
+    direct.evaluate()
+    np.testing.assert_allclose(direct.out[0].ravel(), 2.0 * np.sin([0.1, 0.2, 0.3]) + 1.0, rtol=1e-15)
+
+
+@needs_cc
+def test_compiled_direct_matches_casadi_and_is_cached(monkeypatch, tmp_path):
+    monkeypatch.setenv("FWCTL_CACHE_DIR", str(tmp_path))
+    fn = _function()
+    direct, info = compiled_direct(fn)
+    assert info["compiled"] and not info["cached"] and info["library"].startswith(str(tmp_path))
+    x, y = np.array([0.4, -1.0, 2.5]), np.array([-0.5, 3.0])
+    direct.set(0, x)
+    direct.set(1, y)
+    direct.evaluate()
+    f, J = fn(x, y)
+    np.testing.assert_allclose(direct.out[0], f.full(), rtol=1e-14)
+    np.testing.assert_allclose(direct.out[1], J.full(), rtol=1e-14)
+    again, info2 = compiled_direct(fn)
+    assert info2["cached"] and info2["library"] == info["library"]
+    ext, info3 = compiled(fn)
+    assert info3["cached"] and float(ext(x, y)[0][0]) == pytest.approx(float(f[0]), rel=1e-14)
+
+
+@needs_cc
+def test_packaged_c_source_compiles_into_the_cache(monkeypatch, tmp_path):
+    monkeypatch.setenv("FWCTL_CACHE_DIR", str(tmp_path))
+    assert _CONDENSE_C.is_file()  # found as package data, in a checkout as in a wheel
+    lib = compiled_source(_CONDENSE_C, optimize="-O1")
+    assert hasattr(lib, "fwctl_condense")
+    (built,) = tmp_path.glob("condense_*.so")
+    stamp = built.stat().st_mtime_ns
+    compiled_source(_CONDENSE_C, optimize="-O1")
+    assert built.stat().st_mtime_ns == stamp  # reused, not rebuilt
+
+
+@needs_cc
+def test_nmpc_without_a_compiler_gives_the_compiled_solutions(monkeypatch):
+    """The fallback path (CasADi virtual machine for the model functions, NumPy for the
+    condensing of condense.c): same SQP and QP iterations, same inputs, on a closed loop that
+    starts 11 m off the reference."""
+    ac = load_aircraft("aerosonde_simple")
+    wind = np.array([5.0, 0.0, 0.0])
+    ref = SteadyTrimReference(ac, 25.0, turn_radius_m=150.0, wind_ned=wind)
+    fast = NMPC(ac, NMPCConfig(rk4_substeps=2))
+    monkeypatch.setenv("FWCTL_NO_COMPILE", "1")
+    slow = NMPC(ac, NMPCConfig(rk4_substeps=2))
+    assert fast.build_info["compiled"] and not slow.build_info["compiled"]
+    assert compiled_source(_CONDENSE_C) is None  # so the NMPC condenses in NumPy
+    plant = rk4_function(5)
+    p = ac.param_vector()
+    x = ref.state(0.0)
+    x[STATE.slice("p")] += [0.0, 10.0, -5.0]
+    iterations = []
+    for k in range(20):
+        hz = ref.horizon(0.01 * k, fast.N, fast.dt)
+        a, b = fast.step(x, hz, wind), slow.step(x, hz, wind)
+        assert (b.status, b.sqp_iterations, b.qp_iterations) == (a.status, a.sqp_iterations, a.qp_iterations)
+        np.testing.assert_allclose(b.u, a.u, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(b.predicted_states, a.predicted_states, rtol=0, atol=1e-6)
+        assert b.cost == pytest.approx(a.cost, rel=1e-8)
+        iterations.append(a.sqp_iterations)
+        x = np.asarray(plant(x, a.u, wind, p, 0.01)).ravel()
+    assert iterations[0] > 5 and sum(iterations) > 40  # the loop exercised many SQP iterations
