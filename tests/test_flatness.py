@@ -52,7 +52,7 @@ def test_level_circle_bank_and_trim(aircraft, name):
         assert np.max(np.abs(tab[field] - tr.u[k])) < 1e-4
         assert np.ptp(tab[field]) < 1e-4
     assert np.max(np.abs(tab["alpha_rad"] - tr.alpha)) < 1e-4
-    # the Euler roll differs from μ when α, β ≠ 0 (DESIGN §6): it is not what we compare
+    # the Euler roll differs from μ when α, β ≠ 0 (docs/planner.md): it is not what we compare
     # runtime inversion on analytic jets (Taylor side jets) agrees as well
     inv = FlatInversion(ac)
     out = inv.invert_converged(*_circle_jets(V, r))

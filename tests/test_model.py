@@ -199,7 +199,7 @@ def test_aerosonde_modes_are_the_five_classical_ones():
     assert sp.stable and ph.stable and dr.stable and ms["roll"].stable
     assert sp.natural_frequency_rad_s > 5 * ph.natural_frequency_rad_s
     assert 0 < sp.damping_ratio < 1 and 0 < ph.damping_ratio < 1 and 0 < dr.damping_ratio < 1
-    assert ms["roll"].eigenvalue.real == pytest.approx(-22.4, abs=0.2)  # DESIGN §7: about -22 1/s
+    assert ms["roll"].eigenvalue.real == pytest.approx(-22.4, abs=0.2)  # docs/nmpc.md: about -22 1/s
     # the spiral of this data set is slowly divergent (time to double > 5 s)
     assert ms["spiral"].eigenvalue.real > 0 and math.log(2) / ms["spiral"].eigenvalue.real > 5.0
 

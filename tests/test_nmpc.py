@@ -116,7 +116,7 @@ def test_rate_bounds_are_respected_under_a_large_jump(anchor):
 
 
 def test_rk4_substeps_follow_the_fastest_mode():
-    """One 0.2 s RK4 step is unstable for the Aerosonde (DESIGN §7); the automatic choice is not."""
+    """One 0.2 s RK4 step is unstable for the Aerosonde (docs/nmpc.md); the automatic choice is not."""
     for name, expect_min in (("aerosonde", 2), ("x8", 4), ("advanced_plane", 2)):
         ac = load_aircraft(name)
         tr = trim(ac, ac.envelope.cruise_airspeed_m_s)

@@ -61,7 +61,7 @@ def test_tailwind_raises_the_bank_and_worst_direction_is_found(aerosonde):
     windy = make_plan(aerosonde, shape="circle", airspeed_m_s=V, shape_options={"radius_m": r}, wind_max_m_s=w,
                       wind_directions=12)
     assert calm.feasibility.maxima["bank_max_deg"] == pytest.approx(math.degrees(math.atan(V**2 / (g * r))), abs=1e-3)
-    # worst case: tailwind, ground speed V + w (DESIGN §6: ~23 deg calm, ~40 deg with 10 m/s)
+    # worst case: tailwind, ground speed V + w (docs/planner.md: ~23 deg calm, ~40 deg with 10 m/s)
     tail = math.degrees(math.atan((V + w) ** 2 / (g * r)))
     assert windy.feasibility.maxima["bank_max_deg"] == pytest.approx(tail, abs=1.0)
     assert windy.feasibility.feasible and windy.feasibility.wind_directions == 12

@@ -63,7 +63,7 @@ def test_zero_wind_spiral_tracks_within_2m(tmp_path, name, V):
 
 
 # 150 m circle in 8 m/s wind, mean airspeed error: wind-triangle < 0.5 m/s, wind-aware < 1.2 m/s
-# (the paper's formula has a crosswind floor, DESIGN §10), and 'time' (no sampling) at least
+# (the paper's formula has a crosswind floor, docs/scoring.md), and 'time' (no sampling) at least
 # 2 m/s worse than wind-aware's bound — the paper's trend. One flight per test (they run in parallel).
 WIND_TREND_BOUNDS = {"wind-triangle": (None, 0.5), "wind-aware": (None, 1.2), "time": (1.2 + 2.0, None)}
 

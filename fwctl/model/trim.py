@@ -4,7 +4,7 @@ Trim is posed in wind axes. For airspeed V_a, air-relative flight-path angle γ 
 (in the air mass; + right, ``None`` straight) the unknowns are (α, β, μ, δt, δe, δa, δr), μ being
 the wind-axis bank. Equations: the three force equations (the non-gravitational specific force
 plus gravity equals the centripetal acceleration of the turn), the three moment equations
-(ω̇ = 0), and coordination — zero total lateral force in wind axes (DESIGN §6). Then
+(ω̇ = 0), and coordination — zero total lateral force in wind axes (docs/model.md, "Trim"). Then
 tan μ = V_a² cos²γ... reduces to tan μ = V²/(g r) in level flight. An aircraft without a rudder
 (δr fixed at 0) has one unknown less and drops the coordination equation (β follows).
 
@@ -130,7 +130,7 @@ def trim(aircraft: Aircraft, airspeed_m_s: float, *, climb_rate_m_s: float = 0.0
          max_iter: int = 60) -> TrimResult:
     """Steady trim at airspeed V_a (m/s), climb rate (m/s, + up) and turn radius (m, + right turn).
 
-    ``coordination``: ``"lateral_force"`` (default, DESIGN §6: zero total lateral force in wind
+    ``coordination``: ``"lateral_force"`` (default, docs/model.md: zero total lateral force in wind
     axes) or ``"zero_sideslip"`` (β = 0, as the NMPC benchmark anchor trims).
 
     Raises :class:`InfeasibleError` for requests no trim can meet (climb rate ≥ airspeed) and
