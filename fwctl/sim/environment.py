@@ -1,7 +1,7 @@
 """Wind for ``fwctl sim``: constant wind, Dryden turbulence, discrete 1-cos gusts, and the wind
 estimate the controller is given.
 
-Conventions (DESIGN.md §2): wind is the velocity of the air mass in the NED frame, in m/s, pointing
+Conventions (docs/conventions.md): wind is the velocity of the air mass in the NED frame, in m/s, pointing
 the way the air moves ("towards", as PX4's wind estimate), never the meteorological "from"
 direction. R is the body(FRD)-to-NED rotation matrix. Times in s.
 
