@@ -4,8 +4,8 @@
 (the fields of :data:`fwctl.io.topics.SENSORS_FIELDS`, which ``fwctl sysid`` reads).
 :class:`StateEstimate` corrupts the state the controller sees.
 
-Frames and units (docs/conventions.md): positions/velocities NED (m, m/s), quaternions body(FRD)-to-NED
-w-first, body rates and specific force in body FRD (rad/s, m/s²), wind NED "towards" (m/s).
+Frames and units (docs/conventions.md): positions/velocities NED (m, m/s), quaternions
+body(FRD)-to-NED w-first, body rates and specific force in body FRD (rad/s, m/s²), wind NED "towards" (m/s).
 
 Default noise levels, standard deviations per sample at ``sample_rate_hz`` = 100 Hz:
 
