@@ -4,6 +4,8 @@ the NMPC (CasADi's virtual machine and the NumPy condensing) gives the compiled 
 
 from __future__ import annotations
 
+import importlib.resources
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -11,11 +13,13 @@ import pytest
 from fwctl.aircraft import load_aircraft
 from fwctl.codegen import compiled, compiled_direct, compiled_source, compiler
 from fwctl.control.config import NMPCConfig
-from fwctl.control.nmpc import _CONDENSE_C, NMPC
+from fwctl.control.nmpc import NMPC
 from fwctl.control.reference import SteadyTrimReference
 from fwctl.model.dynamics import rk4_function
 from fwctl.model.layout import STATE
 
+# the NMPC's hand-written kernel, shipped as package data
+CONDENSE_C = importlib.resources.files("fwctl.control") / "condense.c"
 needs_cc = pytest.mark.skipif(compiler() is None, reason="no C compiler")
 
 
@@ -28,7 +32,7 @@ def _function() -> ca.Function:
 def test_no_compile_switch(monkeypatch):
     monkeypatch.setenv("FWCTL_NO_COMPILE", "1")
     assert compiler() is None
-    assert compiled_source(_CONDENSE_C) is None
+    assert compiled_source(CONDENSE_C) is None
     fn, info = compiled(_function())
     assert info == {"compiled": False, "cached": False, "library": None}
     direct, info = compiled_direct(_function())
@@ -61,12 +65,12 @@ def test_compiled_direct_matches_casadi_and_is_cached(monkeypatch, tmp_path):
 @needs_cc
 def test_packaged_c_source_compiles_into_the_cache(monkeypatch, tmp_path):
     monkeypatch.setenv("FWCTL_CACHE_DIR", str(tmp_path))
-    assert _CONDENSE_C.is_file()  # found as package data, in a checkout as in a wheel
-    lib = compiled_source(_CONDENSE_C, optimize="-O1")
+    assert CONDENSE_C.is_file()  # found as package data, in a checkout as in a wheel
+    lib = compiled_source(CONDENSE_C, optimize="-O1")
     assert hasattr(lib, "fwctl_condense")
     (built,) = tmp_path.glob("condense_*.so")
     stamp = built.stat().st_mtime_ns
-    compiled_source(_CONDENSE_C, optimize="-O1")
+    compiled_source(CONDENSE_C, optimize="-O1")
     assert built.stat().st_mtime_ns == stamp  # reused, not rebuilt
 
 
@@ -82,7 +86,7 @@ def test_nmpc_without_a_compiler_gives_the_compiled_solutions(monkeypatch):
     monkeypatch.setenv("FWCTL_NO_COMPILE", "1")
     slow = NMPC(ac, NMPCConfig(rk4_substeps=2))
     assert fast.build_info["compiled"] and not slow.build_info["compiled"]
-    assert compiled_source(_CONDENSE_C) is None  # so the NMPC condenses in NumPy
+    assert compiled_source(CONDENSE_C) is None  # so the NMPC condenses in NumPy
     plant = rk4_function(5)
     p = ac.param_vector()
     x = ref.state(0.0)
