@@ -37,6 +37,7 @@ CFLAGS = ("-march=native", "-fPIC", "-shared", "-fno-math-errno")
 
 
 def cache_dir() -> Path:
+    """The compile cache, ``$FWCTL_CACHE_DIR`` or ``~/.cache/fwctl`` (created if missing)."""
     d = Path(os.environ.get("FWCTL_CACHE_DIR", Path.home() / ".cache" / "fwctl"))
     d.mkdir(parents=True, exist_ok=True)
     return d
@@ -57,6 +58,8 @@ def _cpu_id() -> str:
 
 
 def compiler() -> str | None:
+    """The C compiler (``$CC``, else ``gcc``, else ``cc``), or None when there is none or when
+    ``FWCTL_NO_COMPILE`` is set (non-empty): then everything runs uncompiled."""
     if os.environ.get("FWCTL_NO_COMPILE"):
         return None
     return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
