@@ -41,10 +41,14 @@ SCHEMA_VERSION = 1
 # The aircraft files shipped with fwctl: the repository's aircraft_params/ folder, installed as the
 # package fwctl.aircraft_params (pyproject.toml). as_file gives a real directory (the installed
 # one itself on a file system), kept until the interpreter exits.
+try:
+    _SHIPPED = importlib.resources.files("fwctl.aircraft_params")
+except ModuleNotFoundError as exc:  # e.g. an editable install made before that package existed
+    raise ImportError("the aircraft files shipped with fwctl (package fwctl.aircraft_params) are not installed: "
+                      "reinstall fwctl (in a checkout: pip install -e .)") from exc
 _RESOURCES = contextlib.ExitStack()
 atexit.register(_RESOURCES.close)
-AIRCRAFT_DIR: Path = _RESOURCES.enter_context(
-    importlib.resources.as_file(importlib.resources.files("fwctl.aircraft_params")))
+AIRCRAFT_DIR: Path = _RESOURCES.enter_context(importlib.resources.as_file(_SHIPPED))
 AIRCRAFT_PATH_ENV = "FWCTL_AIRCRAFT_PATH"
 
 
