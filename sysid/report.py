@@ -29,18 +29,19 @@ UNITS_LABEL = {"C_L": "lift coefficient C_L (-)", "C_D": "drag coefficient C_D (
 
 
 def write_plots(result: SysidResult, directory: str | Path) -> list[Path]:
-    """One PNG per group: measured and fitted vs time, and fitted vs measured (scatter)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """One PNG per group: measured and fitted vs time, and fitted vs measured (scatter). Drawn on
+    an Agg canvas without pyplot (no global figure state, no change of the user's backend)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     out_dir = Path(directory)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     t = result.data.t_s
     for g, fit in result.fits.items():
-        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [2.2, 1]})
+        fig = Figure(figsize=(11, 4))
+        FigureCanvasAgg(fig)
+        ax1, ax2 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [2.2, 1]})
         ax1.plot(t, fit.measured, lw=0.5, label="measured")
         ax1.plot(t, fit.fitted, lw=0.8, label="fitted")
         ax1.set_xlabel("time t (s)")
@@ -55,6 +56,5 @@ def write_plots(result: SysidResult, directory: str | Path) -> list[Path]:
         fig.tight_layout()
         p = out_dir / f"sysid_{g}.png"
         fig.savefig(p, dpi=90)
-        plt.close(fig)
         paths.append(p)
     return paths
