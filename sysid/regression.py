@@ -53,7 +53,7 @@ import casadi as ca
 import numpy as np
 
 from fwctl.aircraft import PARAM_NAMES, Aircraft
-from fwctl.model.dynamics import _P, propulsion_expr
+from fwctl.model.dynamics import ParamSymbols, propulsion_expr
 from sysid.data import IdentificationData
 
 GROUPS = ("C_L", "C_D", "C_Y", "C_l", "C_m", "C_n")
@@ -92,7 +92,7 @@ def _thrust_function() -> ca.Function:
     p = ca.SX.sym("params", len(PARAM_NAMES))
     i = PARAM_NAMES.index("rho_kg_m3")
     p2 = ca.vertcat(p[:i], rho, p[i + 1:])
-    thrust, torque = propulsion_expr(dt, va, _P(p2))
+    thrust, torque = propulsion_expr(dt, va, ParamSymbols(p2))
     return ca.Function("sysid_thrust", [dt, va, rho, p], [thrust, torque])
 
 

@@ -10,7 +10,7 @@ the Functions built here. Their inputs are named:
   :data:`fwctl.aircraft.PARAM_NAMES` — coefficients, mass properties and the propulsion model
   are parameters, never constants, so one (compiled) build serves every aircraft file.
 
-Equations (DESIGN §3, seed eqs. dyn_model/forces_body/moments_body):
+Equations (docs/model.md; seed eqs. dyn_model/forces_body/moments_body):
 ṗ = v (the seed's ṗ = R v is a typo), v̇ = R f_B / m + [0, 0, g], Ṙ = R S(ω),
 J ω̇ = −ω × J ω + m_B. Air-relative velocity v_a = v − w, body components (u_r, v_r, w_r) = Rᵀ v_a,
 α = atan2(w_r, u_r), β = asin(v_r / V_a). **V_a is clipped from below at 1 m/s** inside the
@@ -32,8 +32,14 @@ V_A_MIN = 1.0  # m/s, lower clip of the airspeed used in the aerodynamics
 _SIGN_EPS = 1e-3  # smooth sign(α) = α / sqrt(α² + ε²) in the stall blend
 
 
-class _P:
-    """Attribute access to the symbolic parameter vector by name."""
+class ParamSymbols:
+    """The aircraft parameter vector addressed by name: ``ParamSymbols(p).mass_kg`` is the
+    element of ``p`` named ``mass_kg`` in :data:`fwctl.aircraft.PARAM_NAMES` (units in the
+    name). ``p`` is a CasADi vector (SX or MX symbol, or DM) of length :data:`NP`; the elements
+    are CasADi expressions, so the aerodynamic and mass models below read their coefficients by
+    name and stay symbolic in them (one build serves every aircraft). Used by every module that
+    builds expressions from the parameter vector (trim, flatness inversion, identification).
+    """
 
     def __init__(self, vec):
         self._vec = vec
@@ -58,7 +64,7 @@ def air_data_expr(R, v, wind):
     return Va, alpha, beta, va_b
 
 
-def propulsion_expr(dt, Va, P: _P):
+def propulsion_expr(dt, Va, P: ParamSymbols):
     """Thrust (N, body x) and propeller torque (N m, about body x) for both propulsion models."""
     t_linear = dt * P.max_thrust_N
     # Beard & McLain 2nd ed. DC motor + propeller; denominators guarded so that the unused
@@ -84,7 +90,7 @@ def propulsion_expr(dt, Va, P: _P):
     return thrust, torque
 
 
-def coefficients_expr(alpha, beta, Va, omega, u, P: _P):
+def coefficients_expr(alpha, beta, Va, omega, u, P: ParamSymbols):
     """Beard & McLain build-up: (C_L, C_D, C_Y, C_l, C_m, C_n)."""
     b, c = P.span_m, P.chord_m
     ph = b * omega[0] / (2 * Va)
@@ -110,7 +116,7 @@ def coefficients_expr(alpha, beta, Va, omega, u, P: _P):
     return CL, CD, CY, Cl, Cm, Cn
 
 
-def forces_moments_expr(R, v, omega, u, wind, P: _P):
+def forces_moments_expr(R, v, omega, u, wind, P: ParamSymbols):
     """Body-frame force f_B (N) and moment m_B (N m) plus a breakdown dict (all SX)."""
     Va, alpha, beta, va_b = air_data_expr(R, v, wind)
     CL, CD, CY, Cl, Cm, Cn = coefficients_expr(alpha, beta, Va, omega, u, P)
@@ -126,7 +132,7 @@ def forces_moments_expr(R, v, omega, u, wind, P: _P):
     return f_b, m_b, extra
 
 
-def inertia_expr(P: _P):
+def inertia_expr(P: ParamSymbols):
     J = ca.vertcat(ca.horzcat(P.Jx_kg_m2, 0, -P.Jxz_kg_m2),
                    ca.horzcat(0, P.Jy_kg_m2, 0),
                    ca.horzcat(-P.Jxz_kg_m2, 0, P.Jz_kg_m2))
@@ -145,7 +151,7 @@ def split_state(x):
 
 
 def ode_expr(x, u, wind, params):
-    P = _P(params)
+    P = ParamSymbols(params)
     v, R, omega = split_state(x)
     f_b, m_b, _ = forces_moments_expr(R, v, omega, u, wind, P)
     J, Jinv = inertia_expr(P)
@@ -194,7 +200,7 @@ def forces_function() -> ca.Function:
     """Forces/moments breakdown: ``fwctl_forces(x, u, wind, params) -> (force_body, moment_body,
     specific_force_body, omega_dot, airspeed, alpha, beta, thrust, coefficients[CL CD CY Cl Cm Cn])``."""
     x, u, w, p = _symbols()
-    P = _P(p)
+    P = ParamSymbols(p)
     v, R, omega = split_state(x)
     f_b, m_b, ex = forces_moments_expr(R, v, omega, u, w, P)
     J, Jinv = inertia_expr(P)

@@ -28,7 +28,7 @@ import numpy as np
 
 from fwctl.aircraft import Aircraft
 from fwctl.errors import InfeasibleError, SolverError
-from fwctl.model.dynamics import NP, _P, forces_moments_expr, inertia_expr
+from fwctl.model.dynamics import NP, ParamSymbols, forces_moments_expr, inertia_expr
 from fwctl.model.layout import INPUT, make_state
 from fwctl.model.rotation import R_to_euler
 
@@ -57,7 +57,7 @@ def _trim_functions():
     z = ca.SX.sym("z", 7)
     Va, gamma, psidot = ca.SX.sym("Va"), ca.SX.sym("gamma"), ca.SX.sym("psidot")
     p = ca.SX.sym("params", NP)
-    P = _P(p)
+    P = ParamSymbols(p)
     alpha, beta, mu = z[0], z[1], z[2]
     u = z[3:7]
     R_w2n = ca.mtimes(_ry(gamma), _rx(mu))
@@ -221,7 +221,7 @@ def _minimal_ode():
     zs = ca.SX.sym("z", 8)
     us = ca.SX.sym("u", 4)
     p = ca.SX.sym("params", NP)
-    P = _P(p)
+    P = ParamSymbols(p)
     vb, om, phi, th = zs[0:3], zs[3:6], zs[6], zs[7]
     R = ca.mtimes(_ry(th), _rx(phi))  # yaw = 0: the dynamics do not depend on heading
     v_n = ca.mtimes(R, vb)

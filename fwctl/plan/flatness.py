@@ -49,7 +49,7 @@ import numpy as np
 
 from fwctl.aircraft import Aircraft
 from fwctl.errors import SolverError
-from fwctl.model.dynamics import NP, _P, forces_moments_expr, inertia_expr
+from fwctl.model.dynamics import NP, ParamSymbols, forces_moments_expr, inertia_expr
 from fwctl.model.layout import INPUT, make_state, rotation_to_block, STATE
 from fwctl.model.trim import body_to_wind_expr, trim
 
@@ -111,7 +111,7 @@ def residual_function() -> ca.Function:
     wind = ca.SX.sym("wind", 3)
     params = ca.SX.sym("params", NP)
     hr = ca.SX.sym("has_rudder")
-    P = _P(params)
+    P = ParamSymbols(params)
     g = P.gravity_m_s2
     y = z[0:N_ANGLES]
     u = z[N_ANGLES:NZ]
