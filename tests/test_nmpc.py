@@ -197,3 +197,19 @@ def test_secant_hessian_reaches_the_same_solutions_in_fewer_iterations():
         it_sec.append(b.sqp_iterations)
         x = np.asarray(plant(x, a.u, wind, p, 0.01)).ravel()
     assert np.mean(it_sec[50:]) < 0.8 * np.mean(it_gn[50:]), (np.mean(it_sec[50:]), np.mean(it_gn[50:]))
+
+
+def test_compiled_functions_are_addressed_by_name():
+    from fwctl.control.codegen import compiled_direct
+    from fwctl.control.nmpc import linearization_function
+
+    fn = linearization_function(2, 1)
+    direct, _ = compiled_direct(fn)
+    assert direct.input("params") is direct.inp[fn.index_in("params")]
+    assert direct.output("airspeed") is direct.out[fn.index_out("airspeed")]
+    direct.set("h", 0.2)
+    assert direct.inp[fn.index_in("h")][0, 0] == 0.2
+    with pytest.raises(KeyError, match="no input 'p'.*params"):
+        direct.input("p")
+    with pytest.raises(KeyError, match="no output 'jacobian'"):
+        direct.output("jacobian")

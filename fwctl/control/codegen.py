@@ -57,10 +57,15 @@ def compiler() -> str | None:
 class DirectFunction:
     """Calls a compiled CasADi function through its C entry point with preallocated buffers.
 
-    Inputs and outputs must be dense. ``set(i, value)`` copies an input into its buffer,
-    ``evaluate()`` runs the C code, ``out[i]`` are NumPy views (column-major, shaped like the
-    CasADi output) that the next evaluation overwrites. The per-call overhead is a few µs,
-    instead of the ~0.5 ms that converting CasADi matrices costs.
+    Inputs and outputs must be dense and are addressed by the Function's names
+    (``name_in()``/``name_out()``), resolved once here. ``set(name, value)`` copies an input
+    into its buffer, ``evaluate()`` runs the C code, ``output(name)`` is the NumPy view of an
+    output (column-major, shaped like the CasADi output) that the next evaluation overwrites;
+    ``input(name)`` is an input's buffer. Hot loops keep the arrays that ``input``/``output``
+    return instead of looking names up per call. ``inp``/``out`` hold the same buffers in the
+    Function's order (``set`` also takes a position, for callers that address by position).
+    The per-call overhead is a few µs, instead of the ~0.5 ms that converting CasADi matrices
+    costs.
     """
 
     def __init__(self, fn: ca.Function, library: str | None):
@@ -73,6 +78,8 @@ class DirectFunction:
                 raise ValueError(f"output {fn.name_out(i)} of {self.name} is not dense")
         self.inp = [np.zeros(fn.size_in(i), order="F") for i in range(fn.n_in())]
         self.out = [np.zeros(fn.size_out(i), order="F") for i in range(fn.n_out())]
+        self._in_index = {fn.name_in(i): i for i in range(fn.n_in())}
+        self._out_index = {fn.name_out(i): i for i in range(fn.n_out())}
         self._fn = fn
         self._lib = None
         if library is not None:
@@ -102,8 +109,23 @@ class DirectFunction:
                           self._iw.ctypes.data, self._w.ctypes.data, 0)
             self._lib = lib
 
-    def set(self, i: int, value) -> None:
-        buf = self.inp[i]
+    def _index(self, names: dict[str, int], name: str, kind: str) -> int:
+        try:
+            return names[name]
+        except KeyError:
+            raise KeyError(f"{self.name} has no {kind} {name!r} (has: {', '.join(names)})") from None
+
+    def input(self, name: str) -> np.ndarray:
+        """The buffer of input ``name`` (what :meth:`set` fills and :meth:`evaluate` reads)."""
+        return self.inp[self._index(self._in_index, name, "input")]
+
+    def output(self, name: str) -> np.ndarray:
+        """The buffer of output ``name``, overwritten by every :meth:`evaluate`."""
+        return self.out[self._index(self._out_index, name, "output")]
+
+    def set(self, name: str | int, value) -> None:
+        """Copy ``value`` into input ``name`` (or position), reshaped column-major to its shape."""
+        buf = self.inp[name] if isinstance(name, int) else self.input(name)
         value = np.asarray(value, dtype=float)
         if value.shape != buf.shape:
             value = value.reshape(buf.shape, order="F")

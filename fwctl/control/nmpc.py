@@ -78,6 +78,7 @@ _SECANT_MAX_GAP = 1e-6
 # NMPC time 7.7 s instead of 10.9 s. It changes the steps only, never the convergence test.
 _MU_MIN, _MU_MAX, _MU_UP, _MU_DOWN = 1.0, 1e4, 4.0, 2.0
 _SIGMA0 = 100.0  # initial l1 merit weight on the dynamics gaps
+_OMEGA = STATE.slice("omega")
 
 
 @functools.lru_cache(maxsize=None)
@@ -86,7 +87,8 @@ def _node_function(substeps: int) -> ca.Function:
     x, u, w, p = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("wind", 3), ca.SX.sym("params", NP)
     h = ca.SX.sym("h")
     xn = rk4_expr(x, u, w, p, h / substeps, substeps)
-    return ca.Function("fwctl_nmpc_node", [x, u, w, p, h], [xn, ca.jacobian(xn, x), ca.jacobian(xn, u)])
+    return ca.Function("fwctl_nmpc_node", [x, u, w, p, h], [xn, ca.jacobian(xn, x), ca.jacobian(xn, u)],
+                       ["x", "u", "wind", "params", "h"], ["x_next", "A", "B"])
 
 
 @functools.lru_cache(maxsize=None)
@@ -96,7 +98,8 @@ def _node_adjoint_function(substeps: int) -> ca.Function:
     h, lam = ca.SX.sym("h"), ca.SX.sym("lam", NX)
     xn = rk4_expr(x, u, w, p, h / substeps, substeps)
     gx, gu = ca.gradient(ca.dot(lam, xn), x), ca.gradient(ca.dot(lam, xn), u)
-    return ca.Function("fwctl_nmpc_node_adj", [x, u, w, p, h, lam], [xn, gx, gu])
+    return ca.Function("fwctl_nmpc_node_adj", [x, u, w, p, h, lam], [xn, gx, gu],
+                       ["x", "u", "wind", "params", "h", "lam"], ["x_next", "At_lam", "Bt_lam"])
 
 
 @functools.lru_cache(maxsize=None)
@@ -105,7 +108,8 @@ def _airspeed_function() -> ca.Function:
     v = x[STATE.slice("v")]
     R = ca.reshape(x[STATE.slice("R")], 3, 3)
     Va, _, _, _ = air_data_expr(R, v, w)
-    return ca.Function("fwctl_nmpc_va", [x, w], [Va, ca.jacobian(Va, x)])
+    return ca.Function("fwctl_nmpc_va", [x, w], [Va, ca.jacobian(Va, x)], ["x", "wind"],
+                       ["airspeed", "airspeed_gradient"])
 
 
 @functools.lru_cache(maxsize=None)
@@ -120,8 +124,10 @@ def linearization_function(N: int, substeps: int) -> ca.Function:
     w = ca.MX.sym("wind", 3)
     p = ca.MX.sym("params", NP)
     h = ca.MX.sym("h")
-    Xn, A_all, B_all = _node_function(substeps).map(N, "serial")(X[:, :N], U, w, p, h)
-    Va, dVa = _airspeed_function().map(N, "serial")(X[:, 1:], w)
+    nodes = _node_function(substeps).map(N, "serial")(x=X[:, :N], u=U, wind=w, params=p, h=h)
+    Xn, A_all, B_all = nodes["x_next"], nodes["A"], nodes["B"]
+    va = _airspeed_function().map(N, "serial")(x=X[:, 1:], wind=w)
+    Va, dVa = va["airspeed"], va["airspeed_gradient"]
     gaps = Xn - X[:, 1:]
     norms = ca.vertcat(ca.mmax(ca.fabs(gaps)), ca.sum1(ca.sum2(ca.fabs(gaps))))
     return ca.Function(
@@ -153,7 +159,8 @@ def kkt_check_function(N: int, substeps: int) -> ca.Function:
     vb, wva = ca.MX.sym("va_bounds", 2), ca.MX.sym("w_va")
     mu = ca.MX.sym("mu", NU * N + 3 * N)  # QP multipliers: input boxes, then rate bounds (node-major)
     adj = _node_adjoint_function(substeps)
-    Va, dVa = _airspeed_function().map(N, "serial")(X[:, 1:], w)
+    va = _airspeed_function().map(N, "serial")(x=X[:, 1:], wind=w)
+    Va, dVa = va["airspeed"], va["airspeed_gradient"]
     r_va, sgn = _penalty_terms(X, Va, dVa, vb, N)
     om = STATE.slice("omega")
     nU = NU * N
@@ -168,7 +175,8 @@ def kkt_check_function(N: int, substeps: int) -> ca.Function:
     stat = []
     gaps = []
     for k in range(N - 1, -1, -1):
-        xn, ax, bu = adj(X[:, k], U[:, k], w, p, h, lam)
+        node = adj(x=X[:, k], u=U[:, k], wind=w, params=p, h=h, lam=lam)
+        xn, ax, bu = node["x_next"], node["At_lam"], node["Bt_lam"]
         gaps.append(xn - X[:, k + 1])
         stat.append(2 * rd * (U[:, k] - Ur[:, k]) + bu + mu[k * NU:(k + 1) * NU])
         if k > 0:
@@ -224,9 +232,10 @@ class _CondenseKernel:
         fn.restype = None
         fn.argtypes = [ctypes.c_int] * 3 + [ctypes.c_void_p] * 16
         ptr = lambda arr: arr.ctypes.data  # noqa: E731
-        # lin.out: A, B, gaps; lin.inp: X, U; kkt.inp: Xr, Ur (both kept up to date by step())
-        self._args = (N, NX, NU, ptr(lin.out[0]), ptr(lin.out[1]), ptr(lin.out[2]), ptr(lin.inp[0]),
-                      ptr(kkt.inp[2]), ptr(lin.inp[1]), ptr(kkt.inp[3]), ptr(qbar2), ptr(rbar2), ptr(q0),
+        # the linearisation's outputs and the iterate/reference buffers that step() keeps up to date
+        self._args = (N, NX, NU, ptr(lin.output("A")), ptr(lin.output("B")), ptr(lin.output("gaps")),
+                      ptr(lin.input("X")), ptr(kkt.input("Xr")), ptr(lin.input("U")), ptr(kkt.input("Ur")),
+                      ptr(qbar2), ptr(rbar2), ptr(q0),
                       ptr(G), ptr(a), ptr(self.H), ptr(self.g), ptr(self.g_red), ptr(self.cost))
         self._fn = fn
 
@@ -271,6 +280,31 @@ class _Warm:
     lam: np.ndarray | None = None
 
 
+@dataclass(slots=True)
+class _Iterate:
+    """The SQP's state within one :meth:`NMPC.step`: iterate (X, U) and QP multipliers ``lam``,
+    the reference (Xr, Ur, column-major), the latest convergence measures (primal residual
+    ``pr``, stationarity ``stat``, ``cost``), counters, and whether the secant correction is in
+    use; ``previous`` = (U, reduced gradient, gap) of the last linearisation, for the update."""
+
+    X: np.ndarray
+    U: np.ndarray
+    lam: np.ndarray | None
+    Xr: np.ndarray
+    Ur: np.ndarray
+    rti: bool
+    max_iter: int
+    secant: bool
+    status: int = STATUS_MAX_ITER
+    qp_iters: int = 0
+    sqp_iters: int = 0
+    cost: float = math.nan
+    pr: float = math.nan
+    stat: float = math.nan
+    failed: bool = False
+    previous: tuple | None = None
+
+
 class NMPC:
     """The controller block: ``result = nmpc.step(x_measured, horizon, wind_estimate)``."""
 
@@ -293,16 +327,24 @@ class NMPC:
         r = wts.input_diag()
         va_bounds = np.array([aircraft.envelope.airspeed_min_m_s, aircraft.envelope.airspeed_max_m_s])
         # constant inputs of the compiled functions
-        self._lin.set(3, aircraft.param_vector())
-        self._lin.set(4, self.dt)
-        k = self._kkt
-        k.set(5, aircraft.param_vector())
-        k.set(6, self.dt)
-        k.set(7, q)
-        k.set(8, r)
-        k.set(9, wts.terminal_factor * q)
-        k.set(10, va_bounds)
-        k.set(11, wts.airspeed_penalty)
+        lin, k = self._lin, self._kkt
+        lin.set("params", aircraft.param_vector())
+        lin.set("h", self.dt)
+        k.set("params", aircraft.param_vector())
+        k.set("h", self.dt)
+        k.set("q", q)
+        k.set("r", r)
+        k.set("qN", wts.terminal_factor * q)
+        k.set("va_bounds", va_bounds)
+        k.set("w_va", wts.airspeed_penalty)
+        # the buffers step() writes and reads every iteration, resolved by name once
+        self._lin_X, self._lin_U, self._lin_wind = (lin.input(n) for n in ("X", "U", "wind"))
+        self._lin_out = tuple(lin.output(n) for n in ("A", "B", "gaps", "gap_norms", "airspeed",
+                                                      "airspeed_gradient"))
+        self._kkt_X, self._kkt_U, self._kkt_mu = (k.input(n) for n in ("X", "U", "mu"))
+        self._kkt_Xr, self._kkt_Ur, self._kkt_wind = (k.input(n) for n in ("Xr", "Ur", "wind"))
+        self._kkt_out = tuple(k.output(n) for n in ("gap_inf", "stationarity", "cost", "omega_inf", "gap_l1",
+                                                    "multiplier_inf"))
         N = self.N
         self._q0 = q
         self._qbar = np.concatenate([np.tile(q, N - 1), wts.terminal_factor * q])
@@ -338,19 +380,18 @@ class NMPC:
 
     def set_params(self, aircraft: Aircraft) -> None:
         """Fly a different parameter set (e.g. a sysid result) with the same compiled build."""
-        self._lin.set(3, aircraft.param_vector())
-        self._kkt.set(5, aircraft.param_vector())
+        self._lin.set("params", aircraft.param_vector())
+        self._kkt.set("params", aircraft.param_vector())
 
     def _condense(self, X, U, Xr, Ur):
         """Linearise at (X, U) and condense onto ΔU: Δx_{1..N} = G ΔU + a.
 
         Returns H, g (QP in ΔU), the reduced gradient without gaps (for stationarity), G, a,
         the cost and the gaps' inf- and l1-norms."""
-        lin = self._lin
-        lin.set(0, X)
-        lin.set(1, U)
-        lin.evaluate()
-        A_all, B_all, gaps, norms, Va, dVa = lin.out
+        self._lin_X[...] = X
+        self._lin_U[...] = U
+        self._lin.evaluate()
+        A_all, B_all, gaps, norms, Va, dVa = self._lin_out
         N, nU = self.N, NU * self.N
         G, a = self._G, self._a
         if self._kernel.lib is not None:
@@ -450,118 +491,158 @@ class NMPC:
     def _check(self, X, U, lam) -> tuple[float, float, float, float, float]:
         """(primal residual, stationarity, cost, ‖gaps‖₁, ‖λ_dyn‖∞) at an iterate, with the QP
         multipliers ``lam``."""
-        k = self._kkt
-        k.set(0, X)
-        k.set(1, U)
-        k.set(12, lam)
-        k.evaluate()
-        gap, stat, cost, om, l1, lam_inf = (float(o[0, 0]) for o in k.out)
+        self._kkt_X[...] = X
+        self._kkt_U[...] = U
+        self._kkt_mu[:, 0] = lam
+        self._kkt.evaluate()
+        gap, stat, cost, om, l1, lam_inf = (float(o[0, 0]) for o in self._kkt_out)
         return max(gap, om - self.omega_max), stat, cost, l1, lam_inf
 
     # ---- the step -------------------------------------------------------------------------------
     def step(self, x0, horizon: Horizon, wind) -> ControlResult:
+        """One control step from the measured state ``x0`` (18,) for the reference ``horizon``
+        and the wind estimate ``wind`` (3,) NED m/s: the SQP of the module docstring, started
+        from the shifted previous solution and run to convergence (``mode = "sqp"``), or one QP
+        (``"rti"``). Each iteration: linearise and condense, apply the secant correction, test
+        convergence, solve the QP, then take the step (unchecked when it is small, else by
+        line search) and adapt the damping."""
         t_start = time.perf_counter()
-        cfg = self.config
         x0 = np.asarray(x0, dtype=float)
-        warm = self._initial_guess(x0, horizon)
-        X, U, lam = warm.X, warm.U, warm.lam
-        lin, kkt = self._lin, self._kkt
-        Xr = np.asfortranarray(horizon.x_ref.T)
-        Ur = np.asfortranarray(horizon.u_ref.T)
-        lin.set(2, wind)
-        kkt.set(2, Xr)
-        kkt.set(3, Ur)
-        kkt.set(4, wind)
-        N = self.N
-        nU = NU * N
-        rti = cfg.mode == "rti"
-        max_iter = 1 if rti else cfg.max_sqp_iterations
-        status = STATUS_MAX_ITER
-        qp_iters = sqp_iters = 0
-        cost = pr = stat = math.nan
-        failed = False
-        prev = None
-        secant = cfg.hessian == "secant" and not rti
-        for _ in range(max_iter):
-            H, g, red, G, a, cost_lin, gap_inf, gap_l1 = self._condense(X, U, Xr, Ur)
-            if secant:
-                u_now = U.ravel(order="F").copy()
-                if prev is not None and prev[2] < _SECANT_MAX_GAP:
-                    self._secant_update(u_now - prev[0], red - prev[1], H)
-                prev = (u_now, red, gap_inf)
-                H_gn, H = H, H + self._S
-            om = X[STATE.slice("omega"), 1:].ravel(order="F")
+        it = self._begin(x0, horizon, wind)
+        for _ in range(it.max_iter):
+            H, g, red, G, a, cost_lin, gap_inf, gap_l1 = self._condense(it.X, it.U, it.Xr, it.Ur)
+            H_gn = H
+            if it.secant:
+                H = self._with_secant(it, H, red, gap_inf)
+            om = it.X[_OMEGA, 1:].ravel(order="F")
             C = G[self._om_rows]
-            if lam is not None and not rti:
-                pr = max(gap_inf, float(np.max(np.abs(om))) - self.omega_max)
-                stat = float(np.max(np.abs(red + lam[:nU] + C.T @ lam[nU:])))
-                if pr <= cfg.tol_primal and stat <= cfg.tol_stationarity:
-                    status = STATUS_CONVERGED
-                    cost = cost_lin
-                    break
-            damping = self._mu * np.eye(nU) if self._mu > 0.0 else None
-            if damping is not None:
-                H = H + damping
-            a_om = a[self._om_rows]
-            u_flat = U.ravel(order="F")
-            bu = np.concatenate([self._hi_flat - u_flat, self.omega_max - om - a_om])
-            bl = np.concatenate([self._lo_flat - u_flat, -self.omega_max - om - a_om])
-            kw = {} if lam is None else {"dual_start": lam}  # warm active set: the last multipliers
-            du, _, exitflag, info = daqp.solve(H, g, C, bu, bl, self._sense,
-                                               iter_limit=cfg.qp_max_iterations, **kw)
-            qp_iters += int(info["iterations"])
-            sqp_iters += 1
-            if exitflag < 0 and secant and np.any(self._S):  # H_GN + S not positive definite
-                secant = self._forget_secant()
-                H = H_gn if damping is None else H_gn + damping
-                du, _, exitflag, info = daqp.solve(H, g, C, bu, bl, self._sense,
-                                                   iter_limit=cfg.qp_max_iterations, **kw)
-            if exitflag < 0 or not np.all(np.isfinite(du)):
-                failed = True
-                status = STATUS_QP_FAILED
+            if self._converged_at_linearisation(it, red, C, om, gap_inf, cost_lin):
                 break
-            lam = np.asarray(info["lam"], dtype=float)
-            dU = du.reshape(N, NU).T
-            dX = (G @ du + a).reshape(N, NX).T
-            # globalisation: backtracking on the l1 merit cost + σ‖gaps‖₁. Near a solution the
-            # full step is always taken (the iterates are those of a full-step SQP).
-            phi0 = cost_lin + self._sigma * gap_l1
-            alpha = 1.0
+            du = self._solve_qp(it, H, H_gn, g, C, om, a)
+            if du is None:
+                break
+            dU = du.reshape(self.N, NU).T
+            dX = (G @ du + a).reshape(self.N, NX).T
             du_inf = float(np.max(np.abs(du)))
-            if not rti and _SKIP_CHECK_ABOVE < du_inf < _FULL_STEP_SMALL:
+            if not it.rti and _SKIP_CHECK_ABOVE < du_inf < _FULL_STEP_SMALL:
                 # a full step that is always accepted and too large for the new iterate to be
                 # converged: skip the merit/KKT evaluation; the next linearisation checks it
-                X = X.copy()
+                X = it.X.copy()
                 X[:, 1:] += dX
-                U = U + dU
+                it.X, it.U = X, it.U + dU
                 continue
-            for _ in range(10):
-                Xt = X.copy()
-                Xt[:, 1:] += alpha * dX
-                Ut = U + alpha * dU
-                pr, stat, cost, l1, lam_inf = self._check(Xt, Ut, lam)
-                phi = cost + self._sigma * l1
-                small = alpha * float(np.max(np.abs(du))) < _FULL_STEP_SMALL
-                if math.isfinite(phi) and (phi <= phi0 + 1e-9 * abs(phi0) or small):
-                    break
-                alpha *= 0.5
-                self.backtracks += 1
-            X, U = Xt, Ut
-            self._sigma = max(self._sigma, 2.0 * lam_inf) if math.isfinite(lam_inf) else self._sigma
-            if alpha < 1.0:
-                self._mu = min(_MU_MAX, max(self._mu * _MU_UP, _MU_MIN))
-                lam = lam * alpha  # the multipliers of a shortened step are not those of the QP
-                if secant:  # far from a solution: the plain Gauss-Newton model
-                    secant = self._forget_secant()
-            elif self._mu > 0.0:  # a checked full step (not the unchecked small ones above)
-                self._mu = 0.0 if self._mu <= _MU_MIN else self._mu / _MU_DOWN
-            if rti:
-                status = STATUS_RTI
+            alpha = self._line_search(it, dX, dU, du_inf, cost_lin + self._sigma * gap_l1)
+            self._adapt_to_step(it, alpha)
+            if it.rti:
+                it.status = STATUS_RTI
                 break
-            if pr <= cfg.tol_primal and stat <= cfg.tol_stationarity:
-                status = STATUS_CONVERGED
+            if it.pr <= self.config.tol_primal and it.stat <= self.config.tol_stationarity:
+                it.status = STATUS_CONVERGED
                 break
-        fallback = failed or not (np.all(np.isfinite(X)) and np.all(np.isfinite(U)))
+        return self._finish(it, x0, horizon, t_start)
+
+    def _begin(self, x0: np.ndarray, horizon: Horizon, wind) -> _Iterate:
+        """The step's starting iterate (warm start), with the reference and wind in the buffers."""
+        cfg = self.config
+        warm = self._initial_guess(x0, horizon)
+        Xr = np.asfortranarray(horizon.x_ref.T)
+        Ur = np.asfortranarray(horizon.u_ref.T)
+        self._lin_wind[:, 0] = wind
+        self._kkt_Xr[...] = Xr
+        self._kkt_Ur[...] = Ur
+        self._kkt_wind[:, 0] = wind
+        rti = cfg.mode == "rti"
+        return _Iterate(X=warm.X, U=warm.U, lam=warm.lam, Xr=Xr, Ur=Ur, rti=rti,
+                        max_iter=1 if rti else cfg.max_sqp_iterations,
+                        secant=cfg.hessian == "secant" and not rti)
+
+    def _with_secant(self, it: _Iterate, H: np.ndarray, red: np.ndarray, gap_inf: float) -> np.ndarray:
+        """Learn from the previous iterate (when nearly feasible) and return H_GN + S."""
+        u_now = it.U.ravel(order="F").copy()
+        prev = it.previous
+        if prev is not None and prev[2] < _SECANT_MAX_GAP:
+            self._secant_update(u_now - prev[0], red - prev[1], H)
+        it.previous = (u_now, red, gap_inf)
+        return H + self._S
+
+    def _converged_at_linearisation(self, it: _Iterate, red, C, om, gap_inf: float, cost_lin: float) -> bool:
+        """The convergence test at the start of an iteration, with the last QP's multipliers
+        (never in RTI mode, and not before a first QP): sets the status when converged."""
+        if it.lam is None or it.rti:
+            return False
+        nU = NU * self.N
+        lam = it.lam
+        it.pr = max(gap_inf, float(np.max(np.abs(om))) - self.omega_max)
+        it.stat = float(np.max(np.abs(red + lam[:nU] + C.T @ lam[nU:])))
+        if it.pr <= self.config.tol_primal and it.stat <= self.config.tol_stationarity:
+            it.status = STATUS_CONVERGED
+            it.cost = cost_lin
+            return True
+        return False
+
+    def _solve_qp(self, it: _Iterate, H, H_gn, g, C, om, a) -> np.ndarray | None:
+        """The damped QP in ΔU (input boxes, soft rate bounds), warm-started from the last
+        multipliers; retried without the secant correction when DAQP rejects H_GN + S. Returns
+        ΔU, or None after a failure (status set)."""
+        cfg = self.config
+        damping = self._mu * np.eye(NU * self.N) if self._mu > 0.0 else None
+        if damping is not None:
+            H = H + damping
+        a_om = a[self._om_rows]
+        u_flat = it.U.ravel(order="F")
+        bu = np.concatenate([self._hi_flat - u_flat, self.omega_max - om - a_om])
+        bl = np.concatenate([self._lo_flat - u_flat, -self.omega_max - om - a_om])
+        kw = {} if it.lam is None else {"dual_start": it.lam}  # warm active set: the last multipliers
+        du, _, exitflag, info = daqp.solve(H, g, C, bu, bl, self._sense, iter_limit=cfg.qp_max_iterations, **kw)
+        it.qp_iters += int(info["iterations"])
+        it.sqp_iters += 1
+        if exitflag < 0 and it.secant and np.any(self._S):  # H_GN + S not positive definite
+            it.secant = self._forget_secant()
+            H = H_gn if damping is None else H_gn + damping
+            du, _, exitflag, info = daqp.solve(H, g, C, bu, bl, self._sense, iter_limit=cfg.qp_max_iterations, **kw)
+        if exitflag < 0 or not np.all(np.isfinite(du)):
+            it.failed = True
+            it.status = STATUS_QP_FAILED
+            return None
+        it.lam = np.asarray(info["lam"], dtype=float)
+        return du
+
+    def _line_search(self, it: _Iterate, dX, dU, du_inf: float, phi0: float) -> float:
+        """Globalisation: backtracking on the l1 merit cost + σ‖gaps‖₁ from ``phi0``. Near a
+        solution the full step is always taken (the iterates are those of a full-step SQP).
+        Moves the iterate, records its convergence measures; returns the step length."""
+        alpha = 1.0
+        for _ in range(10):
+            Xt = it.X.copy()
+            Xt[:, 1:] += alpha * dX
+            Ut = it.U + alpha * dU
+            it.pr, it.stat, it.cost, l1, lam_inf = self._check(Xt, Ut, it.lam)
+            phi = it.cost + self._sigma * l1
+            small = alpha * du_inf < _FULL_STEP_SMALL
+            if math.isfinite(phi) and (phi <= phi0 + 1e-9 * abs(phi0) or small):
+                break
+            alpha *= 0.5
+            self.backtracks += 1
+        it.X, it.U = Xt, Ut
+        self._sigma = max(self._sigma, 2.0 * lam_inf) if math.isfinite(lam_inf) else self._sigma
+        return alpha
+
+    def _adapt_to_step(self, it: _Iterate, alpha: float) -> None:
+        """After a checked step: raise the damping (and scale the multipliers, drop the secant
+        correction) when the line search shortened it, lower the damping after a full step."""
+        if alpha < 1.0:
+            self._mu = min(_MU_MAX, max(self._mu * _MU_UP, _MU_MIN))
+            it.lam = it.lam * alpha  # the multipliers of a shortened step are not those of the QP
+            if it.secant:  # far from a solution: the plain Gauss-Newton model
+                it.secant = self._forget_secant()
+        elif self._mu > 0.0:  # a checked full step (not the unchecked small ones)
+            self._mu = 0.0 if self._mu <= _MU_MIN else self._mu / _MU_DOWN
+
+    def _finish(self, it: _Iterate, x0: np.ndarray, horizon: Horizon, t_start: float) -> ControlResult:
+        """The result of the step; after a failure the shifted previous solution (or the
+        reference) stands in for the solution and is kept as the next warm start."""
+        X, U = it.X, it.U
+        fallback = it.failed or not (np.all(np.isfinite(X)) and np.all(np.isfinite(U)))
         if fallback:
             self.failures += 1
             if self._warm is not None:
@@ -573,9 +654,9 @@ class NMPC:
                 X[:, 0] = x0
                 U = np.clip(horizon.u_ref.T, self.u_lo[:, None], self.u_hi[:, None])
         else:
-            self._warm = _Warm(X, U, lam)
+            self._warm = _Warm(X, U, it.lam)
         u0 = np.clip(U[:, 0], self.u_lo, self.u_hi)
-        return ControlResult(u=u0, status=status, sqp_iterations=sqp_iters, qp_iterations=qp_iters,
-                             solve_time_s=time.perf_counter() - t_start, cost=cost, primal_residual=pr,
-                             stationarity=stat, fallback=fallback, predicted_states=X.T.copy(),
+        return ControlResult(u=u0, status=it.status, sqp_iterations=it.sqp_iters, qp_iterations=it.qp_iters,
+                             solve_time_s=time.perf_counter() - t_start, cost=it.cost, primal_residual=it.pr,
+                             stationarity=it.stat, fallback=fallback, predicted_states=X.T.copy(),
                              predicted_inputs=U.T.copy())

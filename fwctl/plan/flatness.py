@@ -142,13 +142,16 @@ def newton_function(iterations: int) -> ca.Function:
     wind = ca.SX.sym("wind", 3)
     params = ca.SX.sym("params", NP)
     hr = ca.SX.sym("has_rudder")
+    def at(zk):
+        return F(z=zk, rates=rates, jet=jet, wind=wind, params=params, has_rudder=hr)
+
     z = z0
     for _ in range(iterations):
-        r, Jz = F(z, rates, jet, wind, params, hr)[:2]
-        z = z - ca.solve(Jz, r)
-    r, _, R, om, omdot, Rw, _ = F(z, rates, jet, wind, params, hr)
+        res = at(z)
+        z = z - ca.solve(res["jacobian"], res["residual"])
+    res = at(z)
     return ca.Function(f"flat_newton_{iterations}", [z0, rates, jet, wind, params, hr],
-                       [z, R, om, omdot, Rw, ca.norm_inf(r)],
+                       [z, res["R"], res["omega"], res["omega_dot"], res["R_wind"], ca.norm_inf(res["residual"])],
                        ["z0", "rates", "jet", "wind", "params", "has_rudder"],
                        ["z", "R", "omega", "omega_dot", "R_wind", "residual"], {"cse": True})
 
@@ -189,10 +192,13 @@ def inversion_function(iterations: int, passes: int = 2) -> ca.Function:
     hr = ca.SX.sym("has_rudder")
     h = RATE_STEP_S
 
+    def at(zs, rates, jt):
+        return F(z=zs, rates=rates, jet=jt, wind=wind, params=params, has_rudder=hr)
+
     def solve(zs, rates, jt, n):
         for _ in range(n):
-            r, Jz = F(zs, rates, jt, wind, params, hr)[:2]
-            zs = zs - ca.solve(Jz, r)
+            res = at(zs, rates, jt)
+            zs = zs - ca.solve(res["jacobian"], res["residual"])
         return zs
 
     jets = (jet_m, jet, jet_p)
@@ -203,9 +209,10 @@ def inversion_function(iterations: int, passes: int = 2) -> ca.Function:
         ym, y0, yp = (zk[0:N_ANGLES] for zk in zc)
         rates = ca.vertcat((yp - ym) / (2 * h), (yp - 2 * y0 + ym) / h**2)
     z = solve(zc[1], rates, jet, iterations)
-    r, _, R, om, omdot, Rw, _ = F(z, rates, jet, wind, params, hr)
+    res = at(z, rates, jet)
     return ca.Function(f"flat_invert_{iterations}_{passes}", [z0, jet, jet_m, jet_p, wind, params, hr],
-                       [z, rates, R, om, omdot, Rw, ca.norm_inf(r)],
+                       [z, rates, res["R"], res["omega"], res["omega_dot"], res["R_wind"],
+                        ca.norm_inf(res["residual"])],
                        ["z0", "jet", "jet_minus", "jet_plus", "wind", "params", "has_rudder"],
                        ["z", "rates", "R", "omega", "omega_dot", "R_wind", "residual"], {"cse": True})
 
@@ -282,7 +289,8 @@ class _PackedCall:
         args += [X[i:i + NP], X[i + NP]]
         outs = M(*args)
         self.out_shapes = [(fn.name_out(k), fn.size1_out(k), fn.size2_out(k)) for k in range(fn.n_out())]
-        F = ca.Function(f"{fn.name()}_packed_{n}", [X], [ca.vertcat(*[ca.vec(ca.densify(o)) for o in outs])])
+        F = ca.Function(f"{fn.name()}_packed_{n}", [X], [ca.vertcat(*[ca.vec(ca.densify(o)) for o in outs])],
+                        ["packed_inputs"], ["packed_outputs"])
         self.node_inputs = node_inputs
         self._fn = F
         if compile_c:
@@ -290,15 +298,16 @@ class _PackedCall:
             from fwctl.control.codegen import compiled_direct
 
             direct, _ = compiled_direct(F)
-            self.xin = direct.inp[0][:, 0]
-            self.xout = direct.out[0][:, 0]
+            self.xin = direct.input("packed_inputs")[:, 0]
+            self.xout = direct.output("packed_outputs")[:, 0]
             self._eval = direct.evaluate
         else:
-            self.xin = np.zeros(F.nnz_in(0))
-            self.xout = np.zeros(F.nnz_out(0))
+            i_in, i_out = F.index_in("packed_inputs"), F.index_out("packed_outputs")
+            self.xin = np.zeros(F.nnz_in(i_in))
+            self.xout = np.zeros(F.nnz_out(i_out))
             self._buf, self._eval = F.buffer()
-            self._buf.set_arg(0, memoryview(self.xin))
-            self._buf.set_res(0, memoryview(self.xout))
+            self._buf.set_arg(i_in, memoryview(self.xin))
+            self._buf.set_res(i_out, memoryview(self.xout))
 
     def __call__(self, blocks, params: np.ndarray, has_rudder: float) -> dict[str, np.ndarray]:
         n, i = self.n, 0
