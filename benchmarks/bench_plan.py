@@ -19,7 +19,8 @@ import time
 import numpy as np
 
 from fwctl.aircraft import load_aircraft
-from fwctl.plan.planner import make_plan, reference_at
+from fwctl.plan.planner import make_plan
+from fwctl.plan.reference import reference_at
 
 from _machine import describe_machine  # benchmarks/ is the script directory
 
@@ -66,7 +67,7 @@ def bench_inversion(ac, calls: int, jit: bool, nodes: int = 10) -> dict:
     first = reference_at(plan, horizon, wind, sampling="wind-triangle")
     guess = first["sample"]
     inv = plan.inversion
-    from fwctl.plan.planner import path_jets
+    from fwctl.plan.jets import path_jets
 
     _, jet, _, _, _ = path_jets(plan.path, horizon, airspeed_m_s=25.0, wind=wind, sampling="wind-triangle")
     p = plan.path.position(horizon)

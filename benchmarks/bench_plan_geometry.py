@@ -7,7 +7,9 @@ import time
 
 import numpy as np
 
-from fwctl.plan.geometry import BernsteinPath, Corridor, plan_geometry
+from fwctl.plan.corridor import Corridor
+from fwctl.plan.path import BernsteinPath
+from fwctl.plan.qp import plan_geometry
 
 from _machine import describe_machine  # benchmarks/ is the script directory
 

@@ -14,7 +14,9 @@ from fwctl.model.layout import STATE, rotation_from_state
 from fwctl.model.rotation import rotation_angle, skew
 from fwctl.model.trim import trim
 from fwctl.plan.flatness import FlatInversion
-from fwctl.plan.planner import SHAPES, make_plan, reference_at
+from fwctl.plan.planner import make_plan
+from fwctl.plan.reference import reference_at
+from fwctl.plan.shapes import SHAPES
 
 # cruise airspeed (m/s) and a turn radius (m) each aircraft flies well inside its bank limit
 CASES = {"aerosonde": (25.0, 150.0), "x8": (18.0, 100.0), "advanced_plane": (16.0, 80.0)}

@@ -8,7 +8,10 @@ import pytest
 from fwctl.errors import ArtifactError, ConfigError, InfeasibleError
 from fwctl.plan import shapes
 from fwctl.plan.bernstein import BernsteinBasis
-from fwctl.plan.geometry import BernsteinPath, Corridor, TimeLaw, plan_geometry
+from fwctl.plan.corridor import Corridor
+from fwctl.plan.path import BernsteinPath
+from fwctl.plan.qp import plan_geometry
+from fwctl.plan.time_law import TimeLaw
 
 
 def random_waypoints(n, seed=1):

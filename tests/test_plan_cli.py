@@ -13,7 +13,7 @@ from fwctl.cli.main import main
 from fwctl.errors import ArtifactError
 from fwctl.io import foxglove, topics
 from fwctl.io.mcap import ArtifactWriter, read_artifact
-from fwctl.plan.planner import read_plan
+from fwctl.io.plan_artifact import read_plan
 
 
 @pytest.fixture(scope="module")

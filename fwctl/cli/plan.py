@@ -9,7 +9,9 @@ import click
 from fwctl.aircraft import load_aircraft
 from fwctl.cli.common import aircraft_option, emit, format_option, output_option, wind_option
 from fwctl.errors import InfeasibleError
-from fwctl.plan.planner import SHAPES, make_plan, write_plan
+from fwctl.io.plan_artifact import write_plan
+from fwctl.plan.planner import make_plan
+from fwctl.plan.shapes import SHAPES
 from fwctl.plan.waypoints import read_waypoints
 
 

@@ -11,8 +11,9 @@ import click
 from fwctl.aircraft import load_aircraft
 from fwctl.cli.common import aircraft_option, emit, format_option, progress_bar, wind_option
 from fwctl.control.config import load_config
-from fwctl.control.sampling import PROGRESS_MODES, STRATEGIES
+from fwctl.control.sampling import PROGRESS_MODES
 from fwctl.errors import ConfigError
+from fwctl.plan.sampling import SAMPLINGS
 from fwctl.sim.closed_loop import Gust, Scenario
 from fwctl.sim.plant import perturbed_aircraft
 from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, default_plan, simulate
@@ -32,7 +33,7 @@ from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, default_plan, s
               help="Dryden turbulence (MIL-F-8785C low altitude).")
 @click.option("--gust", "gusts", type=float, nargs=5, multiple=True, metavar="START DURATION N E D",
               help="A 1-cos gust (s, s, m/s NED); repeatable.")
-@click.option("--sampling", type=click.Choice(STRATEGIES), default="wind-aware", show_default=True,
+@click.option("--sampling", type=click.Choice(SAMPLINGS), default="wind-aware", show_default=True,
               help="Reference sampling: time (no sampling), wind-aware (the paper), wind-triangle (exact, with crab).")
 @click.option("--progress-mode", type=click.Choice(PROGRESS_MODES), default="integrate", show_default=True,
               help="How the reference advances: integrate the progress speed, or project the aircraft on the path.")
@@ -84,7 +85,8 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
         if not wind_given:
             wind = DEFAULT_WIND_NED
     else:
-        from fwctl.plan.planner import read_plan, with_aircraft
+        from fwctl.io.plan_artifact import read_plan
+        from fwctl.plan.planner import with_aircraft
 
         plan = read_plan(plan_file)
         if aircraft is not None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from fwctl.cli.common import aircraft_option, emit, format_option, progress_bar
-from fwctl.control.sampling import STRATEGIES
+from fwctl.plan.sampling import SAMPLINGS
 from fwctl.sim.closed_loop import Scenario
 from fwctl.sim.sweep import run_sweep, sweep_cases
 
@@ -22,7 +22,7 @@ def _floats(text: str) -> list[float]:
               help="plan.mcap (default: the built-in mission of 'fwctl sim').")
 @aircraft_option()
 @click.option("--winds", default="2 4 6 8 10", show_default=True, help="Wind speeds, m/s.")
-@click.option("--sampling", "samplings", multiple=True, type=click.Choice(STRATEGIES),
+@click.option("--sampling", "samplings", multiple=True, type=click.Choice(SAMPLINGS),
               default=("time", "wind-aware", "wind-triangle"), show_default=True)
 @click.option("--directions", type=int, default=4, show_default=True,
               help="Wind directions (towards), evenly spaced from north.")

@@ -1,10 +1,11 @@
-"""Reference sampling for the NMPC horizon (seed "Wind-aware Sampling", DESIGN §8).
+"""Reference sampling for the NMPC horizon (seed "Wind-aware Sampling"; docs/nmpc.md).
 
 The reference advances along the plan's arc length s. ``progress = "integrate"`` (default)
 integrates the progress speed (a virtual target moving along the path); ``"project"`` puts s₀ at
 the aircraft's nearest path point. Horizon nodes are s_k = s₀ + Σ V_s Δt.
 
-Strategies (V_ref = planned airspeed = ground speed in still air, t = path tangent, w = wind):
+Strategies (:data:`fwctl.plan.sampling.SAMPLINGS`; V_ref = planned airspeed = ground speed in still
+air, t = path tangent, w = wind):
 
 * ``time`` — the paper's baseline without sampling: progress V_ref, and the still-air reference.
 * ``wind-aware`` — the paper: V_s = V_ref + w·t; only the reference *velocity* changes
@@ -29,9 +30,10 @@ from fwctl.errors import ConfigError, InfeasibleError
 from fwctl.model.layout import STATE, rotation_from_state, rotation_to_block
 from fwctl.model.rotation import R_to_quat
 from fwctl.model.trim import trim
-from fwctl.plan.planner import reference_columns
+from fwctl.plan.columns import reference_columns
+from fwctl.plan.plan import Plan
+from fwctl.plan.sampling import check_sampling
 
-STRATEGIES = ("time", "wind-aware", "wind-triangle")
 PROGRESS_MODES = ("integrate", "project")
 
 
@@ -49,7 +51,7 @@ class NominalTable:
     ``wind-aware``): evaluating it is cheap and exactly consistent from step to step. Positions
     come from the path itself (so injected jumps stay sharp); R is re-orthonormalised."""
 
-    def __init__(self, plan):
+    def __init__(self, plan: Plan):
         s, ref = plan.dense()
         self.path = plan.path
         self.L = plan.length_m
@@ -91,12 +93,11 @@ class NominalTable:
 
 
 class ReferenceSampler:
-    """Samples a :class:`fwctl.plan.planner.Plan` for the NMPC horizon at each control step."""
+    """Samples a :class:`fwctl.plan.plan.Plan` for the NMPC horizon at each control step."""
 
-    def __init__(self, plan, strategy: str, *, horizon_steps: int, dt_s: float, progress: str = "integrate",
+    def __init__(self, plan: Plan, strategy: str, *, horizon_steps: int, dt_s: float, progress: str = "integrate",
                  u_ref: str = "reference", s0_m: float = 0.0):
-        if strategy not in STRATEGIES:
-            raise ConfigError(f"unknown sampling strategy {strategy!r} (known: {', '.join(STRATEGIES)})")
+        check_sampling(strategy)
         if progress not in PROGRESS_MODES:
             raise ConfigError(f"unknown progress mode {progress!r} (known: {', '.join(PROGRESS_MODES)})")
         self.plan = plan

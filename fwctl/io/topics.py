@@ -9,6 +9,8 @@ NED (m, m/s), quaternions body(FRD)-to-NED stored w-first, body rates FRD (rad/s
 
 from __future__ import annotations
 
+from fwctl.plan import columns
+
 # --- Foxglove well-known schemas (panels understand these) -------------------------------------
 TF = "/tf"  # foxglove.FrameTransform, static world(ENU) -> ned
 AIRCRAFT_POSE = "/aircraft/pose"  # foxglove.PoseInFrame, frame "ned"
@@ -34,15 +36,7 @@ STATE_FIELDS = (
 
 REFERENCE = "/fwctl/reference"
 REFERENCE_SCHEMA = "fwctl.Reference"
-REFERENCE_FIELDS = (
-    "s_m",
-    "north_m", "east_m", "down_m",
-    "vn_m_s", "ve_m_s", "vd_m_s",
-    "qw", "qx", "qy", "qz",
-    "p_rad_s", "q_rad_s", "r_rad_s",
-    "airspeed_m_s", "alpha_rad", "beta_rad", "bank_rad",
-    "delta_t", "delta_e_rad", "delta_a_rad", "delta_r_rad",
-)
+REFERENCE_FIELDS = columns.REFERENCE_FIELDS  # the columns a plan produces (home: fwctl.plan.columns)
 
 INPUT = "/fwctl/input"  # what the plant received (after actuator limits/lag)
 INPUT_SCHEMA = "fwctl.Input"

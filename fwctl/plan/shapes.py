@@ -1,7 +1,8 @@
-"""Standard flight patterns as :class:`~fwctl.plan.geometry.BernsteinPath` objects.
+"""Standard flight patterns as :class:`~fwctl.plan.path.BernsteinPath` objects, and
+:func:`shape_path`, which makes one by name (:data:`SHAPES`).
 
 Every shape is sampled from its analytic definition and planned with the minimum-snap QP of
-:func:`~fwctl.plan.geometry.plan_geometry` (degree 7, C³, periodic when closed). Circle and
+:func:`~fwctl.plan.qp.plan_geometry` (degree 7, C³, periodic when closed). Circle and
 helix use the analytic arc length between samples as segment durations (σ ≈ s) and the helix
 also gets its analytic end derivatives; patterns built from lines and arcs (racetrack,
 figure-eight, lawnmower) are smoothed by the QP, so their curvature ramps instead of jumping
@@ -23,7 +24,11 @@ import math
 import numpy as np
 
 from fwctl.errors import ConfigError
-from fwctl.plan.geometry import BernsteinPath, plan_geometry
+from fwctl.plan.path import BernsteinPath
+from fwctl.plan.qp import plan_geometry
+
+SHAPES = ("circle", "ellipse", "figure8", "spiral", "racetrack", "lawnmower")
+"""The patterns :func:`shape_path` knows by name."""
 
 
 def _check_positive(**values) -> None:
@@ -238,3 +243,40 @@ def lawnmower(width_m: float, spacing_m: float, legs: int, turn_radius_m: float,
     ne = np.array(pts)
     return plan_geometry(_place(ne, down_m, start_ne_m, heading_rad), closed=False,
                          start_tangent=(math.cos(heading_rad), math.sin(heading_rad), 0.0))
+
+
+def shape_path(shape: str, *, airspeed_m_s: float, radius_m: float = 150.0, length_m: float | None = None,
+               width_m: float | None = None, turns: float = 3.0, climb_rate_m_s: float = 2.0, legs: int = 4,
+               spacing_m: float | None = None, heading_deg: float = 0.0, altitude_m: float = 100.0,
+               clockwise: bool = True) -> BernsteinPath:
+    """The geometry of a named pattern (functions of :mod:`fwctl.plan.shapes`), at altitude
+    ``altitude_m`` above home (down = −altitude), centred on home (lawnmower: starting there).
+
+    circle (radius), ellipse (semi-axes length/2 along the heading, default 2.25·radius, and
+    width/2 across, default 1.5·radius, so the tightest turn has the radius), figure8 (lobe radius; lobe centres ``length`` apart,
+    default 4·radius), spiral (radius, turns, climb rate at the airspeed), racetrack (straights
+    of ``length``, default 400 m, half circles of radius), lawnmower (legs of ``length``, default
+    400 m, ``spacing`` apart, default 2·radius, ``legs`` legs, turn radius = radius).
+    """
+    down = -float(altitude_m)
+    hd = math.radians(heading_deg)
+    r = float(radius_m)
+    if shape == "circle":
+        return circle(r, down_m=down, clockwise=clockwise)
+    if shape == "ellipse":
+        # defaults: semi-axes 2.25 r and 1.5 r, whose tightest radius of curvature b²/a is r
+        a = 0.5 * length_m if length_m is not None else 2.25 * r
+        b = 0.5 * width_m if width_m is not None else 1.5 * r
+        return ellipse(a, b, down_m=down, heading_rad=hd, clockwise=clockwise)
+    if shape == "figure8":
+        return figure8(r, center_distance_m=length_m, down_m=down, heading_rad=hd)
+    if shape == "spiral":
+        return spiral(r, turns, climb_rate_m_s=climb_rate_m_s, airspeed_m_s=airspeed_m_s, down_m=down,
+                             clockwise=clockwise)
+    if shape == "racetrack":
+        return racetrack(400.0 if length_m is None else length_m, r, down_m=down, heading_rad=hd,
+                                clockwise=clockwise)
+    if shape == "lawnmower":
+        return lawnmower(400.0 if length_m is None else length_m, 2.0 * r if spacing_m is None else spacing_m,
+                                int(legs), r, down_m=down, heading_rad=hd, turn_right=clockwise)
+    raise ConfigError(f"unknown shape {shape!r} (known: {', '.join(SHAPES)})")

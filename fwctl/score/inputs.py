@@ -325,23 +325,14 @@ def load_plan(path: str | Path) -> Any:
 
     Returns the :class:`fwctl.io.mcap.Artifact`. Raises ArtifactError (one line naming the file)
     otherwise, ConfigError for a missing file."""
-    from fwctl.io.mcap import read_artifact
+    from fwctl.io.plan_artifact import read_plan_artifact
 
     p = Path(path)
     if not p.exists():
         raise ConfigError("plan file not found", path=p)
-    art = read_artifact(p, allow_truncated=False)
-    if not art.has(topics.PLAN_REFERENCE):
-        have = ", ".join(sorted(art.topics)) or "none"
-        raise ArtifactError(f"not a plan: no {topics.PLAN_REFERENCE} topic (kind {art.kind!r}; "
-                            f"topics: {have})", path=p)
-    table = art.table(topics.PLAN_REFERENCE)
-    missing = [f for f in ("north_m", "east_m", "down_m") if f not in table]
-    if missing:
-        raise ArtifactError(f"{topics.PLAN_REFERENCE} lacks fields {', '.join(missing)}", path=p)
-    if len(table["t_s"]) < 2:
-        raise ArtifactError(f"{topics.PLAN_REFERENCE} has fewer than 2 rows", path=p)
-    return art
+    plan_file = read_plan_artifact(p, allow_truncated=False)
+    plan_file.reference()  # checks the rows score needs
+    return plan_file.artifact
 
 
 def _fmt_origin(origin: Sequence[float]) -> str:

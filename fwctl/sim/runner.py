@@ -18,7 +18,8 @@ from fwctl.control.config import NMPCConfig
 from fwctl.control.nmpc import NMPC
 from fwctl.io import topics
 from fwctl.io.mcap import ArtifactWriter
-from fwctl.plan.planner import Plan, make_plan
+from fwctl.plan.plan import Plan
+from fwctl.plan.planner import make_plan
 from fwctl.sim.closed_loop import Scenario, SimStats, run
 from fwctl.sim.recorder import FlightRecorder, solver_summary
 

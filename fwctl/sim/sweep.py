@@ -47,7 +47,7 @@ def _fly(job):
     plan_file, aircraft_path, base, case, out, cfg_path = job
     from fwctl.aircraft import load_aircraft
     from fwctl.control.config import load_config
-    from fwctl.plan.planner import read_plan
+    from fwctl.io.plan_artifact import read_plan
     from fwctl.sim.runner import default_plan, simulate
 
     plan = read_plan(plan_file) if plan_file else default_plan(load_aircraft(aircraft_path))
