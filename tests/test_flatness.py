@@ -201,3 +201,17 @@ def test_sliding_horizon_warm_inversion_tracks_the_plan(aircraft, name, tol_deg)
         for f in ("delta_e_rad", "delta_a_rad", "delta_r_rad", "alpha_rad", "beta_rad", "bank_rad"):
             worst = max(worst, float(np.max(np.abs(ref[f] - np.interp(s, tab["s_m"], tab[f])))))
     assert worst < math.radians(tol_deg)
+
+
+def test_parameter_symbols_are_read_by_name():
+    import casadi as ca
+
+    from fwctl.aircraft import PARAM_NAMES
+    from fwctl.model.dynamics import NP, ParamSymbols
+
+    ac = load_aircraft("aerosonde")
+    vec = ac.param_vector()
+    P = ParamSymbols(ca.DM(vec))
+    assert float(P.mass_kg) == ac.mass.mass_kg and NP == len(PARAM_NAMES) == vec.size
+    for k, name in enumerate(PARAM_NAMES):
+        assert float(getattr(P, name)) == vec[k]

@@ -126,3 +126,25 @@ def test_usage_errors(capsys):
     assert main(["plan", "--shape", "circle", "--waypoints", "x.toml"]) == 2
     assert main(["plan", "--waypoints", "/nonexistent/wp.toml"]) == 2
     assert "waypoint file not found" in capsys.readouterr().err
+
+
+def test_one_plan_reader_serves_sim_and_score(spiral_file, tmp_path):
+    from fwctl.io.plan_artifact import read_plan_artifact
+    from fwctl.score.inputs import load_plan
+
+    plan_file = read_plan_artifact(spiral_file)
+    table = plan_file.reference()
+    assert plan_file.plan().length_m == pytest.approx(table["s_m"][-1], abs=2.0)
+    art = load_plan(spiral_file)
+    assert art.kind == "plan" and set(art.table(topics.PLAN_REFERENCE)) == set(table)
+    np.testing.assert_array_equal(art.table(topics.PLAN_REFERENCE)["north_m"], table["north_m"])
+    # a plan artifact without reference rows: refused by the reader's check, for score too
+    bare = tmp_path / "bare.mcap"
+    with ArtifactWriter(str(bare), kind="plan") as wr:
+        wr.write_message(topics.TF, "foxglove.FrameTransform", foxglove.frame_transform_world_ned(0.0), 0.0)
+    with pytest.raises(ArtifactError, match="not a plan: no /plan/reference topic"):
+        read_plan_artifact(bare).reference()
+    with pytest.raises(ArtifactError, match="not a plan: no /plan/reference topic"):
+        load_plan(bare)
+    with pytest.raises(ArtifactError, match="not an fwctl plan"):
+        read_plan_artifact(bare).plan()
