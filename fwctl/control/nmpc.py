@@ -378,11 +378,6 @@ class NMPC:
         self.failures = 0
         self.backtracks = 0  # line-search step halvings (diagnostics)
 
-    def set_params(self, aircraft: Aircraft) -> None:
-        """Fly a different parameter set (e.g. a sysid result) with the same compiled build."""
-        self._lin.set("params", aircraft.param_vector())
-        self._kkt.set("params", aircraft.param_vector())
-
     def _condense(self, X, U, Xr, Ur):
         """Linearise at (X, U) and condense onto ΔU: Δx_{1..N} = G ΔU + a.
 

@@ -27,7 +27,7 @@ from scipy.interpolate import CubicSpline
 
 from fwctl.control.nmpc import Horizon
 from fwctl.errors import ConfigError, InfeasibleError
-from fwctl.model.layout import STATE, rotation_from_state, rotation_to_block
+from fwctl.model.layout import INPUT, STATE, Layout, rotation_from_state, rotation_to_block
 from fwctl.model.rotation import R_to_quat
 from fwctl.model.trim import trim
 from fwctl.plan.columns import reference_columns
@@ -35,6 +35,13 @@ from fwctl.plan.plan import Plan
 from fwctl.plan.sampling import check_sampling
 
 PROGRESS_MODES = ("integrate", "project")
+
+_STATE_ELEMENTS = dict(STATE.blocks)
+# columns of the nominal table: velocity, rotation and body rates (state layout), the inputs,
+# and α, β, wind-axis bank (rad)
+_NOMINAL = Layout((("v", _STATE_ELEMENTS["v"]), ("R", _STATE_ELEMENTS["R"]), ("omega", _STATE_ELEMENTS["omega"]),
+                   ("u", INPUT.element_names), ("angles", ("alpha", "beta", "bank"))))
+_NOMINAL_ANGLES = tuple(_NOMINAL.index(a) for a in ("alpha", "beta", "bank"))
 
 
 @dataclass
@@ -57,9 +64,9 @@ class NominalTable:
         self.L = plan.length_m
         self.closed = plan.closed
         x = ref.x
-        cols = [x[:, STATE.slice("v")], x[:, STATE.slice("R")], x[:, STATE.slice("omega")], ref.u,
-                np.column_stack([ref.alpha, ref.beta, ref.bank])]
-        table = np.column_stack(cols)
+        cols = {"v": x[:, STATE.slice("v")], "R": x[:, STATE.slice("R")], "omega": x[:, STATE.slice("omega")],
+                "u": ref.u, "angles": np.column_stack([ref.alpha, ref.beta, ref.bank])}
+        table = np.column_stack([cols[b] for b in _NOMINAL.block_names])
         if self.closed:
             s = np.append(s, self.L)
             table = np.vstack([table, table[:1]])
@@ -76,8 +83,10 @@ class NominalTable:
         n = len(s_nodes)
         if p is None:
             p = self.path.eval_s(s_nodes, 0, sigma_fn=self.sigma_fn)[0]
-        v, Rb, om, u, ang = T[:, 0:3], T[:, 3:12], T[:, 12:15], T[:, 15:19], T[:, 19:22]
-        Rm = rotation_from_state(np.concatenate([np.zeros((n, 6)), Rb, np.zeros((n, 3))], axis=1))
+        v, om, u = T[:, _NOMINAL.slice("v")], T[:, _NOMINAL.slice("omega")], T[:, _NOMINAL.slice("u")]
+        x_R = np.zeros((n, STATE.size))
+        x_R[:, STATE.slice("R")] = T[:, _NOMINAL.slice("R")]
+        Rm = rotation_from_state(x_R)
         for _ in range(2):  # polar factor (Newton–Schulz): the interpolated R is nearly orthonormal
             Rm = 1.5 * Rm - 0.5 * Rm @ np.swapaxes(Rm, 1, 2) @ Rm
         x = np.empty((n, STATE.size))
@@ -85,8 +94,8 @@ class NominalTable:
         x[:, STATE.slice("v")] = v
         x[:, STATE.slice("R")] = rotation_to_block(Rm)
         x[:, STATE.slice("omega")] = om
-        out = reference_columns(s_nodes, p, v, R_to_quat(Rm), om, np.linalg.norm(v, axis=1), ang[:, 0], ang[:, 1],
-                                ang[:, 2], u, copy=False)
+        out = reference_columns(s_nodes, p, v, R_to_quat(Rm), om, np.linalg.norm(v, axis=1),
+                                *(T[:, k] for k in _NOMINAL_ANGLES), u, copy=False)
         out["x"] = x
         out["u"] = u
         return out

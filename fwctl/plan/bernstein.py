@@ -89,10 +89,6 @@ class BernsteinBasis:
             out = low @ self.derivative_matrix(order)
         return out[0] if tau_arr.ndim == 0 else out
 
-    def evaluate_all(self, tau, max_order: int) -> list[np.ndarray]:
-        """``[evaluate(tau, k) for k in 0..max_order]`` (each shape (len(tau), degree+1))."""
-        return [self.evaluate(tau, k) for k in range(max_order + 1)]
-
     def derivative_matrix(self, order: int) -> np.ndarray:
         """D_k of shape (degree−k+1, degree+1): ``D_k @ c`` are the control points of the
         k-th τ-derivative (degree m−k), i.e. m!/(m−k)! times the k-th forward differences."""

@@ -6,7 +6,7 @@ module returns the full NMPC reference state (p, v, R body(FRD)-to-NED, ω body 
 nominal inputs (δt, δe rad, δa rad, δr rad), using the aerodynamic model of the one dynamics core
 (:func:`fwctl.model.dynamics.forces_moments_expr`; no second copy of the aero model).
 
-Kinematics (DESIGN §6): v_a = v − w, x_w = v_a/V_a; the required non-gravitational specific force
+Kinematics (docs/planner.md): v_a = v − w, x_w = v_a/V_a; the required non-gravitational specific force
 is f = a − g e3 (NED); f⊥ = f − (f·x_w) x_w; the coordinated wind frame has z_w = −f⊥/|f⊥| and
 y_w = z_w × x_w. The wind-axis bank μ is the roll of that frame about x_w relative to the
 vertical plane through x_w (R_w = Rz(χ) Ry(γ) Rx(μ)). The body attitude is R = R_w · C_wb(α, β),
@@ -29,7 +29,7 @@ local Taylor jet of the flat outputs (v, a, j, snap) and of the angles y = (α, 
   solved at t = ±h (h = :data:`RATE_STEP_S`; the caller's exact side jets, or the jet moved by
   Taylor with zero crackle), ẏ and ÿ follow by central differences, the three solves are
   repeated with those rates (``passes``) and the centre is solved with the final rates;
-* a dense sample along a path (:func:`fwctl.plan.planner.invert_dense`): collocation, with the
+* a dense sample along a path (:func:`fwctl.plan.dense.invert_dense`): collocation, with the
   rates as finite differences of the solution along s and all nodes solved together
   (:meth:`FlatInversion.residuals` gives the per-node Jacobians).
 
@@ -50,7 +50,7 @@ import numpy as np
 from fwctl.aircraft import Aircraft
 from fwctl.errors import SolverError
 from fwctl.model.dynamics import NP, ParamSymbols, forces_moments_expr, inertia_expr
-from fwctl.model.layout import INPUT, make_state, rotation_to_block, STATE
+from fwctl.model.layout import STATE, make_state, rotation_to_block
 from fwctl.model.trim import body_to_wind_expr, trim
 
 Z_NAMES = ("alpha", "beta", "delta_mu", "delta_t", "delta_e", "delta_a", "delta_r")
@@ -448,7 +448,7 @@ class FlatInversion:
 
     def solve_with_rates(self, p, jet, wind, rates, z0=None, *, iterations: int = 6) -> ReferenceSample:
         """Newton at n nodes with the angle rates (n, 6) given (ẏ, ÿ of α, β, Δμ): the building
-        block of the dense-sample solve in :mod:`fwctl.plan.planner`. ``jet`` (n, 12)."""
+        block of the dense-sample solve in :mod:`fwctl.plan.dense`. ``jet`` (n, 12)."""
         p = np.atleast_2d(np.asarray(p, dtype=float))
         n = p.shape[0]
         jet = np.asarray(jet, dtype=float).reshape(n, JET_SIZE)
@@ -461,7 +461,7 @@ class FlatInversion:
     def residuals(self, p, jet, wind, z, rates) -> tuple[ReferenceSample, np.ndarray, np.ndarray, np.ndarray]:
         """Residuals at n nodes for given unknowns z (n, 7) and angle rates (n, 6):
         (sample, r (n, 7), ∂r/∂z (n, 7, 7), ∂r/∂rates (n, 7, 6)) — for global solves along a
-        dense sample (:func:`fwctl.plan.planner.invert_dense`)."""
+        dense sample (:func:`fwctl.plan.dense.invert_dense`)."""
         p = np.atleast_2d(np.asarray(p, dtype=float))
         n = p.shape[0]
         jet = np.asarray(jet, dtype=float).reshape(n, JET_SIZE)
@@ -475,10 +475,5 @@ class FlatInversion:
         return self._sample(p, jet, w, out, rates), r, out["jacobian"], out["jacobian_rates"]
 
 
-def input_dict(u: np.ndarray) -> dict[str, np.ndarray]:
-    """Inputs (n, 4) as named columns (``delta_t``, ``delta_e``, ...)."""
-    return {name: u[:, INPUT.slice(name)].ravel() for name in INPUT.block_names}
-
-
 __all__ = ["FlatInversion", "ReferenceSample", "Z_NAMES", "residual_function", "inversion_function",
-           "wind_frame_expr", "input_dict", "shift_jet"]
+           "wind_frame_expr", "shift_jet"]
