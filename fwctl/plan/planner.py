@@ -10,8 +10,10 @@ re-planning (:mod:`fwctl.plan.assess`, :mod:`fwctl.plan.replan`); see docs/plann
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from fwctl.aircraft import Aircraft
 from fwctl.errors import ConfigError
@@ -23,11 +25,12 @@ from fwctl.plan.replan import replan_waypoints
 from fwctl.plan.shapes import shape_path
 
 
-def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints=None, path: BernsteinPath | None = None,
-              airspeed_m_s: float | None = None, closed: bool = False, shape_options: dict | None = None,
-              altitude_m: float = 100.0, wind_max_m_s: float = 0.0, wind_ned_m_s=(0.0, 0.0, 0.0),
-              jumps=(), replan: bool = True, max_replans: int = 4, spacing_m: float = DEFAULT_SPACING_M,
-              wind_directions: int = 12, jit: bool = True) -> Plan:
+def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints: ArrayLike | None = None,
+              path: BernsteinPath | None = None, airspeed_m_s: float | None = None, closed: bool = False,
+              shape_options: dict[str, float | int | bool] | None = None, altitude_m: float = 100.0,
+              wind_max_m_s: float = 0.0, wind_ned_m_s: ArrayLike = (0.0, 0.0, 0.0),
+              jumps: Sequence[tuple[float, ArrayLike]] = (), replan: bool = True, max_replans: int = 4,
+              spacing_m: float = DEFAULT_SPACING_M, wind_directions: int = 12, jit: bool = True) -> Plan:
     """Plan a reference for ``aircraft`` from exactly one of ``shape`` (see :func:`shape_path`,
     parameters in ``shape_options``), ``waypoints`` ((n, 3) NED m, passed exactly; ``closed``
     makes a loop) or a ready ``path``.

@@ -61,8 +61,8 @@ def plan_geometry(
     Raises ConfigError for bad input, InfeasibleError when the corridor cannot be met, and
     SolverError when the linear algebra fails.
     """
-    wp = _checked_waypoints(waypoints, bool(closed))
     closed = bool(closed)
+    wp = _checked_waypoints(waypoints, closed)
     m, k, c_ord = int(degree), int(min_derivative), int(continuity)
     if not 1 <= k <= m:
         raise ConfigError(f"min_derivative must be in [1, degree={m}], got {k}")
