@@ -20,7 +20,7 @@ import numpy as np
 
 from fwctl.aircraft import load_aircraft
 from fwctl.plan.planner import make_plan
-from fwctl.plan.reference import reference_at
+from fwctl.plan.plan import reference_at
 
 from _machine import describe_machine  # benchmarks/ is the script directory
 

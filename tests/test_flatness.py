@@ -15,7 +15,7 @@ from fwctl.model.rotation import rotation_angle, skew
 from fwctl.model.trim import trim
 from fwctl.plan.flatness import FlatInversion
 from fwctl.plan.planner import make_plan
-from fwctl.plan.reference import reference_at
+from fwctl.plan.plan import reference_at
 from fwctl.plan.shapes import SHAPES
 
 # cruise airspeed (m/s) and a turn radius (m) each aircraft flies well inside its bank limit

@@ -200,7 +200,7 @@ def test_secant_hessian_reaches_the_same_solutions_in_fewer_iterations():
 
 
 def test_compiled_functions_are_addressed_by_name():
-    from fwctl.control.codegen import compiled_direct
+    from fwctl.codegen import compiled_direct
     from fwctl.control.nmpc import linearization_function
 
     fn = linearization_function(2, 1)

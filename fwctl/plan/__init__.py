@@ -17,8 +17,8 @@ module                          holds
 :mod:`~fwctl.plan.flatness`     :class:`FlatInversion`, the dynamic inversion at nodes
 :mod:`~fwctl.plan.dense`        :func:`invert_dense`, the inversion along a whole grid
 :mod:`~fwctl.plan.columns`      :data:`REFERENCE_FIELDS`, the columns of a reference table
-:mod:`~fwctl.plan.reference`    :func:`reference_at`, the reference at isolated arc lengths
-:mod:`~fwctl.plan.plan`         :class:`Plan`
+:mod:`~fwctl.plan.reference`    :func:`reference_along`, the reference at isolated arc lengths
+:mod:`~fwctl.plan.plan`         :class:`Plan` and :func:`reference_at` (its reference_along)
 :mod:`~fwctl.plan.feasibility`  limits and the :class:`FeasibilityReport`
 :mod:`~fwctl.plan.assess`       a plan's report in the nominal and worst-case winds
 :mod:`~fwctl.plan.replan`       re-planning a waypoint path that violates a limit
@@ -50,7 +50,8 @@ _EXPORTS = {
     "invert_dense": "dense",
     "REFERENCE_FIELDS": "columns",
     "reference_columns": "columns",
-    "reference_at": "reference",
+    "reference_at": "plan",
+    "reference_along": "reference",
     "Plan": "plan",
     "DEFAULT_SPACING_M": "plan",
     "FeasibilityReport": "feasibility",

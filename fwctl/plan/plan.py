@@ -19,7 +19,7 @@ from fwctl.plan.feasibility import FeasibilityReport
 from fwctl.plan.flatness import FlatInversion, ReferenceSample
 from fwctl.plan.jets import SigmaFn
 from fwctl.plan.path import BernsteinPath
-from fwctl.plan.reference import reference_at, sample_columns
+from fwctl.plan.reference import reference_along, sample_columns
 from fwctl.plan.time_law import TimeLaw
 
 DEFAULT_SPACING_M = 2.0  # dense reference spacing along s
@@ -116,7 +116,7 @@ class Plan:
 
     def reference_at(self, s, wind=None, *, sampling: str = "wind-triangle",
                      guess: ReferenceSample | None = None) -> dict:
-        """See :func:`fwctl.plan.reference.reference_at`; ``wind`` defaults to the plan's nominal wind."""
+        """See :func:`reference_at`; ``wind`` defaults to the plan's nominal wind."""
         return reference_at(self, s, self.wind_ned_m_s if wind is None else wind, sampling=sampling, guess=guess)
 
     def summary(self) -> dict:
@@ -134,3 +134,11 @@ class Plan:
             "violations": [v.describe() for v in f.violations] if f else [],
             "replans": f.replans if f else 0,
         }
+
+
+def reference_at(plan: Plan, s, wind=(0.0, 0.0, 0.0), *, sampling: str = "wind-triangle",
+                 guess: ReferenceSample | None = None) -> dict:
+    """The reference of ``plan`` at arc lengths ``s`` (m) for a constant ``wind`` (NED m/s),
+    at the planned airspeed: see :func:`fwctl.plan.reference.reference_along`."""
+    return reference_along(plan.inversion, plan.path, s, plan.airspeed_m_s, wind, sampling=sampling, guess=guess,
+                           sigma_fn=plan.sigma_fn)

@@ -1,6 +1,6 @@
 """The reference of a plan at given arc lengths, as :mod:`fwctl.plan.columns` tables.
 
-:func:`reference_at` evaluates a plan's reference at isolated arc lengths (an NMPC horizon) for a
+:func:`reference_along` evaluates a plan's reference at isolated arc lengths (an NMPC horizon) for a
 constant wind under a sampling strategy (:mod:`fwctl.plan.sampling`). Frames and units: NED m,
 m/s, rad; quaternions body(FRD)-to-NED w-first.
 """
@@ -8,8 +8,6 @@ m/s, rad; quaternions body(FRD)-to-NED w-first.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from fwctl.plan.columns import reference_columns
@@ -17,38 +15,40 @@ from fwctl.plan.flatness import RATE_STEP_S, FlatInversion, ReferenceSample, shi
 from fwctl.plan.jets import SigmaFn, path_jets
 from fwctl.plan.path import BernsteinPath
 
-if TYPE_CHECKING:  # the Plan evaluates its reference with reference_at
-    from fwctl.plan.plan import Plan
 
 def sample_columns(s: np.ndarray, ref: ReferenceSample) -> dict[str, np.ndarray]:
-    """The :data:`~fwctl.plan.columns.REFERENCE_FIELDS` columns of an inverted sample at arc lengths s (m)."""
+    """The :data:`~fwctl.plan.columns.REFERENCE_FIELDS` columns of an inverted sample at arc
+    lengths s (m)."""
     return reference_columns(s, ref.p, ref.v, ref.quat, ref.omega, ref.airspeed, ref.alpha, ref.beta, ref.bank,
                              ref.u)
 
 
-def reference_at(plan: Plan, s, wind=(0.0, 0.0, 0.0), *, sampling: str = "wind-triangle",
-                 guess: ReferenceSample | None = None) -> dict:
-    """Reference at arc lengths ``s`` (m, any order, e.g. an NMPC horizon) for a constant wind
-    (NED m/s): :data:`~fwctl.plan.columns.REFERENCE_FIELDS` columns plus ``x`` (n,18), ``u`` (n,4), ``omega_dot_rad_s2``,
-    ``ground_speed_m_s`` and ``sample`` (a ReferenceSample to pass back as ``guess`` next step,
-    which makes the call a single warm Newton pass). Sampling: see :mod:`fwctl.plan.sampling`."""
+def reference_along(inv: FlatInversion, path: BernsteinPath, s, airspeed_m_s: float, wind=(0.0, 0.0, 0.0), *,
+                    sampling: str = "wind-triangle", guess: ReferenceSample | None = None,
+                    sigma_fn: SigmaFn | None = None) -> dict:
+    """Reference along ``path`` at arc lengths ``s`` (m, any order, e.g. an NMPC horizon) for a
+    constant wind (NED m/s) and the planned airspeed (m/s), inverted by ``inv``:
+    :data:`~fwctl.plan.columns.REFERENCE_FIELDS` columns plus ``x`` (n,18), ``u`` (n,4),
+    ``omega_dot_rad_s2``, ``ground_speed_m_s`` and ``sample`` (a ReferenceSample to pass back as
+    ``guess`` next step, which makes the call a single warm Newton pass). Sampling: see
+    :mod:`fwctl.plan.sampling`; ``sigma_fn``: see :meth:`BernsteinPath.eval_s`. What
+    :meth:`fwctl.plan.plan.Plan.reference_at` evaluates."""
     s = np.atleast_1d(np.asarray(s, dtype=float))
     w = np.asarray(wind, dtype=float).reshape(3)
-    V = plan.airspeed_m_s
-    inv = plan.inversion
-    sig = plan.sigma_fn
+    V = airspeed_m_s
     if sampling == "wind-aware":
-        ref = _invert_nodes(inv, plan.path, s, V, np.zeros(3), "time", guess, sig)
-        _, jet, gs, _, _ = path_jets(plan.path, s, airspeed_m_s=V, wind=w, sampling="wind-aware", sigma_fn=sig)
+        ref = _invert_nodes(inv, path, s, V, np.zeros(3), "time", guess, sigma_fn)
+        _, jet, gs, _, _ = path_jets(path, s, airspeed_m_s=V, wind=w, sampling="wind-aware", sigma_fn=sigma_fn)
         v = jet[:, 0:3]
         ref = dataclasses.replace(ref, v=v, airspeed=np.linalg.norm(v - w, axis=1))
     else:
-        ref = _invert_nodes(inv, plan.path, s, V, w, sampling, guess, sig)
+        ref = _invert_nodes(inv, path, s, V, w, sampling, guess, sigma_fn)
         gs = np.linalg.norm(ref.v, axis=1)
     out: dict = sample_columns(s, ref)
     out.update(x=ref.x, u=ref.u.copy(), omega_dot_rad_s2=ref.omega_dot.copy(),
                ground_speed_m_s=np.asarray(gs, dtype=float), converged=ref.converged, sample=ref)
     return out
+
 
 def _invert_nodes(inv: FlatInversion, path: BernsteinPath, s: np.ndarray, V: float, wind, sampling: str,
                   guess: ReferenceSample | None, sigma_fn: SigmaFn | None = None) -> ReferenceSample:
