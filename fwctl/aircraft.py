@@ -197,13 +197,21 @@ class Envelope:
     cruise_airspeed_m_s: float = 0.0
 
 
+CONTROL_NAMES = ("roll", "pitch", "yaw", "throttle")
+"""Column order of normalised controls (PX4 ``actuator_controls``) and of the servo PWM of
+:class:`ActuatorMap` (aileron, elevator, rudder, throttle channels)."""
+
+
 @dataclass(frozen=True)
 class ActuatorMap:
     """Sign/scale map from internal deflections (rad, Beard & McLain signs) to a convention.
 
-    PX4 normalised controls: roll = aileron_sign·δa/δa_max, pitch = elevator_sign·δe/δe_max,
-    yaw = rudder_sign·δr/δr_max (PX4: +roll right wing down, +pitch nose up, +yaw nose right).
-    ArduPilot servo PWM: pwm = trim ± range·(sign·δ/δ_max) per channel (``*_channel``, 1-based).
+    Normalised controls (PX4): roll = aileron_sign·δa/δa_max, pitch = elevator_sign·δe/δe_max,
+    yaw = rudder_sign·δr/δr_max in [−1, 1] (PX4: +roll right wing down, +pitch nose up, +yaw
+    nose right), throttle = δt in [0, 1]. Servo PWM (ArduPilot), µs: pwm = trim + range·c for a
+    surface with normalised control c, pwm = throttle_min + (throttle_max − throttle_min)·δt for
+    the throttle, per channel (``*_channel``, 1-based). δ_max are the :class:`Actuators` limits;
+    a surface with δ_max = 0 (or sign 0) is absent and maps to 0 both ways.
     """
 
     aileron_sign: float = 1.0
@@ -217,6 +225,66 @@ class ActuatorMap:
     pwm_range_us: float = 500.0
     pwm_throttle_min_us: float = 1000.0
     pwm_throttle_max_us: float = 2000.0
+
+    def to_controls(self, inputs, actuators: Actuators) -> np.ndarray:
+        """(n, 4) normalised roll, pitch, yaw (clipped to [−1, 1]) and throttle (clipped to
+        [0, 1]), :data:`CONTROL_NAMES` order, from internal inputs (n, 4) δt, δe, δa, δr (rad)."""
+        u = np.asarray(inputs, dtype=float).reshape(-1, 4)
+        de_max, da_max, dr_max = _surface_max_rad(actuators)
+        roll = self.aileron_sign * u[:, 2] / da_max
+        pitch = self.elevator_sign * u[:, 1] / de_max
+        yaw = self.rudder_sign * u[:, 3] / dr_max if dr_max > 0 else np.zeros(len(u))
+        return np.column_stack([np.clip(roll, -1, 1), np.clip(pitch, -1, 1), np.clip(yaw, -1, 1),
+                                np.clip(u[:, 0], 0, 1)])
+
+    def from_controls(self, controls, actuators: Actuators) -> np.ndarray:
+        """Internal inputs (n, 4) δt, δe, δa, δr (rad) from normalised controls (n, 4) roll,
+        pitch, yaw, throttle: the inverse of :meth:`to_controls` within the limits."""
+        c = np.asarray(controls, dtype=float).reshape(-1, 4)
+        de_max, da_max, dr_max = _surface_max_rad(actuators)
+        return np.column_stack([c[:, 3], c[:, 1] * de_max * self.elevator_sign,
+                                c[:, 0] * da_max * self.aileron_sign, c[:, 2] * dr_max * self.rudder_sign])
+
+    def surface_from_pwm(self, pwm, *, trim_us: float | None = None, min_us: float | None = None,
+                         max_us: float | None = None) -> np.ndarray:
+        """Normalised surface control in [−1, 1] from servo PWM (µs): (pwm − trim) over the
+        span above or below trim; 0 where pwm ≤ 0 (channel not driven). ``trim_us``, ``min_us``,
+        ``max_us`` default to this map's trim ± range (a log's SERVOn_TRIM/MIN/MAX override)."""
+        trim = self.pwm_trim_us if trim_us is None else trim_us
+        lo = self.pwm_trim_us - self.pwm_range_us if min_us is None else min_us
+        hi = self.pwm_trim_us + self.pwm_range_us if max_us is None else max_us
+        p = np.asarray(pwm, dtype=float)
+        s = np.where(p >= trim, (p - trim) / max(hi - trim, 1.0), (p - trim) / max(trim - lo, 1.0))
+        return np.clip(np.where(p > 0, s, 0.0), -1.0, 1.0)
+
+    def throttle_from_pwm(self, pwm, *, min_us: float | None = None, max_us: float | None = None) -> np.ndarray:
+        """Throttle in [0, 1] from servo PWM (µs) between ``min_us`` and ``max_us`` (default this
+        map's ``pwm_throttle_min_us`` / ``pwm_throttle_max_us``)."""
+        lo = self.pwm_throttle_min_us if min_us is None else min_us
+        hi = self.pwm_throttle_max_us if max_us is None else max_us
+        return np.clip((np.asarray(pwm, dtype=float) - lo) / max(hi - lo, 1.0), 0.0, 1.0)
+
+    def to_pwm(self, inputs, actuators: Actuators) -> np.ndarray:
+        """(n, 4) servo PWM (µs) of the aileron, elevator, rudder and throttle channels from
+        internal inputs (n, 4) δt, δe, δa, δr (rad), through :meth:`to_controls`."""
+        c = self.to_controls(inputs, actuators)
+        thr_span = self.pwm_throttle_max_us - self.pwm_throttle_min_us
+        return np.column_stack([self.pwm_trim_us + self.pwm_range_us * c[:, :3],
+                                self.pwm_throttle_min_us + thr_span * c[:, 3]])
+
+    def from_pwm(self, pwm, actuators: Actuators) -> np.ndarray:
+        """Internal inputs (n, 4) δt, δe, δa, δr (rad) from (n, 4) servo PWM (µs) of the aileron,
+        elevator, rudder and throttle channels with this map's trim and ranges: the inverse of
+        :meth:`to_pwm` within the limits."""
+        p = np.asarray(pwm, dtype=float).reshape(-1, 4)
+        controls = np.column_stack([self.surface_from_pwm(p[:, :3]), self.throttle_from_pwm(p[:, 3])])
+        return self.from_controls(controls, actuators)
+
+
+def _surface_max_rad(actuators: Actuators) -> tuple[float, float, float]:
+    """(δe_max, δa_max, δr_max) in rad."""
+    return (math.radians(actuators.elevator_max_deg), math.radians(actuators.aileron_max_deg),
+            math.radians(actuators.rudder_max_deg))
 
 
 @dataclass(frozen=True)

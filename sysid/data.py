@@ -44,6 +44,8 @@ from scipy.signal import butter, sosfiltfilt
 from fwctl.aircraft import Aircraft
 from fwctl.errors import ArtifactError, LogError
 from fwctl.io import topics
+from fwctl.model.airdata import air_data_from_kinematics
+from fwctl.model.rotation import R_to_rotvec, quat_interp, quat_to_R
 
 MIN_SEGMENT_S = 5.0
 DEFAULT_MAX_RATE_HZ = 100.0
@@ -161,9 +163,6 @@ def _series(log, name):
 
 def deflections_from_log(log, aircraft: Aircraft, warn) -> tuple[np.ndarray, np.ndarray, bool]:
     """(t_s, (n, 4) δt, δe, δa, δr in rad with B&M signs, rudder-present) from a FlightLog."""
-    act = aircraft.actuators
-    de_max, da_max, dr_max = (math.radians(act.elevator_max_deg), math.radians(act.aileron_max_deg),
-                              math.radians(act.rudder_max_deg))
     px4 = aircraft.actuator_map.px4
     s = _series(log, "servos")
     if log.format == "ulog" and s is not None and any(f"CA_SV_CS{i}_TYPE" in log.params for i in range(8)):
@@ -195,17 +194,13 @@ def deflections_from_log(log, aircraft: Aircraft, warn) -> tuple[np.ndarray, np.
             thr = np.interp(t, m[0], np.nan_to_num(m[1][:, idx]))
             if not forward and log.vehicle_type == "vtol":
                 warn("VTOL: no forward motor found in CA_ROTOR*_AX; motor 0 taken as the throttle")
-        u = np.column_stack([thr, pitch * de_max * px4.elevator_sign, roll * da_max * px4.aileron_sign,
-                             yaw * dr_max * px4.rudder_sign])
-        return t, u, rudder
+        return t, px4.from_controls(np.column_stack([roll, pitch, yaw, thr]), aircraft.actuators), rudder
     s = _series(log, "actuator_controls")
     if s is not None:
         t, v = s
         v = np.nan_to_num(v)
-        u = np.column_stack([v[:, 3], v[:, 1] * de_max * px4.elevator_sign, v[:, 0] * da_max * px4.aileron_sign,
-                             v[:, 2] * dr_max * px4.rudder_sign])
         rudder = aircraft.has_rudder and bool(np.ptp(v[:, 2]) > 1e-6)
-        return t, u, rudder
+        return t, px4.from_controls(v, aircraft.actuators), rudder
     s = _series(log, "servo_pwm")
     if s is not None:
         t, pwm = s
@@ -214,10 +209,7 @@ def deflections_from_log(log, aircraft: Aircraft, warn) -> tuple[np.ndarray, np.
 
 
 def _ardupilot_deflections(pwm: np.ndarray, params: dict, aircraft: Aircraft, warn):
-    act = aircraft.actuators
     ap = aircraft.actuator_map.ardupilot
-    maxes = {"e": math.radians(act.elevator_max_deg), "a": math.radians(act.aileron_max_deg),
-             "r": math.radians(act.rudder_max_deg)}
     n = pwm.shape[0]
     functions = {ch: int(params[f"SERVO{ch}_FUNCTION"]) for ch in range(1, 17) if f"SERVO{ch}_FUNCTION" in params}
     if not functions:
@@ -227,15 +219,9 @@ def _ardupilot_deflections(pwm: np.ndarray, params: dict, aircraft: Aircraft, wa
         functions.pop(0, None)
 
     def norm(ch):
-        p = pwm[:, ch - 1].astype(float)
-        trim = params.get(f"SERVO{ch}_TRIM", ap.pwm_trim_us)
-        lo = params.get(f"SERVO{ch}_MIN", ap.pwm_trim_us - ap.pwm_range_us)
-        hi = params.get(f"SERVO{ch}_MAX", ap.pwm_trim_us + ap.pwm_range_us)
-        s = np.where(p >= trim, (p - trim) / max(hi - trim, 1.0), (p - trim) / max(trim - lo, 1.0))
-        s = np.where(p > 0, s, 0.0)  # 0 µs = channel not driven
-        if params.get(f"SERVO{ch}_REVERSED", 0) >= 0.5:
-            s = -s
-        return np.clip(s, -1.0, 1.0)
+        s = ap.surface_from_pwm(pwm[:, ch - 1], trim_us=params.get(f"SERVO{ch}_TRIM"),
+                                min_us=params.get(f"SERVO{ch}_MIN"), max_us=params.get(f"SERVO{ch}_MAX"))
+        return -s if params.get(f"SERVO{ch}_REVERSED", 0) >= 0.5 else s
 
     roll = np.zeros(n); pitch = np.zeros(n); yaw = np.zeros(n); thr = np.zeros(n)
     rudder = False
@@ -250,18 +236,15 @@ def _ardupilot_deflections(pwm: np.ndarray, params: dict, aircraft: Aircraft, wa
         elif fn == AP_RUDDER:
             yaw = norm(ch); rudder = True
         elif fn == AP_THROTTLE:
-            p = pwm[:, ch - 1].astype(float)
-            lo = params.get(f"SERVO{ch}_MIN", ap.pwm_throttle_min_us)
-            hi = params.get(f"SERVO{ch}_MAX", ap.pwm_throttle_max_us)
-            thr = np.clip((p - lo) / max(hi - lo, 1.0), 0.0, 1.0)
+            thr = ap.throttle_from_pwm(pwm[:, ch - 1], min_us=params.get(f"SERVO{ch}_MIN"),
+                                       max_us=params.get(f"SERVO{ch}_MAX"))
         elif fn in (AP_ELEVON_LEFT, AP_ELEVON_RIGHT):
             elevons[fn] = norm(ch)
     if len(elevons) == 2:
         # ArduPilot elevon mixing: left = pitch + roll, right = pitch - roll (normalised)
         pitch = 0.5 * (elevons[AP_ELEVON_LEFT] + elevons[AP_ELEVON_RIGHT])
         roll = 0.5 * (elevons[AP_ELEVON_LEFT] - elevons[AP_ELEVON_RIGHT])
-    u = np.column_stack([thr, pitch * maxes["e"] * ap.elevator_sign, roll * maxes["a"] * ap.aileron_sign,
-                         yaw * maxes["r"] * ap.rudder_sign])
+    u = ap.from_controls(np.column_stack([roll, pitch, yaw, thr]), aircraft.actuators)
     return u, rudder and aircraft.has_rudder
 
 
@@ -301,37 +284,6 @@ def _interp(t_new, t, v):
     if len(t) < 2:
         return np.full((len(t_new), v.shape[1]), np.nan)
     return np.column_stack([np.interp(t_new, t, v[:, j]) for j in range(v.shape[1])])
-
-
-def _quat_interp(t_new, t, q):
-    q = np.asarray(q, dtype=float).copy()
-    good = np.all(np.isfinite(q), axis=1) & (np.linalg.norm(q, axis=1) > 0.5)
-    t, q = t[good], q[good]
-    # sign continuity so that component-wise interpolation follows the short arc
-    for k in range(1, len(q)):
-        if np.dot(q[k], q[k - 1]) < 0:
-            q[k] = -q[k]
-    out = _interp(t_new, t, q)
-    return out / np.linalg.norm(out, axis=1, keepdims=True)
-
-
-def quat_to_R_batch(q: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) body(FRD)-to-NED rotations from (n, 4) w-first unit quaternions."""
-    w, x, y, z = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
-
-def _rotvec(Rm: np.ndarray) -> np.ndarray:
-    """Rotation vectors (n, 3) of rotation matrices (n, 3, 3)."""
-    tr = np.clip((np.trace(Rm, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
-    ang = np.arccos(tr)
-    v = np.stack([Rm[:, 2, 1] - Rm[:, 1, 2], Rm[:, 0, 2] - Rm[:, 2, 0], Rm[:, 1, 0] - Rm[:, 0, 1]], -1)
-    s = np.where(ang > 1e-9, ang / (2 * np.sin(np.maximum(ang, 1e-9))), 0.5)
-    return v * s[:, None]
 
 
 def _coverage(raw: RawFlight, airspeed_min: float, t_from: float | None, t_to: float | None, warn):
@@ -445,7 +397,7 @@ def estimate_gyro_bias(t: np.ndarray, R: np.ndarray, gyro: np.ndarray, window_s:
     i0 = np.arange(0, len(t) - m, m)
     i1 = i0 + m
     dR = np.einsum("nji,njk->nik", R[i0], R[i1])  # R0ᵀ R1 (body increment)
-    phi = _rotvec(dR)
+    phi = R_to_rotvec(dR)
     dt = (t[i1] - t[i0])[:, None]
     cum = np.zeros_like(gyro)
     cum[1:] = np.cumsum(0.5 * (gyro[1:] + gyro[:-1]) * np.diff(t)[:, None], axis=0)
@@ -475,8 +427,8 @@ def align(raw: RawFlight, aircraft: Aircraft, *, t_from_s: float | None = None, 
     for iseg, (a, b) in enumerate(segs):
         n = int(math.floor((b - a) * rate)) + 1
         t = a + np.arange(n) / rate
-        q = _quat_interp(t, *raw.attitude)
-        R = quat_to_R_batch(q)
+        q = quat_interp(*raw.attitude, t)
+        R = quat_to_R(q)
         gyro = _interp(t, *raw.rates)
         f = _interp(t, *raw.specific_force)
         v = _interp(t, *raw.velocity_ned)
@@ -503,10 +455,7 @@ def align(raw: RawFlight, aircraft: Aircraft, *, t_from_s: float | None = None, 
             v[~bad] = fuse_velocity(t[~bad], R[~bad], f[~bad], v[~bad], g, fusion_hz)
         accel_bias_all.append(ba[~bad].mean(axis=0))
         gyro_bias_all.append(bg)
-        # air-relative velocity, body axes
-        va_b = np.einsum("nji,nj->ni", R, v - w)
-        alpha = np.arctan2(va_b[:, 2], va_b[:, 0])
-        beta = np.arcsin(np.clip(va_b[:, 1] / np.maximum(np.linalg.norm(va_b, axis=1), 1e-3), -1, 1))
+        _, alpha, beta = air_data_from_kinematics(v, w, R)
         if not np.isfinite(rho).any():
             rho = np.full(n, aircraft.environment.rho_kg_m3)
         else:

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from fwctl.errors import ConfigError, SolverError
-from fwctl.sim.actuators import INPUT_NAMES, ActuatorModel
+from fwctl.model.layout import INPUT
+from fwctl.sim.actuators import ActuatorModel
 
 LOWER = {"delta_t": 0.0, "delta_e": -0.4, "delta_a": -0.35, "delta_r": -0.3}
 UPPER = {"delta_t": 1.0, "delta_e": 0.4, "delta_a": 0.35, "delta_r": 0.3}
@@ -101,7 +102,7 @@ def test_custom_channel_names_and_order():
     assert act.names == names and act.index("delta_a") == 2
     u = act.step({"delta_t": 0.4, "delta_e": 0.5, "delta_a": -0.1}, 0.01)
     np.testing.assert_allclose(u, [0.4, 0.3, -0.1])
-    assert INPUT_NAMES == ("delta_t", "delta_e", "delta_a", "delta_r")
+    assert ActuatorModel(0.0, 1.0).names == INPUT.element_names == ("delta_t", "delta_e", "delta_a", "delta_r")
 
 
 def test_invalid_configuration_and_commands():

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from fwctl.errors import LogError
-from fwctl.io.logs import FlightLog, LogWarning, Series, euler_to_quat, read_log
+from fwctl.io.logs import FlightLog, LogWarning, Series, read_log
 from fwctl.io.ulog_writer import write_ulog
+from fwctl.model.rotation import euler_to_quat
 
 SHARED_LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
 
@@ -127,15 +128,6 @@ def test_non_monotonic_timestamps_are_dropped_with_warning(tmp_path):
     s = log.series["attitude"]
     assert len(s) == 49
     assert np.all(np.diff(s.t_s) > 0)
-
-
-def test_euler_to_quaternion_known_angles():
-    q = euler_to_quat(np.array([0.0, 0.0, 0.3]), np.array([0.0, 0.2, 0.0]),
-                      np.array([math.pi / 2, 0.0, 0.0]))
-    h = math.sqrt(0.5)
-    np.testing.assert_allclose(q[0], [h, 0, 0, h], atol=1e-12)  # yaw 90° (nose east)
-    np.testing.assert_allclose(q[1], [math.cos(0.1), 0, math.sin(0.1), 0], atol=1e-12)
-    np.testing.assert_allclose(q[2], [math.cos(0.15), math.sin(0.15), 0, 0], atol=1e-12)
 
 
 # --- MAVLink: a synthetic tlog ---------------------------------------------------------------------

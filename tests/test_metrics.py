@@ -10,8 +10,8 @@ import pytest
 
 from fwctl.errors import ArtifactError, ConfigError, LogError
 from fwctl.io import topics
-from fwctl.score.flight import Flight, air_data_from_kinematics, flight_from_artifact, flight_from_log
-from fwctl.score.metrics import METRIC_INFO, PolylinePath, compute_metrics, quaternion_angle, score_row
+from fwctl.score.flight import Flight, flight_from_artifact, flight_from_log
+from fwctl.score.metrics import METRIC_INFO, PolylinePath, compute_metrics, score_row
 
 DT = 0.01
 V = 20.0
@@ -219,8 +219,6 @@ def test_attitude_error_of_a_known_rotation():
     m = compute_metrics(f)
     assert value(m, "attitude_error_mean_deg") == pytest.approx(10.0)
     assert value(m, "attitude_error_max_deg") == pytest.approx(10.0)
-    tiny = quaternion_angle(np.array([[math.cos(5e-9), math.sin(5e-9), 0, 0]]), np.array([[1.0, 0, 0, 0]]))
-    assert tiny[0] == pytest.approx(1e-8, rel=1e-6)
 
 
 def test_saturation_time_and_throttle_integral():
@@ -319,22 +317,6 @@ def test_missing_reference_removes_metrics_instead_of_nan():
 def test_flight_rejects_bad_shapes():
     with pytest.raises(ConfigError, match="airspeed_m_s"):
         level_flight(airspeed_m_s=np.zeros(3))
-
-
-def test_air_data_from_kinematics():
-    theta = math.radians(5.0)  # pitched up 5 deg, flying level north in still air
-    q = np.array([[math.cos(theta / 2), 0.0, math.sin(theta / 2), 0.0]])
-    va, alpha, beta = air_data_from_kinematics(np.array([[20.0, 0.0, 0.0]]), np.zeros((1, 3)), q)
-    assert va[0] == pytest.approx(20.0)
-    assert alpha[0] == pytest.approx(theta)
-    assert beta[0] == pytest.approx(0.0, abs=1e-12)
-    # heading north while the air mass moves east: the air-relative velocity points west of
-    # the nose, v_r = -5 m/s, so beta = asin(-5 / |v_a|) < 0
-    va, alpha, beta = air_data_from_kinematics(np.array([[20.0, 0.0, 0.0]]),
-                                               np.array([[0.0, 5.0, 0.0]]),
-                                               np.array([[1.0, 0.0, 0.0, 0.0]]))
-    assert va[0] == pytest.approx(math.hypot(20.0, 5.0))
-    assert beta[0] == pytest.approx(math.asin(-5.0 / math.hypot(20.0, 5.0)))
 
 
 # --- loaders --------------------------------------------------------------------------------------

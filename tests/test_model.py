@@ -9,7 +9,7 @@ from fwctl.aircraft import PARAM_NAMES, load_aircraft
 from fwctl.errors import InfeasibleError
 from fwctl.model.dynamics import Model, ode_function, rk4_function
 from fwctl.model.layout import INPUT, STATE, make_state, orthonormalize, rotation_from_state
-from fwctl.model.rotation import R_to_euler, R_to_quat, euler_to_R, quat_to_R
+from fwctl.model.rotation import euler_to_R
 from fwctl.model.trim import modes, trim
 
 SHIPPED = ["aerosonde", "aerosonde_simple", "advanced_plane", "x8"]
@@ -152,21 +152,6 @@ def test_constant_wind_trimmed_aircraft_drifts_with_the_air_mass():
     assert Va == pytest.approx(25.0, abs=1e-8) and a == pytest.approx(tr.alpha, abs=1e-9)
 
 
-def test_air_data_of_a_known_state():
-    ac = load_aircraft("aerosonde")
-    m = Model(ac)
-    alpha, beta, V = 0.1, -0.05, 20.0
-    vb = V * np.array([math.cos(alpha) * math.cos(beta), math.sin(beta), math.sin(alpha) * math.cos(beta)])
-    R = euler_to_R(0.2, 0.1, -0.7)
-    wind = np.array([2.0, 1.0, 0.0])
-    x = make_state([0, 0, -50], R @ vb + wind, R, [0, 0, 0])
-    Va, a, b = m.air_data(x, wind)
-    assert (Va, a, b) == pytest.approx((V, alpha, beta), abs=1e-12)
-    # the airspeed is clipped from below (documented guard)
-    x0 = make_state([0, 0, 0], wind, R, [0, 0, 0])
-    assert m.air_data(x0, wind)[0] == 1.0
-
-
 @pytest.mark.parametrize("name", ["aerosonde", "x8"])
 def test_casadi_jacobians_match_finite_differences(name):
     import casadi as ca
@@ -202,22 +187,3 @@ def test_aerosonde_modes_are_the_five_classical_ones():
     assert ms["roll"].eigenvalue.real == pytest.approx(-22.4, abs=0.2)  # DESIGN §7: about -22 1/s
     # the spiral of this data set is slowly divergent (time to double > 5 s)
     assert ms["spiral"].eigenvalue.real > 0 and math.log(2) / ms["spiral"].eigenvalue.real > 5.0
-
-
-def test_quaternion_round_trip_including_half_turns():
-    """R → q (w ≥ 0, unit) → R for random rotations and the branch-switching half turns."""
-    rng = np.random.default_rng(3)
-    q = rng.normal(size=(2000, 4))
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    q *= np.where(q[:, :1] < 0, -1.0, 1.0)
-    np.testing.assert_allclose(R_to_quat(quat_to_R(q)), q, atol=1e-14)
-    np.testing.assert_allclose([R_to_quat(R) for R in quat_to_R(q[:200])], q[:200], atol=1e-14)  # one at a time
-    Rs = quat_to_R(q[:200])
-    np.testing.assert_allclose([R_to_euler(R) for R in Rs], R_to_euler(Rs), atol=1e-14)
-    np.testing.assert_allclose([euler_to_R(*e) for e in R_to_euler(Rs)], Rs, atol=1e-13)
-    for angle in (math.pi, math.pi - 1e-9, 1e-12):
-        for axis in np.eye(3):
-            c, s = math.cos(angle / 2), math.sin(angle / 2)
-            qa = np.concatenate([[c], s * axis])
-            np.testing.assert_allclose(quat_to_R(R_to_quat(quat_to_R(qa))), quat_to_R(qa), atol=1e-14)
-    assert R_to_quat(np.eye(3)).shape == (4,) and R_to_quat(np.zeros((2, 5, 3, 3)) + np.eye(3)).shape == (2, 5, 4)

@@ -5,7 +5,7 @@ import pytest
 
 from fwctl.aircraft import load_aircraft
 from fwctl.io.logs import read_log
-from fwctl.io.px4_export import export_px4_ulog, px4_controls
+from fwctl.io.px4_export import export_px4_ulog
 from sysid.synthetic import fly
 
 
@@ -16,15 +16,6 @@ def flight(tmp_path_factory):
     p = tmp_path_factory.mktemp("px4") / "f.mcap"
     f.write_mcap(p)
     return ac, f, p
-
-
-def test_px4_control_signs():
-    ac = load_aircraft("aerosonde")
-    de = math.radians(ac.actuators.elevator_max_deg)
-    c = px4_controls(ac, np.array([[0.5, 0.5 * de, 0.0, 0.0]]))
-    # +δe is trailing edge down = nose down; PX4 +pitch is nose up
-    assert c[0, 1] == pytest.approx(-0.5)
-    assert c[0, 3] == pytest.approx(0.5)
 
 
 def test_ulog_round_trip(flight, tmp_path):
@@ -40,6 +31,8 @@ def test_ulog_round_trip(flight, tmp_path):
     np.testing.assert_allclose(log.series["airspeed"].values[:, 0], f.sensors["airspeed_m_s"], rtol=1e-6)
     np.testing.assert_allclose(log.series["wind"].values[:, 0], f.sensors["wind_n_m_s"], atol=1e-6)
     ctl = log.series["actuator_controls"].values
+    u = np.column_stack([f.sensors[k] for k in ("delta_t", "delta_e_rad", "delta_a_rad", "delta_r_rad")])
+    np.testing.assert_allclose(ctl, ac.actuator_map.px4.to_controls(u, ac.actuators), atol=1e-6)
     da_max = math.radians(ac.actuators.aileron_max_deg)
-    np.testing.assert_allclose(ctl[:, 0], f.sensors["delta_a_rad"] / da_max, atol=1e-6)
+    np.testing.assert_allclose(ctl[:, 0], f.sensors["delta_a_rad"] / da_max, atol=1e-6)  # aileron_sign +1
     np.testing.assert_allclose(log.series["rates"].t_s - log.series["rates"].t_s[0], f.t_s - f.t_s[0], atol=2e-6)

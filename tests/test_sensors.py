@@ -9,29 +9,15 @@ import pytest
 
 from fwctl.errors import ConfigError
 from fwctl.io.topics import SENSORS_FIELDS
-from fwctl.sim.sensors import (
-    SensorModel,
-    StateEstimate,
-    quat_from_rotvec,
-    quat_multiply,
-    rotmat_from_rotvec,
-)
+from fwctl.model.rotation import quat_multiply, quat_to_R, rotvec_to_quat
+from fwctl.sim.sensors import SensorModel, StateEstimate
 
 
 def _quat_conj(q):
     return np.array([q[0], -q[1], -q[2], -q[3]])
 
 
-def _rotmat(q):
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-Q_TRUE = quat_from_rotvec([0.3, -0.2, 1.1])  # some attitude away from identity
+Q_TRUE = rotvec_to_quat([0.3, -0.2, 1.1])  # some attitude away from identity
 
 TRUTH = {
     "q_wxyz": Q_TRUE,
@@ -169,7 +155,7 @@ def test_state_estimate_truth_is_exact_copy():
 def test_state_estimate_noisy_statistics_and_attitude_forms():
     est = StateEstimate("noisy", seed=4, position_noise=2.0, velocity_noise=0.5,
                         attitude_noise=0.01, rate_noise=0.02)
-    R_true = _rotmat(Q_TRUE)
+    R_true = quat_to_R(Q_TRUE)
     p0, v0, w0 = TRUTH["p_ned"], TRUTH["v_ned"], TRUTH["omega_body"]
     dp, dv, dw, dth = [], [], [], []
     for _ in range(5000):
@@ -190,10 +176,3 @@ def test_state_estimate_noisy_statistics_and_attitude_forms():
         est.estimate(p0, v0, np.eye(2), w0)
     with pytest.raises(ConfigError):
         StateEstimate("kalman")
-
-
-def test_rotation_helpers_agree():
-    phi = np.array([0.4, -0.7, 0.2])
-    np.testing.assert_allclose(rotmat_from_rotvec(phi), _rotmat(quat_from_rotvec(phi)), atol=1e-14)
-    np.testing.assert_allclose(rotmat_from_rotvec(phi) @ phi, phi, atol=1e-14)  # axis is fixed
-    np.testing.assert_allclose(quat_from_rotvec([0.0, 0.0, 0.0]), [1.0, 0.0, 0.0, 0.0])

@@ -1,14 +1,13 @@
-"""Waypoint readers (TOML, CSV, QGroundControl .plan) and geodetic ↔ NED conversion."""
+"""Waypoint readers (TOML, CSV, QGroundControl .plan)."""
 
 import json
-import math
 
 import numpy as np
 import pytest
 
 from fwctl.errors import ConfigError
-from fwctl.plan.waypoints import (WGS84_A, WGS84_E2, geodetic_to_ned, ned_to_geodetic,
-                                  read_waypoints)
+from fwctl.model.geodesy import geodetic_to_ned
+from fwctl.plan.waypoints import read_waypoints
 
 ORIGIN = (47.397742, 8.545594, 488.0)
 
@@ -17,31 +16,6 @@ def write(tmp_path, name, text):
     p = tmp_path / name
     p.write_text(text, encoding="utf-8")
     return p
-
-
-def test_geodetic_small_offsets_match_wgs84_radii():
-    lat0 = math.radians(ORIGIN[0])
-    w = math.sqrt(1 - WGS84_E2 * math.sin(lat0) ** 2)
-    r_merid = WGS84_A * (1 - WGS84_E2) / w**3 + ORIGIN[2]
-    r_prime = WGS84_A / w + ORIGIN[2]
-    d = 1e-3  # degrees: ~111 m north, ~75 m east; second-order terms are below 1 mm
-    ned = geodetic_to_ned(ORIGIN[0] + d, ORIGIN[1], ORIGIN[2] + 10.0, ORIGIN)
-    np.testing.assert_allclose(ned, [math.radians(d) * r_merid, 0.0, -10.0], atol=2e-3)
-    ned = geodetic_to_ned(ORIGIN[0], ORIGIN[1] + d, ORIGIN[2], ORIGIN)
-    assert ned[1] == pytest.approx(math.radians(d) * r_prime * math.cos(lat0), abs=2e-3)
-    # a parallel curves towards the pole in the tangent plane: north = e²/(2 R_p) tan φ0
-    assert ned[0] == pytest.approx(ned[1] ** 2 * math.tan(lat0) / (2 * r_prime), rel=1e-2)
-
-
-def test_geodetic_roundtrip_over_kilometres():
-    rng = np.random.default_rng(2)
-    ned = rng.uniform(-5000.0, 5000.0, (50, 3)) * [1, 1, 0.05]
-    lat, lon, alt = ned_to_geodetic(ned, ORIGIN)
-    back = geodetic_to_ned(lat, lon, alt, ORIGIN)
-    np.testing.assert_allclose(back, ned, atol=1e-6)
-    # 3 km east: the tangent-plane distance equals the chord length at the origin height
-    lat, lon, alt = ned_to_geodetic(np.array([0.0, 3000.0, 0.0]), ORIGIN)
-    assert alt == pytest.approx(ORIGIN[2])
 
 
 def test_toml_local_and_geodetic(tmp_path):

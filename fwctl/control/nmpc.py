@@ -48,7 +48,8 @@ import numpy as np
 from fwctl.aircraft import Aircraft
 from fwctl.control.codegen import compiled_direct, compiled_source
 from fwctl.control.config import NMPCConfig, substeps_for
-from fwctl.model.dynamics import NP, air_data_expr, rk4_expr
+from fwctl.model.airdata import air_data_expr
+from fwctl.model.dynamics import NP, rk4_expr
 from fwctl.model.layout import NU, NX, STATE
 from fwctl.model.trim import fastest_mode_rate
 

@@ -12,6 +12,7 @@ import numpy as np
 from fwctl.aircraft import Aircraft
 from fwctl.control.nmpc import Horizon
 from fwctl.model.layout import STATE, make_state, rotation_from_state
+from fwctl.model.rotation import R_to_euler, rz
 from fwctl.model.trim import trim
 
 
@@ -30,9 +31,7 @@ class SteadyTrimReference:
         self.va0 = STATE.get(self.trim.x, "v").copy()
         self.R0 = rotation_from_state(self.trim.x)
         if initial_heading == "body":
-            yaw = float(np.arctan2(self.R0[1, 0], self.R0[0, 0]))
-            c, s = np.cos(-yaw), np.sin(-yaw)
-            Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            Rz = rz(-float(R_to_euler(self.R0)[2]))
             self.R0 = Rz @ self.R0
             self.va0 = Rz @ self.va0
         elif initial_heading != "velocity":
@@ -49,7 +48,7 @@ class SteadyTrimReference:
             s, c = np.sin(w * t), np.cos(w * t)
             A = np.array([[s, -(1 - c), 0.0], [1 - c, s, 0.0], [0.0, 0.0, w * t]]) / w
             pa = A @ self.va0
-            Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            Rz = rz(w * t)
         return make_state(self.p0 + pa + self.wind * t, Rz @ self.va0 + self.wind, Rz @ self.R0, self.omega)
 
     def horizon(self, t: float, N: int, dt: float) -> Horizon:

@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from fwctl.errors import LogError
+from fwctl.model.geodesy import geodetic_to_ned
+from fwctl.model.rotation import euler_to_quat
 
 G0_M_S2 = 9.80665  # standard gravity, converts milli-g to m/s²
 RHO0_KG_M3 = 1.225  # ISA sea-level density
@@ -31,8 +33,6 @@ P0_PA = 101325.0  # ISA sea-level pressure
 T0_K = 288.15  # ISA sea-level temperature
 ISA_LAPSE_K_M = 0.0065
 R_AIR_J_KGK = 287.05287
-WGS84_A_M = 6378137.0
-WGS84_E2 = 6.69437999014e-3
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
 DATAFLASH_MAGIC = b"\xa3\x95"
@@ -353,35 +353,6 @@ def make_series(name: str, t_s: np.ndarray, values: np.ndarray, warn: WarningSin
         warn(f"{name}: dropped {int((~keep).sum())} samples whose timestamps were not increasing")
         t, v = t[keep], v[keep]
     return Series(t, v, CANONICAL_FIELDS[name])
-
-
-def euler_to_quat(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """ZYX Euler angles (rad, body FRD relative to NED) → quaternions (n, 4) w-first."""
-    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
-    return np.column_stack([
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ])
-
-
-def geodetic_to_ned(lat_deg: np.ndarray, lon_deg: np.ndarray, alt_m: np.ndarray,
-                    origin: tuple[float, float, float]) -> np.ndarray:
-    """Local-tangent NED (m) of geodetic points relative to ``origin`` (WGS-84 radii of curvature at
-    the origin; accurate to well under a metre within a few km)."""
-    lat0, lon0, alt0 = origin
-    s = math.sin(math.radians(lat0))
-    den = 1.0 - WGS84_E2 * s * s
-    r_meridian = WGS84_A_M * (1.0 - WGS84_E2) / den**1.5
-    r_normal = WGS84_A_M / math.sqrt(den)
-    dlon = (np.asarray(lon_deg, dtype=float) - lon0 + 180.0) % 360.0 - 180.0
-    north = np.radians(np.asarray(lat_deg, dtype=float) - lat0) * r_meridian
-    east = np.radians(dlon) * r_normal * math.cos(math.radians(lat0))
-    down = -(np.asarray(alt_m, dtype=float) - alt0)
-    return np.column_stack([north, east, down])
 
 
 def isa_density_from_pressure(p_pa: np.ndarray) -> np.ndarray:

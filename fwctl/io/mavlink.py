@@ -23,13 +23,13 @@ from fwctl.io.logs import (
     Series,
     TransformContext,
     WarningSink,
-    geodetic_to_ned,
     intervals,
     resolve_fields,
     series_from_table,
     topics_for,
     trim_segments_to_airspeed,
 )
+from fwctl.model.geodesy import geodetic_to_ned
 
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_INVALID = 8

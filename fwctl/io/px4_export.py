@@ -12,14 +12,12 @@ STATE truth:
 * ``wind.windspeed_north/east`` (air-mass velocity, "towards"; PX4 has no vertical wind);
 * ``vehicle_air_data.rho``;
 * ``actuator_controls_0.control[0..3]`` = roll, pitch, yaw, throttle through the aircraft's
-  PX4 actuator map (roll = aileron_sign·δa/δa_max, pitch = elevator_sign·δe/δe_max,
-  yaw = rudder_sign·δr/δr_max, throttle = δt);
+  PX4 actuator map (:meth:`fwctl.aircraft.ActuatorMap.to_controls`);
 * ``vehicle_status.vehicle_type = 2`` (fixed wing).
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -32,20 +30,6 @@ from fwctl.io.ulog_writer import write_ulog
 
 PX4_VEHICLE_TYPE_FIXED_WING = 2
 RHO0_KG_M3 = 1.225
-
-
-def px4_controls(aircraft: Aircraft, inputs: np.ndarray) -> np.ndarray:
-    """(n, 4) PX4 normalised roll, pitch, yaw, throttle from internal (n, 4) δt, δe, δa, δr."""
-    a = aircraft.actuators
-    m = aircraft.actuator_map.px4
-    u = np.asarray(inputs, dtype=float).reshape(-1, 4)
-    de_max, da_max = math.radians(a.elevator_max_deg), math.radians(a.aileron_max_deg)
-    dr_max = math.radians(a.rudder_max_deg)
-    roll = m.aileron_sign * u[:, 2] / da_max
-    pitch = m.elevator_sign * u[:, 1] / de_max
-    yaw = m.rudder_sign * u[:, 3] / dr_max if dr_max > 0 else np.zeros(len(u))
-    return np.column_stack([np.clip(roll, -1, 1), np.clip(pitch, -1, 1), np.clip(yaw, -1, 1),
-                            np.clip(u[:, 0], 0, 1)])
 
 
 def export_px4_ulog(mcap_path: str | Path, aircraft: Aircraft, out_path: str | Path, *,
@@ -87,7 +71,7 @@ def export_px4_ulog(mcap_path: str | Path, aircraft: Aircraft, out_path: str | P
     if len(t) == 0:
         raise ArtifactError("flight has no samples to export", path=mcap_path)
     ts = (np.round(np.asarray(t) * 1e6).astype(np.int64) + int(start_us)).astype(np.uint64)
-    ctl = px4_controls(aircraft, u)
+    ctl = aircraft.actuator_map.px4.to_controls(u, aircraft.actuators)
     n = len(ts)
     status_ts = ts[:: max(1, n // 50)]
     tlist = {

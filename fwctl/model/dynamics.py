@@ -14,7 +14,7 @@ Equations (DESIGN §3, seed eqs. dyn_model/forces_body/moments_body):
 ṗ = v (the seed's ṗ = R v is a typo), v̇ = R f_B / m + [0, 0, g], Ṙ = R S(ω),
 J ω̇ = −ω × J ω + m_B. Air-relative velocity v_a = v − w, body components (u_r, v_r, w_r) = Rᵀ v_a,
 α = atan2(w_r, u_r), β = asin(v_r / V_a). **V_a is clipped from below at 1 m/s** inside the
-model (``V_A_MIN``) so that α, β and the rate normalisation stay finite.
+model (:data:`fwctl.model.airdata.V_A_MIN`) so that α, β and the rate normalisation stay finite.
 """
 
 from __future__ import annotations
@@ -25,10 +25,11 @@ import casadi as ca
 import numpy as np
 
 from fwctl.aircraft import PARAM_NAMES, Aircraft
+from fwctl.model.airdata import air_data_expr
 from fwctl.model.layout import NU, NW, NX, STATE
+from fwctl.model.rotation import skew
 
 NP = len(PARAM_NAMES)
-V_A_MIN = 1.0  # m/s, lower clip of the airspeed used in the aerodynamics
 _SIGN_EPS = 1e-3  # smooth sign(α) = α / sqrt(α² + ε²) in the stall blend
 
 
@@ -41,21 +42,6 @@ class _P:
 
     def __getattr__(self, name):
         return self._vec[self._idx[name]]
-
-
-def _skew(w):
-    return ca.vertcat(ca.horzcat(0, -w[2], w[1]), ca.horzcat(w[2], 0, -w[0]), ca.horzcat(-w[1], w[0], 0))
-
-
-def air_data_expr(R, v, wind):
-    """(V_a clipped, α, β, v_a body) from R (3x3 SX), v and wind (NED)."""
-    va_b = ca.mtimes(R.T, v - wind)
-    ur, vr, wr = va_b[0], va_b[1], va_b[2]
-    va_raw = ca.sqrt(ur**2 + vr**2 + wr**2)
-    Va = ca.fmax(va_raw, V_A_MIN)
-    alpha = ca.atan2(wr, ur)
-    beta = ca.asin(ca.fmin(ca.fmax(vr / Va, -1.0), 1.0))
-    return Va, alpha, beta, va_b
 
 
 def propulsion_expr(dt, Va, P: _P):
@@ -151,7 +137,7 @@ def ode_expr(x, u, wind, params):
     J, Jinv = inertia_expr(P)
     pdot = v
     vdot = ca.mtimes(R, f_b) / P.mass_kg + ca.vertcat(0, 0, P.gravity_m_s2)
-    Rdot = ca.mtimes(R, _skew(omega))
+    Rdot = ca.mtimes(R, skew(omega))
     wdot = ca.mtimes(Jinv, -ca.cross(omega, ca.mtimes(J, omega)) + m_b)
     return ca.vertcat(pdot, vdot, ca.reshape(Rdot, 9, 1), wdot)
 
@@ -210,7 +196,7 @@ def forces_function() -> ca.Function:
 
 @functools.lru_cache(maxsize=None)
 def air_data_function() -> ca.Function:
-    """``fwctl_air_data(x, wind) -> (airspeed, alpha, beta)`` (airspeed clipped at V_A_MIN)."""
+    """``fwctl_air_data(x, wind) -> (airspeed, alpha, beta)`` (airspeed clipped at ``V_A_MIN``)."""
     x, _, w, _ = _symbols()
     v, R, _ = split_state(x)
     Va, alpha, beta, _ = air_data_expr(R, v, w)

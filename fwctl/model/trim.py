@@ -29,26 +29,8 @@ import numpy as np
 from fwctl.aircraft import Aircraft
 from fwctl.errors import InfeasibleError, SolverError
 from fwctl.model.dynamics import NP, _P, forces_moments_expr, inertia_expr
-from fwctl.model.layout import INPUT, make_state
-from fwctl.model.rotation import R_to_euler
-
-_Z_NAMES = ("alpha", "beta", "bank_mu", "delta_t", "delta_e", "delta_a", "delta_r")
-
-
-def _rx(a):
-    return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, ca.cos(a), -ca.sin(a)), ca.horzcat(0, ca.sin(a), ca.cos(a)))
-
-
-def _ry(a):
-    return ca.vertcat(ca.horzcat(ca.cos(a), 0, ca.sin(a)), ca.horzcat(0, 1, 0), ca.horzcat(-ca.sin(a), 0, ca.cos(a)))
-
-
-def body_to_wind_expr(alpha, beta):
-    """C_wb: body-frame vectors to wind-frame components."""
-    ca_, sa, cb, sb = ca.cos(alpha), ca.sin(alpha), ca.cos(beta), ca.sin(beta)
-    return ca.vertcat(ca.horzcat(ca_ * cb, sb, sa * cb),
-                      ca.horzcat(-ca_ * sb, cb, -sa * sb),
-                      ca.horzcat(-sa, 0, ca_))
+from fwctl.model.layout import INPUT, STATE, make_state, rotation_from_state
+from fwctl.model.rotation import R_to_euler, body_to_wind_expr, rx, ry
 
 
 @functools.lru_cache(maxsize=None)
@@ -60,7 +42,7 @@ def _trim_functions():
     P = _P(p)
     alpha, beta, mu = z[0], z[1], z[2]
     u = z[3:7]
-    R_w2n = ca.mtimes(_ry(gamma), _rx(mu))
+    R_w2n = ca.mtimes(ry(gamma), rx(mu))
     R = ca.mtimes(R_w2n, body_to_wind_expr(alpha, beta))
     va_n = ca.mtimes(R_w2n, ca.vertcat(Va, 0, 0))
     om_n = ca.vertcat(0, 0, psidot)
@@ -211,8 +193,7 @@ def trim(aircraft: Aircraft, airspeed_m_s: float, *, climb_rate_m_s: float = 0.0
 # Linear modes
 # --------------------------------------------------------------------------------------------
 MINIMAL_STATES = ("u", "v", "w", "p", "q", "r", "roll", "pitch")
-_LONGITUDINAL = (0, 2, 4, 7)
-_LATERAL = (1, 3, 5, 6)
+_LONGITUDINAL = tuple(MINIMAL_STATES.index(n) for n in ("u", "w", "q", "pitch"))
 
 
 @functools.lru_cache(maxsize=None)
@@ -223,7 +204,7 @@ def _minimal_ode():
     p = ca.SX.sym("params", NP)
     P = _P(p)
     vb, om, phi, th = zs[0:3], zs[3:6], zs[6], zs[7]
-    R = ca.mtimes(_ry(th), _rx(phi))  # yaw = 0: the dynamics do not depend on heading
+    R = ca.mtimes(ry(th), rx(phi))  # yaw = 0: the dynamics do not depend on heading
     v_n = ca.mtimes(R, vb)
     f_b, m_b, _ = forces_moments_expr(R, v_n, om, us, ca.DM.zeros(3), P)
     J, Jinv = inertia_expr(P)
@@ -254,12 +235,10 @@ class Mode:
 
 def linearize(aircraft: Aircraft, tr: TrimResult) -> tuple[np.ndarray, np.ndarray]:
     """(A, B) in minimal coordinates :data:`MINIMAL_STATES` about a *straight* trim."""
-    R = np.array([[1.0, 0, 0], [0, 1, 0], [0, 0, 1]])
-    from fwctl.model.layout import rotation_from_state
     R = rotation_from_state(tr.x)
     roll, pitch, _ = R_to_euler(R)
-    vb = R.T @ tr.x[3:6]
-    om = tr.x[15:18]
+    vb = R.T @ STATE.get(tr.x, "v")
+    om = STATE.get(tr.x, "omega")
     z0 = np.r_[vb, om, roll, pitch]
     _, A, B = _minimal_ode()(z0, tr.u, aircraft.param_vector())
     return np.asarray(A), np.asarray(B)
@@ -275,7 +254,6 @@ def modes(aircraft: Aircraft, tr: TrimResult) -> list[Mode]:
     scale = np.r_[np.full(3, 1.0 / tr.airspeed_m_s), np.ones(5)]
     W = np.abs(V * scale[:, None])
     lon_share = W[list(_LONGITUDINAL)].sum(0) / W.sum(0)
-    used = np.zeros(len(lam), bool)
     out: list[Mode] = []
 
     def mk(name, l):
@@ -292,14 +270,11 @@ def modes(aircraft: Aircraft, tr: TrimResult) -> list[Mode]:
     if len(lon_c) >= 2:
         out.append(mk("short_period", lam[lon_c[0]]))
         out.append(mk("phugoid", lam[lon_c[-1]]))
-        used[[lon_c[0], lon_c[-1]]] = True
     if len(lat_r) >= 2:
         out.append(mk("roll", lam[lat_r[0]]))
         out.append(mk("spiral", lam[lat_r[-1]]))
-        used[[lat_r[0], lat_r[-1]]] = True
     if lat_c:
         out.append(mk("dutch_roll", lam[lat_c[0]]))
-        used[lat_c[0]] = True
     names = {m.name for m in out}
     missing = {"short_period", "phugoid", "roll", "spiral", "dutch_roll"} - names
     if missing:

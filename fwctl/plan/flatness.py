@@ -10,7 +10,7 @@ Kinematics (DESIGN §6): v_a = v − w, x_w = v_a/V_a; the required non-gravitat
 is f = a − g e3 (NED); f⊥ = f − (f·x_w) x_w; the coordinated wind frame has z_w = −f⊥/|f⊥| and
 y_w = z_w × x_w. The wind-axis bank μ is the roll of that frame about x_w relative to the
 vertical plane through x_w (R_w = Rz(χ) Ry(γ) Rx(μ)). The body attitude is R = R_w · C_wb(α, β),
-C_wb being the body-to-wind matrix of :func:`fwctl.model.trim.body_to_wind_expr` (the same
+C_wb being the body-to-wind matrix of :func:`fwctl.model.rotation.body_to_wind_expr` (the same
 conventions as the turn trim, which this inversion reproduces on a level circle).
 
 Unknowns per node, solved TOGETHER by Newton: z = (α, β, Δμ, δt, δe, δa, δr). Equations (7):
@@ -51,7 +51,8 @@ from fwctl.aircraft import Aircraft
 from fwctl.errors import SolverError
 from fwctl.model.dynamics import NP, _P, forces_moments_expr, inertia_expr
 from fwctl.model.layout import INPUT, make_state, rotation_to_block, STATE
-from fwctl.model.trim import body_to_wind_expr, trim
+from fwctl.model.rotation import R_to_euler, R_to_quat, body_to_wind_expr, rx
+from fwctl.model.trim import trim
 
 Z_NAMES = ("alpha", "beta", "delta_mu", "delta_t", "delta_e", "delta_a", "delta_r")
 NZ = len(Z_NAMES)
@@ -59,11 +60,6 @@ N_ANGLES = 3  # α, β, Δμ: the unknowns whose time derivatives enter ω and �
 JET_SIZE = 12  # v, a, j, snap (NED, 3 each)
 RATE_STEP_S = 0.1  # s, half-width of the central-difference stencil for ẏ, ÿ
 CONVERGED_TOL = 1e-9  # residual (m/s², rad/s²) below which a node counts as converged
-
-
-def _rx(a):
-    return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, ca.cos(a), -ca.sin(a)),
-                      ca.horzcat(0, ca.sin(a), ca.cos(a)))
 
 
 def _vee(S):
@@ -89,12 +85,12 @@ def _attitude_jet(y, ydot, yddot, jet, wind, g):
     yt = y + ydot * t + yddot * t**2 / 2
     e3 = ca.vertcat(0, 0, 1)
     Rw_t = wind_frame_expr(vt - wind, at - g * e3)
-    R_t = ca.mtimes(ca.mtimes(Rw_t, _rx(yt[2])), body_to_wind_expr(yt[0], yt[1]))
+    R_t = ca.mtimes(ca.mtimes(Rw_t, rx(yt[2])), body_to_wind_expr(yt[0], yt[1]))
     Rvec = ca.vec(R_t)
     Rdot = ca.reshape(ca.jacobian(Rvec, t), 3, 3)
     om_t = _vee(ca.mtimes(R_t.T, Rdot))
     omdot_t = ca.jacobian(om_t, t)
-    subs = [ca.substitute(e, t, 0) for e in (R_t, om_t, omdot_t, ca.mtimes(Rw_t, _rx(yt[2])))]
+    subs = [ca.substitute(e, t, 0) for e in (R_t, om_t, omdot_t, ca.mtimes(Rw_t, rx(yt[2])))]
     return subs
 
 
@@ -256,11 +252,6 @@ class ReferenceSample:
         return make_state(self.p[k], self.v[k], self.R[k], self.omega[k])
 
 
-def _bank_of(Rw: np.ndarray) -> np.ndarray:
-    """Wind-axis bank μ (rad) of wind frames (n,3,3): Rw = Rz(χ) Ry(γ) Rx(μ)."""
-    return np.arctan2(Rw[:, 2, 1], Rw[:, 2, 2])
-
-
 class _PackedCall:
     """``fn`` mapped over n nodes behind ONE packed input and ONE packed output vector, called
     through a CasADi buffer on persistent NumPy arrays: CasADi's per-argument NumPy conversion
@@ -331,29 +322,6 @@ def _packed_call(fn: ca.Function, n: int, node_inputs: tuple[int, ...], jit: boo
     return pc
 
 
-def quat_from_R(R: np.ndarray) -> np.ndarray:
-    """Unit quaternions (n, 4), w-first, w >= 0, from rotations (n, 3, 3) (Shepperd's method,
-    vectorised: all four branches are formed and the best-conditioned one is picked per node)."""
-    R = np.asarray(R, dtype=float)
-    r00, r01, r02 = R[:, 0, 0], R[:, 0, 1], R[:, 0, 2]
-    r10, r11, r12 = R[:, 1, 0], R[:, 1, 1], R[:, 1, 2]
-    r20, r21, r22 = R[:, 2, 0], R[:, 2, 1], R[:, 2, 2]
-    tr = r00 + r11 + r22
-    d = np.stack([tr, r00, r11, r22])
-    s = 2.0 * np.sqrt(np.maximum(1.0 + 2.0 * d - tr, 1e-300))  # (4, n)
-    a, b, c = r21 - r12, r02 - r20, r10 - r01
-    e, f, g = r01 + r10, r02 + r20, r12 + r21
-    cand = np.stack([
-        np.stack([0.25 * s[0], a / s[0], b / s[0], c / s[0]], axis=-1),
-        np.stack([a / s[1], 0.25 * s[1], e / s[1], f / s[1]], axis=-1),
-        np.stack([b / s[2], e / s[2], 0.25 * s[2], g / s[2]], axis=-1),
-        np.stack([c / s[3], f / s[3], g / s[3], 0.25 * s[3]], axis=-1),
-    ])  # (4, n, 4)
-    q = cand[np.argmax(d, axis=0), np.arange(R.shape[0])]
-    q *= np.where(q[:, :1] < 0, -1.0, 1.0)
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
-
-
 class FlatInversion:
     """Coordinated-flight inversion for one aircraft, vectorised over nodes.
 
@@ -386,9 +354,9 @@ class FlatInversion:
         R = out["R"]
         res = out["residual"].ravel()
         return ReferenceSample(
-            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=quat_from_R(R),
+            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=R_to_quat(R),
             omega=out["omega"], omega_dot=out["omega_dot"], u=z[:, N_ANGLES:NZ].copy(),
-            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(out["R_wind"]),
+            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=R_to_euler(out["R_wind"])[..., 0],
             airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z,
             rates=out["rates"] if rates is None else np.array(rates, dtype=float), residual=res,
             converged=np.isfinite(res) & (res < CONVERGED_TOL))

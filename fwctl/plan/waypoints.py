@@ -1,12 +1,8 @@
-"""Waypoint files (TOML, CSV, QGroundControl ``.plan``) and geodetic ↔ local NED conversion.
+"""Waypoint files (TOML, CSV, QGroundControl ``.plan``).
 
-Local frame: NED (m) at a geodetic origin (lat_deg, lon_deg, altitude_m). Horizontal
-coordinates are the exact WGS-84 local tangent plane at the origin, evaluated at the origin's
-height (so north/east depend on latitude/longitude only); down is the altitude difference,
-down = −(altitude − origin altitude), so a waypoint at constant altitude stays at constant down
-(Earth-curvature drop of the tangent plane is not applied). Horizontal error against the true
-tangent-plane projection is below 1 mm over tens of km; a flat-earth equirectangular formula
-would be off by ~0.7 m at 3 km.
+Local frame: NED (m) at a geodetic origin (lat_deg, lon_deg, altitude_m); lat/lon waypoints are
+converted by :func:`fwctl.model.geodesy.geodetic_to_ned` (the WGS-84 local tangent plane at the
+origin; a waypoint at constant altitude stays at constant down).
 
 TOML::
 
@@ -47,10 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from fwctl.errors import ConfigError
-
-WGS84_A = 6378137.0  # semi-major axis, m
-WGS84_F = 1.0 / 298.257223563
-WGS84_E2 = WGS84_F * (2.0 - WGS84_F)
+from fwctl.model.geodesy import geodetic_to_ned
 
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_DO_CHANGE_SPEED = 178
@@ -75,55 +68,6 @@ class WaypointSet:
 
     def __len__(self) -> int:
         return int(self.ned.shape[0])
-
-
-# --- geodesy ------------------------------------------------------------------------------------
-def _ecef(lat_rad, lon_rad, h):
-    s = np.sin(lat_rad)
-    n = WGS84_A / np.sqrt(1.0 - WGS84_E2 * s * s)
-    return np.stack([(n + h) * np.cos(lat_rad) * np.cos(lon_rad), (n + h) * np.cos(lat_rad) * np.sin(lon_rad),
-                     (n * (1.0 - WGS84_E2) + h) * s], axis=-1)
-
-
-def _ne_tangent(lat_rad, lon_rad, origin) -> np.ndarray:
-    lat0, lon0, h0 = math.radians(origin[0]), math.radians(origin[1]), float(origin[2])
-    d = _ecef(lat_rad, lon_rad, h0) - _ecef(np.array(lat0), np.array(lon0), h0)
-    sl, cl, so, co = math.sin(lat0), math.cos(lat0), math.sin(lon0), math.cos(lon0)
-    north = -sl * co * d[..., 0] - sl * so * d[..., 1] + cl * d[..., 2]
-    east = -so * d[..., 0] + co * d[..., 1]
-    return np.stack([north, east], axis=-1)
-
-
-def _radii(lat_rad: float) -> tuple[float, float]:
-    s2 = math.sin(lat_rad) ** 2
-    w = math.sqrt(1.0 - WGS84_E2 * s2)
-    return WGS84_A * (1.0 - WGS84_E2) / w**3, WGS84_A / w  # meridian, prime vertical
-
-
-def geodetic_to_ned(lat_deg, lon_deg, altitude_m, origin) -> np.ndarray:
-    """NED (m) of geodetic points (deg, deg, m AMSL) relative to ``origin`` (lat_deg, lon_deg,
-    altitude_m); shape broadcast(inputs) + (3,). See the module docstring for the frame."""
-    lat = np.radians(np.asarray(lat_deg, dtype=float))
-    lon = np.radians(np.asarray(lon_deg, dtype=float))
-    alt = np.asarray(altitude_m, dtype=float)
-    lat, lon, alt = np.broadcast_arrays(lat, lon, alt)
-    ne = _ne_tangent(lat, lon, origin)
-    return np.concatenate([ne, -(alt - float(origin[2]))[..., None]], axis=-1)
-
-
-def ned_to_geodetic(ned, origin) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Inverse of :func:`geodetic_to_ned`: (lat_deg, lon_deg, altitude_m AMSL) of NED points (m)."""
-    p = np.asarray(ned, dtype=float)
-    lat0 = math.radians(origin[0])
-    rn, re = _radii(lat0)
-    h0 = float(origin[2])
-    lat = lat0 + p[..., 0] / (rn + h0)
-    lon = math.radians(origin[1]) + p[..., 1] / ((re + h0) * math.cos(lat0))
-    for _ in range(6):  # Newton with the (near-diagonal) flat-earth Jacobian
-        err = _ne_tangent(lat, lon, origin) - p[..., :2]
-        lat = lat - err[..., 0] / (rn + h0)
-        lon = lon - err[..., 1] / ((re + h0) * np.cos(lat))
-    return np.degrees(lat), np.degrees(lon), h0 - p[..., 2]
 
 
 # --- reading ------------------------------------------------------------------------------------

@@ -21,7 +21,8 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
 from fwctl.errors import ConfigError
-from fwctl.score.flight import INPUT_NAMES, Flight
+from fwctl.model.layout import INPUT
+from fwctl.score.flight import Flight
 from fwctl.score.metrics import PolylinePath
 
 PLOT_FILES = ("path_3d.png", "airspeed.png", "alpha.png", "inputs.png", "solver_time.png")
@@ -164,7 +165,7 @@ def plot_inputs(flight: Flight, ax: Sequence[Any] | None = None) -> Figure:
         if len(axes) != 4:
             raise ConfigError(f"plot_inputs needs 4 axes, got {len(axes)}")
         fig = axes[0].figure
-    for i, (a, name) in enumerate(zip(axes, INPUT_NAMES)):
+    for i, (a, name) in enumerate(zip(axes, INPUT.element_names)):
         label, scale = _INPUT_LABELS[name]
         a.plot(flight.t_s, flight.inputs[:, i] * scale, color="tab:blue", drawstyle="steps-post")
         for lim in (flight.input_lower[i], flight.input_upper[i]):

@@ -27,11 +27,12 @@ import numpy as np
 
 from fwctl.errors import ArtifactError, ConfigError, LogError
 from fwctl.io import topics
+from fwctl.model.airdata import air_data_from_kinematics
+from fwctl.model.geodesy import geodetic_to_ned
+from fwctl.model.layout import INPUT
+from fwctl.model.rotation import quat_interp, quat_to_R
 
-INPUT_NAMES = ("delta_t", "delta_e", "delta_a", "delta_r")
-"""Order of the columns of :attr:`Flight.inputs` (throttle [0, 1], surfaces rad)."""
-
-_INPUT_FIELDS = dict(zip(INPUT_NAMES, topics.INPUT_FIELDS, strict=True))
+_INPUT_FIELDS = dict(zip(INPUT.element_names, topics.INPUT_FIELDS, strict=True))
 _POS_FIELDS = ("north_m", "east_m", "down_m")
 _VEL_FIELDS = ("vn_m_s", "ve_m_s", "vd_m_s")
 _Q_FIELDS = ("qw", "qx", "qy", "qz")
@@ -54,7 +55,7 @@ class Flight:
 
     Required arrays: ``t_s`` (n,) s; ``position_ned`` (n, 3) m; ``velocity_ned`` (n, 3) m/s;
     ``q_wxyz`` (n, 4) body(FRD)-to-NED, w first; ``airspeed_m_s`` (n,); ``alpha_rad`` and
-    ``beta_rad`` (n,); ``inputs`` (n, 4) in the order :data:`INPUT_NAMES` with limits
+    ``beta_rad`` (n,); ``inputs`` (n, 4) in the order of :data:`fwctl.model.layout.INPUT` with limits
     ``input_lower`` / ``input_upper`` (4,) (NaN = unknown limit).
 
     Optional (``None`` when unknown, which removes the metrics that need them):
@@ -249,62 +250,6 @@ def interp_hold(t_src: np.ndarray, values: np.ndarray, t_dst: np.ndarray) -> np.
     return out
 
 
-def interp_quaternion(t_src: np.ndarray, q_wxyz: np.ndarray, t_dst: np.ndarray) -> np.ndarray:
-    """Normalised linear interpolation (nlerp) of w-first quaternions (k, 4) onto ``t_dst``.
-
-    Consecutive source quaternions are sign-aligned first (q and -q are the same rotation).
-    """
-    q = np.array(q_wxyz, dtype=float, copy=True)
-    if q.shape[0] > 1:
-        dots = np.einsum("ij,ij->i", q[1:], q[:-1])
-        flips = np.cumprod(np.where(dots < 0, -1.0, 1.0))
-        q[1:] *= flips[:, None]
-    out = interp_linear(t_src, q, t_dst)
-    norm = np.linalg.norm(out, axis=1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return out / norm
-
-
-# --- kinematics ---------------------------------------------------------------------------------
-
-def quat_to_rotmat(q_wxyz: np.ndarray) -> np.ndarray:
-    """Body-to-NED rotation matrices (n, 3, 3) from w-first quaternions (n, 4)."""
-    q = np.asarray(q_wxyz, dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    r = np.empty(q.shape[:-1] + (3, 3))
-    r[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    r[..., 0, 1] = 2 * (x * y - w * z)
-    r[..., 0, 2] = 2 * (x * z + w * y)
-    r[..., 1, 0] = 2 * (x * y + w * z)
-    r[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    r[..., 1, 2] = 2 * (y * z - w * x)
-    r[..., 2, 0] = 2 * (x * z - w * y)
-    r[..., 2, 1] = 2 * (y * z + w * x)
-    r[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return r
-
-
-def air_data_from_kinematics(
-    velocity_ned: np.ndarray, wind_ned: np.ndarray, q_wxyz: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Airspeed (m/s), α and β (rad) from ground velocity, wind (NED, towards) and attitude.
-
-    v_a = v − w, [u, v, w]_body = Rᵀ v_a, α = atan2(w_r, u_r), β = asin(v_r / |v_a|)
-    (DESIGN.md section 3). β is NaN where |v_a| is zero.
-    """
-    va_ned = np.asarray(velocity_ned, float) - np.asarray(wind_ned, float)
-    rot = quat_to_rotmat(q_wxyz)
-    va_body = np.einsum("nji,nj->ni", rot, va_ned)  # Rᵀ v_a
-    speed = np.linalg.norm(va_body, axis=1)
-    alpha = np.arctan2(va_body[:, 2], va_body[:, 0])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        beta = np.arcsin(np.clip(va_body[:, 1] / speed, -1.0, 1.0))
-    beta[~(speed > 0)] = np.nan
-    return speed, alpha, beta
-
-
 # --- sim MCAP artifacts -------------------------------------------------------------------------
 
 def _stack(table: Mapping[str, np.ndarray], names: Sequence[str], n: int) -> np.ndarray:
@@ -376,7 +321,7 @@ def flight_from_artifact(artifact: Any, *, name: str | None = None) -> Flight:
     The dense reference path comes from PLAN_REFERENCE rows if present, else from the last
     REFERENCE_PATH message, else from the REFERENCE rows themselves (sorted by ``s_m``).
     Metadata ``fwctl.run`` may carry ``labels`` (JSON object), ``alpha_stall_rad`` and
-    ``input_lower`` / ``input_upper`` (JSON lists of 4, order :data:`INPUT_NAMES`).
+    ``input_lower`` / ``input_upper`` (JSON lists of 4, order :data:`fwctl.model.layout.INPUT`).
     Raises ArtifactError when STATE is missing or metadata is malformed.
     """
     where = str(getattr(artifact, "path", "") or "") or None
@@ -406,7 +351,7 @@ def flight_from_artifact(artifact: Any, *, name: str | None = None) -> Flight:
         beta = np.asarray(state["beta_rad"], float)
     else:
         w = wind if wind is not None else np.zeros((n, 3))
-        airspeed, alpha, beta = air_data_from_kinematics(velocity, w, q)
+        airspeed, alpha, beta = air_data_from_kinematics(velocity, w, quat_to_R(q))
 
     if artifact.has(topics.INPUT):
         it = artifact.table(topics.INPUT)
@@ -422,7 +367,7 @@ def flight_from_artifact(artifact: Any, *, name: str | None = None) -> Flight:
             ref_s = interp_linear(rt["t_s"], rt["s_m"], t)
         ref_pos = interp_linear(rt["t_s"], _stack(rt, _POS_FIELDS, rn), t)
         if all(f in rt for f in _Q_FIELDS):
-            ref_q = interp_quaternion(rt["t_s"], _stack(rt, _Q_FIELDS, rn), t)
+            ref_q = quat_interp(rt["t_s"], _stack(rt, _Q_FIELDS, rn), t)
         if "airspeed_m_s" in rt:
             ref_va = interp_linear(rt["t_s"], rt["airspeed_m_s"], t)
 
@@ -522,8 +467,6 @@ def origin_offset_ned(plan_origin: tuple[float, float, float] | None,
     alt_m AMSL); zero when either is unknown (the plan is then taken in the log's NED frame)."""
     if plan_origin is None or log_origin is None:
         return np.zeros(3)
-    from fwctl.io.logs import geodetic_to_ned
-
     lat, lon, alt = (float(v) for v in plan_origin)
     return geodetic_to_ned(np.array([lat]), np.array([lon]), np.array([alt]),
                            tuple(float(v) for v in log_origin))[0]
@@ -588,7 +531,7 @@ def flight_from_log(
     t_v, vel = _series_columns(flight_log, "velocity_ned", _VEL_FIELDS)
     velocity = interp_linear(t_v, vel, t)
     t_q, q_raw = _series_columns(flight_log, "attitude", _Q_FIELDS)
-    q = interp_quaternion(t_q, q_raw, t)
+    q = quat_interp(t_q, q_raw, t)
 
     labels: dict[str, str] = {}
     if "wind" in series:
@@ -599,7 +542,7 @@ def flight_from_log(
         wind = np.zeros((len(t), 3))
         labels["wind"] = "assumed-zero"
     airspeed_kin, alpha, beta = air_data_from_kinematics(
-        velocity, np.where(np.isfinite(wind), wind, 0.0), q)
+        velocity, np.where(np.isfinite(wind), wind, 0.0), quat_to_R(q))
     airspeed = airspeed_kin
     if "airspeed" in series:
         names = list(series["airspeed"].fields)
@@ -623,7 +566,7 @@ def flight_from_log(
         names = list(series[series_name].fields)
         t_sv = np.asarray(series[series_name].t_s, float)
         vals = np.asarray(series[series_name].values, float).reshape(len(t_sv), -1)
-        for i, key in enumerate(INPUT_NAMES):
+        for i, key in enumerate(INPUT.element_names):
             if np.isfinite(inputs[:, i]).any():
                 continue
             for cand in (_INPUT_FIELDS[key], key):
@@ -651,7 +594,7 @@ def flight_from_log(
         if alignment == ALIGN_TIME:
             tau = t - t_fw0 + pt[0]
             ref_pos = interp_linear(pt, p_pos, tau)
-            ref_q = None if p_q is None else interp_quaternion(pt, p_q, tau)
+            ref_q = None if p_q is None else quat_interp(pt, p_q, tau)
             ref_va = None if p_va is None else interp_linear(pt, p_va, tau)
             ref_s = None if p_s is None else interp_linear(pt, p_s, tau)
         elif alignment == ALIGN_NEAREST:
@@ -690,7 +633,7 @@ def flight_from_log(
                     path_s = arc_length(pts)
         if "attitude_setpoint" in series:
             t_qs, qs = _series_columns(flight_log, "attitude_setpoint", _Q_FIELDS)
-            ref_q = interp_quaternion(t_qs, qs, t)
+            ref_q = quat_interp(t_qs, qs, t)
         if "airspeed_setpoint" in series:
             t_vs, vs = _series_columns(flight_log, "airspeed_setpoint", ("true_m_s",))
             ref_va = interp_hold(t_vs, vs[:, 0], t)

@@ -21,7 +21,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from fwctl.errors import ConfigError
-from fwctl.score.flight import INPUT_NAMES, Flight
+from fwctl.model.layout import INPUT
+from fwctl.model.rotation import quat_angle
+from fwctl.score.flight import Flight
 
 SATURATION_TOL = 1e-3
 """An input within this distance of a limit (its own unit: 1 for throttle, rad) is saturated."""
@@ -64,7 +66,7 @@ METRIC_INFO: dict[str, tuple[str, str]] = {
                                "reference point (positive: aircraft behind)"),
     "attitude_error_mean_deg": ("deg", "mean geodesic angle between attitude and reference"),
     "attitude_error_max_deg": ("deg", "max geodesic angle between attitude and reference"),
-    **{_sat_name(n): ("s", f"time with {n} within {SATURATION_TOL:g} of a limit") for n in INPUT_NAMES},
+    **{_sat_name(n): ("s", f"time with {n} within {SATURATION_TOL:g} of a limit") for n in INPUT.element_names},
     "throttle_integral_s": ("s", "integral of delta_t over time"),
     "solver_time_median_ms": ("ms", "median NMPC solve wall time"),
     "solver_time_p99_ms": ("ms", "99th percentile NMPC solve wall time"),
@@ -252,21 +254,6 @@ class PolylinePath:
         return ds - self.length * np.round(ds / self.length)
 
 
-def quaternion_angle(q_wxyz: np.ndarray, q_ref_wxyz: np.ndarray) -> np.ndarray:
-    """Geodesic rotation angle (rad) between w-first quaternions (n, 4): the angle of q_ref⁻¹ q,
-    in [0, π], computed as 2·atan2(|vec|, |w|) (accurate for small angles)."""
-    q = np.asarray(q_wxyz, float)
-    r = np.asarray(q_ref_wxyz, float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        q = q / np.linalg.norm(q, axis=1, keepdims=True)
-        r = r / np.linalg.norm(r, axis=1, keepdims=True)
-    w0, v0 = r[:, 0], -r[:, 1:]  # conjugate of the reference
-    w1, v1 = q[:, 0], q[:, 1:]
-    w = w0 * w1 - np.einsum("ij,ij->i", v0, v1)
-    v = w0[:, None] * v1 + w1[:, None] * v0 + np.cross(v0, v1)
-    return 2.0 * np.arctan2(np.linalg.norm(v, axis=1), np.abs(w))
-
-
 # --- metrics ------------------------------------------------------------------------------------
 
 def _finite(x: np.ndarray) -> np.ndarray:
@@ -345,13 +332,13 @@ def compute_metrics(
                 put("along_track_lag_m", _metric("along_track_lag_m", lag.mean()))
 
     if flight.ref_q_wxyz is not None:
-        ang = _finite(quaternion_angle(flight.q_wxyz[sel], flight.ref_q_wxyz[sel]))
+        ang = _finite(quat_angle(flight.q_wxyz[sel], flight.ref_q_wxyz[sel]))
         if ang.size:
             put("attitude_error_mean_deg", _metric("attitude_error_mean_deg", np.degrees(ang.mean())))
             put("attitude_error_max_deg", _metric("attitude_error_max_deg", np.degrees(ang.max())))
 
     inputs = flight.inputs[sel]
-    for i, name in enumerate(INPUT_NAMES):
+    for i, name in enumerate(INPUT.element_names):
         u = inputs[:, i]
         lo, hi = flight.input_lower[i], flight.input_upper[i]
         if not np.isfinite(u).any() or not (np.isfinite(lo) or np.isfinite(hi)):

@@ -2,7 +2,7 @@
 
 Channels are the aircraft inputs in the order of the input layout, (delta_t, delta_e, delta_a,
 delta_r) by default: throttle in [0, 1], surface deflections in rad (Beard & McLain signs,
-DESIGN.md §2). They are addressed by name through the ``names`` tuple; per-channel settings may
+docs/conventions.md). They are addressed by name through the ``names`` tuple; per-channel settings may
 be given either in ``names`` order or as a mapping name -> value.
 
 One :meth:`ActuatorModel.step` over ``dt`` (s) does, per channel:
@@ -24,11 +24,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from fwctl.errors import ConfigError, SolverError
+from fwctl.model.layout import INPUT
 
-__all__ = ["ActuatorModel", "INPUT_NAMES"]
-
-#: Default channel names, in the order of the input layout.
-INPUT_NAMES: tuple[str, ...] = ("delta_t", "delta_e", "delta_a", "delta_r")
+__all__ = ["ActuatorModel"]
 
 
 def _per_channel(value, names: tuple[str, ...], what: str, default: float | None) -> np.ndarray:
@@ -59,7 +57,7 @@ class ActuatorModel:
     lower, upper : position limits per channel (throttle 1, surfaces rad); finite, lower <= upper.
     rate_limit : maximum |du/dt| per channel (units per second, > 0; ``inf`` = none). Default inf.
     time_constant_s : first-order lag τ per channel (s, >= 0; 0 = no lag). Default 0.
-    names : channel names in vector order (default :data:`INPUT_NAMES`).
+    names : channel names in vector order (default: :data:`fwctl.model.layout.INPUT` elements).
 
     Each argument is a sequence in ``names`` order, a scalar for all channels, or a mapping
     name -> value (for ``rate_limit`` and ``time_constant_s`` missing channels take the default).
@@ -68,7 +66,7 @@ class ActuatorModel:
     """
 
     def __init__(self, lower, upper, rate_limit=math.inf, time_constant_s=0.0,
-                 names: Sequence[str] = INPUT_NAMES):
+                 names: Sequence[str] = INPUT.element_names):
         names = tuple(names)
         if len(set(names)) != len(names) or not names:
             raise ConfigError(f"actuator channel names must be unique and non-empty, got {names}")

@@ -4,8 +4,8 @@
 (the fields of :data:`fwctl.io.topics.SENSORS_FIELDS`, which ``fwctl sysid`` reads).
 :class:`StateEstimate` corrupts the state the controller sees.
 
-Frames and units (DESIGN.md §2): positions/velocities NED (m, m/s), quaternions body(FRD)-to-NED
-w-first, body rates and specific force in body FRD (rad/s, m/s²), wind NED "towards" (m/s).
+Frames and units (docs/conventions.md): positions/velocities NED (m, m/s), quaternions
+body(FRD)-to-NED w-first, body rates and specific force in body FRD (rad/s, m/s²), wind NED "towards" (m/s).
 
 Default noise levels, standard deviations per sample at ``sample_rate_hz`` = 100 Hz:
 
@@ -37,76 +37,26 @@ are passed through unchanged: the wind estimate's own errors are modelled by
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
 import numpy as np
 
 from fwctl.errors import ConfigError
 from fwctl.io.topics import SENSORS_FIELDS
+from fwctl.model.rotation import quat_multiply, quat_times_rotvec, rotvec_to_quat, rotvec_to_R
 from fwctl.sim.environment import as_generator
 
 __all__ = [
     "SensorModel",
     "StateEstimate",
-    "quat_multiply",
-    "quat_from_rotvec",
-    "rotmat_from_rotvec",
     "DEFAULT_SAMPLE_RATE_HZ",
 ]
 
 DEFAULT_SAMPLE_RATE_HZ = 100.0
 
 
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product a ⊗ b of w-first quaternions."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ])
-
-
-def quat_from_rotvec(phi: Sequence[float]) -> np.ndarray:
-    """Unit w-first quaternion of the rotation by angle |phi| (rad) about phi/|phi|."""
-    x, y, z = phi
-    ang = math.sqrt(x * x + y * y + z * z)
-    if ang < 1e-12:
-        return np.array([1.0, 0.5 * x, 0.5 * y, 0.5 * z]) / math.sqrt(1.0 + 0.25 * ang * ang)
-    s = math.sin(0.5 * ang) / ang
-    return np.array([math.cos(0.5 * ang), s * x, s * y, s * z])
-
-
-def rotmat_from_rotvec(phi: Sequence[float]) -> np.ndarray:
-    """Rotation matrix exp(S(phi)) (Rodrigues), phi in rad."""
-    x, y, z = phi
-    ang = math.sqrt(x * x + y * y + z * z)
-    if ang < 1e-8:
-        a, b = 1.0 - ang * ang / 6.0, 0.5 - ang * ang / 24.0
-    else:
-        a, b = math.sin(ang) / ang, (1.0 - math.cos(ang)) / (ang * ang)
-    S = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + a * S + b * (S @ S)
-
-
 def _floats(x) -> list[float]:
     return x.tolist() if isinstance(x, np.ndarray) else [float(y) for y in x]
-
-
-def _quat_mul_rotvec(qw, qx, qy, qz, x, y, z):
-    """q ⊗ exp(phi/2) for phi = (x, y, z) rad, on Python floats (hot path)."""
-    ang = math.sqrt(x * x + y * y + z * z)
-    if ang < 1e-12:
-        rw, s = 1.0, 0.5
-    else:
-        rw, s = math.cos(0.5 * ang), math.sin(0.5 * ang) / ang
-    rx, ry, rz = s * x, s * y, s * z
-    return (qw * rw - qx * rx - qy * ry - qz * rz,
-            qw * rx + qx * rw + qy * rz - qz * ry,
-            qw * ry - qx * rz + qy * rw + qz * rx,
-            qw * rz + qx * ry - qy * rx + qz * rw)
 
 
 def _sigma3(value, what: str) -> np.ndarray:
@@ -224,7 +174,7 @@ class SensorModel:
         om, fb, pn, vn, wn = _floats(omega), _floats(f), _floats(p), _floats(v), _floats(w)
         qw, qx, qy, qz = _floats(q)
         if not self._zero_attitude:
-            qw, qx, qy, qz = _quat_mul_rotvec(qw, qx, qy, qz, etx, ety, etz)
+            qw, qx, qy, qz = quat_times_rotvec(qw, qx, qy, qz, etx, ety, etz)
         nq = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         ut, ue, ua, ur = _floats(u)
         values = (
@@ -285,8 +235,8 @@ class StateEstimate:
         v += e[_EST_VEL]
         om += e[_EST_RATE]
         if att.shape == (4,):
-            att = quat_multiply(att, quat_from_rotvec(e[_EST_ATT]))
+            att = quat_multiply(att, rotvec_to_quat(e[_EST_ATT]))
             att /= np.linalg.norm(att)
         else:
-            att = att @ rotmat_from_rotvec(e[_EST_ATT])
+            att = att @ rotvec_to_R(e[_EST_ATT])
         return p, v, att, om
