@@ -428,7 +428,7 @@ def align(raw: RawFlight, aircraft: Aircraft, *, t_from_s: float | None = None, 
         n = int(math.floor((b - a) * rate)) + 1
         t = a + np.arange(n) / rate
         q = quat_interp(*raw.attitude, t)
-        R = quat_to_R(q)
+        R = quat_to_R(q, assume_unit=True)
         gyro = _interp(t, *raw.rates)
         f = _interp(t, *raw.specific_force)
         v = _interp(t, *raw.velocity_ned)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from fwctl.io.logs import TransformContext, apply_transform
-from fwctl.model.geodesy import WGS84_A, WGS84_E2, geodetic_to_ned, ned_to_geodetic
+from fwctl.model.geodesy import WGS84_A, WGS84_E2, geodetic_to_ned, ned_to_geodetic, radii_of_curvature
 from fwctl.score.flight import origin_offset_ned
 
 ORIGIN = (47.397742, 8.545594, 488.0)
@@ -16,8 +16,8 @@ ORIGIN = (47.397742, 8.545594, 488.0)
 def test_geodetic_small_offsets_match_wgs84_radii():
     lat0 = math.radians(ORIGIN[0])
     w = math.sqrt(1 - WGS84_E2 * math.sin(lat0) ** 2)
-    r_merid = WGS84_A * (1 - WGS84_E2) / w**3 + ORIGIN[2]
-    r_prime = WGS84_A / w + ORIGIN[2]
+    assert radii_of_curvature(lat0) == pytest.approx((WGS84_A * (1 - WGS84_E2) / w**3, WGS84_A / w), rel=1e-15)
+    r_merid, r_prime = (r + ORIGIN[2] for r in radii_of_curvature(lat0))
     d = 1e-3  # degrees: ~111 m north, ~75 m east; second-order terms are below 1 mm
     ned = geodetic_to_ned(ORIGIN[0] + d, ORIGIN[1], ORIGIN[2] + 10.0, ORIGIN)
     np.testing.assert_allclose(ned, [math.radians(d) * r_merid, 0.0, -10.0], atol=2e-3)

@@ -160,6 +160,12 @@ def test_quat_interp_drops_invalid_samples():
     assert np.all(np.isnan(quat_interp(t[1:3], q[1:3], np.array([1.5]))))
 
 
+def test_unit_quaternions_may_skip_the_normalisation():
+    q = _random_quats(100)
+    np.testing.assert_allclose(quat_to_R(q, assume_unit=True), quat_to_R(q), atol=1e-15)
+    assert not np.allclose(quat_to_R(2.0 * q, assume_unit=True), quat_to_R(q))
+
+
 def test_degenerate_quaternion_gives_nan_matrix_without_warning():
     with np.errstate(all="raise"):
         assert np.all(np.isnan(quat_to_R(np.zeros(4))))

@@ -11,6 +11,7 @@ bursts from one scheduler tick; this keeps the vehicle clock and the order insid
 
 from __future__ import annotations
 
+import math
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -29,7 +30,7 @@ from fwctl.io.logs import (
     topics_for,
     trim_segments_to_airspeed,
 )
-from fwctl.model.geodesy import geodetic_to_ned
+from fwctl.model.geodesy import radii_of_curvature
 
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_INVALID = 8
@@ -214,9 +215,9 @@ def _origin(by_type, warn) -> tuple[float, float, float] | None:
             ned = np.array([p[3] for p in pairs])
             # one fixed-point step: radii of curvature at the first guess are ample for km ranges
             guess = (float(np.median(lat)), float(np.median(lon)), float(np.median(alt + ned[:, 2])))
-            unit = geodetic_to_ned(guess[0] + 1e-3, guess[1] + 1e-3, guess[2], guess)[0]
-            lat0 = lat - ned[:, 0] * 1e-3 / unit[0]
-            lon0 = lon - ned[:, 1] * 1e-3 / unit[1]
+            r_meridian, r_normal = radii_of_curvature(math.radians(guess[0]))
+            lat0 = lat - np.degrees(ned[:, 0] / r_meridian)
+            lon0 = lon - np.degrees(ned[:, 1] / (r_normal * math.cos(math.radians(guess[0]))))
             return float(np.median(lat0)), float(np.median(lon0)), float(np.median(alt + ned[:, 2]))
     home = by_type.get("HOME_POSITION")
     if home:

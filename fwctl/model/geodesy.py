@@ -38,8 +38,10 @@ def _ne_tangent(lat_rad, lon_rad, origin) -> np.ndarray:
     return np.stack([north, east], axis=-1)
 
 
-def _radii(lat_rad: float) -> tuple[float, float]:
-    """(meridian, prime-vertical) radii of curvature (m) at latitude ``lat_rad``."""
+def radii_of_curvature(lat_rad: float) -> tuple[float, float]:
+    """(meridian, prime-vertical) WGS-84 radii of curvature (m) at geodetic latitude ``lat_rad``
+    (rad): a small northward step dn (m) is dn / r_meridian rad of latitude, a small eastward
+    step de is de / (r_prime_vertical cos φ) rad of longitude."""
     s2 = math.sin(lat_rad) ** 2
     w = math.sqrt(1.0 - WGS84_E2 * s2)
     return WGS84_A * (1.0 - WGS84_E2) / w**3, WGS84_A / w
@@ -60,7 +62,7 @@ def ned_to_geodetic(ned, origin) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Inverse of :func:`geodetic_to_ned`: (lat_deg, lon_deg, altitude_m AMSL) of NED points (m)."""
     p = np.asarray(ned, dtype=float)
     lat0 = math.radians(origin[0])
-    rn, re = _radii(lat0)
+    rn, re = radii_of_curvature(lat0)
     h0 = float(origin[2])
     lat = lat0 + p[..., 0] / (rn + h0)
     lon = math.radians(origin[1]) + p[..., 1] / ((re + h0) * math.cos(lat0))

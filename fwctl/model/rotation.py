@@ -145,12 +145,14 @@ def _quat_one(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> np.ndarray:
     return np.array([c / n for c in row])
 
 
-def quat_to_R(q: np.ndarray) -> np.ndarray:
+def quat_to_R(q: np.ndarray, *, assume_unit: bool = False) -> np.ndarray:
     """R (..., 3, 3) from quaternion(s) (w, x, y, z), normalised first (a zero or non-finite
-    quaternion gives a NaN matrix)."""
+    quaternion gives a NaN matrix) unless ``assume_unit`` says they are unit already (e.g. the
+    output of :func:`quat_interp`), which skips the normalisation."""
     q = np.asarray(q, dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    if not assume_unit:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     R = np.stack([
         1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
