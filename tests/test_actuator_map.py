@@ -11,7 +11,7 @@ from fwctl.aircraft import CONTROL_NAMES, list_aircraft, load_aircraft
 from fwctl.model.dynamics import Model
 from fwctl.model.layout import INPUT, STATE
 from fwctl.model.trim import trim
-from sysid.data import _ardupilot_deflections, deflections_from_log
+from sysid.data import deflections_from_log
 
 
 def _inputs_within_limits(ac, n=200, seed=0):
@@ -113,12 +113,12 @@ def test_log_readers_invert_the_writers_map():
     for col, ch in enumerate(channels):
         pwm16[:, ch - 1] = ap.to_pwm(u, ac.actuators)[:, col]
     notes = []
-    got, rudder = _ardupilot_deflections(pwm16, {}, ac, notes.append)
+    _, got, rudder = deflections_from_log(_Log("tlog", {"servo_pwm": _Series(t, pwm16)}, {}), ac, notes.append)
     np.testing.assert_allclose(got, u, atol=1e-12)
     assert rudder and any("SERVOn_FUNCTION" in n for n in notes)
     # a reversed elevator servo in the log's parameters flips the read-back sign
     params = {f"SERVO{ch}_FUNCTION": fn for ch, fn in zip(channels, (4, 19, 21, 70))}
     params[f"SERVO{ap.elevator_channel}_REVERSED"] = 1
-    got, _ = _ardupilot_deflections(pwm16, params, ac, notes.append)
+    _, got, _ = deflections_from_log(_Log("tlog", {"servo_pwm": _Series(t, pwm16)}, params), ac, notes.append)
     np.testing.assert_allclose(got[:, 1], -u[:, 1], atol=1e-12)
     np.testing.assert_allclose(got[:, [0, 2, 3]], u[:, [0, 2, 3]], atol=1e-12)
