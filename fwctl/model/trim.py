@@ -97,9 +97,10 @@ class TrimResult:
             "turn_radius_m": self.turn_radius_m, "alpha_deg": math.degrees(self.alpha),
             "beta_deg": math.degrees(self.beta), "bank_mu_deg": math.degrees(self.bank_mu),
             "roll_deg": math.degrees(self.euler[0]), "pitch_deg": math.degrees(self.euler[1]),
-            "delta_t": float(self.u[0]),
-            "delta_e_deg": math.degrees(self.u[1]), "delta_a_deg": math.degrees(self.u[2]),
-            "delta_r_deg": math.degrees(self.u[3]),
+            "delta_t": float(self.u[INPUT.index("delta_t")]),
+            "delta_e_deg": math.degrees(self.u[INPUT.index("delta_e")]),
+            "delta_a_deg": math.degrees(self.u[INPUT.index("delta_a")]),
+            "delta_r_deg": math.degrees(self.u[INPUT.index("delta_r")]),
             "turn_rate_deg_s": math.degrees(self.turn_rate_rad_s),
             "force_residual_N": self.force_residual_N, "moment_residual_N_m": self.moment_residual_N_m,
             "iterations": self.iterations, "feasible": self.feasible, "violations": list(self.violations),
@@ -169,11 +170,12 @@ def trim(aircraft: Aircraft, airspeed_m_s: float, *, climb_rate_m_s: float = 0.0
     x = make_state(np.zeros(3), va_n.ravel(), R, om_b)
     violations = []
     lo, hi = aircraft.input_lower, aircraft.input_upper
-    labels = ("throttle", "elevator", "aileron", "rudder")
-    for i, lab in enumerate(labels):
-        if i == 3 and not aircraft.has_rudder:
+    labels = {"delta_t": "throttle", "delta_e": "elevator", "delta_a": "aileron", "delta_r": "rudder"}
+    for name, lab in labels.items():
+        if name == "delta_r" and not aircraft.has_rudder:
             continue
-        unit, k = ("", 1.0) if i == 0 else (" deg", 180 / math.pi)
+        i = INPUT.index(name)
+        unit, k = ("", 1.0) if name == "delta_t" else (" deg", 180 / math.pi)
         if u[i] > hi[i] + 1e-9:
             violations.append(f"{lab} {u[i] * k:.3f}{unit} above its limit {hi[i] * k:.3f}{unit}")
         if u[i] < lo[i] - 1e-9:
