@@ -14,7 +14,9 @@ from fwctl.model.layout import STATE, rotation_from_state
 from fwctl.model.rotation import rotation_angle, skew
 from fwctl.model.trim import trim
 from fwctl.plan.flatness import FlatInversion
-from fwctl.plan.planner import SHAPES, make_plan, reference_at
+from fwctl.plan.planner import make_plan
+from fwctl.plan.plan import reference_at
+from fwctl.plan.shapes import SHAPES
 
 # cruise airspeed (m/s) and a turn radius (m) each aircraft flies well inside its bank limit
 CASES = {"aerosonde": (25.0, 150.0), "x8": (18.0, 100.0), "advanced_plane": (16.0, 80.0)}
@@ -199,3 +201,17 @@ def test_sliding_horizon_warm_inversion_tracks_the_plan(aircraft, name, tol_deg)
         for f in ("delta_e_rad", "delta_a_rad", "delta_r_rad", "alpha_rad", "beta_rad", "bank_rad"):
             worst = max(worst, float(np.max(np.abs(ref[f] - np.interp(s, tab["s_m"], tab[f])))))
     assert worst < math.radians(tol_deg)
+
+
+def test_parameter_symbols_are_read_by_name():
+    import casadi as ca
+
+    from fwctl.aircraft import PARAM_NAMES
+    from fwctl.model.dynamics import NP, ParamSymbols
+
+    ac = load_aircraft("aerosonde")
+    vec = ac.param_vector()
+    P = ParamSymbols(ca.DM(vec))
+    assert float(P.mass_kg) == ac.mass.mass_kg and NP == len(PARAM_NAMES) == vec.size
+    for k, name in enumerate(PARAM_NAMES):
+        assert float(getattr(P, name)) == vec[k]

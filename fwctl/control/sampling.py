@@ -1,10 +1,11 @@
-"""Reference sampling for the NMPC horizon (seed "Wind-aware Sampling", DESIGN §8).
+"""Reference sampling for the NMPC horizon (seed "Wind-aware Sampling"; docs/nmpc.md).
 
 The reference advances along the plan's arc length s. ``progress = "integrate"`` (default)
 integrates the progress speed (a virtual target moving along the path); ``"project"`` puts s₀ at
 the aircraft's nearest path point. Horizon nodes are s_k = s₀ + Σ V_s Δt.
 
-Strategies (V_ref = planned airspeed = ground speed in still air, t = path tangent, w = wind):
+Strategies (:data:`fwctl.plan.sampling.SAMPLINGS`; V_ref = planned airspeed = ground speed in still
+air, t = path tangent, w = wind):
 
 * ``time`` — the paper's baseline without sampling: progress V_ref, and the still-air reference.
 * ``wind-aware`` — the paper: V_s = V_ref + w·t; only the reference *velocity* changes
@@ -26,13 +27,21 @@ from scipy.interpolate import CubicSpline
 
 from fwctl.control.nmpc import Horizon
 from fwctl.errors import ConfigError, InfeasibleError
-from fwctl.model.layout import STATE, rotation_from_state, rotation_to_block
+from fwctl.model.layout import INPUT, STATE, Layout, rotation_from_state, rotation_to_block
 from fwctl.model.rotation import R_to_quat
 from fwctl.model.trim import trim
-from fwctl.plan.planner import reference_columns
+from fwctl.plan.columns import reference_columns
+from fwctl.plan.plan import Plan
+from fwctl.plan.sampling import check_sampling
 
-STRATEGIES = ("time", "wind-aware", "wind-triangle")
 PROGRESS_MODES = ("integrate", "project")
+
+_STATE_ELEMENTS = dict(STATE.blocks)
+# columns of the nominal table: velocity, rotation and body rates (state layout), the inputs,
+# and α, β, wind-axis bank (rad)
+_NOMINAL = Layout((("v", _STATE_ELEMENTS["v"]), ("R", _STATE_ELEMENTS["R"]), ("omega", _STATE_ELEMENTS["omega"]),
+                   ("u", INPUT.element_names), ("angles", ("alpha", "beta", "bank"))))
+_NOMINAL_ANGLES = tuple(_NOMINAL.index(a) for a in ("alpha", "beta", "bank"))
 
 
 @dataclass
@@ -49,15 +58,15 @@ class NominalTable:
     ``wind-aware``): evaluating it is cheap and exactly consistent from step to step. Positions
     come from the path itself (so injected jumps stay sharp); R is re-orthonormalised."""
 
-    def __init__(self, plan):
+    def __init__(self, plan: Plan):
         s, ref = plan.dense()
         self.path = plan.path
         self.L = plan.length_m
         self.closed = plan.closed
         x = ref.x
-        cols = [x[:, STATE.slice("v")], x[:, STATE.slice("R")], x[:, STATE.slice("omega")], ref.u,
-                np.column_stack([ref.alpha, ref.beta, ref.bank])]
-        table = np.column_stack(cols)
+        cols = {"v": x[:, STATE.slice("v")], "R": x[:, STATE.slice("R")], "omega": x[:, STATE.slice("omega")],
+                "u": ref.u, "angles": np.column_stack([ref.alpha, ref.beta, ref.bank])}
+        table = np.column_stack([cols[b] for b in _NOMINAL.block_names])
         if self.closed:
             s = np.append(s, self.L)
             table = np.vstack([table, table[:1]])
@@ -74,8 +83,10 @@ class NominalTable:
         n = len(s_nodes)
         if p is None:
             p = self.path.eval_s(s_nodes, 0, sigma_fn=self.sigma_fn)[0]
-        v, Rb, om, u, ang = T[:, 0:3], T[:, 3:12], T[:, 12:15], T[:, 15:19], T[:, 19:22]
-        Rm = rotation_from_state(np.concatenate([np.zeros((n, 6)), Rb, np.zeros((n, 3))], axis=1))
+        v, om, u = T[:, _NOMINAL.slice("v")], T[:, _NOMINAL.slice("omega")], T[:, _NOMINAL.slice("u")]
+        x_R = np.zeros((n, STATE.size))
+        x_R[:, STATE.slice("R")] = T[:, _NOMINAL.slice("R")]
+        Rm = rotation_from_state(x_R)
         for _ in range(2):  # polar factor (Newton–Schulz): the interpolated R is nearly orthonormal
             Rm = 1.5 * Rm - 0.5 * Rm @ np.swapaxes(Rm, 1, 2) @ Rm
         x = np.empty((n, STATE.size))
@@ -83,20 +94,19 @@ class NominalTable:
         x[:, STATE.slice("v")] = v
         x[:, STATE.slice("R")] = rotation_to_block(Rm)
         x[:, STATE.slice("omega")] = om
-        out = reference_columns(s_nodes, p, v, R_to_quat(Rm), om, np.linalg.norm(v, axis=1), ang[:, 0], ang[:, 1],
-                                ang[:, 2], u, copy=False)
+        out = reference_columns(s_nodes, p, v, R_to_quat(Rm), om, np.linalg.norm(v, axis=1),
+                                *(T[:, k] for k in _NOMINAL_ANGLES), u, copy=False)
         out["x"] = x
         out["u"] = u
         return out
 
 
 class ReferenceSampler:
-    """Samples a :class:`fwctl.plan.planner.Plan` for the NMPC horizon at each control step."""
+    """Samples a :class:`fwctl.plan.plan.Plan` for the NMPC horizon at each control step."""
 
-    def __init__(self, plan, strategy: str, *, horizon_steps: int, dt_s: float, progress: str = "integrate",
+    def __init__(self, plan: Plan, strategy: str, *, horizon_steps: int, dt_s: float, progress: str = "integrate",
                  u_ref: str = "reference", s0_m: float = 0.0):
-        if strategy not in STRATEGIES:
-            raise ConfigError(f"unknown sampling strategy {strategy!r} (known: {', '.join(STRATEGIES)})")
+        check_sampling(strategy)
         if progress not in PROGRESS_MODES:
             raise ConfigError(f"unknown progress mode {progress!r} (known: {', '.join(PROGRESS_MODES)})")
         self.plan = plan

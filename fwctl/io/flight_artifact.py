@@ -13,7 +13,7 @@ the flown path (decimated, 1 Hz) on ``/aircraft/path``; the planned path once on
 Run metadata (``fwctl.run``) of a flight, as written and read here: ``aircraft`` and
 ``plant_aircraft`` (names), ``labels`` (JSON object), ``alpha_stall_rad`` (a number),
 ``input_lower`` / ``input_upper`` (JSON lists of 4 in the order
-:data:`~fwctl.score.flight.INPUT_NAMES`, null = unknown), ``scenario``, ``nmpc`` and ``plan``
+:data:`fwctl.model.layout.INPUT`, null = unknown), ``scenario``, ``nmpc`` and ``plan``
 (JSON objects describing the run). The closing record ``fwctl.sim_summary`` holds the solver
 summary, one JSON value per key.
 """
@@ -33,17 +33,16 @@ from fwctl.errors import ArtifactError
 from fwctl.io import foxglove as fx
 from fwctl.io import topics
 from fwctl.io.mcap import Artifact, ArtifactWriter, read_artifact, write_rows
+from fwctl.model.airdata import air_data_from_kinematics
 from fwctl.model.layout import STATE, rotation_from_state
-from fwctl.model.rotation import R_to_euler, R_to_quat
+from fwctl.model.rotation import R_to_euler, R_to_quat, quat_interp, quat_to_R
 from fwctl.score.flight import (
     DEFAULT_INPUT_LOWER,
     DEFAULT_INPUT_UPPER,
     Flight,
-    air_data_from_kinematics,
     arc_length,
     interp_hold,
     interp_linear,
-    interp_quaternion,
     label_text,
 )
 
@@ -336,7 +335,7 @@ def _air_data(state: Mapping[str, np.ndarray], velocity: np.ndarray, wind: np.nd
         return (np.asarray(state["airspeed_m_s"], float), np.asarray(state["alpha_rad"], float),
                 np.asarray(state["beta_rad"], float))
     w = wind if wind is not None else np.zeros((velocity.shape[0], 3))
-    return air_data_from_kinematics(velocity, w, q)
+    return air_data_from_kinematics(velocity, w, quat_to_R(q))
 
 
 def _inputs(artifact: Artifact, t: np.ndarray) -> np.ndarray:
@@ -361,7 +360,7 @@ def _reference(artifact: Artifact, t: np.ndarray, where: str) -> dict[str, np.nd
             ref["ref_s_m"] = interp_linear(rt["t_s"], rt["s_m"], t)
         ref["ref_position_ned"] = interp_linear(rt["t_s"], _stack(rt, topics.POSITION_FIELDS, rn), t)
         if all(f in rt for f in topics.QUATERNION_FIELDS):
-            ref["ref_q_wxyz"] = interp_quaternion(rt["t_s"], _stack(rt, topics.QUATERNION_FIELDS, rn), t)
+            ref["ref_q_wxyz"] = quat_interp(rt["t_s"], _stack(rt, topics.QUATERNION_FIELDS, rn), t)
         if "airspeed_m_s" in rt:
             ref["ref_airspeed_m_s"] = interp_linear(rt["t_s"], rt["airspeed_m_s"], t)
 

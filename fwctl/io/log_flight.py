@@ -15,17 +15,13 @@ import numpy as np
 from fwctl.errors import ArtifactError, ConfigError, LogError
 from fwctl.io import topics
 from fwctl.io.flight_artifact import path_from_reference_rows
-from fwctl.io.log_types import CANONICAL_FIELDS, FlightLog, geodetic_to_ned
+from fwctl.io.log_types import CANONICAL_FIELDS, FlightLog
 from fwctl.io.mcap import Artifact
-from fwctl.score.flight import (
-    INPUT_NAMES,
-    Flight,
-    air_data_from_kinematics,
-    arc_length,
-    interp_hold,
-    interp_linear,
-    interp_quaternion,
-)
+from fwctl.model.airdata import air_data_from_kinematics
+from fwctl.model.geodesy import geodetic_to_ned
+from fwctl.model.layout import INPUT
+from fwctl.model.rotation import quat_interp, quat_to_R
+from fwctl.score.flight import Flight, arc_length, interp_hold, interp_linear
 
 ALIGN_TIME = "time"
 ALIGN_NEAREST = "nearest-path-point"
@@ -35,7 +31,7 @@ ALIGNMENTS = (ALIGN_TIME, ALIGN_NEAREST)
 sample with the nearest plan point. (Without a plan the label ``alignment`` is
 :data:`ALIGN_SETPOINTS`.)"""
 
-_INPUT_FIELDS = dict(zip(INPUT_NAMES, topics.INPUT_FIELDS, strict=True))
+_INPUT_FIELDS = dict(zip(INPUT.element_names, topics.INPUT_FIELDS, strict=True))
 """Flight input name -> the field that holds it in fwctl's convention (as in fwctl.Input)."""
 
 Origin = tuple[float, float, float]
@@ -105,7 +101,8 @@ def _air_data(flight_log: FlightLog, t: np.ndarray, velocity: np.ndarray, wind: 
     """Airspeed (m/s), α and β (rad): α, β from kinematics; the airspeed magnitude is the
     ``airspeed`` series' true (else indicated) airspeed when logged, recorded in
     ``labels["airspeed_source"]``, else |v − w|."""
-    airspeed, alpha, beta = air_data_from_kinematics(velocity, np.where(np.isfinite(wind), wind, 0.0), q)
+    airspeed, alpha, beta = air_data_from_kinematics(velocity, np.where(np.isfinite(wind), wind, 0.0),
+                                                     quat_to_R(q))
     if "airspeed" in flight_log.series:
         names = list(flight_log.series["airspeed"].fields)
         col = "true_m_s" if "true_m_s" in names else ("indicated_m_s" if "indicated_m_s" in names else None)
@@ -133,7 +130,7 @@ def _inputs(flight_log: FlightLog, t: np.ndarray) -> np.ndarray:
         names = list(series[series_name].fields)
         t_sv = np.asarray(series[series_name].t_s, float)
         vals = np.asarray(series[series_name].values, float).reshape(len(t_sv), -1)
-        for i, key in enumerate(INPUT_NAMES):
+        for i, key in enumerate(INPUT.element_names):
             if np.isfinite(inputs[:, i]).any():
                 continue
             for cand in (_INPUT_FIELDS[key], key):
@@ -190,7 +187,7 @@ def _align_by_time(t: np.ndarray, pt: np.ndarray, p_pos: np.ndarray, p_q: np.nda
     flight), resampled onto ``t``."""
     tau = t - float(t[0]) + pt[0]
     return {"ref_position_ned": interp_linear(pt, p_pos, tau),
-            "ref_q_wxyz": None if p_q is None else interp_quaternion(pt, p_q, tau),
+            "ref_q_wxyz": None if p_q is None else quat_interp(pt, p_q, tau),
             "ref_airspeed_m_s": None if p_va is None else interp_linear(pt, p_va, tau),
             "ref_s_m": None if p_s is None else interp_linear(pt, p_s, tau)}
 
@@ -237,7 +234,7 @@ def _setpoint_reference(flight_log: FlightLog, t: np.ndarray) -> dict[str, np.nd
                 ref["path_points"], ref["path_s"] = pts, arc_length(pts)
     if "attitude_setpoint" in series:
         t_qs, qs = _canonical(flight_log, "attitude_setpoint")
-        ref["ref_q_wxyz"] = interp_quaternion(t_qs, qs, t)
+        ref["ref_q_wxyz"] = quat_interp(t_qs, qs, t)
     if "airspeed_setpoint" in series:
         t_vs, vs = _canonical(flight_log, "airspeed_setpoint")
         ref["ref_airspeed_m_s"] = interp_hold(t_vs, vs[:, 0], t)
@@ -273,7 +270,7 @@ def flight_from_log(
     flight_log.require("position_ned", "velocity_ned", "attitude")
     t, position = _time_base(flight_log)
     velocity = interp_linear(*_canonical(flight_log, "velocity_ned"), t)
-    q = interp_quaternion(*_canonical(flight_log, "attitude"), t)
+    q = quat_interp(*_canonical(flight_log, "attitude"), t)
     labels: dict[str, str] = {}
     wind = _wind(flight_log, t, labels)
     airspeed, alpha, beta = _air_data(flight_log, t, velocity, wind, q, labels)

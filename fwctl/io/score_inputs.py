@@ -34,7 +34,6 @@ import warnings as _warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -152,28 +151,19 @@ def plan_origin(artifact: Artifact) -> Origin | None:
     return origin  # type: ignore[return-value]
 
 
-def load_plan(path: str | Path) -> Any:
+def load_plan(path: str | Path) -> Artifact:
     """Read a plan artifact and check that it holds ``/plan/reference`` rows with positions.
 
     Returns the :class:`fwctl.io.mcap.Artifact`. Raises ArtifactError (one line naming the file)
     otherwise, ConfigError for a missing file."""
-    from fwctl.io.mcap import read_artifact
+    from fwctl.io.plan_artifact import read_plan_artifact
 
     p = Path(path)
     if not p.exists():
         raise ConfigError("plan file not found", path=p)
-    art = read_artifact(p, allow_truncated=False)
-    if not art.has(topics.PLAN_REFERENCE):
-        have = ", ".join(sorted(art.topics)) or "none"
-        raise ArtifactError(f"not a plan: no {topics.PLAN_REFERENCE} topic (kind {art.kind!r}; "
-                            f"topics: {have})", path=p)
-    table = art.table(topics.PLAN_REFERENCE)
-    missing = [f for f in ("north_m", "east_m", "down_m") if f not in table]
-    if missing:
-        raise ArtifactError(f"{topics.PLAN_REFERENCE} lacks fields {', '.join(missing)}", path=p)
-    if len(table["t_s"]) < 2:
-        raise ArtifactError(f"{topics.PLAN_REFERENCE} has fewer than 2 rows", path=p)
-    return art
+    plan_file = read_plan_artifact(p, allow_truncated=False)
+    plan_file.reference()  # checks the rows score needs
+    return plan_file.artifact
 
 
 def _fmt_origin(origin: Sequence[float]) -> str:

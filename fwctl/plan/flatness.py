@@ -6,11 +6,11 @@ module returns the full NMPC reference state (p, v, R body(FRD)-to-NED, ω body 
 nominal inputs (δt, δe rad, δa rad, δr rad), using the aerodynamic model of the one dynamics core
 (:func:`fwctl.model.dynamics.forces_moments_expr`; no second copy of the aero model).
 
-Kinematics (DESIGN §6): v_a = v − w, x_w = v_a/V_a; the required non-gravitational specific force
+Kinematics (docs/planner.md): v_a = v − w, x_w = v_a/V_a; the required non-gravitational specific force
 is f = a − g e3 (NED); f⊥ = f − (f·x_w) x_w; the coordinated wind frame has z_w = −f⊥/|f⊥| and
 y_w = z_w × x_w. The wind-axis bank μ is the roll of that frame about x_w relative to the
 vertical plane through x_w (R_w = Rz(χ) Ry(γ) Rx(μ)). The body attitude is R = R_w · C_wb(α, β),
-C_wb being the body-to-wind matrix of :func:`fwctl.model.trim.body_to_wind_expr` (the same
+C_wb being the body-to-wind matrix of :func:`fwctl.model.rotation.body_to_wind_expr` (the same
 conventions as the turn trim, which this inversion reproduces on a level circle).
 
 Unknowns per node, solved TOGETHER by Newton: z = (α, β, Δμ, δt, δe, δa, δr). Equations (7):
@@ -29,7 +29,7 @@ local Taylor jet of the flat outputs (v, a, j, snap) and of the angles y = (α, 
   solved at t = ±h (h = :data:`RATE_STEP_S`; the caller's exact side jets, or the jet moved by
   Taylor with zero crackle), ẏ and ÿ follow by central differences, the three solves are
   repeated with those rates (``passes``) and the centre is solved with the final rates;
-* a dense sample along a path (:func:`fwctl.plan.planner.invert_dense`): collocation, with the
+* a dense sample along a path (:func:`fwctl.plan.dense.invert_dense`): collocation, with the
   rates as finite differences of the solution along s and all nodes solved together
   (:meth:`FlatInversion.residuals` gives the per-node Jacobians).
 
@@ -49,9 +49,10 @@ import numpy as np
 
 from fwctl.aircraft import Aircraft
 from fwctl.errors import SolverError
-from fwctl.model.dynamics import NP, _P, forces_moments_expr, inertia_expr
-from fwctl.model.layout import INPUT, make_state, rotation_to_block, STATE
-from fwctl.model.trim import body_to_wind_expr, trim
+from fwctl.model.dynamics import NP, ParamSymbols, forces_moments_expr, inertia_expr
+from fwctl.model.layout import STATE, make_state, rotation_to_block
+from fwctl.model.rotation import R_to_euler, R_to_quat, body_to_wind_expr, rx
+from fwctl.model.trim import trim
 
 Z_NAMES = ("alpha", "beta", "delta_mu", "delta_t", "delta_e", "delta_a", "delta_r")
 NZ = len(Z_NAMES)
@@ -59,11 +60,6 @@ N_ANGLES = 3  # α, β, Δμ: the unknowns whose time derivatives enter ω and �
 JET_SIZE = 12  # v, a, j, snap (NED, 3 each)
 RATE_STEP_S = 0.1  # s, half-width of the central-difference stencil for ẏ, ÿ
 CONVERGED_TOL = 1e-9  # residual (m/s², rad/s²) below which a node counts as converged
-
-
-def _rx(a):
-    return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, ca.cos(a), -ca.sin(a)),
-                      ca.horzcat(0, ca.sin(a), ca.cos(a)))
 
 
 def _vee(S):
@@ -89,12 +85,12 @@ def _attitude_jet(y, ydot, yddot, jet, wind, g):
     yt = y + ydot * t + yddot * t**2 / 2
     e3 = ca.vertcat(0, 0, 1)
     Rw_t = wind_frame_expr(vt - wind, at - g * e3)
-    R_t = ca.mtimes(ca.mtimes(Rw_t, _rx(yt[2])), body_to_wind_expr(yt[0], yt[1]))
+    R_t = ca.mtimes(ca.mtimes(Rw_t, rx(yt[2])), body_to_wind_expr(yt[0], yt[1]))
     Rvec = ca.vec(R_t)
     Rdot = ca.reshape(ca.jacobian(Rvec, t), 3, 3)
     om_t = _vee(ca.mtimes(R_t.T, Rdot))
     omdot_t = ca.jacobian(om_t, t)
-    subs = [ca.substitute(e, t, 0) for e in (R_t, om_t, omdot_t, ca.mtimes(Rw_t, _rx(yt[2])))]
+    subs = [ca.substitute(e, t, 0) for e in (R_t, om_t, omdot_t, ca.mtimes(Rw_t, rx(yt[2])))]
     return subs
 
 
@@ -111,7 +107,7 @@ def residual_function() -> ca.Function:
     wind = ca.SX.sym("wind", 3)
     params = ca.SX.sym("params", NP)
     hr = ca.SX.sym("has_rudder")
-    P = _P(params)
+    P = ParamSymbols(params)
     g = P.gravity_m_s2
     y = z[0:N_ANGLES]
     u = z[N_ANGLES:NZ]
@@ -142,13 +138,16 @@ def newton_function(iterations: int) -> ca.Function:
     wind = ca.SX.sym("wind", 3)
     params = ca.SX.sym("params", NP)
     hr = ca.SX.sym("has_rudder")
+    def at(zk):
+        return F(z=zk, rates=rates, jet=jet, wind=wind, params=params, has_rudder=hr)
+
     z = z0
     for _ in range(iterations):
-        r, Jz = F(z, rates, jet, wind, params, hr)[:2]
-        z = z - ca.solve(Jz, r)
-    r, _, R, om, omdot, Rw, _ = F(z, rates, jet, wind, params, hr)
+        res = at(z)
+        z = z - ca.solve(res["jacobian"], res["residual"])
+    res = at(z)
     return ca.Function(f"flat_newton_{iterations}", [z0, rates, jet, wind, params, hr],
-                       [z, R, om, omdot, Rw, ca.norm_inf(r)],
+                       [z, res["R"], res["omega"], res["omega_dot"], res["R_wind"], ca.norm_inf(res["residual"])],
                        ["z0", "rates", "jet", "wind", "params", "has_rudder"],
                        ["z", "R", "omega", "omega_dot", "R_wind", "residual"], {"cse": True})
 
@@ -189,10 +188,13 @@ def inversion_function(iterations: int, passes: int = 2) -> ca.Function:
     hr = ca.SX.sym("has_rudder")
     h = RATE_STEP_S
 
+    def at(zs, rates, jt):
+        return F(z=zs, rates=rates, jet=jt, wind=wind, params=params, has_rudder=hr)
+
     def solve(zs, rates, jt, n):
         for _ in range(n):
-            r, Jz = F(zs, rates, jt, wind, params, hr)[:2]
-            zs = zs - ca.solve(Jz, r)
+            res = at(zs, rates, jt)
+            zs = zs - ca.solve(res["jacobian"], res["residual"])
         return zs
 
     jets = (jet_m, jet, jet_p)
@@ -203,9 +205,10 @@ def inversion_function(iterations: int, passes: int = 2) -> ca.Function:
         ym, y0, yp = (zk[0:N_ANGLES] for zk in zc)
         rates = ca.vertcat((yp - ym) / (2 * h), (yp - 2 * y0 + ym) / h**2)
     z = solve(zc[1], rates, jet, iterations)
-    r, _, R, om, omdot, Rw, _ = F(z, rates, jet, wind, params, hr)
+    res = at(z, rates, jet)
     return ca.Function(f"flat_invert_{iterations}_{passes}", [z0, jet, jet_m, jet_p, wind, params, hr],
-                       [z, rates, R, om, omdot, Rw, ca.norm_inf(r)],
+                       [z, rates, res["R"], res["omega"], res["omega_dot"], res["R_wind"],
+                        ca.norm_inf(res["residual"])],
                        ["z0", "jet", "jet_minus", "jet_plus", "wind", "params", "has_rudder"],
                        ["z", "rates", "R", "omega", "omega_dot", "R_wind", "residual"], {"cse": True})
 
@@ -256,11 +259,6 @@ class ReferenceSample:
         return make_state(self.p[k], self.v[k], self.R[k], self.omega[k])
 
 
-def _bank_of(Rw: np.ndarray) -> np.ndarray:
-    """Wind-axis bank μ (rad) of wind frames (n,3,3): Rw = Rz(χ) Ry(γ) Rx(μ)."""
-    return np.arctan2(Rw[:, 2, 1], Rw[:, 2, 2])
-
-
 class _PackedCall:
     """``fn`` mapped over n nodes behind ONE packed input and ONE packed output vector, called
     through a CasADi buffer on persistent NumPy arrays: CasADi's per-argument NumPy conversion
@@ -282,7 +280,8 @@ class _PackedCall:
         args += [X[i:i + NP], X[i + NP]]
         outs = M(*args)
         self.out_shapes = [(fn.name_out(k), fn.size1_out(k), fn.size2_out(k)) for k in range(fn.n_out())]
-        F = ca.Function(f"{fn.name()}_packed_{n}", [X], [ca.vertcat(*[ca.vec(ca.densify(o)) for o in outs])])
+        F = ca.Function(f"{fn.name()}_packed_{n}", [X], [ca.vertcat(*[ca.vec(ca.densify(o)) for o in outs])],
+                        ["packed_inputs"], ["packed_outputs"])
         self.node_inputs = node_inputs
         self._fn = F
         if compile_c:
@@ -290,15 +289,16 @@ class _PackedCall:
             from fwctl.codegen import compiled_direct
 
             direct, _ = compiled_direct(F)
-            self.xin = direct.inp[0][:, 0]
-            self.xout = direct.out[0][:, 0]
+            self.xin = direct.input("packed_inputs")[:, 0]
+            self.xout = direct.output("packed_outputs")[:, 0]
             self._eval = direct.evaluate
         else:
-            self.xin = np.zeros(F.nnz_in(0))
-            self.xout = np.zeros(F.nnz_out(0))
+            i_in, i_out = F.index_in("packed_inputs"), F.index_out("packed_outputs")
+            self.xin = np.zeros(F.nnz_in(i_in))
+            self.xout = np.zeros(F.nnz_out(i_out))
             self._buf, self._eval = F.buffer()
-            self._buf.set_arg(0, memoryview(self.xin))
-            self._buf.set_res(0, memoryview(self.xout))
+            self._buf.set_arg(i_in, memoryview(self.xin))
+            self._buf.set_res(i_out, memoryview(self.xout))
 
     def __call__(self, blocks, params: np.ndarray, has_rudder: float) -> dict[str, np.ndarray]:
         n, i = self.n, 0
@@ -329,29 +329,6 @@ def _packed_call(fn: ca.Function, n: int, node_inputs: tuple[int, ...], jit: boo
         pc = _PackedCall(fn, n, node_inputs, compile_c=jit)
         _PACKED[key] = pc
     return pc
-
-
-def quat_from_R(R: np.ndarray) -> np.ndarray:
-    """Unit quaternions (n, 4), w-first, w >= 0, from rotations (n, 3, 3) (Shepperd's method,
-    vectorised: all four branches are formed and the best-conditioned one is picked per node)."""
-    R = np.asarray(R, dtype=float)
-    r00, r01, r02 = R[:, 0, 0], R[:, 0, 1], R[:, 0, 2]
-    r10, r11, r12 = R[:, 1, 0], R[:, 1, 1], R[:, 1, 2]
-    r20, r21, r22 = R[:, 2, 0], R[:, 2, 1], R[:, 2, 2]
-    tr = r00 + r11 + r22
-    d = np.stack([tr, r00, r11, r22])
-    s = 2.0 * np.sqrt(np.maximum(1.0 + 2.0 * d - tr, 1e-300))  # (4, n)
-    a, b, c = r21 - r12, r02 - r20, r10 - r01
-    e, f, g = r01 + r10, r02 + r20, r12 + r21
-    cand = np.stack([
-        np.stack([0.25 * s[0], a / s[0], b / s[0], c / s[0]], axis=-1),
-        np.stack([a / s[1], 0.25 * s[1], e / s[1], f / s[1]], axis=-1),
-        np.stack([b / s[2], e / s[2], 0.25 * s[2], g / s[2]], axis=-1),
-        np.stack([c / s[3], f / s[3], g / s[3], 0.25 * s[3]], axis=-1),
-    ])  # (4, n, 4)
-    q = cand[np.argmax(d, axis=0), np.arange(R.shape[0])]
-    q *= np.where(q[:, :1] < 0, -1.0, 1.0)
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
 class FlatInversion:
@@ -386,9 +363,9 @@ class FlatInversion:
         R = out["R"]
         res = out["residual"].ravel()
         return ReferenceSample(
-            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=quat_from_R(R),
+            p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=R_to_quat(R),
             omega=out["omega"], omega_dot=out["omega_dot"], u=z[:, N_ANGLES:NZ].copy(),
-            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=_bank_of(out["R_wind"]),
+            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=R_to_euler(out["R_wind"])[..., 0],
             airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z,
             rates=out["rates"] if rates is None else np.array(rates, dtype=float), residual=res,
             converged=np.isfinite(res) & (res < CONVERGED_TOL))
@@ -439,7 +416,7 @@ class FlatInversion:
 
     def solve_with_rates(self, p, jet, wind, rates, z0=None, *, iterations: int = 6) -> ReferenceSample:
         """Newton at n nodes with the angle rates (n, 6) given (ẏ, ÿ of α, β, Δμ): the building
-        block of the dense-sample solve in :mod:`fwctl.plan.planner`. ``jet`` (n, 12)."""
+        block of the dense-sample solve in :mod:`fwctl.plan.dense`. ``jet`` (n, 12)."""
         p = np.atleast_2d(np.asarray(p, dtype=float))
         n = p.shape[0]
         jet = np.asarray(jet, dtype=float).reshape(n, JET_SIZE)
@@ -452,7 +429,7 @@ class FlatInversion:
     def residuals(self, p, jet, wind, z, rates) -> tuple[ReferenceSample, np.ndarray, np.ndarray, np.ndarray]:
         """Residuals at n nodes for given unknowns z (n, 7) and angle rates (n, 6):
         (sample, r (n, 7), ∂r/∂z (n, 7, 7), ∂r/∂rates (n, 7, 6)) — for global solves along a
-        dense sample (:func:`fwctl.plan.planner.invert_dense`)."""
+        dense sample (:func:`fwctl.plan.dense.invert_dense`)."""
         p = np.atleast_2d(np.asarray(p, dtype=float))
         n = p.shape[0]
         jet = np.asarray(jet, dtype=float).reshape(n, JET_SIZE)
@@ -466,10 +443,5 @@ class FlatInversion:
         return self._sample(p, jet, w, out, rates), r, out["jacobian"], out["jacobian_rates"]
 
 
-def input_dict(u: np.ndarray) -> dict[str, np.ndarray]:
-    """Inputs (n, 4) as named columns (``delta_t``, ``delta_e``, ...)."""
-    return {name: u[:, INPUT.slice(name)].ravel() for name in INPUT.block_names}
-
-
 __all__ = ["FlatInversion", "ReferenceSample", "Z_NAMES", "residual_function", "inversion_function",
-           "wind_frame_expr", "input_dict", "shift_jet"]
+           "wind_frame_expr", "shift_jet"]

@@ -12,7 +12,8 @@ solve times onto the state clock would duplicate or drop solves and bias the per
 Resampling rules used by the loaders (:mod:`fwctl.io.flight_artifact` for sim MCAPs,
 :mod:`fwctl.io.log_flight` for real logs): continuous signals (states, reference, wind) are
 linearly interpolated, quaternions are interpolated component-wise after sign alignment and
-renormalised (fine for the dense sampling of a sim or log), held signals (actuator inputs) use the
+renormalised (:func:`fwctl.model.rotation.quat_interp`; fine for the dense sampling of a sim or
+log), held signals (actuator inputs) use the
 previous sample (zero-order hold). Outside a signal's own time span the value is NaN.
 
 Nothing here reads or writes files.
@@ -28,9 +29,6 @@ from typing import Any
 import numpy as np
 
 from fwctl.errors import ConfigError
-
-INPUT_NAMES = ("delta_t", "delta_e", "delta_a", "delta_r")
-"""Order of the columns of :attr:`Flight.inputs` (throttle [0, 1], surfaces rad)."""
 
 DEFAULT_INPUT_LOWER = np.array([0.0, np.nan, np.nan, np.nan])
 DEFAULT_INPUT_UPPER = np.array([1.0, np.nan, np.nan, np.nan])
@@ -54,7 +52,7 @@ class Flight:
 
     Required arrays: ``t_s`` (n,) s; ``position_ned`` (n, 3) m; ``velocity_ned`` (n, 3) m/s;
     ``q_wxyz`` (n, 4) body(FRD)-to-NED, w first; ``airspeed_m_s`` (n,); ``alpha_rad`` and
-    ``beta_rad`` (n,); ``inputs`` (n, 4) in the order :data:`INPUT_NAMES` with limits
+    ``beta_rad`` (n,); ``inputs`` (n, 4) in the order of :data:`fwctl.model.layout.INPUT` with limits
     ``input_lower`` / ``input_upper`` (4,) (NaN = unknown limit).
 
     Optional (``None`` when unknown, which removes the metrics that need them):
@@ -243,59 +241,3 @@ def interp_hold(t_src: np.ndarray, values: np.ndarray, t_dst: np.ndarray) -> np.
     out = vals[np.clip(idx, 0, max(t_src.size - 1, 0))].astype(float)
     out[~valid] = np.nan
     return out
-
-
-def interp_quaternion(t_src: np.ndarray, q_wxyz: np.ndarray, t_dst: np.ndarray) -> np.ndarray:
-    """Normalised linear interpolation (nlerp) of w-first quaternions (k, 4) onto ``t_dst``.
-
-    Consecutive source quaternions are sign-aligned first (q and -q are the same rotation).
-    """
-    q = np.array(q_wxyz, dtype=float, copy=True)
-    if q.shape[0] > 1:
-        dots = np.einsum("ij,ij->i", q[1:], q[:-1])
-        flips = np.cumprod(np.where(dots < 0, -1.0, 1.0))
-        q[1:] *= flips[:, None]
-    out = interp_linear(t_src, q, t_dst)
-    norm = np.linalg.norm(out, axis=1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return out / norm
-
-
-# --- kinematics ---------------------------------------------------------------------------------
-
-def quat_to_rotmat(q_wxyz: np.ndarray) -> np.ndarray:
-    """Body-to-NED rotation matrices (n, 3, 3) from w-first quaternions (n, 4)."""
-    q = np.asarray(q_wxyz, dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    r = np.empty(q.shape[:-1] + (3, 3))
-    r[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    r[..., 0, 1] = 2 * (x * y - w * z)
-    r[..., 0, 2] = 2 * (x * z + w * y)
-    r[..., 1, 0] = 2 * (x * y + w * z)
-    r[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    r[..., 1, 2] = 2 * (y * z - w * x)
-    r[..., 2, 0] = 2 * (x * z - w * y)
-    r[..., 2, 1] = 2 * (y * z + w * x)
-    r[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return r
-
-
-def air_data_from_kinematics(
-    velocity_ned: np.ndarray, wind_ned: np.ndarray, q_wxyz: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Airspeed (m/s), α and β (rad) from ground velocity, wind (NED, towards) and attitude.
-
-    v_a = v − w, [u, v, w]_body = Rᵀ v_a, α = atan2(w_r, u_r), β = asin(v_r / |v_a|)
-    (DESIGN.md section 3). β is NaN where |v_a| is zero.
-    """
-    va_ned = np.asarray(velocity_ned, float) - np.asarray(wind_ned, float)
-    rot = quat_to_rotmat(q_wxyz)
-    va_body = np.einsum("nji,nj->ni", rot, va_ned)  # Rᵀ v_a
-    speed = np.linalg.norm(va_body, axis=1)
-    alpha = np.arctan2(va_body[:, 2], va_body[:, 0])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        beta = np.arcsin(np.clip(va_body[:, 1] / speed, -1.0, 1.0))
-    beta[~(speed > 0)] = np.nan
-    return speed, alpha, beta

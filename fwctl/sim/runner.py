@@ -16,7 +16,8 @@ from fwctl.aircraft import Aircraft
 from fwctl.control.config import NMPCConfig
 from fwctl.control.nmpc import NMPC
 from fwctl.io.flight_artifact import FlightRecorder, FlightRun
-from fwctl.plan.planner import Plan, make_plan
+from fwctl.plan.plan import Plan
+from fwctl.plan.planner import make_plan
 from fwctl.sim.closed_loop import Scenario, SimStats, run
 
 DEFAULT_AIRCRAFT = "aerosonde"
