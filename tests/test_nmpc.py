@@ -213,3 +213,28 @@ def test_compiled_functions_are_addressed_by_name():
         direct.input("p")
     with pytest.raises(KeyError, match="no output 'jacobian'"):
         direct.output("jacobian")
+
+
+def test_a_reset_controller_solves_as_a_new_one(anchor):
+    """reset() forgets the active set, merit weight, secant and damping too: after a jump that
+    activates bounds, a reset controller repeats a fresh controller's solves exactly."""
+    ac, mpc, ref, wind = anchor
+    plant = rk4_function(5)
+    p = ac.param_vector()
+
+    def fly(ctrl, steps):
+        x = ref.state(0.0)
+        x[STATE.slice("p")] += [0.0, 10.0, -5.0]
+        out = []
+        for k in range(steps):
+            res = ctrl.step(x, ref.horizon(0.01 * k, ctrl.N, ctrl.dt), wind)
+            out.append((res.sqp_iterations, res.qp_iterations, res.u.copy()))
+            x = np.asarray(plant(x, res.u, wind, p, 0.01)).ravel()
+        return out
+
+    fly(mpc, 60)  # leave state behind
+    mpc.reset()
+    again = fly(mpc, 40)
+    fresh = fly(NMPC(ac, NMPCConfig(rk4_substeps=2)), 40)
+    assert [a[:2] for a in again] == [f[:2] for f in fresh]
+    assert max(np.max(np.abs(a[2] - f[2])) for a, f in zip(again, fresh)) < 1e-12

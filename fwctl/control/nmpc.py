@@ -363,8 +363,10 @@ class NMPC:
         box_eq = np.tile(self.u_hi - self.u_lo <= 0, N)
         # rate bounds are soft in the QP (DAQP's soft constraints), so a far-off linearisation
         # can never make the QP infeasible; the primal residual still checks them exactly
-        self._sense = np.concatenate([np.where(box_eq, _DAQP_EQUALITY, 0),
-                                      np.full(len(self._om_rows), _DAQP_SOFT)]).astype(np.int32)
+        # DAQP keeps its active set in this array between solves (the QP warm start)
+        self._sense0 = np.concatenate([np.where(box_eq, _DAQP_EQUALITY, 0),
+                                       np.full(len(self._om_rows), _DAQP_SOFT)]).astype(np.int32)
+        self._sense = self._sense0.copy()
         self._lo_flat = np.tile(self.u_lo, N)
         self._hi_flat = np.tile(self.u_hi, N)
         self._G3 = np.zeros((N, NX, NU * N))
@@ -461,9 +463,13 @@ class NMPC:
 
     # ---- warm start -----------------------------------------------------------------------------
     def reset(self) -> None:
-        """Forget the previous solution: the next step starts from the sampled reference."""
+        """Forget everything learnt from earlier steps: the next step starts from the sampled
+        reference, with the QP's active set, the merit weight, the secant correction and the
+        damping as a new controller has them (so a reset controller solves as a new one)."""
         self._warm = None
+        self._sense[:] = self._sense0
         self._S[:] = 0.0
+        self._sigma = _SIGMA0
         self._mu = 0.0
 
     def _initial_guess(self, x0: np.ndarray, hz: Horizon) -> _Warm:
