@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 
 from fwctl.errors import LogError
-from fwctl.io.logs import FlightLog, LogWarning, Series, euler_to_quat, read_log
+from fwctl.io.log_types import FlightLog, LogWarning, Series
+from fwctl.io.logs import read_log
 from fwctl.io.ulog_writer import write_ulog
+from fwctl.model.rotation import euler_to_quat
 
 SHARED_LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
 
@@ -129,15 +131,6 @@ def test_non_monotonic_timestamps_are_dropped_with_warning(tmp_path):
     assert np.all(np.diff(s.t_s) > 0)
 
 
-def test_euler_to_quaternion_known_angles():
-    q = euler_to_quat(np.array([0.0, 0.0, 0.3]), np.array([0.0, 0.2, 0.0]),
-                      np.array([math.pi / 2, 0.0, 0.0]))
-    h = math.sqrt(0.5)
-    np.testing.assert_allclose(q[0], [h, 0, 0, h], atol=1e-12)  # yaw 90° (nose east)
-    np.testing.assert_allclose(q[1], [math.cos(0.1), 0, math.sin(0.1), 0], atol=1e-12)
-    np.testing.assert_allclose(q[2], [math.cos(0.15), math.sin(0.15), 0, 0], atol=1e-12)
-
-
 # --- MAVLink: a synthetic tlog ---------------------------------------------------------------------
 def _write_tlog(path: Path, *, wind_from_deg: float, wind_speed: float, garbage: bool = False,
                 aspd_error_cm_s: float | None = None, press_hpa: float | None = None):
@@ -213,8 +206,8 @@ def test_tlog_times_follow_the_vehicle_clock_and_survive_garbage(tmp_path):
 def test_ardupilot_airspeed_setpoint_from_the_navigation_error(tmp_path):
     """NAV_CONTROLLER_OUTPUT.aspd_error (ArduPlane: cm/s of equivalent airspeed) becomes a true
     airspeed target with the log's own TAS/CAS ratio; `fwctl score` scores against it."""
-    from fwctl.io.logs import isa_density_from_pressure, RHO0_KG_M3
-    from fwctl.score.flight import flight_from_log
+    from fwctl.io.log_types import isa_density_from_pressure, RHO0_KG_M3
+    from fwctl.io.log_flight import flight_from_log
     from fwctl.score.metrics import compute_metrics
 
     path = tmp_path / "sp.tlog"

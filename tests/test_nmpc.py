@@ -116,7 +116,7 @@ def test_rate_bounds_are_respected_under_a_large_jump(anchor):
 
 
 def test_rk4_substeps_follow_the_fastest_mode():
-    """One 0.2 s RK4 step is unstable for the Aerosonde (DESIGN §7); the automatic choice is not."""
+    """One 0.2 s RK4 step is unstable for the Aerosonde (docs/nmpc.md); the automatic choice is not."""
     for name, expect_min in (("aerosonde", 2), ("x8", 4), ("advanced_plane", 2)):
         ac = load_aircraft(name)
         tr = trim(ac, ac.envelope.cruise_airspeed_m_s)
@@ -197,3 +197,44 @@ def test_secant_hessian_reaches_the_same_solutions_in_fewer_iterations():
         it_sec.append(b.sqp_iterations)
         x = np.asarray(plant(x, a.u, wind, p, 0.01)).ravel()
     assert np.mean(it_sec[50:]) < 0.8 * np.mean(it_gn[50:]), (np.mean(it_sec[50:]), np.mean(it_gn[50:]))
+
+
+def test_compiled_functions_are_addressed_by_name():
+    from fwctl.codegen import compiled_direct
+    from fwctl.control.nmpc import linearization_function
+
+    fn = linearization_function(2, 1)
+    direct, _ = compiled_direct(fn)
+    assert direct.input("params") is direct.inp[fn.index_in("params")]
+    assert direct.output("airspeed") is direct.out[fn.index_out("airspeed")]
+    direct.set("h", 0.2)
+    assert direct.inp[fn.index_in("h")][0, 0] == 0.2
+    with pytest.raises(KeyError, match="no input 'p'.*params"):
+        direct.input("p")
+    with pytest.raises(KeyError, match="no output 'jacobian'"):
+        direct.output("jacobian")
+
+
+def test_a_reset_controller_solves_as_a_new_one(anchor):
+    """reset() forgets the active set, merit weight, secant and damping too: after a jump that
+    activates bounds, a reset controller repeats a fresh controller's solves exactly."""
+    ac, mpc, ref, wind = anchor
+    plant = rk4_function(5)
+    p = ac.param_vector()
+
+    def fly(ctrl, steps):
+        x = ref.state(0.0)
+        x[STATE.slice("p")] += [0.0, 10.0, -5.0]
+        out = []
+        for k in range(steps):
+            res = ctrl.step(x, ref.horizon(0.01 * k, ctrl.N, ctrl.dt), wind)
+            out.append((res.sqp_iterations, res.qp_iterations, res.u.copy()))
+            x = np.asarray(plant(x, res.u, wind, p, 0.01)).ravel()
+        return out
+
+    fly(mpc, 60)  # leave state behind
+    mpc.reset()
+    again = fly(mpc, 40)
+    fresh = fly(NMPC(ac, NMPCConfig(rk4_substeps=2)), 40)
+    assert [a[:2] for a in again] == [f[:2] for f in fresh]
+    assert max(np.max(np.abs(a[2] - f[2])) for a, f in zip(again, fresh)) < 1e-12

@@ -11,7 +11,7 @@ from fwctl.aircraft import load_aircraft
 from fwctl.io.mcap import read_artifact
 from fwctl.io import topics
 from fwctl.plan.planner import make_plan
-from fwctl.score.flight import load_flight
+from fwctl.io.flight_artifact import load_flight
 from fwctl.score.metrics import compute_metrics
 from fwctl.model.layout import INPUT, STATE, rotation_from_state
 from fwctl.model.rotation import R_to_euler
@@ -68,7 +68,7 @@ def test_zero_wind_spiral_tracks_within_2m(tmp_path, name, V):
 
 
 # 150 m circle in 8 m/s wind, mean airspeed error: wind-triangle < 0.5 m/s, wind-aware < 1.2 m/s
-# (the paper's formula has a crosswind floor, DESIGN §10), and 'time' (no sampling) at least
+# (the paper's formula has a crosswind floor, docs/scoring.md), and 'time' (no sampling) at least
 # 2 m/s worse than wind-aware's bound — the paper's trend. One flight per test (they run in parallel).
 WIND_TREND_BOUNDS = {"wind-triangle": (None, 0.5), "wind-aware": (None, 1.2), "time": (1.2 + 2.0, None)}
 

@@ -1,6 +1,6 @@
 """``fwctl score``: metrics of one or more flights, side by side, with thresholds and plots.
 
-Thin glue: :func:`fwctl.score.inputs.resolve_inputs` loads the flights,
+Thin glue: :func:`fwctl.io.score_inputs.resolve_inputs` loads the flights,
 :func:`fwctl.score.metrics.score_row` scores them, :mod:`fwctl.score.table` formats them and
 checks thresholds, :mod:`fwctl.report.plots` draws them. Results go to stdout; reader warnings
 ("fwctl: warning: ...") and threshold failures ("fwctl: threshold: ...") go to stderr.
@@ -10,14 +10,14 @@ Exit codes: 0 all good, 2 an input could not be scored, 3 a threshold failed.
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import click
 
+from fwctl.cli.common import warn_user
 from fwctl.errors import ConfigError
-from fwctl.score.flight import ALIGN_TIME
-from fwctl.score.inputs import ALIGNMENTS, resolve_inputs
+from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS
+from fwctl.io.score_inputs import resolve_inputs
 from fwctl.score.metrics import score_row
 from fwctl.score.table import (
     FORMATS,
@@ -35,31 +35,12 @@ PIVOT_COL_ORDER = ("wind-aware", "wind-triangle", "time")
 """Sampling strategies first in this order: the seed's "with | without sampling"."""
 
 
-def _warn(message: str) -> None:
-    click.echo(f"fwctl: warning: {message}", err=True)
-
-
 def _threshold_options(fn):
     for opt, spec in reversed(list(THRESHOLD_OPTIONS.items())):
         fn = click.option(f"--{opt}", opt.replace("-", "_"), type=float, default=None,
                           metavar=spec.unit.upper() if spec.unit not in ("", "-") else "X",
                           help=spec.help + "; exit code 3 on failure.")(fn)
     return fn
-
-
-def _write_plots(flights, outdir: Path, stall_margin_deg: float) -> list[Path]:
-    from fwctl.report.plots import plot_airspeed_comparison, write_plots
-
-    written: list[Path] = []
-    if len(flights) == 1:
-        return write_plots(flights[0], outdir, stall_margin_deg=stall_margin_deg)
-    for flight in flights:
-        folder = outdir / (re.sub(r"[^\w.+-]", "_", flight.name).lstrip(".") or "flight")
-        written += write_plots(flight, folder, stall_margin_deg=stall_margin_deg)
-    comparison = outdir / "airspeed_comparison.png"
-    plot_airspeed_comparison(flights, [f.name for f in flights]).savefig(comparison, dpi=110)
-    written.append(comparison)
-    return written
 
 
 @click.command("score")
@@ -109,7 +90,7 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
         resolved = resolve_inputs(flights, plan=plan, alignment=alignment, warnings=notes)
     finally:
         for line in notes:
-            _warn(line)
+            warn_user(line)
 
     rows = [score_row(f, t_from=t_from, t_to=t_to, skip_s=skip_s,
                       stall_margin_deg=stall_margin_deg) for f in resolved.flights]
@@ -123,7 +104,7 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
         except ConfigError as exc:
             if pivot:
                 raise
-            _warn(f"no sweep pivot: {exc}")
+            warn_user(f"no sweep pivot: {exc}")
 
     failures = [(name, line) for name, _, metrics in rows
                 for line in check_thresholds(metrics, thresholds)]
@@ -143,8 +124,10 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
         click.echo(out)
 
     if plot_dir is not None:  # the figures show the scored window
+        from fwctl.report.plots import write_score_plots
+
         windowed = [f.window(t_from, t_to, skip_s) for f in resolved.flights]
-        written = _write_plots(windowed, Path(plot_dir), stall_margin_deg)
+        written = write_score_plots(windowed, Path(plot_dir), stall_margin_deg=stall_margin_deg)
         click.echo(f"fwctl: wrote {len(written)} figure{'s' if len(written) != 1 else ''} "
                    f"to {plot_dir}", err=True)
 

@@ -27,11 +27,9 @@ import numpy as np
 
 from fwctl.aircraft import Aircraft
 from fwctl.errors import ConfigError, SolverError
+from fwctl.model.layout import INPUT
 
-__all__ = ["ActuatorModel", "INPUT_NAMES"]
-
-#: Default channel names, in the order of the input layout.
-INPUT_NAMES: tuple[str, ...] = ("delta_t", "delta_e", "delta_a", "delta_r")
+__all__ = ["ActuatorModel"]
 
 
 def _per_channel(value, names: tuple[str, ...], what: str, default: float | None) -> np.ndarray:
@@ -62,7 +60,7 @@ class ActuatorModel:
     lower, upper : position limits per channel (throttle 1, surfaces rad); finite, lower <= upper.
     rate_limit : maximum |du/dt| per channel (units per second, > 0; ``inf`` = none). Default inf.
     time_constant_s : first-order lag τ per channel (s, >= 0; 0 = no lag). Default 0.
-    names : channel names in vector order (default :data:`INPUT_NAMES`).
+    names : channel names in vector order (default: :data:`fwctl.model.layout.INPUT` elements).
 
     Each argument is a sequence in ``names`` order, a scalar for all channels, or a mapping
     name -> value (for ``rate_limit`` and ``time_constant_s`` missing channels take the default).
@@ -71,7 +69,7 @@ class ActuatorModel:
     """
 
     def __init__(self, lower, upper, rate_limit=math.inf, time_constant_s=0.0,
-                 names: Sequence[str] = INPUT_NAMES):
+                 names: Sequence[str] = INPUT.element_names):
         names = tuple(names)
         if len(set(names)) != len(names) or not names:
             raise ConfigError(f"actuator channel names must be unique and non-empty, got {names}")

@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from fwctl.aircraft import AERO_COEFFICIENTS, Aircraft
-from fwctl.control.codegen import compiled_direct
+from fwctl.codegen import compiled_direct
 from fwctl.errors import SolverError
 from fwctl.model.dynamics import NP, forces_function, rk4_expr
 from fwctl.model.layout import NU, NX, STATE, orthonormalize
@@ -32,8 +32,7 @@ MEASURED = ("specific_force_body", "omega_dot", "airspeed", "alpha", "beta")
 def _plant_step_function(n: int):
     """``fwctl_plant_rk4_x{n}(x, U, W, params, h) -> x_next``: n RK4 steps of h in one call, with
     per-step inputs U (4 x n) and winds W (3 x n); and ``fwctl_plant_forces(x, u, wind, params)``
-    with the outputs :data:`MEASURED`. Both compiled, with the indices of their inputs and
-    outputs by name."""
+    with the outputs :data:`MEASURED`. Both compiled (shared by every plant of that step count)."""
     key = ("rk4", n)
     if key not in _PLANT_CACHE:
         x, p = ca.SX.sym("x", NX), ca.SX.sym("params", NP)
@@ -43,19 +42,14 @@ def _plant_step_function(n: int):
         for i in range(n):
             xk = step(xk, U[:, i], W[:, i], p, h)
         f = ca.Function(f"fwctl_plant_rk4_x{n}", [x, U, W, p, h], [xk], ["x", "U", "W", "params", "h"], ["x_next"])
-        _PLANT_CACHE[key] = (compiled_direct(f)[0], _names(f))
+        _PLANT_CACHE[key] = compiled_direct(f)[0]
     if "forces" not in _PLANT_CACHE:
         x, u, w, p = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("wind", 3), ca.SX.sym("params", NP)
         outs = forces_function().call({"x": x, "u": u, "wind": w, "params": p})
         g = ca.Function("fwctl_plant_forces", [x, u, w, p], [outs[k] for k in MEASURED],
                         ["x", "u", "wind", "params"], list(MEASURED))
-        _PLANT_CACHE["forces"] = (compiled_direct(g)[0], _names(g))
+        _PLANT_CACHE["forces"] = compiled_direct(g)[0]
     return _PLANT_CACHE[key], _PLANT_CACHE["forces"]
-
-
-def _names(fn: ca.Function) -> tuple[dict[str, int], dict[str, int]]:
-    """Index of every input and output of ``fn`` by name (resolved once, not per call)."""
-    return ({k: i for i, k in enumerate(fn.name_in())}, {k: i for i, k in enumerate(fn.name_out())})
 
 
 @dataclass
@@ -80,14 +74,16 @@ class Plant:
         self.dt_s = dt_s
         self.n_sub = max(1, int(round(period_s / dt_s)))
         self.x = np.array(x0, dtype=float)
-        (self._rk4, (rk4_in, rk4_out)), (self._forces, (f_in, f_out)) = _plant_step_function(self.n_sub)
-        self._rk4.set(rk4_in["params"], self.params)
-        self._rk4.set(rk4_in["h"], dt_s)
-        self._forces.set(f_in["params"], self.params)
-        self._rk4_x, self._rk4_U, self._rk4_W = rk4_in["x"], rk4_in["U"], rk4_in["W"]
-        self._x_next = self._rk4.out[rk4_out["x_next"]]
-        self._f_x, self._f_u, self._f_wind = f_in["x"], f_in["u"], f_in["wind"]
-        self._measured = tuple(self._forces.out[f_out[k]] for k in MEASURED)
+        self._rk4, self._forces = rk4, forces = _plant_step_function(self.n_sub)
+        # the buffers of the compiled functions, by name (written in place on every call; the
+        # functions are shared by the plants of one step count, so every call sets all inputs)
+        self._rk4_x, self._rk4_U, self._rk4_W = rk4.input("x"), rk4.input("U"), rk4.input("W")
+        self._rk4_params, self._rk4_h = rk4.input("params"), rk4.input("h")
+        self._x_next = rk4.output("x_next")
+        self._f_x, self._f_u, self._f_wind = forces.input("x"), forces.input("u"), forces.input("wind")
+        self._f_params = forces.input("params")
+        self._measured = tuple(forces.output(k) for k in MEASURED)
+        self._params_col = self.params.reshape(-1, 1)
         self._U = np.zeros((NU, self.n_sub), order="F")
         self._W = np.zeros((3, self.n_sub), order="F")
 
@@ -104,11 +100,12 @@ class Plant:
         for i in range(n):
             self._U[:, i] = actuators.step(u_cmd, self.dt_s)
             self._W[:, i] = wind_fn(i * self.dt_s)
-        rk4 = self._rk4
-        rk4.set(self._rk4_x, self.x)
-        rk4.set(self._rk4_U, self._U)
-        rk4.set(self._rk4_W, self._W)
-        rk4.evaluate()
+        self._rk4_x[:, 0] = self.x
+        self._rk4_U[...] = self._U
+        self._rk4_W[...] = self._W
+        self._rk4_params[...] = self._params_col
+        self._rk4_h[0, 0] = self.dt_s
+        self._rk4.evaluate()
         self.x = self._x_next[:, 0].copy()
         u_app = self._U[:, -1].copy()
         if not np.all(np.isfinite(self.x)):
@@ -117,11 +114,11 @@ class Plant:
         return u_app
 
     def measure(self, u: np.ndarray, wind: np.ndarray) -> Measurements:
-        f = self._forces
-        f.set(self._f_x, self.x)
-        f.set(self._f_u, u)
-        f.set(self._f_wind, wind)
-        f.evaluate()
+        self._f_x[:, 0] = self.x
+        self._f_u[:, 0] = u
+        self._f_wind[:, 0] = wind
+        self._f_params[...] = self._params_col
+        self._forces.evaluate()
         sf, wdot, va, alpha, beta = self._measured
         return Measurements(sf[:, 0].copy(), wdot[:, 0].copy(), float(va[0, 0]), float(alpha[0, 0]),
                             float(beta[0, 0]))

@@ -1,21 +1,29 @@
-"""Compile CasADi Functions to C once and reuse the shared library from an on-disk cache.
+"""Code generation and the compile cache: CasADi Functions and hand-written C, compiled once.
 
-The cache key is a hash of the generated C source, the compiler command and the CasADi version,
-so a change of model code or flags rebuilds and everything else reuses the library. Location:
-``$FWCTL_CACHE_DIR`` or ``~/.cache/fwctl``. Libraries are written to a temporary name and
-renamed into place, so concurrent builds never load a half-written file. Without a C compiler
-(or with ``FWCTL_NO_COMPILE=1``) the Function is used as is through CasADi's virtual machine:
-correct, but slower.
+Shared infrastructure of the planner (flatness inversion), the NMPC and the simulator's plant.
+CasADi Functions are generated to C and compiled into shared libraries; hand-written C files
+shipped inside the package (``condense.c``) are read with :mod:`importlib.resources` and
+compiled into the same cache.
+
+The cache key is a hash of the C source (for generated code: the Function's serialisation),
+the compiler command, the CasADi version and the CPU, so a change of model code or flags
+rebuilds and everything else reuses the library. Location: ``$FWCTL_CACHE_DIR`` or
+``~/.cache/fwctl``. Libraries are written to a temporary name and renamed into place, so
+concurrent builds never load a half-written file. Without a C compiler (or with
+``FWCTL_NO_COMPILE=1``) the Function is used as is through CasADi's virtual machine: correct,
+but slower; :func:`compiled_source` then returns None and its caller uses its NumPy path.
 """
 
 from __future__ import annotations
 
 import ctypes
 import hashlib
+import importlib.resources
 import os
 import shutil
 import subprocess
 import tempfile
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 import casadi as ca
@@ -29,6 +37,7 @@ CFLAGS = ("-march=native", "-fPIC", "-shared", "-fno-math-errno")
 
 
 def cache_dir() -> Path:
+    """The compile cache, ``$FWCTL_CACHE_DIR`` or ``~/.cache/fwctl`` (created if missing)."""
     d = Path(os.environ.get("FWCTL_CACHE_DIR", Path.home() / ".cache" / "fwctl"))
     d.mkdir(parents=True, exist_ok=True)
     return d
@@ -49,6 +58,8 @@ def _cpu_id() -> str:
 
 
 def compiler() -> str | None:
+    """The C compiler (``$CC``, else ``gcc``, else ``cc``), or None when there is none or when
+    ``FWCTL_NO_COMPILE`` is set (non-empty): then everything runs uncompiled."""
     if os.environ.get("FWCTL_NO_COMPILE"):
         return None
     return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
@@ -57,10 +68,15 @@ def compiler() -> str | None:
 class DirectFunction:
     """Calls a compiled CasADi function through its C entry point with preallocated buffers.
 
-    Inputs and outputs must be dense. ``set(i, value)`` copies an input into its buffer,
-    ``evaluate()`` runs the C code, ``out[i]`` are NumPy views (column-major, shaped like the
-    CasADi output) that the next evaluation overwrites. The per-call overhead is a few µs,
-    instead of the ~0.5 ms that converting CasADi matrices costs.
+    Inputs and outputs must be dense and are addressed by the Function's names
+    (``name_in()``/``name_out()``), resolved once here. ``set(name, value)`` copies an input
+    into its buffer, ``evaluate()`` runs the C code, ``output(name)`` is the NumPy view of an
+    output (column-major, shaped like the CasADi output) that the next evaluation overwrites;
+    ``input(name)`` is an input's buffer. Hot loops keep the arrays that ``input``/``output``
+    return instead of looking names up per call. ``inp``/``out`` hold the same buffers in the
+    Function's order (``set`` also takes a position, for callers that address by position).
+    The per-call overhead is a few µs, instead of the ~0.5 ms that converting CasADi matrices
+    costs.
     """
 
     def __init__(self, fn: ca.Function, library: str | None):
@@ -73,6 +89,8 @@ class DirectFunction:
                 raise ValueError(f"output {fn.name_out(i)} of {self.name} is not dense")
         self.inp = [np.zeros(fn.size_in(i), order="F") for i in range(fn.n_in())]
         self.out = [np.zeros(fn.size_out(i), order="F") for i in range(fn.n_out())]
+        self._in_index = {fn.name_in(i): i for i in range(fn.n_in())}
+        self._out_index = {fn.name_out(i): i for i in range(fn.n_out())}
         self._fn = fn
         self._lib = None
         if library is not None:
@@ -102,8 +120,23 @@ class DirectFunction:
                           self._iw.ctypes.data, self._w.ctypes.data, 0)
             self._lib = lib
 
-    def set(self, i: int, value) -> None:
-        buf = self.inp[i]
+    def _index(self, names: dict[str, int], name: str, kind: str) -> int:
+        try:
+            return names[name]
+        except KeyError:
+            raise KeyError(f"{self.name} has no {kind} {name!r} (has: {', '.join(names)})") from None
+
+    def input(self, name: str) -> np.ndarray:
+        """The buffer of input ``name`` (what :meth:`set` fills and :meth:`evaluate` reads)."""
+        return self.inp[self._index(self._in_index, name, "input")]
+
+    def output(self, name: str) -> np.ndarray:
+        """The buffer of output ``name``, overwritten by every :meth:`evaluate`."""
+        return self.out[self._index(self._out_index, name, "output")]
+
+    def set(self, name: str | int, value) -> None:
+        """Copy ``value`` into input ``name`` (or position), reshaped column-major to its shape."""
+        buf = self.inp[name] if isinstance(name, int) else self.input(name)
         value = np.asarray(value, dtype=float)
         if value.shape != buf.shape:
             value = value.reshape(buf.shape, order="F")
@@ -120,18 +153,22 @@ class DirectFunction:
             buf[...] = r.full().reshape(buf.shape, order="F")
 
 
-def compiled_source(source_path: str | os.PathLike, *, optimize: str = "-O2") -> ctypes.CDLL | None:
-    """A hand-written C file of the package compiled into the same cache (None without a compiler)."""
+def compiled_source(source: Traversable | str | os.PathLike, *, optimize: str = "-O2") -> ctypes.CDLL | None:
+    """A hand-written C file compiled into the same cache (None without a compiler).
+
+    ``source`` is a package resource, e.g. ``importlib.resources.files("fwctl.control") /
+    "condense.c"`` (so the file is found in a wheel as in a checkout), or a file path."""
     cc = compiler()
     if cc is None:
         return None
-    src = Path(source_path)
-    source = src.read_bytes()
+    src = Path(source) if isinstance(source, (str, os.PathLike)) else source
+    code = src.read_bytes()
     flags = (optimize,) + CFLAGS
-    key = hashlib.sha256(source + " ".join((cc,) + flags).encode() + _cpu_id().encode()).hexdigest()[:16]
-    lib = cache_dir() / f"{src.stem}_{key}.so"
+    key = hashlib.sha256(code + " ".join((cc,) + flags).encode() + _cpu_id().encode()).hexdigest()[:16]
+    lib = cache_dir() / f"{Path(src.name).stem}_{key}.so"
     if not lib.exists():
-        _compile(cc, flags, src, lib)
+        with importlib.resources.as_file(src) as path:  # a real file for the compiler
+            _compile(cc, flags, path, lib)
     return ctypes.CDLL(str(lib))
 
 
