@@ -158,9 +158,12 @@ TARGET_MET = {
 # name -> (error bound, 2σ half-width bound); measured numbers in the comments. C_L_delta_e: at the
 # elevator lines δe moves together with q̂ (and α), so it shares the uncertainty of C_L_q, which
 # the turbulent α leaves at ±15–50 % (with the true wind the same data gives ±1.6–6 %).
+# Measured with the former stand-alone synthetic plant: aerosonde +1.8 % ± 21.9 %, advanced_plane
+# +3.0 % ± 14.6 %. Flown by fwctl sim's closed loop (its actuators, 1 kHz plant, SeedSequence
+# streams): aerosonde +3.7 % ± 18.5 %, advanced_plane −6.2 % ± 25.5 % — both outside these bounds.
 TARGET_NOT_MET = {
-    "aerosonde": {"C_L_delta_e": (0.03, 0.25)},  # measured +1.8 %, 2σ ±21.9 %
-    "advanced_plane": {"C_L_delta_e": (0.04, 0.16)},  # measured +3.0 %, 2σ ±14.6 %
+    "aerosonde": {"C_L_delta_e": (0.03, 0.25)},
+    "advanced_plane": {"C_L_delta_e": (0.04, 0.16)},
 }
 
 

@@ -267,7 +267,8 @@ def tracking_controller(plan, scn: Scenario, mpc: NMPC, cfg: NMPCConfig) -> Trac
 
 def run(plan, scenario: Scenario, *, nmpc_config: NMPCConfig | None = None, plant_aircraft: Aircraft | None = None,
         controller: NMPC | None = None, recorder=None, progress=None, excitation=None) -> SimStats:
-    """Fly ``plan`` under ``scenario`` with the NMPC; rows go to ``recorder`` (see :mod:`fwctl.sim.recorder`).
+    """Fly ``plan`` under ``scenario`` with the NMPC; rows go to ``recorder`` (a :class:`Recorder`, e.g.
+    :class:`fwctl.io.flight_artifact.FlightRecorder`).
 
     ``plant_aircraft`` defaults to the plan's aircraft (a perturbed copy tests robustness);
     ``controller`` is a prebuilt NMPC (default: one from ``nmpc_config``); ``excitation(t) -> (4,)``
