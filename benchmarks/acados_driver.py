@@ -1,5 +1,6 @@
 """Runs the acados anchor (../shared/anchors/nmpc_bench, copied to a scratch folder that is on
-PYTHONPATH) on the pinned problem and prints a JSON summary including the state after 5 s.
+PYTHONPATH) on the pinned problem and prints a JSON summary including every step's position and
+applied input (for the agreement check of bench_nmpc.py and tests/test_nmpc_acados.py).
 Executed by bench_nmpc.py in the separate acados environment; not part of fwctl."""
 
 import json
@@ -29,20 +30,22 @@ def main():
     mpc.init_guess(Xg, ur.copy())
     n = int(round(duration / M.DT_CTRL))
     shift = M.DT_CTRL / M.DT_OCP
-    walls, iters, succ, xs = [], [], [], []
+    walls, iters, succ, xs, us = [], [], [], [], []
     for i in range(n):
         xr, ur = ref.horizon(i * M.DT_CTRL)
         r = mpc.solve(x, xr, ur, wind, shift if i > 0 else 0.0)
         walls.append(r["wall"])
         iters.append(r["iters"])
         succ.append(r["success"])
-        x = plant.step(x, np.clip(r["u0"], M.U_LB, M.U_UB))
+        u = np.clip(r["u0"], M.U_LB, M.U_UB)
+        x = plant.step(x, u)
         xs.append(x[0:3].tolist())
+        us.append(u.tolist())
     w = 1e3 * np.array(walls)
     print(json.dumps({"solver": solver, "build_s": build, "median_ms": float(np.median(w)),
                       "p99_ms": float(np.percentile(w, 99)), "max_ms": float(w.max()),
                       "iters_mean": float(np.mean(iters)), "success_pct": 100.0 * float(np.mean(succ)),
-                      "positions": xs}))
+                      "positions": xs, "inputs": us}))
 
 
 if __name__ == "__main__":

@@ -10,8 +10,10 @@ sub-steps, Q = diag(2 I3, I3, 20 I9, I3), R = diag(10, 20, 20, 20), Q_N = 5 Q, p
 
 Reports median / p99 / max step time, SQP iterations, success rate, the build times (first build
 into an empty cache, then cached), and — when the acados environment is given (or
-$ACADOS_PYTHON is set) — the anchor's numbers from the same run on the same machine and the
-distance between the two closed loops' positions after 5 s (must be ≤ 0.05 m).
+$ACADOS_PYTHON is set) — the anchor's numbers from the same run on the same machine, the
+distance between the two closed loops' positions after 5 s (must be ≤ 0.05 m) and the largest
+position and input differences over the whole first 5 s (``closed_loop_agreement``, asserted by
+tests/test_nmpc_acados.py).
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ def fwctl_closed_loop(duration: float = 20.0) -> dict:
     plant = rk4_function(5)
     params = ac.param_vector()
     n = int(round(duration / 0.01))
-    walls, iters, ok, xs = [], [], [], []
+    walls, iters, ok, xs, us = [], [], [], [], []
     for i in range(n):
         res = mpc.step(x, ref.horizon(i * 0.01, mpc.N, mpc.dt), wind)
         walls.append(res.solve_time_s)
@@ -60,19 +62,22 @@ def fwctl_closed_loop(duration: float = 20.0) -> dict:
         ok.append(res.status == STATUS_CONVERGED)
         x = orthonormalize(np.asarray(plant(x, res.u, wind, params, 0.01)).ravel())
         xs.append(x[0:3].tolist())
+        us.append(np.asarray(res.u, dtype=float).tolist())
     w = 1e3 * np.array(walls)
     return {"solver": "fwctl", "build_s": build, "cached": mpc.build_info["cached"], "median_ms": float(np.median(w)),
             "p99_ms": float(np.percentile(w, 99)), "max_ms": float(w.max()), "iters_mean": float(np.mean(iters)),
-            "success_pct": 100.0 * float(np.mean(ok)), "positions": xs}
+            "success_pct": 100.0 * float(np.mean(ok)), "positions": xs, "inputs": us}
 
 
-def acados_closed_loop(python: str, duration: float) -> dict | None:
-    if not ANCHOR.is_dir():
-        print(f"acados anchor not found at {ANCHOR}", file=sys.stderr)
+def acados_closed_loop(python: str, duration: float, anchor: Path = ANCHOR) -> dict | None:
+    """The anchor's acados closed loop (copied to a scratch folder, run by ``python``), or None
+    with the reason on stderr."""
+    if not anchor.is_dir():
+        print(f"acados anchor not found at {anchor}", file=sys.stderr)
         return None
     with tempfile.TemporaryDirectory() as tmp:
         scratch = Path(tmp) / "nmpc_bench"
-        shutil.copytree(ANCHOR, scratch)
+        shutil.copytree(anchor, scratch)
         env = dict(os.environ, PYTHONPATH=str(scratch))
         proc = subprocess.run([python, str(HERE / "acados_driver.py"), "acados_pcond", str(duration)],
                               cwd=scratch, env=env, capture_output=True, text=True)
@@ -80,6 +85,18 @@ def acados_closed_loop(python: str, duration: float) -> dict | None:
             print("acados run failed:\n" + proc.stderr[-2000:], file=sys.stderr)
             return None
         return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def closed_loop_agreement(a: dict, b: dict, until_s: float = 5.0, dt_s: float = 0.01) -> tuple[float, np.ndarray]:
+    """How far two closed-loop runs (``fwctl_closed_loop`` / ``acados_closed_loop`` results) differ
+    over their first ``until_s`` seconds: the largest position distance (m) and, per input
+    (δt, δe, δa, δr in the layout's order; 1, rad, rad, rad), the largest applied-input difference."""
+    n = int(round(until_s / dt_s))
+    pa, pb = np.asarray(a["positions"][:n]), np.asarray(b["positions"][:n])
+    ua, ub = np.asarray(a["inputs"][:n]), np.asarray(b["inputs"][:n])
+    if len(pa) < n or len(pb) < n:
+        raise ValueError(f"a closed loop is shorter than {until_s:g} s")
+    return float(np.linalg.norm(pa - pb, axis=1).max()), np.abs(ua - ub).max(axis=0)
 
 
 def main() -> None:
@@ -128,6 +145,9 @@ def main() -> None:
         print(f"acados (median over runs): median {am:.3f} ms, p99 {ap99:.3f} ms; ratio fwctl/acados median {med / am:.2f}, "
               f"p99 {p99 / ap99:.2f}")
         print(f"position after 5 s: fwctl vs acados differ by {d:.4f} m (must be <= 0.05 m)")
+        d_max, du_max = closed_loop_agreement(runs[0], acados[0])
+        print(f"first 5 s: max position difference {d_max:.4f} m, max input difference "
+              + ", ".join(f"{v:.2e}" for v in du_max) + " (delta_t, delta_e, delta_a, delta_r)")
 
 
 if __name__ == "__main__":

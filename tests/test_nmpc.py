@@ -1,5 +1,7 @@
 """The NMPC: converged solutions agree with a general NLP solver, bounds hold, options parse."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -113,6 +115,42 @@ def test_rate_bounds_are_respected_under_a_large_jump(anchor):
     assert not res.fallback
     om = res.predicted_states[1:, STATE.slice("omega")]
     assert np.abs(om).max() <= ac.envelope.body_rate_max_rad_s + 1e-5
+
+
+def _closed_loop_peak_rate(ac, ref, wind, steps=100):
+    """1 s of the benchmark's closed loop (offset (0, 10, -5) m, 100 Hz) flown by a fresh NMPC for
+    ``ac``: the status of every solve and the largest |ω| component of the predicted nodes
+    1..N (rad/s; node 0 is the measurement, not a decision variable)."""
+    mpc = NMPC(ac, NMPCConfig(rk4_substeps=2))
+    plant = rk4_function(5)
+    p = ac.param_vector()
+    x = ref.state(0.0)
+    x[STATE.slice("p")] += [0.0, 10.0, -5.0]
+    statuses, peak = [], 0.0
+    for k in range(steps):
+        res = mpc.step(x, ref.horizon(0.01 * k, mpc.N, mpc.dt), wind)
+        statuses.append(res.status)
+        peak = max(peak, float(np.abs(res.predicted_states[1:, STATE.slice("omega")]).max()))
+        x = np.asarray(plant(x, res.u, wind, p, 0.01)).ravel()
+    return statuses, peak, mpc.config.tol_primal
+
+
+def test_active_rate_bound_holds_within_the_primal_tolerance(anchor):
+    """The shipped 10 rad/s bound is never reached on the benchmark's transient (the unbounded
+    peak is ≈ 2.3 rad/s, in roll), so the bound is lowered to 2 rad/s: then it is active (the
+    predicted rates touch it) and holds on every predicted node within the primal tolerance of
+    the converged solutions (the QP treats it as a soft constraint, the convergence test
+    exactly)."""
+    ac, _, ref, wind = anchor
+    limit = 2.0
+    statuses, free_peak, _ = _closed_loop_peak_rate(ac, ref, wind)
+    assert all(s == STATUS_CONVERGED for s in statuses)
+    assert free_peak > limit + 0.2  # without the lower bound the rates would exceed it
+    bounded = dataclasses.replace(ac, envelope=dataclasses.replace(ac.envelope, body_rate_max_rad_s=limit))
+    statuses, peak, tol = _closed_loop_peak_rate(bounded, ref, wind)
+    assert all(s == STATUS_CONVERGED for s in statuses), statuses
+    assert peak <= limit + tol
+    assert peak >= limit - 1e-3  # active: the optimum sits on the bound
 
 
 def test_rk4_substeps_follow_the_fastest_mode():
