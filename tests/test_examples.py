@@ -8,7 +8,7 @@ files readable as fwctl artifacts of the right kind, non-empty PNGs, the printed
 from __future__ import annotations
 
 import json
-import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -19,27 +19,29 @@ from fwctl.io.mcap import read_artifact
 
 pytestmark = pytest.mark.slow
 
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLES = ROOT / "examples"
-SHARED_LOGS = ROOT.parent / "shared" / "data" / "logs"
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 LAYOUT_TOPICS = ("/reference/path", "/aircraft/path", "/aircraft/pose", "/nmpc/horizon",
                  "/fwctl/state.airspeed_m_s", "/fwctl/reference.airspeed_m_s", "/fwctl/state.alpha_rad")
 
 
-def run_example(name: str, out: Path, timeout_s: float = 400.0, **env: str) -> subprocess.CompletedProcess:
-    bin_dir = str(Path(sys.executable).parent)
-    full_env = {**os.environ, "PATH": bin_dir + os.pathsep + os.environ.get("PATH", ""),
-                "QUICK": "1", "OUT": str(out), "PYTHON": sys.executable, **env}
-    proc = subprocess.run(["bash", str(EXAMPLES / name / "run.sh")], cwd=EXAMPLES / name, env=full_env,
-                          capture_output=True, text=True, timeout=timeout_s)
-    assert proc.returncode == 0, f"{name}/run.sh exited {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
-    return proc
+@pytest.fixture
+def run_example(fwctl_env):
+    """``run_example(name, out, **env)``: ``examples/<name>/run.sh`` with QUICK=1, exit code 0."""
+
+    def run(name: str, out: Path, timeout_s: float = 400.0, **env: str) -> subprocess.CompletedProcess:
+        full_env = {**fwctl_env, "QUICK": "1", "OUT": str(out), "PYTHON": sys.executable, **env}
+        proc = subprocess.run(["bash", str(EXAMPLES / name / "run.sh")], cwd=EXAMPLES / name, env=full_env,
+                              capture_output=True, text=True, timeout=timeout_s)
+        assert proc.returncode == 0, \
+            f"{name}/run.sh exited {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+        return proc
+
+    return run
 
 
-def assert_png(path: Path) -> None:
-    assert path.is_file(), path
-    data = path.read_bytes()
-    assert len(data) > 1000 and data[:8] == b"\x89PNG\r\n\x1a\n", path
+def metric(rows: dict[str, list[str]], name: str, column: int = 0) -> float:
+    """One number of a parsed ``fwctl score`` text table."""
+    return float(rows[name][column])
 
 
 def assert_artifact(path: Path, kind: str, topics: tuple[str, ...]) -> None:
@@ -69,21 +71,36 @@ def test_every_example_has_its_files():
             assert '"ned"' in text
 
 
-def test_quickstart(tmp_path):
+def test_quickstart(tmp_path, run_example, assert_png, score_rows):
     proc = run_example("quickstart", tmp_path)
     assert_artifact(tmp_path / "plan.mcap", "plan", ("/plan/reference", "/reference/path"))
     assert_artifact(tmp_path / "flight.mcap", "sim",
                     ("/fwctl/state", "/fwctl/reference", "/aircraft/pose", "/nmpc/horizon"))
     for png in ("path_3d.png", "airspeed.png", "alpha.png", "inputs.png", "solver_time.png"):
         assert_png(tmp_path / "plots" / png)
-    assert "airspeed_error_mean [m/s]" in proc.stdout and "position_rmse [m]" in proc.stdout
+    rows = score_rows(proc.stdout)
+    assert rows == score_rows((tmp_path / "score.txt").read_text())
+    assert metric(rows, "duration [s]") == pytest.approx(20.0, abs=0.02)
+    # the thresholds of run.sh (--max-airspeed-error 1.5 --max-alpha-deg 13), and the flight
+    # follows the circle (measured 0.11 m RMSE)
+    assert metric(rows, "airspeed_error_mean [m/s]") <= 1.5
+    assert metric(rows, "alpha_max [deg]") <= 13.0
+    assert metric(rows, "position_rmse [m]") < 1.0
+    assert metric(rows, "solver_fallbacks") == 0
     json.loads((tmp_path / "foxglove_layout.json").read_text())
 
 
-def test_paper_wind_sweep(tmp_path):
+# one line of check_trend.py: "PASS  <text>" or "FAIL  <text>", the text holding the numbers
+CHECK_LINE = re.compile(r"^(PASS|FAIL)  (.*)$")
+CHECK_BELOW = re.compile(r"^wind (\d+) m/s: (wind-triangle|wind-aware) (mean V_a error|max alpha) "
+                         r"(-?[\d.]+) (m/s|deg) (<|<=) ([\d.]+) (m/s|deg)( \(stall - 3\))?$")
+CHECK_GROWS = re.compile(r"^time sampling: (\w+) grows with the wind \(([\d.]+) at (\d+) m/s -> ([\d.]+) at (\d+) m/s\)$")
+
+
+def test_paper_wind_sweep(tmp_path, run_example, assert_png):
     proc = run_example("paper_wind_sweep", tmp_path)
     index = json.loads((tmp_path / "sweep" / "sweep.json").read_text())
-    assert index  # the sweep index lists the flights
+    assert len(index["flights"]) == 2 * 3  # winds 2 and 10, three samplings, one direction and seed
     table = (tmp_path / "table.txt").read_text()
     assert table.strip() in proc.stdout
     header = table.splitlines()[0]
@@ -98,20 +115,76 @@ def test_paper_wind_sweep(tmp_path):
     assert_png(tmp_path / "airspeed_tracking.png")
     for sampling in ("time", "wind-aware", "wind-triangle"):
         assert_artifact(tmp_path / "sweep" / f"w10_d0_{sampling}_s0.mcap", "sim", ("/fwctl/state",))
-    assert "PASS" in (tmp_path / "checks.txt").read_text()
+
+    # every check of checks.txt: its verdict is the comparison of the numbers it prints, and
+    # those numbers are the table's. QUICK flights (8 s) are a fraction of a lap, so two
+    # targets may fail there (the wind-aware error in the strongest wind, the growth of the
+    # time sampling's max alpha); every other one must pass.
+    col = {("wind-aware", "mean V_a error"): 0, ("wind-aware", "max alpha"): 1,
+           ("wind-triangle", "mean V_a error"): 2, ("wind-triangle", "max alpha"): 3}
+    lines = (tmp_path / "checks.txt").read_text().splitlines()
+    assert len(lines) == 2 * 4 + 2
+    may_fail = []
+    for line in lines:
+        verdict, text = CHECK_LINE.match(line).groups()
+        if m := CHECK_BELOW.match(text):
+            wind, sampling, what, value, _, op, limit = m.groups()[:7]
+            value, limit = float(value), float(limit)
+            holds = value < limit if op == "<" else value <= limit
+            assert value == pytest.approx(float(rows[wind][col[(sampling, what)]]), abs=1e-3), line
+            quick_limited = (wind, sampling, what) == ("10", "wind-aware", "mean V_a error")
+        else:
+            m = CHECK_GROWS.match(text)
+            assert m, line
+            name, lo_value, lo_wind, hi_value, hi_wind = m.groups()
+            assert (lo_wind, hi_wind) == ("2", "10")
+            holds = float(hi_value) > float(lo_value)
+            column = 4 if name == "airspeed_error_mean_m_s" else 5
+            assert float(lo_value) == pytest.approx(float(rows["2"][column]), abs=1e-3), line
+            assert float(hi_value) == pytest.approx(float(rows["10"][column]), abs=1e-3), line
+            quick_limited = name == "alpha_max_deg"
+        assert verdict == ("PASS" if holds else "FAIL"), line
+        if not holds:
+            assert quick_limited, line
+            may_fail.append(line)
+    assert ("the targets apply to the full run" in proc.stderr) == bool(may_fail)
 
 
-def test_infeasible_reference(tmp_path):
+# one line of recovery_figure.py per jump
+JUMP_LINE = re.compile(r"^jump (\d+) at t = ([\d.]+) s: ([\d.]+) m; peak error ([\d.]+) m; "
+                       r"(back within 2 m of the reference after ([\d.]+) s|not back within 2 m .*)$")
+
+
+def test_infeasible_reference(tmp_path, run_example, assert_png):
     proc = run_example("infeasible_reference", tmp_path)
     assert "position_jump" in (tmp_path / "plan.txt").read_text()
     assert_artifact(tmp_path / "flight.mcap", "sim", ("/fwctl/state", "/fwctl/reference"))
     assert_png(tmp_path / "recovery.png")
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("jump ")]
-    assert lines, proc.stdout
-    assert "back within 2 m" in lines[0]  # the first jump is flown through and rejoined
+    assert len(lines) == 1, proc.stdout  # QUICK=1 flies 16 s: the first jump only (at 150 m)
+    m = JUMP_LINE.match(lines[0])
+    assert m, lines[0]
+    n, t_jump, size, peak, _, rejoin_s = m.groups()
+    assert int(n) == 1 and 0.0 < float(t_jump) < 16.0
+    assert float(size) == pytest.approx(25.0, abs=0.5)  # the 25 m sideways jump
+    assert float(peak) < float(size)  # the 2 s horizon sees the jump coming
+    # flown through and rejoined: back within 2 m of the reference, within 5 s (measured 1.5 s)
+    assert rejoin_s is not None, lines[0]
+    assert float(rejoin_s) < 5.0
 
 
-def test_sysid_to_flight(tmp_path):
+def assert_nearest_point_error(rows: dict[str, list[str]], spacing_m: float = 2.0) -> None:
+    """Nearest-path-point alignment: the position error is the distance to the nearest plan
+    point, at least the distance to the path (cross-track) and at most half a plan step
+    (``spacing_m``, the planner's largest) further."""
+    pos, cross = metric(rows, "position_rmse [m]"), metric(rows, "cross_track_rmse [m]")
+    assert cross - 1e-3 <= pos <= (cross**2 + (spacing_m / 2) ** 2) ** 0.5 + 1e-3, (pos, cross)
+
+
+CHECK_LIMIT = re.compile(r"^position RMSE limit: ([\d.]+) x true model's = ([\d.]+) m$")
+
+
+def test_sysid_to_flight(tmp_path, run_example):
     run_example("sysid_to_flight", tmp_path)
     assert (tmp_path / "flight.ulg").stat().st_size > 10_000
     assert "[provenance]" in (tmp_path / "identified.toml").read_text()
@@ -121,34 +194,56 @@ def test_sysid_to_flight(tmp_path):
     ident = json.loads((tmp_path / "score_identified_model.json").read_text())
     r_true = true["flights"][0]["metrics"]["position_rmse_m"]["value"]
     r_ident = ident["flights"][0]["metrics"]["position_rmse_m"]["value"]
-    assert ident["thresholds"]["passed"] and r_ident <= 1.5 * r_true
-    assert "PASS" in (tmp_path / "check.txt").read_text()
+    # check.txt: the limit it printed is 1.5 x the true model's RMSE, and the identified model's
+    # flight was scored against exactly that limit and met it
+    limit_line, pass_line = (tmp_path / "check.txt").read_text().splitlines()
+    m = CHECK_LIMIT.match(limit_line)
+    assert m, limit_line
+    factor, limit = float(m.group(1)), float(m.group(2))
+    assert factor == 1.5 and limit == pytest.approx(1.5 * r_true, abs=1e-6)
+    assert ident["thresholds"]["limits"] == {"position_rmse_m": pytest.approx(limit, abs=1e-6)}
+    assert ident["thresholds"]["passed"] is True and ident["thresholds"]["failures"] == []
+    assert r_ident <= limit
+    assert pass_line == "PASS: the identified model flies within 1.5x of the true model's position RMSE"
 
 
-def test_real_log_scoring(tmp_path):
-    run_example("real_log_scoring", tmp_path, SHARED_LOGS=str(SHARED_LOGS))
+def test_real_log_scoring(tmp_path, run_example, assert_png, score_rows, shared_dir):
+    shared_logs = shared_dir / "data" / "logs"
+    run_example("real_log_scoring", tmp_path, SHARED_LOGS=str(shared_logs))
     assert (tmp_path / "sim_px4.ulg").stat().st_size > 10_000
-    score = (tmp_path / "sim_px4_score.txt").read_text()
-    assert "cross_track_rmse [m]" in score
+    rows = score_rows((tmp_path / "sim_px4_score.txt").read_text())
+    assert rows["alignment"] == ["time"]
+    # wind-aware sampling changes the time law, not the path: the cross-track error of the
+    # simulated log stays small (measured 0.72 m RMSE, 2.0 m max in light turbulence)
+    assert metric(rows, "cross_track_rmse [m]") < 1.5
+    assert metric(rows, "cross_track_max [m]") < 4.0
     assert_png(tmp_path / "sim_px4_plots" / "path_3d.png")
-    if not (SHARED_LOGS / "fw_quadplane_sitl_ap310.tlog").is_file():
-        pytest.skip(f"shared logs not present at {SHARED_LOGS}")
-    no_plan = (tmp_path / "ap310_no_plan.txt").read_text()  # its own airspeed target only
-    assert "log-setpoints" in no_plan and "airspeed_error_mean [m/s]" in no_plan and "position_rmse" not in no_plan
-    assert "nearest-path-point" in (tmp_path / "ap310_score.txt").read_text()
+    if not (shared_logs / "fw_quadplane_sitl_ap310.tlog").is_file():
+        pytest.skip(f"shared logs not present at {shared_logs}")
+    no_plan = score_rows((tmp_path / "ap310_no_plan.txt").read_text())  # its own airspeed target only
+    assert no_plan["alignment"] == ["log-setpoints"]
+    assert 0.0 < metric(no_plan, "airspeed_error_mean [m/s]") < 10.0
+    assert not any(name.startswith("position_") or name.startswith("cross_track") for name in no_plan)
+    route = score_rows((tmp_path / "ap310_score.txt").read_text())
+    assert route["alignment"] == ["nearest-path-point"]
+    assert_nearest_point_error(route)
     assert_png(tmp_path / "ap310_plots" / "path_3d.png")
 
 
-def test_real_log_scoring_with_a_user_log(tmp_path):
+def test_real_log_scoring_with_a_user_log(tmp_path, run_example, assert_png, score_rows, fwctl_env):
     """LOG=... PLAN=...: the user's own log path (here a ULog this test makes)."""
-    bin_dir = Path(sys.executable).parent
-    env = {**os.environ, "PATH": str(bin_dir) + os.pathsep + os.environ.get("PATH", "")}
     subprocess.run(["fwctl", "plan", "--shape", "circle", "-o", str(tmp_path / "plan.mcap")],
-                   env=env, check=True, capture_output=True)
+                   env=fwctl_env, check=True, capture_output=True)
     subprocess.run(["fwctl", "sim", "--plan", str(tmp_path / "plan.mcap"), "--duration", "8",
                     "--ulog", str(tmp_path / "mine.ulg"), "-o", str(tmp_path / "mine.mcap")],
-                   env=env, check=True, capture_output=True)
+                   env=fwctl_env, check=True, capture_output=True)
     out = tmp_path / "out"
     proc = run_example("real_log_scoring", out, LOG=str(tmp_path / "mine.ulg"), PLAN=str(tmp_path / "plan.mcap"))
-    assert "nearest-path-point" in proc.stdout and (out / "mine.txt").is_file()
+    rows = score_rows(proc.stdout)
+    assert rows == score_rows((out / "mine.txt").read_text())
+    assert rows["alignment"] == ["nearest-path-point"]
+    assert_nearest_point_error(rows)
+    # an 8 s simulated flight of the circle it was planned on (measured 0.72 m RMSE, 1.9 m max)
+    assert metric(rows, "cross_track_rmse [m]") < 1.5
+    assert metric(rows, "cross_track_max [m]") < 4.0
     assert_png(out / "mine" / "path_3d.png")

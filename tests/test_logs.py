@@ -14,15 +14,6 @@ from fwctl.errors import LogError
 from fwctl.io.logs import FlightLog, LogWarning, Series, euler_to_quat, read_log
 from fwctl.io.ulog_writer import write_ulog
 
-SHARED_LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
-
-
-def _real(name: str) -> Path:
-    path = SHARED_LOGS / name
-    if not path.exists():
-        pytest.skip(f"shared log {name} not available")
-    return path
-
 
 def _ulog_topics(n: int = 500):
     t = 1_000_000 + np.arange(n, dtype=np.uint64) * 4_000
@@ -238,21 +229,21 @@ def test_px4_tecs_true_airspeed_setpoint(tmp_path):
     np.testing.assert_allclose(sp.column("true_m_s"), np.linspace(15.0, 18.0, t.size), rtol=1e-6)
 
 
-# --- real third-party logs (../shared/data/logs, skipped when absent) ---------------------------
+# --- real third-party logs (shared/data/logs, skipped when absent) -------------------------------
 REAL_LOGS = ["px4_vtol_ground_small.ulg", "px4_sitl_events.ulg", "px4_quad_corrupt_msgid.ulg",
              "ap_copter_apm2013.tlog", "fw_quadplane_sitl_ap310.tlog", "ap_copter41_matek.bin"]
 
 
 @pytest.fixture(scope="module")
-def quadplane():
+def quadplane(shared_log):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LogWarning)
-        return read_log(_real("fw_quadplane_sitl_ap310.tlog"))
+        return read_log(shared_log("fw_quadplane_sitl_ap310.tlog"))
 
 
 @pytest.mark.parametrize("name", REAL_LOGS)
-def test_real_logs_open(name):
-    path = _real(name)
+def test_real_logs_open(name, shared_log):
+    path = shared_log(name)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         log = read_log(path)
@@ -265,7 +256,7 @@ def test_real_logs_open(name):
     issued = [str(w.message) for w in caught if issubclass(w.category, LogWarning)]
     assert len(issued) == len(log.warnings)
     if name == "px4_quad_corrupt_msgid.ulg":
-        assert any("corrupt" in w for w in log.warnings)
+        assert "file corruption detected; unreadable messages were skipped" in log.warnings
 
 
 def test_quadplane_tlog(quadplane):
@@ -275,7 +266,7 @@ def test_quadplane_tlog(quadplane):
     assert all(k in log.params for k in quadplane_params)
     log.require("attitude", "airspeed", "servo_pwm", "wind", "truth_attitude")
     fw_time = sum(t1 - t0 for t0, t1 in log.fixed_wing_segments)
-    assert 60.0 < fw_time < 90.0  # ~75 s of fixed-wing flight
+    assert fw_time == pytest.approx(82.5, abs=0.5)  # one segment, 41.3 s to 123.8 s of the log
     asp = log.series["airspeed"]
     for t0, t1 in log.fixed_wing_segments:
         inside = asp.window(t0, t1)
@@ -302,23 +293,23 @@ def test_quadplane_tlog(quadplane):
         assert log.params["ARSPD_FBW_MIN"] - 1 < np.median(target) < log.params["ARSPD_FBW_MAX"] + 2
 
 
-def test_px4_sitl_events_is_multicopter():
+def test_px4_sitl_events_is_multicopter(shared_log):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LogWarning)
-        log = read_log(_real("px4_sitl_events.ulg"))
+        log = read_log(shared_log("px4_sitl_events.ulg"))
     assert log.vehicle_type == "multicopter"
     assert log.fixed_wing_segments == []
     with pytest.raises(LogError, match="airspeed"):
         log.require("airspeed", "attitude")
-    assert log.origin is not None and 47.0 < log.origin[0] < 48.0
+    assert log.origin == pytest.approx((47.39774, 8.54559, 487.957), abs=1e-3)  # PX4 SITL's Zurich home
     spec = log.series["specific_force"]
     assert -10.5 < np.median(spec.column("az_m_s2")) < -9.0  # gravity reaction, FRD
 
 
-def test_px4_vtol_ground_gives_airspeed_and_controls():
+def test_px4_vtol_ground_gives_airspeed_and_controls(shared_log):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LogWarning)
-        log = read_log(_real("px4_vtol_ground_small.ulg"))
+        log = read_log(shared_log("px4_vtol_ground_small.ulg"))
     assert log.vehicle_type == "vtol"
     log.require("airspeed", "actuator_controls", "wind", "rho")
     asp = log.series["airspeed"]

@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwctl.cli.main import main
 from fwctl.io import topics
 from fwctl.io.mcap import ArtifactWriter
 from fwctl.score.inputs import (
@@ -22,8 +21,6 @@ from fwctl.score.inputs import (
     read_sweep_index,
     write_sweep_index,
 )
-
-LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
 
 V_G = 20.0  # ground speed north, m/s
 DT = 0.1
@@ -78,44 +75,15 @@ def expected_va_error(va_err: float) -> float:
     return (n_even * va_err + (n - n_even) * va_err / 2) / n
 
 
-def run(capsys, *args) -> tuple[int, str, str]:
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def text_rows(out: str) -> dict[str, list[str]]:
-    """Metric rows of the text table: display name -> cells (split on runs of 2+ spaces)."""
-    import re
-
-    rows = {}
-    for line in out.splitlines()[2:]:
-        if not line.strip():
-            break
-        cells = re.split(r"\s{2,}", line.strip())
-        rows[cells[0]] = cells[1:]
-    return rows
-
-
-def assert_one_error_line(err: str, *fragments: str) -> None:
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    errors = [ln for ln in lines if ln.startswith("fwctl: error:")]
-    assert len(errors) == 1, err
-    assert "Traceback" not in err
-    assert all(ln.startswith("fwctl: warning:") for ln in lines if ln not in errors), err
-    for frag in fragments:
-        assert frag in errors[0], errors[0]
-
-
 # --- sim flights ----------------------------------------------------------------------------------
 
-def test_single_sim_flight_table_matches_hand_computed_metrics(tmp_path, capsys):
+def test_single_sim_flight_table_matches_hand_computed_metrics(tmp_path, fwctl_cli, score_rows):
     path = write_sim(tmp_path / "level.mcap", va_err=1.0, labels={"wind_m_s": 4, "sampling": "time"})
-    code, out, err = run(capsys, "score", path)
+    code, out, err = fwctl_cli("score", path)
     assert code == 0, err
     assert err == ""
     assert out.splitlines()[0].split() == ["metric", "level"]
-    rows = text_rows(out)
+    rows = score_rows(out)
     assert rows["wind_m_s"] == ["4"] and rows["sampling"] == ["time"]
     assert float(rows["duration [s]"][0]) == pytest.approx(10.0)
     assert float(rows["airspeed_error_mean [m/s]"][0]) == pytest.approx(expected_va_error(1.0), abs=5e-4)
@@ -133,34 +101,34 @@ def test_single_sim_flight_table_matches_hand_computed_metrics(tmp_path, capsys)
     assert float(rows["solver_time_p99 [ms]"][0]) == pytest.approx(4.0)
 
 
-def test_window_and_stall_margin_options(tmp_path, capsys):
+def test_window_and_stall_margin_options(tmp_path, fwctl_cli):
     path = write_sim(tmp_path / "level.mcap", alpha_max_deg=8.0)
-    code, out, err = run(capsys, "score", path, "--from", 2.0, "--to", 7.0, "--skip", 1.0,
-                         "--stall-margin-deg", 5.0, "--format", "json")
+    code, out, err = fwctl_cli("score", path, "--from", 2.0, "--to", 7.0, "--skip", 1.0,
+                               "--stall-margin-deg", 5.0, "--format", "json")
     assert code == 0, err
     m = json.loads(out)["flights"][0]["metrics"]
     assert m["duration_s"]["value"] == pytest.approx(4.0)  # [3, 7] s
     assert m["alpha_max_deg"]["value"] == pytest.approx(2.0 + 6.0 * 0.7)  # alpha at t = 7 s
     # near stall: alpha >= 12 - 5 = 7 deg, reached at t = 25/3 s > 7 s: still zero in the window
     assert m["time_near_stall_s"]["value"] == 0.0
-    code, out, _ = run(capsys, "score", path, "--stall-margin-deg", 5.0, "--format", "json")
+    code, out, _ = fwctl_cli("score", path, "--stall-margin-deg", 5.0, "--format", "json")
     m = json.loads(out)["flights"][0]["metrics"]
     assert m["time_near_stall_s"]["value"] == pytest.approx(10.0 - 25.0 / 3.0, abs=1e-9)
 
 
-def test_two_flights_side_by_side_in_every_format(tmp_path, capsys):
+def test_two_flights_side_by_side_in_every_format(tmp_path, fwctl_cli, score_rows):
     a = write_sim(tmp_path / "with.mcap", va_err=0.4, labels={"wind_m_s": 6, "sampling": "wind-aware"})
     b = write_sim(tmp_path / "without.mcap", va_err=2.0, alpha_max_deg=11.0,
                   labels={"wind_m_s": 6, "sampling": "time"})
-    code, out, err = run(capsys, "score", a, b)
+    code, out, err = fwctl_cli("score", a, b)
     assert code == 0, err
     assert out.splitlines()[0].split() == ["metric", "with", "without"]
-    rows = text_rows(out)
+    rows = score_rows(out)
     assert rows["sampling"] == ["wind-aware", "time"]
     assert [float(x) for x in rows["alpha_max [deg]"]] == pytest.approx([8.0, 11.0])
     assert "wind_m_s sampling" not in out  # no pivot unless asked for (not a sweep index)
 
-    code, out, _ = run(capsys, "score", a, b, "--format", "json")
+    code, out, _ = fwctl_cli("score", a, b, "--format", "json")
     doc = json.loads(out)
     assert [f["name"] for f in doc["flights"]] == ["with", "without"]
     assert doc["flights"][1]["metrics"]["airspeed_error_mean_m_s"]["value"] == pytest.approx(
@@ -169,13 +137,13 @@ def test_two_flights_side_by_side_in_every_format(tmp_path, capsys):
     assert doc["thresholds"] == {"limits": {}, "failures": [], "passed": True}
     assert "pivot" not in doc
 
-    code, out, _ = run(capsys, "score", a, b, "--format", "csv")
+    code, out, _ = fwctl_cli("score", a, b, "--format", "csv")
     table = list(csv.DictReader(io.StringIO(out)))
     assert [r["name"] for r in table] == ["with", "without"]
     assert float(table[0]["position_rmse_m"]) == pytest.approx(CROSS)
     assert float(table[1]["alpha_max_deg"]) == pytest.approx(11.0)
 
-    code, out, _ = run(capsys, "score", a, b, "--format", "markdown")
+    code, out, _ = fwctl_cli("score", a, b, "--format", "markdown")
     lines = out.strip().splitlines()
     assert lines[0].startswith("| metric | with | without |")
     assert set(lines[1]) <= set("|:-")
@@ -183,22 +151,22 @@ def test_two_flights_side_by_side_in_every_format(tmp_path, capsys):
     assert [float(x) for x in cells["cross_track_max [m]"]] == pytest.approx([CROSS, CROSS])
 
 
-def test_duplicate_stems_get_unique_names_and_plan_is_ignored_for_sims(tmp_path, capsys):
+def test_duplicate_stems_get_unique_names_and_plan_is_ignored_for_sims(tmp_path, fwctl_cli):
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
     a = write_sim(tmp_path / "a" / "flight.mcap")
     b = write_sim(tmp_path / "b" / "flight.mcap")
     plan = _plan(tmp_path / "plan.mcap")
-    code, out, err = run(capsys, "score", a, b, "--plan", plan)
+    code, out, err = fwctl_cli("score", a, b, "--plan", plan)
     assert code == 0
     assert out.splitlines()[0].split() == ["metric", "flight", "flight-2"]
     assert "--plan" in err and "holds its own reference" in err
     assert all(ln.startswith("fwctl: warning:") for ln in err.splitlines())
 
 
-def test_flight_without_reference_warns_and_loses_tracking_metrics(tmp_path, capsys):
+def test_flight_without_reference_warns_and_loses_tracking_metrics(tmp_path, fwctl_cli):
     path = write_sim(tmp_path / "free.mcap", with_reference=False)
-    code, out, err = run(capsys, "score", path, "--format", "json")
+    code, out, err = fwctl_cli("score", path, "--format", "json")
     assert code == 0
     assert "no /fwctl/reference" in err
     m = json.loads(out)["flights"][0]["metrics"]
@@ -249,15 +217,15 @@ def test_sweep_index_round_trip(tmp_path):
     assert entries[1].name == "out" and entries[0].name is None
 
 
-def test_sweep_renders_one_pivot_table_in_seed_layout(tmp_path, capsys):
+def test_sweep_renders_one_pivot_table_in_seed_layout(tmp_path, fwctl_cli, score_rows):
     index = _sweep(tmp_path)
-    code, out, err = run(capsys, "score", index)
+    code, out, err = fwctl_cli("score", index)
     assert code == 0, err
     flights_part, pivot_part = out.split("\n\n")
     header = flights_part.splitlines()[0].split()
     assert header[0] == "metric" and len(header) == 1 + 11
     assert "wind_6_time_seed0" in header and "wind_2_wind-aware_seed0" in header
-    rows = text_rows(flights_part)
+    rows = score_rows(flights_part)
     assert "999" not in rows["wind_m_s"]
 
     lines = pivot_part.splitlines()
@@ -272,14 +240,14 @@ def test_sweep_renders_one_pivot_table_in_seed_layout(tmp_path, capsys):
         assert got == pytest.approx(want, abs=6e-4)
     assert "unequal" in lines[-1]  # one cell averages two seeds
 
-    code, out, _ = run(capsys, "score", index, "--format", "json")
+    code, out, _ = fwctl_cli("score", index, "--format", "json")
     cells = {(c["wind_m_s"], c["sampling"], c["metric"]): c for c in json.loads(out)["pivot"]["cells"]}
     c = cells[("6", "time", "alpha_max_deg")]
     assert c["count"] == 2 and c["mean"] == pytest.approx(3.0 + 6.0)
     assert cells[("10", "wind-aware", "airspeed_error_mean_m_s")]["mean"] == pytest.approx(
         expected_va_error(1.0))
 
-    code, out, _ = run(capsys, "score", index, "--format", "csv")
+    code, out, _ = fwctl_cli("score", index, "--format", "csv")
     flights_csv, pivot_csv = out.split("\n\n")
     assert len(list(csv.DictReader(io.StringIO(flights_csv)))) == 11
     prow = list(csv.reader(io.StringIO(pivot_csv)))
@@ -287,23 +255,23 @@ def test_sweep_renders_one_pivot_table_in_seed_layout(tmp_path, capsys):
     assert [r[0] for r in prow[1:]] == [str(w) for w in WINDS]
 
 
-def test_explicit_pivot_keys_and_missing_label(tmp_path, capsys):
+def test_explicit_pivot_keys_and_missing_label(tmp_path, fwctl_cli, one_error_line):
     index = _sweep(tmp_path)
-    code, out, err = run(capsys, "score", index, "--pivot", "sampling", "wind_m_s", "--format", "json")
+    code, out, err = fwctl_cli("score", index, "--pivot", "sampling", "wind_m_s", "--format", "json")
     assert code == 0, err
     piv = json.loads(out)["pivot"]
     assert piv["row_key"] == "sampling" and piv["col_key"] == "wind_m_s"
-    code, out, err = run(capsys, "score", index, "--pivot", "wind_m_s", "turbulence")
+    code, out, err = fwctl_cli("score", index, "--pivot", "wind_m_s", "turbulence")
     assert code == 2
-    assert_one_error_line(err, "turbulence")
+    one_error_line(err, "turbulence")
 
 
-def test_sweep_without_the_default_pivot_labels_warns_and_still_scores(tmp_path, capsys):
+def test_sweep_without_the_default_pivot_labels_warns_and_still_scores(tmp_path, fwctl_cli):
     a = write_sim(tmp_path / "a.mcap", va_err=0.5)
     b = write_sim(tmp_path / "b.mcap", va_err=1.0)
     index = write_sweep_index(tmp_path / "seeds.json", [SweepEntry(a, {"seed": 1}),
                                                         SweepEntry(b, {"seed": 2})])
-    code, out, err = run(capsys, "score", index, "--format", "json")
+    code, out, err = fwctl_cli("score", index, "--format", "json")
     assert code == 0
     assert "no sweep pivot" in err and "sampling" in err
     doc = json.loads(out)
@@ -313,32 +281,33 @@ def test_sweep_without_the_default_pivot_labels_warns_and_still_scores(tmp_path,
 
 # --- thresholds -----------------------------------------------------------------------------------
 
-def test_thresholds_exit_3_listing_failures_and_0_when_met(tmp_path, capsys):
+def test_thresholds_exit_3_listing_failures_and_0_when_met(tmp_path, fwctl_cli):
     good = write_sim(tmp_path / "good.mcap", va_err=0.2, alpha_max_deg=6.0)
     bad = write_sim(tmp_path / "bad.mcap", va_err=2.0, alpha_max_deg=14.0)
-    code, out, err = run(capsys, "score", good, bad, "--max-airspeed-error", 1.0,
-                         "--max-alpha-deg", 10, "--max-cross-track", 2.0)
+    code, out, err = fwctl_cli("score", good, bad, "--max-airspeed-error", 1.0,
+                               "--max-alpha-deg", 10, "--max-cross-track", 2.0)
     assert code == 3
     assert out.splitlines()[0].split() == ["metric", "good", "bad"]  # the table is still printed
     lines = err.strip().splitlines()
     assert len(lines) == 2
     assert all(ln.startswith("fwctl: threshold: bad: ") for ln in lines)
-    assert "airspeed_error_mean_m_s" in lines[0] and "alpha_max_deg = 14.000 deg exceeds 10" in lines[1]
+    assert lines == [f"fwctl: threshold: bad: airspeed_error_mean_m_s = {expected_va_error(2.0):.3f} m/s exceeds 1 m/s",
+                     "fwctl: threshold: bad: alpha_max_deg = 14.000 deg exceeds 10 deg"]
 
-    code, out, err = run(capsys, "score", good, "--max-airspeed-error", 1.0, "--max-alpha-deg", 10,
-                         "--max-position-rmse", 1.6, "--max-solver-p99-ms", 5)
+    code, out, err = fwctl_cli("score", good, "--max-airspeed-error", 1.0, "--max-alpha-deg", 10,
+                               "--max-position-rmse", 1.6, "--max-solver-p99-ms", 5)
     assert code == 0 and err == ""
 
-    code, out, err = run(capsys, "score", good, "--max-position-rmse", 1.4, "--format", "json")
+    code, out, err = fwctl_cli("score", good, "--max-position-rmse", 1.4, "--format", "json")
     assert code == 3
     th = json.loads(out)["thresholds"]
     assert th["passed"] is False and th["limits"] == {"position_rmse_m": 1.4}
-    assert th["failures"][0]["flight"] == "good"
+    assert [f["flight"] for f in th["failures"]] == ["good"]
 
 
-def test_threshold_on_a_metric_the_flight_lacks_fails(tmp_path, capsys):
+def test_threshold_on_a_metric_the_flight_lacks_fails(tmp_path, fwctl_cli):
     path = write_sim(tmp_path / "free.mcap", with_reference=False)
-    code, _, err = run(capsys, "score", path, "--max-airspeed-error", 5.0)
+    code, _, err = fwctl_cli("score", path, "--max-airspeed-error", 5.0)
     assert code == 3
     assert "fwctl: threshold: free: airspeed_error_mean_m_s: not available" in err
 
@@ -355,7 +324,7 @@ def _foreign_mcap(path: Path) -> Path:
     return path
 
 
-def test_bad_inputs_give_one_line_and_exit_2(tmp_path, capsys):
+def test_bad_inputs_give_one_line_and_exit_2(tmp_path, fwctl_cli, one_error_line):
     good = write_sim(tmp_path / "good.mcap")
     truncated = tmp_path / "cut.mcap"
     truncated.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
@@ -385,24 +354,24 @@ def test_bad_inputs_give_one_line_and_exit_2(tmp_path, capsys):
         (lost, "file not found"),
     ]
     for path, fragment in cases:
-        code, out, err = run(capsys, "score", good, path)
+        code, out, err = fwctl_cli("score", good, path)
         assert code == 2, (path, err)
         assert out == ""
-        assert_one_error_line(err, str(path) if path is not lost else "gone.mcap", fragment)
-    code, _, err = run(capsys, "score", good, "--from", 50)
+        one_error_line(err, str(path) if path is not lost else "gone.mcap", fragment)
+    code, _, err = fwctl_cli("score", good, "--from", 50)
     assert code == 2
-    assert_one_error_line(err, "fewer than 2 samples")
+    one_error_line(err, "fewer than 2 samples")
 
 
-def test_log_with_plan_errors(tmp_path, capsys):
+def test_log_with_plan_errors(tmp_path, fwctl_cli, one_error_line):
     log = _fixed_wing_ulog(tmp_path / "fw.ulg")
-    code, _, err = run(capsys, "score", log, "--plan", tmp_path / "nope.mcap")
+    code, _, err = fwctl_cli("score", log, "--plan", tmp_path / "nope.mcap")
     assert code == 2
-    assert_one_error_line(err, "nope.mcap", "plan file not found")
+    one_error_line(err, "nope.mcap", "plan file not found")
     sim = write_sim(tmp_path / "sim.mcap")
-    code, _, err = run(capsys, "score", log, "--plan", sim)
+    code, _, err = fwctl_cli("score", log, "--plan", sim)
     assert code == 2
-    assert_one_error_line(err, "sim.mcap", "not a plan: no /plan/reference")
+    one_error_line(err, "sim.mcap", "not a plan: no /plan/reference")
 
 
 # --- real logs (synthetic fixed-wing ULog + plan) -----------------------------------------------
@@ -444,7 +413,7 @@ def _plan(path: Path, origin=None) -> Path:
     return path
 
 
-def test_real_log_against_a_plan_names_alignment_and_origin(tmp_path, capsys):
+def test_real_log_against_a_plan_names_alignment_and_origin(tmp_path, fwctl_cli, score_rows):
     log = _fixed_wing_ulog(tmp_path / "fw.ulg")
     # The plan's origin lies 10 m north of the EKF origin (as logged: float32 in this writer),
     # so the plan moves 10 m north in the log frame. WGS-84 meridian radius of curvature:
@@ -455,7 +424,7 @@ def test_real_log_against_a_plan_names_alignment_and_origin(tmp_path, capsys):
     meridian = a * (1 - e2) / (1 - e2 * math.sin(math.radians(lat0)) ** 2) ** 1.5
     north_10 = (lat0 + math.degrees(10.0 / meridian), lon0, alt0)
     plan = _plan(tmp_path / "plan.mcap", origin=north_10)
-    code, out, err = run(capsys, "score", log, "--plan", plan, "--format", "json")
+    code, out, err = fwctl_cli("score", log, "--plan", plan, "--format", "json")
     assert code == 0, err
     f = json.loads(out)["flights"][0]
     assert f["labels"]["alignment"] == "time" and f["labels"]["origin"] == ORIGIN_ALIGNED
@@ -466,72 +435,67 @@ def test_real_log_against_a_plan_names_alignment_and_origin(tmp_path, capsys):
     assert m["cross_track_max_m"]["value"] == pytest.approx(math.hypot(10.0, 2.0), abs=1e-3)
 
     plan_plain = _plan(tmp_path / "plain.mcap")
-    code, out, err = run(capsys, "score", log, "--plan", plan_plain, "--align", "nearest-path-point")
+    code, out, err = fwctl_cli("score", log, "--plan", plan_plain, "--align", "nearest-path-point")
     assert code == 0, err
-    rows = text_rows(out)
+    rows = score_rows(out)
     assert rows["alignment"] == ["nearest-path-point"] and rows["origin"] == [ORIGIN_PLAN_UNKNOWN]
     # nearest plan point: 2 m east, at most half a plan step (0.5 m) along the path
     assert 2.0 - 1e-3 <= float(rows["position_error_max [m]"][0]) <= math.hypot(2.0, 0.5) + 1e-3
 
     far = _plan(tmp_path / "far.mcap", origin=(-35.36, 149.17, 580.0))
-    code, out, err = run(capsys, "score", log, "--plan", far)
+    code, out, err = fwctl_cli("score", log, "--plan", far)
     assert code == 0
     assert "km from the log's EKF origin" in err and err.startswith("fwctl: warning:")
 
 
-def test_real_log_without_setpoints_or_plan_says_what_is_missing(tmp_path, capsys):
+def test_real_log_without_setpoints_or_plan_says_what_is_missing(tmp_path, fwctl_cli, one_error_line):
     log = _fixed_wing_ulog(tmp_path / "fw.ulg")
-    code, out, err = run(capsys, "score", log)
+    code, out, err = fwctl_cli("score", log)
     assert code == 2 and out == ""
-    assert_one_error_line(err, "fw.ulg", "setpoints", "no plan")
+    one_error_line(err, "fw.ulg", "setpoints", "no plan")
 
 
-def _shared_log(name: str) -> Path:
-    path = LOGS / name
-    if not path.is_file():
-        pytest.skip(f"shared log {name} not available")
-    return path
+MULTICOPTER_REFUSED = "multicopter ULog: fwctl score scores fixed-wing flight (give a fixed-wing or VTOL log)"
 
 
-def test_shared_fixed_wing_tlog_scores_or_says_what_is_missing(capsys):
-    path = _shared_log("fw_quadplane_sitl_ap310.tlog")
-    code, out, err = run(capsys, "score", path, "--format", "json")
-    assert "Traceback" not in err
-    if code == 0:
-        f = json.loads(out)["flights"][0]
-        assert f["labels"]["alignment"] == "log-setpoints"
-        assert 10.0 < f["metrics"]["duration_s"]["value"] < 90.0  # the fixed-wing segment
-    else:
-        assert code == 2
-        assert_one_error_line(err, "fw_quadplane_sitl_ap310.tlog", "setpoint")
-    # its timestamp glitches are reported as warnings, one line each
-    assert any(ln.startswith("fwctl: warning:") and "not increasing" in ln for ln in err.splitlines())
+def test_shared_fixed_wing_tlog_scores_its_fixed_wing_segment(fwctl_cli, shared_log):
+    """ArduPlane QuadPlane SITL telemetry: scored against its own airspeed target over its one
+    fixed-wing segment (41.3 s to 123.8 s of the log; 4 Hz samples)."""
+    path = shared_log("fw_quadplane_sitl_ap310.tlog")
+    code, out, err = fwctl_cli("score", path, "--format", "json")
+    assert code == 0, err
+    f = json.loads(out)["flights"][0]
+    assert f["labels"]["alignment"] == "log-setpoints"
+    assert f["metrics"]["duration_s"]["value"] == pytest.approx(123.794 - 41.278, abs=0.5)
+    # its timestamp glitches are reported as warnings, one line each, and nothing else
+    lines = err.splitlines()
+    assert lines and all(ln.startswith(f"fwctl: warning: {path}: ") for ln in lines), err
+    assert sum("timestamps were not increasing" in ln for ln in lines) >= 5
 
 
-def test_shared_multicopter_ulog_is_refused(capsys):
-    path = _shared_log("px4_sitl_events.ulg")
-    code, out, err = run(capsys, "score", path)
+def test_shared_multicopter_ulog_is_refused(fwctl_cli, one_error_line, shared_log):
+    path = shared_log("px4_sitl_events.ulg")
+    code, out, err = fwctl_cli("score", path)
     assert code == 2 and out == ""
-    assert_one_error_line(err, "px4_sitl_events.ulg", "multicopter")
+    assert one_error_line(err) == f"fwctl: error: {path}: {MULTICOPTER_REFUSED}"
 
 
-def test_shared_corrupt_ulog_gives_warnings_and_no_traceback(capsys):
-    path = _shared_log("px4_quad_corrupt_msgid.ulg")
-    code, out, err = run(capsys, "score", path)
-    assert "Traceback" not in err
-    assert code == 2  # readable in part, but a quadrotor
-    assert_one_error_line(err, "px4_quad_corrupt_msgid.ulg", "multicopter")
+def test_shared_corrupt_ulog_gives_warnings_and_no_traceback(fwctl_cli, one_error_line, shared_log):
+    path = shared_log("px4_quad_corrupt_msgid.ulg")
+    code, out, err = fwctl_cli("score", path)
+    assert code == 2 and out == ""  # readable in part, but a quadrotor
+    assert one_error_line(err) == f"fwctl: error: {path}: {MULTICOPTER_REFUSED}"
     warnings = [ln for ln in err.splitlines() if ln.startswith("fwctl: warning:")]
-    assert any("corrupt" in ln for ln in warnings)
+    assert f"fwctl: warning: {path}: file corruption detected; unreadable messages were skipped" in warnings
 
 
 # --- plots ----------------------------------------------------------------------------------------
 
-def test_plot_writes_pngs_per_flight_and_a_comparison(tmp_path, capsys):
+def test_plot_writes_pngs_per_flight_and_a_comparison(tmp_path, fwctl_cli):
     a = write_sim(tmp_path / "with.mcap", va_err=0.3)
     b = write_sim(tmp_path / "without.mcap", va_err=2.0)
     out_dir = tmp_path / "plots"
-    code, _, err = run(capsys, "score", a, b, "--plot", out_dir)
+    code, _, err = fwctl_cli("score", a, b, "--plot", out_dir)
     assert code == 0, err
     expected = {"path_3d.png", "airspeed.png", "alpha.png", "inputs.png", "solver_time.png"}
     for name in ("with", "without"):
@@ -542,6 +506,6 @@ def test_plot_writes_pngs_per_flight_and_a_comparison(tmp_path, capsys):
     assert "wrote 11 figures" in err
 
     single = tmp_path / "single"
-    code, _, err = run(capsys, "score", a, "--plot", single)
+    code, _, err = fwctl_cli("score", a, "--plot", single)
     assert code == 0
     assert {p.name for p in single.iterdir()} == expected

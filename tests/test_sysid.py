@@ -1,7 +1,6 @@
 """Identification from synthetic flights (sysid.synthetic) and from the real logs when present."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +15,6 @@ from sysid.synthetic import campaign_airspeeds, default_excitation, fly, fly_cam
 
 PRIMARY = ("C_L_alpha", "C_L_delta_e", "C_m_alpha", "C_m_q", "C_m_delta_e", "C_Y_beta", "C_l_beta", "C_l_p",
            "C_l_delta_a", "C_n_beta", "C_n_r", "C_n_delta_r", "C_D_0")
-LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
 
 
 def _quiet_sensors():
@@ -197,15 +195,8 @@ def test_campaign_airspeeds_span_the_envelope():
         assert env.airspeed_min_m_s < v[0] and v[-1] < env.airspeed_max_m_s
 
 
-def _log(name):
-    p = LOGS / name
-    if not p.exists():
-        pytest.skip(f"{p} not present")
-    return p
-
-
-def test_quadplane_telemetry_gives_coarse_table():
-    res = identify(_log("fw_quadplane_sitl_ap310.tlog"), load_aircraft("aerosonde"))
+def test_quadplane_telemetry_gives_coarse_table(shared_log):
+    res = identify(shared_log("fw_quadplane_sitl_ap310.tlog"), load_aircraft("aerosonde"))
     assert len(res.table) >= 25
     assert res.data.rate_hz < 20
     assert any(w.startswith("coarse:") and "Hz" in w for w in res.warnings)
@@ -213,6 +204,9 @@ def test_quadplane_telemetry_gives_coarse_table():
 
 
 @pytest.mark.parametrize("name", ["px4_sitl_events.ulg", "ap_copter_apm2013.tlog", "px4_quad_corrupt_msgid.ulg"])
-def test_multicopter_and_corrupt_logs_refused_cleanly(name):
-    with pytest.raises(LogError, match="multicopter|lacks|no "):
-        identify(_log(name), load_aircraft("aerosonde"))
+def test_multicopter_and_corrupt_logs_refused_cleanly(name, shared_log):
+    path = shared_log(name)
+    with pytest.raises(LogError) as info:
+        identify(path, load_aircraft("aerosonde"))
+    assert str(info.value) == (f"{path}: multicopter log: fwctl sysid identifies fixed-wing aerodynamics and this "
+                               "vehicle never flew as a fixed wing")

@@ -1,5 +1,4 @@
 import json
-from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -10,7 +9,8 @@ from fwctl.io.mcap import read_artifact
 from fwctl.model.trim import trim
 from sysid.synthetic import default_excitation, fly
 
-LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
+MULTICOPTER_REFUSED = ("multicopter log: fwctl sysid identifies fixed-wing aerodynamics and this vehicle never "
+                       "flew as a fixed wing")
 
 
 @pytest.fixture(scope="module")
@@ -44,15 +44,18 @@ def test_cli_text_table_and_window(sim_mcap, tmp_path):
                                  "--from", "5", "--to", "40"])
     assert r.exit_code == 0, r.output
     assert "C_l_p" in r.output and "2σ interval" in r.output
-    assert "5.0" in load_aircraft(tmp_path / "a.toml").provenance.segments_s.__repr__()
+    segments = load_aircraft(tmp_path / "a.toml").provenance.segments_s
+    assert segments and segments[0][0] == pytest.approx(5.0, abs=0.01)  # the --from/--to window
+    assert all(5.0 - 0.01 <= t0 < t1 <= 40.0 + 0.01 for t0, t1 in segments), segments
 
 
-def test_cli_missing_file_and_multicopter_exit_2(tmp_path):
-    r = CliRunner().invoke(cli, ["sysid", str(tmp_path / "nope.ulg"), "--base", "aerosonde", "-o", str(tmp_path / "x.toml")])
-    assert r.exit_code == 2 and "not found" in r.output
-    p = LOGS / "px4_sitl_events.ulg"
-    if not p.exists():
-        pytest.skip("real logs not present")
+def test_cli_missing_file_and_multicopter_exit_2(tmp_path, shared_log):
+    missing = tmp_path / "nope.ulg"
+    r = CliRunner().invoke(cli, ["sysid", str(missing), "--base", "aerosonde", "-o", str(tmp_path / "x.toml")])
+    assert r.exit_code == 2 and r.output == f"fwctl: error: {missing}: file not found\n"
+    p = shared_log("px4_sitl_events.ulg")
     r = CliRunner().invoke(cli, ["sysid", str(p), "--base", "aerosonde", "-o", str(tmp_path / "x.toml")])
-    assert r.exit_code == 2 and "multicopter" in r.output
-    assert len([ln for ln in r.output.splitlines() if ln.startswith("fwctl: error")]) == 1
+    assert r.exit_code == 2
+    errors = [ln for ln in r.output.splitlines() if ln.startswith("fwctl: error")]
+    assert errors == [f"fwctl: error: {p}: {MULTICOPTER_REFUSED}"]
+    assert not (tmp_path / "x.toml").exists()
