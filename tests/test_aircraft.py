@@ -12,16 +12,13 @@ from fwctl.aircraft import (AIRCRAFT_DIR, PARAM_NAMES, aircraft_from_dict, aircr
                             load_aircraft)
 from fwctl.errors import AircraftFileError
 
-SHIPPED = ["aerosonde", "aerosonde_simple", "advanced_plane", "x8"]
-
-
-def test_shipped_aircraft_load_and_cite_sources():
-    assert set(SHIPPED) <= set(list_aircraft())
-    for name in SHIPPED:
-        ac = load_aircraft(name)
-        assert ac.provenance.source
-        assert ac.param_vector().shape == (len(PARAM_NAMES),)
-        assert np.all(np.isfinite(ac.param_vector()))
+def test_shipped_aircraft_load_and_cite_sources(shipped_aircraft):
+    assert shipped_aircraft in list_aircraft()
+    ac = load_aircraft(shipped_aircraft)
+    assert ac.name == shipped_aircraft
+    assert ac.provenance.source
+    assert ac.param_vector().shape == (len(PARAM_NAMES),)
+    assert np.all(np.isfinite(ac.param_vector()))
 
 
 def test_numbers_from_design_reference():
@@ -38,11 +35,10 @@ def test_numbers_from_design_reference():
     assert ap.aero.C_L_delta_e == pytest.approx(0.010696 * 180 / math.pi, rel=1e-5)
 
 
-def test_toml_round_trip_is_exact():
-    for name in SHIPPED:
-        ac = load_aircraft(name)
-        back = aircraft_from_dict(tomllib.loads(aircraft_to_toml(ac, header="round trip")))
-        assert back == dataclasses.replace(ac, path=None)
+def test_toml_round_trip_is_exact(shipped_aircraft):
+    ac = load_aircraft(shipped_aircraft)
+    back = aircraft_from_dict(tomllib.loads(aircraft_to_toml(ac, header="round trip")))
+    assert back == dataclasses.replace(ac, path=None)
 
 
 def _base() -> dict:

@@ -12,8 +12,6 @@ from fwctl.model.layout import INPUT, STATE, make_state, orthonormalize, rotatio
 from fwctl.model.rotation import R_to_euler, R_to_quat, euler_to_R, quat_to_R
 from fwctl.model.trim import modes, trim
 
-SHIPPED = ["aerosonde", "aerosonde_simple", "advanced_plane", "x8"]
-
 
 def _vacuum_params(ac):
     """The aircraft's parameters with zero air density: no aerodynamic force or moment."""
@@ -71,9 +69,8 @@ def test_rotation_drift_without_reorthonormalisation_is_bounded_but_present():
     assert 0 < drift < 1e-6  # why the plant re-orthonormalises
 
 
-@pytest.mark.parametrize("name", SHIPPED)
-def test_trim_residuals_below_1e_8(name):
-    ac = load_aircraft(name)
+def test_trim_residuals_below_1e_8(shipped_aircraft):
+    ac = load_aircraft(shipped_aircraft)
     V = ac.envelope.cruise_airspeed_m_s
     for kw in ({}, {"turn_radius_m": 150.0}, {"climb_rate_m_s": 0.8 * ac.envelope.climb_rate_max_m_s},
                {"turn_radius_m": -200.0, "climb_rate_m_s": -1.0}):
@@ -116,7 +113,6 @@ def test_coordinated_turn_wind_axis_bank(name):
         R = rotation_from_state(tr.x)
         x_w = STATE.get(tr.x, "v") / np.linalg.norm(STATE.get(tr.x, "v"))
         f_n = R @ f["force_body"]
-        y_w = np.cross(np.array([0, 0, 1.0]) * 0 + R[:, 2], x_w)  # any vector normal to x_w in the z_w-x_w plane
         f_perp = f_n - (f_n @ x_w) * x_w
         z_w = -f_perp / np.linalg.norm(f_perp)
         y_w = np.cross(z_w, x_w)

@@ -208,15 +208,15 @@ def test_no_rudder_aircraft_keeps_rudder_at_zero():
     assert np.all(res.predicted_inputs[:, INPUT.index("delta_r")] == 0.0)
 
 
-def test_secant_hessian_reaches_the_same_solutions_in_fewer_iterations():
+def test_secant_hessian_reaches_the_same_solutions_in_fewer_iterations(default_plan):
     """On the paper's wind-aware reference (the no-wind attitude kept in 8 m/s wind, so the
     residuals stay large) Gauss-Newton converges linearly; the secant correction changes only
     the steps: the same converged solutions, step after step, in fewer SQP iterations."""
     from fwctl.control.sampling import ReferenceSampler
-    from fwctl.sim.runner import DEFAULT_WIND_NED, default_plan
+    from fwctl.sim.runner import DEFAULT_WIND_NED
 
     ac = load_aircraft("aerosonde")
-    plan = default_plan(ac)
+    plan = default_plan
     wind = np.asarray(DEFAULT_WIND_NED, dtype=float)
     gn = NMPC(ac, NMPCConfig(hessian="gauss-newton"))
     sec = NMPC(ac, NMPCConfig(hessian="secant"))

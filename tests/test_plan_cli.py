@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +15,7 @@ from fwctl.cli.main import main
 from fwctl.errors import ArtifactError
 from fwctl.io import foxglove, topics
 from fwctl.io.mcap import ArtifactWriter, read_artifact
+from fwctl.model.trim import trim
 from fwctl.plan.planner import read_plan
 
 
@@ -87,21 +90,31 @@ def test_summary_json(capsys):
     assert out["duration_s"] == pytest.approx(out["length_m"] / 25.0)
     assert out["max_bank_deg"] == pytest.approx(np.degrees(np.arctan(625 / (9.81 * 150))), abs=1e-3)
     assert out["max_load_factor"] == pytest.approx(1 / np.cos(np.arctan(625 / (9.81 * 150))), rel=1e-3)
-    assert 0 < out["max_alpha_deg"] < 16 and out["feasible"] is True
+    # the steady turn's angle of attack: the trim of the coordinated 150 m turn at 25 m/s
+    turn = trim(load_aircraft("aerosonde"), 25.0, turn_radius_m=150.0)
+    assert out["max_alpha_deg"] == pytest.approx(math.degrees(turn.alpha), abs=1e-3) and out["feasible"] is True
 
 
-def test_strict_infeasible_exits_2_without_file(tmp_path, capsys):
+def test_strict_infeasible_exits_2_without_file(tmp_path, fwctl_cli, one_error_line):
     out = tmp_path / "bad.mcap"
-    rc = main(["plan", "--shape", "circle", "--radius", "40", "--strict", "-o", str(out)])
-    assert rc == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "Traceback" not in err
-    assert "bank" in err and "by" in err and "s =" in err
+    r = fwctl_cli("plan", "--shape", "circle", "--radius", "40", "--strict", "-o", out)
+    assert r.code == 2 and r.out == ""
+    line = one_error_line(r.err, "plan infeasible for aerosonde: ")
+    assert len(r.err.strip().splitlines()) == 1
+    # the worst bank of a 40 m circle at the default 25 m/s, its limit and the excess
+    m = re.search(r"bank ([\d.]+) deg is above its limit ([\d.]+) deg by ([\d.]+) deg at s = ([\d.]+) m", line)
+    assert m, line
+    bank, limit, excess, s_m = map(float, m.groups())
+    expected = math.degrees(math.atan(25.0**2 / (9.81 * 40.0)))
+    assert bank == pytest.approx(expected, abs=0.01) and limit == 45.0
+    assert excess == pytest.approx(expected - limit, abs=0.05)
+    assert 0.0 <= s_m <= 2 * math.pi * 40.0
+    assert line.endswith("(and 1 more)")  # the curvature ratio
     assert not out.exists() and not Path(f"{out}.partial").exists()
     # without --strict the same plan is written and reported as infeasible
-    rc = main(["plan", "--shape", "circle", "--radius", "40", "-o", str(out)])
-    assert rc == 0 and out.exists()
-    assert "feasible    NO" in capsys.readouterr().out
+    r = fwctl_cli("plan", "--shape", "circle", "--radius", "40", "-o", out)
+    assert r.code == 0 and out.exists()
+    assert "feasible    NO (2 violation(s))" in r.out
     assert read_plan(out).feasibility.feasible is False
 
 
@@ -121,8 +134,10 @@ def test_waypoint_file_and_jumps(tmp_path, capsys):
     np.testing.assert_allclose(plan.path.position(plan.length_m), [700, 710, -100], atol=1e-6)
 
 
-def test_usage_errors(capsys):
-    assert main(["plan"]) == 2
-    assert main(["plan", "--shape", "circle", "--waypoints", "x.toml"]) == 2
-    assert main(["plan", "--waypoints", "/nonexistent/wp.toml"]) == 2
-    assert "waypoint file not found" in capsys.readouterr().err
+def test_usage_errors(fwctl_cli, one_error_line):
+    for args in ((), ("--shape", "circle", "--waypoints", "x.toml")):
+        r = fwctl_cli("plan", *args)
+        assert r.code == 2 and r.err.rstrip().endswith("Error: give exactly one of --shape or --waypoints"), r.err
+    r = fwctl_cli("plan", "--waypoints", "/nonexistent/wp.toml")
+    assert r.code == 2
+    assert one_error_line(r.err) == "fwctl: error: /nonexistent/wp.toml: waypoint file not found"

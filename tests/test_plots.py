@@ -23,8 +23,6 @@ from fwctl.report.plots import (
 )
 from fwctl.score.flight import Flight
 
-PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-
 
 def spiral_flight(with_solver: bool = True, airspeed_bias: float = 0.0) -> Flight:
     t = np.arange(0.0, 30.0, 0.05)
@@ -119,12 +117,11 @@ def test_airspeed_plot_into_given_axes():
     assert names == ["airspeed $V_a$", "reference $V_{a,ref}$", "wind speed |w|"]
 
 
-def test_write_plots_all_and_skips_absent(tmp_path):
+def test_write_plots_all_and_skips_absent(tmp_path, assert_png):
     paths = write_plots(spiral_flight(), tmp_path / "full")
     assert [p.name for p in paths] == list(PLOT_FILES)
     for p in paths:
-        data = p.read_bytes()
-        assert data.startswith(PNG_MAGIC) and len(data) > 5000
+        assert_png(p, min_bytes=5000)
     f = spiral_flight(with_solver=False)
     f.inputs[:] = np.nan
     names = [p.name for p in write_plots(f, tmp_path / "part")]
@@ -133,7 +130,7 @@ def test_write_plots_all_and_skips_absent(tmp_path):
         plot_solver_times(f)
 
 
-def test_airspeed_comparison(tmp_path):
+def test_airspeed_comparison(tmp_path, assert_png):
     with_s, without = spiral_flight(), spiral_flight(airspeed_bias=3.0)
     fig = plot_airspeed_comparison([with_s, without], ["with sampling", "w/o sampling"])
     titled = [a for a in fig.axes if a.get_title()]
@@ -141,7 +138,7 @@ def test_airspeed_comparison(tmp_path):
     assert all(has_units(s) for s in labels_of(fig))
     out = tmp_path / "cmp.png"
     fig.savefig(out)
-    assert out.read_bytes().startswith(PNG_MAGIC)
+    assert_png(out)
     fig2 = Figure()
     FigureCanvasAgg(fig2)
     ax = fig2.add_subplot()

@@ -491,7 +491,7 @@ def test_shared_corrupt_ulog_gives_warnings_and_no_traceback(fwctl_cli, one_erro
 
 # --- plots ----------------------------------------------------------------------------------------
 
-def test_plot_writes_pngs_per_flight_and_a_comparison(tmp_path, fwctl_cli):
+def test_plot_writes_pngs_per_flight_and_a_comparison(tmp_path, fwctl_cli, assert_png):
     a = write_sim(tmp_path / "with.mcap", va_err=0.3)
     b = write_sim(tmp_path / "without.mcap", va_err=2.0)
     out_dir = tmp_path / "plots"
@@ -501,8 +501,7 @@ def test_plot_writes_pngs_per_flight_and_a_comparison(tmp_path, fwctl_cli):
     for name in ("with", "without"):
         files = {p.name for p in (out_dir / name).iterdir()}
         assert files == expected
-    comparison = out_dir / "airspeed_comparison.png"
-    assert comparison.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert_png(out_dir / "airspeed_comparison.png")
     assert "wrote 11 figures" in err
 
     single = tmp_path / "single"

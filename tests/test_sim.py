@@ -87,9 +87,8 @@ def test_wind_sampling_trend_on_a_circle(tmp_path, name, V, sampling):
         assert m["alpha_max_deg"] < ac.envelope.alpha_stall_deg - 3.0, m
 
 
-def test_wind_triangle_in_constant_wind_fast(tmp_path):
-    ac = load_aircraft("aerosonde")
-    plan = make_plan(ac, shape="circle", airspeed_m_s=22.0, shape_options={"radius_m": 150.0})
+def test_wind_triangle_in_constant_wind_fast(tmp_path, default_plan):
+    plan = default_plan
     out, m = _fly(tmp_path, plan, sampling="wind-triangle", wind_ned=(0.0, 8.0, 0.0), duration_s=20.0)
     assert m["airspeed_error_mean_m_s"] < 0.5 and m["position_rmse_m"] < 1.0, m
 
@@ -114,9 +113,9 @@ def test_injected_discontinuities_are_recovered(tmp_path):
 
 
 @pytest.mark.slow
-def test_perturbed_plant_stays_within_5m(tmp_path):
+def test_perturbed_plant_stays_within_5m(tmp_path, default_plan):
     ac = load_aircraft("aerosonde")
-    plan = make_plan(ac, shape="circle", airspeed_m_s=22.0, shape_options={"radius_m": 150.0})
+    plan = default_plan
     for seed in (1, 2):
         truth = perturbed_aircraft(ac, scale=0.2, seed=seed)
         out, m = _fly(tmp_path, plan, name=f"p{seed}", sampling="wind-triangle", plant_aircraft=truth,
@@ -127,17 +126,15 @@ def test_perturbed_plant_stays_within_5m(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("shape", ["circle", "straight"])
-def test_rate_loop_deployment_tracks_within_3m(tmp_path, shape):
+def test_rate_loop_deployment_tracks_within_3m(tmp_path, shape, default_plan):
     ac = load_aircraft("aerosonde")
-    plan = (make_plan(ac, shape="circle", airspeed_m_s=22.0, shape_options={"radius_m": 150.0})
-            if shape == "circle" else _straight(ac, 22.0))
+    plan = default_plan if shape == "circle" else _straight(ac, 22.0)
     out, m = _fly(tmp_path, plan, sampling="time", actuation="rates")
     assert m["position_rmse_m"] < 3.0, m
 
 
-def test_interrupted_flight_leaves_a_valid_mcap(tmp_path):
-    ac = load_aircraft("aerosonde")
-    plan = make_plan(ac, shape="circle", airspeed_m_s=22.0, shape_options={"radius_m": 150.0})
+def test_interrupted_flight_leaves_a_valid_mcap(tmp_path, default_plan):
+    plan = default_plan
 
     def stop(done, total):
         if done == 120:
@@ -150,27 +147,24 @@ def test_interrupted_flight_leaves_a_valid_mcap(tmp_path):
     assert not (tmp_path / "cut.mcap.partial").exists()
 
 
-def test_too_strong_wind_is_refused(tmp_path):
+def test_too_strong_wind_is_refused(tmp_path, default_plan):
     from fwctl.errors import InfeasibleError
 
-    ac = load_aircraft("aerosonde")
-    plan = make_plan(ac, shape="circle", airspeed_m_s=22.0, shape_options={"radius_m": 150.0})
-    with pytest.raises(InfeasibleError, match="wind"):
+    plan = default_plan
+    with pytest.raises(InfeasibleError, match=r"wind 25.0 m/s is not weaker than the reference airspeed 22 m/s"):
         simulate(plan, Scenario(duration_s=5.0, wind_ned=(0.0, 25.0, 0.0)), tmp_path / "x.mcap")
     assert not (tmp_path / "x.mcap").exists()
 
 
-def test_cli_errors_are_one_line_exit_2(tmp_path, capsys):
-    from fwctl.cli.main import main
-
+def test_cli_errors_are_one_line_exit_2(tmp_path, fwctl_cli, one_error_line):
     bad = tmp_path / "plan.mcap"
     bad.write_text("not an mcap")
-    assert main(["sim", "--plan", str(bad), "-o", str(tmp_path / "o.mcap")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and str(bad) in err[0]
-    assert main(["sim", "--aircraft", "nosuchplane", "-o", str(tmp_path / "o.mcap")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "nosuchplane" in err[0]
+    r = fwctl_cli("sim", "--plan", bad, "-o", tmp_path / "o.mcap")
+    assert r.code == 2 and len(r.err.strip().splitlines()) == 1
+    assert one_error_line(r.err) == f"fwctl: error: {bad}: not an MCAP file"
+    r = fwctl_cli("sim", "--aircraft", "nosuchplane", "-o", tmp_path / "o.mcap")
+    assert r.code == 2 and len(r.err.strip().splitlines()) == 1
+    assert one_error_line(r.err).startswith("fwctl: error: unknown aircraft 'nosuchplane' (known: ")
     assert not (tmp_path / "o.mcap").exists()
 
 
