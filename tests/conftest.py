@@ -37,6 +37,12 @@ def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
 
 
 @pytest.fixture(scope="session")
+def shipped_aircraft_names() -> tuple[str, ...]:
+    """Every aircraft file shipped with fwctl, by name (what ``shipped_aircraft`` runs over)."""
+    return SHIPPED_AIRCRAFT
+
+
+@pytest.fixture(scope="session")
 def repo_root() -> Path:
     return REPO_ROOT
 

@@ -299,8 +299,9 @@ def test_px4_sitl_events_is_multicopter(shared_log):
         log = read_log(shared_log("px4_sitl_events.ulg"))
     assert log.vehicle_type == "multicopter"
     assert log.fixed_wing_segments == []
-    with pytest.raises(LogError, match="airspeed"):
+    with pytest.raises(LogError, match=r"airspeed \(airspeed_validated, airspeed\)") as info:
         log.require("airspeed", "attitude")
+    assert "attitude (" not in str(info.value)  # present: not listed as missing
     assert log.origin == pytest.approx((47.39774, 8.54559, 487.957), abs=1e-3)  # PX4 SITL's Zurich home
     spec = log.series["specific_force"]
     assert -10.5 < np.median(spec.column("az_m_s2")) < -9.0  # gravity reaction, FRD

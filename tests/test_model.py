@@ -1,6 +1,7 @@
 """Physics of the dynamics core, trim and modes."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -124,7 +125,9 @@ def test_coordinated_turn_wind_axis_bank(name):
 def test_infeasible_trim_is_reported_plainly():
     ac = load_aircraft("aerosonde")
     tr = trim(ac, 25.0, climb_rate_m_s=12.0)
-    assert not tr.feasible and "throttle" in tr.violations[0]
+    assert not tr.feasible
+    needed, limit = map(float, re.fullmatch(r"throttle ([\d.]+) above its limit ([\d.]+)", tr.violations[0]).groups())
+    assert limit == 1.0 and needed > limit  # full throttle cannot hold a 12 m/s climb
     with pytest.raises(InfeasibleError, match="throttle"):
         tr.require_feasible()
     with pytest.raises(InfeasibleError):

@@ -7,6 +7,7 @@ import csv
 import io
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -160,15 +161,15 @@ def test_duplicate_stems_get_unique_names_and_plan_is_ignored_for_sims(tmp_path,
     code, out, err = fwctl_cli("score", a, b, "--plan", plan)
     assert code == 0
     assert out.splitlines()[0].split() == ["metric", "flight", "flight-2"]
-    assert "--plan" in err and "holds its own reference" in err
-    assert all(ln.startswith("fwctl: warning:") for ln in err.splitlines())
+    assert err.splitlines() == [f"fwctl: warning: {p}: --plan {plan} not used: a sim flight holds its own reference"
+                                for p in (a, b)]
 
 
 def test_flight_without_reference_warns_and_loses_tracking_metrics(tmp_path, fwctl_cli):
     path = write_sim(tmp_path / "free.mcap", with_reference=False)
     code, out, err = fwctl_cli("score", path, "--format", "json")
     assert code == 0
-    assert "no /fwctl/reference" in err
+    assert err == f"fwctl: warning: {path}: no /fwctl/reference topic: tracking metrics are not computed\n"
     m = json.loads(out)["flights"][0]["metrics"]
     assert "airspeed_error_mean_m_s" not in m and "position_rmse_m" not in m
     assert m["alpha_max_deg"]["value"] == pytest.approx(8.0)
@@ -238,7 +239,7 @@ def test_sweep_renders_one_pivot_table_in_seed_layout(tmp_path, fwctl_cli, score
         got = [float(x) for x in r[1:]]
         want = [expected_va_error(0.1 * w), 3.0 + 0.3 * w, expected_va_error(0.5 * w), 3.0 + 1.0 * w]
         assert got == pytest.approx(want, abs=6e-4)
-    assert "unequal" in lines[-1]  # one cell averages two seeds
+    assert lines[-1] == "cells are means over 1, 2 flights (unequal)"  # one cell averages two seeds
 
     code, out, _ = fwctl_cli("score", index, "--format", "json")
     cells = {(c["wind_m_s"], c["sampling"], c["metric"]): c for c in json.loads(out)["pivot"]["cells"]}
@@ -273,7 +274,7 @@ def test_sweep_without_the_default_pivot_labels_warns_and_still_scores(tmp_path,
                                                         SweepEntry(b, {"seed": 2})])
     code, out, err = fwctl_cli("score", index, "--format", "json")
     assert code == 0
-    assert "no sweep pivot" in err and "sampling" in err
+    assert err == "fwctl: warning: no sweep pivot: flight 'a' has no label wind_m_s, sampling (its labels: seed)\n"
     doc = json.loads(out)
     assert "pivot" not in doc
     assert [f["labels"]["seed"] for f in doc["flights"]] == ["1", "2"]
@@ -445,7 +446,12 @@ def test_real_log_against_a_plan_names_alignment_and_origin(tmp_path, fwctl_cli,
     far = _plan(tmp_path / "far.mcap", origin=(-35.36, 149.17, 580.0))
     code, out, err = fwctl_cli("score", log, "--plan", far)
     assert code == 0
-    assert "km from the log's EKF origin" in err and err.startswith("fwctl: warning:")
+    # a plan of Canberra against a log of Zurich: warned, naming both origins and the distance
+    m = re.fullmatch(rf"fwctl: warning: {re.escape(str(log))}: the plan's origin \(-35.360000 deg, 149.170000 deg, "
+                     r"580.0 m\) lies ([\d.]+) km from the log's EKF origin \(47.397743 deg, 8.545594 deg, 488.0 m\): "
+                     r"is this the plan of this flight\?", err.strip())
+    assert m, err
+    assert float(m.group(1)) > 10_000.0
 
 
 def test_real_log_without_setpoints_or_plan_says_what_is_missing(tmp_path, fwctl_cli, one_error_line):

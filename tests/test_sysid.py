@@ -199,7 +199,7 @@ def test_quadplane_telemetry_gives_coarse_table(shared_log):
     res = identify(shared_log("fw_quadplane_sitl_ap310.tlog"), load_aircraft("aerosonde"))
     assert len(res.table) >= 25
     assert res.data.rate_hz < 20
-    assert any(w.startswith("coarse:") and "Hz" in w for w in res.warnings)
+    assert any(w.startswith(f"coarse: data at {res.data.rate_hz:.1f} Hz (telemetry rate)") for w in res.warnings)
     assert all(np.isfinite(r.estimate) for r in res.table)
 
 
