@@ -5,6 +5,8 @@
   acados anchor. Tests that need it skip, naming what is missing, when it is absent.
 - ``shared_log(name)``: a third-party log of ``shared/data/logs`` (skips when absent).
 - ``shipped_aircraft``: a test argument parametrised over every aircraft file shipped with fwctl.
+- ``synthetic_flight(name, duration_s, seed, amplitude_scale=None)``: an identification flight
+  of ``sysid.synthetic.fly`` written as MCAP, flown once per session and arguments.
 - ``default_plan``: the built-in mission (Aerosonde, 150 m circle at 22 m/s, 100 m up), planned
   once per session.
 - ``fwctl_cli(*args)``: runs the ``fwctl`` command in-process and returns its exit code,
@@ -22,8 +24,13 @@ import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
+
+if TYPE_CHECKING:
+    from fwctl.aircraft import Aircraft
+    from sysid.synthetic import SyntheticFlight
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED_DIR = Path(os.environ.get("FWCTL_SHARED_DIR") or REPO_ROOT.parent / "shared")
@@ -93,6 +100,40 @@ def assert_one_error_line(err: str, *fragments: str) -> str:
 def one_error_line():
     """``one_error_line(err, *fragments)``: :func:`assert_one_error_line`."""
     return assert_one_error_line
+
+
+@dataclass(frozen=True)
+class SyntheticFlightFile:
+    """A flown identification flight: the true aircraft, the flight, its MCAP file."""
+
+    aircraft: Aircraft
+    flight: SyntheticFlight
+    path: Path
+
+
+@pytest.fixture(scope="session")
+def synthetic_flight(tmp_path_factory):
+    """``synthetic_flight(name, duration_s, seed, amplitude_scale=None)``: ``sysid.synthetic.fly``
+    of the shipped aircraft ``name`` (with ``default_excitation`` scaled by ``amplitude_scale``,
+    or fly's own default without it), written as MCAP; cached per arguments for the session."""
+    cache: dict[tuple, SyntheticFlightFile] = {}
+
+    def make(name: str, duration_s: float, seed: int, amplitude_scale: float | None = None) -> SyntheticFlightFile:
+        key = (name, duration_s, seed, amplitude_scale)
+        if key not in cache:
+            from fwctl.aircraft import load_aircraft
+            from sysid.synthetic import default_excitation, fly
+
+            ac = load_aircraft(name)
+            excitation = (None if amplitude_scale is None
+                          else default_excitation(ac, duration_s, amplitude_scale=amplitude_scale))
+            f = fly(ac, duration_s=duration_s, seed=seed, excitation=excitation)
+            path = tmp_path_factory.mktemp("flight") / f"{name}.mcap"
+            f.write_mcap(path)
+            cache[key] = SyntheticFlightFile(ac, f, path)
+        return cache[key]
+
+    return make
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,8 @@
 
 Each test runs ``examples/<name>/run.sh`` with ``QUICK=1`` and ``OUT=tmp_path`` (fwctl and the
 Python of this interpreter first on PATH), checks exit code 0 and the expected outputs: MCAP
-files readable as fwctl artifacts of the right kind, non-empty PNGs, the printed tables.
+files readable as fwctl artifacts of the right kind, non-empty PNGs, and the numbers the example
+prints (parsed from its tables and messages) against the thresholds they are about.
 """
 
 from __future__ import annotations

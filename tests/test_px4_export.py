@@ -6,16 +6,12 @@ import pytest
 from fwctl.aircraft import load_aircraft
 from fwctl.io.logs import read_log
 from fwctl.io.px4_export import export_px4_ulog, px4_controls
-from sysid.synthetic import fly
 
 
 @pytest.fixture(scope="module")
-def flight(tmp_path_factory):
-    ac = load_aircraft("aerosonde")
-    f = fly(ac, duration_s=20.0, seed=3)
-    p = tmp_path_factory.mktemp("px4") / "f.mcap"
-    f.write_mcap(p)
-    return ac, f, p
+def flight(synthetic_flight):
+    flown = synthetic_flight("aerosonde", 20.0, seed=3)
+    return flown.aircraft, flown.flight, flown.path
 
 
 def test_px4_control_signs():

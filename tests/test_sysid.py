@@ -33,12 +33,9 @@ def _errors(result, truth):
 
 
 @pytest.fixture(scope="module")
-def noisy_flight(tmp_path_factory):
-    ac = load_aircraft("aerosonde")
-    f = fly(ac, duration_s=90.0, seed=5, excitation=default_excitation(ac, 90.0, amplitude_scale=2.5))
-    p = tmp_path_factory.mktemp("sysid") / "aerosonde.mcap"
-    f.write_mcap(p)
-    return ac, f, p
+def noisy_flight(synthetic_flight):
+    flown = synthetic_flight("aerosonde", 90.0, seed=5, amplitude_scale=2.5)
+    return flown.aircraft, flown.flight, flown.path
 
 
 def test_noise_free_still_air_recovers_every_primary_derivative(tmp_path):

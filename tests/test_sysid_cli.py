@@ -7,19 +7,14 @@ from fwctl.aircraft import load_aircraft
 from fwctl.cli.main import cli
 from fwctl.io.mcap import read_artifact
 from fwctl.model.trim import trim
-from sysid.synthetic import default_excitation, fly
 
 MULTICOPTER_REFUSED = ("multicopter log: fwctl sysid identifies fixed-wing aerodynamics and this vehicle never "
                        "flew as a fixed wing")
 
 
 @pytest.fixture(scope="module")
-def sim_mcap(tmp_path_factory):
-    ac = load_aircraft("advanced_plane")
-    f = fly(ac, duration_s=45.0, seed=2, excitation=default_excitation(ac, 45.0, amplitude_scale=2.0))
-    p = tmp_path_factory.mktemp("cli") / "flight.mcap"
-    f.write_mcap(p)
-    return p
+def sim_mcap(synthetic_flight):
+    return synthetic_flight("advanced_plane", 45.0, seed=2, amplitude_scale=2.0).path
 
 
 def test_cli_writes_toml_report_and_plots(sim_mcap, tmp_path):
