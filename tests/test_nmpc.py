@@ -154,7 +154,7 @@ def test_active_rate_bound_holds_within_the_primal_tolerance(anchor):
 
 
 def test_rk4_substeps_follow_the_fastest_mode():
-    """One 0.2 s RK4 step is unstable for the Aerosonde (DESIGN §7); the automatic choice is not."""
+    """One 0.2 s RK4 step is unstable for the Aerosonde (docs/nmpc.md); the automatic choice is not."""
     for name, expect_min in (("aerosonde", 2), ("x8", 4), ("advanced_plane", 2)):
         ac = load_aircraft(name)
         tr = trim(ac, ac.envelope.cruise_airspeed_m_s)
