@@ -15,8 +15,6 @@ from fwctl.aircraft import (AIRCRAFT_DIR, AIRCRAFT_PATH_ENV, aircraft_files, air
 from fwctl.cli.main import main
 from fwctl.errors import AircraftFileError
 
-SHIPPED = ("advanced_plane", "aerosonde", "aerosonde_simple", "x8")
-
 
 @pytest.fixture
 def dirs(tmp_path, monkeypatch):
@@ -36,8 +34,8 @@ def _put(directory: Path, name: str, source: str = "x8") -> Path:
     return path
 
 
-def test_shipped_directory_holds_the_shipped_files():
-    assert sorted(p.stem for p in AIRCRAFT_DIR.glob("*.toml")) == sorted(SHIPPED)
+def test_shipped_directory_holds_the_shipped_files(shipped_aircraft_names):
+    assert sorted(p.stem for p in AIRCRAFT_DIR.glob("*.toml")) == sorted(shipped_aircraft_names)
 
 
 def test_search_order_env_then_user_then_shipped(dirs):
@@ -77,28 +75,29 @@ def test_user_directory_default_and_xdg(monkeypatch, tmp_path):
     assert user_aircraft_dir() == tmp_path / "xdg" / "fwctl" / "aircraft"
 
 
-def test_without_env_only_user_and_shipped(monkeypatch, tmp_path):
+def test_without_env_only_user_and_shipped(monkeypatch, tmp_path, shipped_aircraft_names):
     monkeypatch.delenv(AIRCRAFT_PATH_ENV, raising=False)
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path))
     assert [d.origin for d in aircraft_search_path()] == ["user", "shipped"]
-    assert list_aircraft() == sorted(SHIPPED)  # the user directory does not exist: skipped
+    assert list_aircraft() == sorted(shipped_aircraft_names)  # the user directory does not exist: skipped
 
 
-def test_shadowed_files_are_marked(dirs):
+def test_shadowed_files_are_marked(dirs, shipped_aircraft_names):
     env1, _, user = dirs
     in_env = _put(env1, "aerosonde", source="aerosonde")
     in_user = _put(user, "aerosonde", source="aerosonde")
     rows = [(a.origin, a.path, a.shadowed_by) for a in aircraft_files() if a.name == "aerosonde"]
     assert rows == [("env", in_env, None), ("user", in_user, in_env),
                     ("shipped", AIRCRAFT_DIR / "aerosonde.toml", in_env)]
-    assert [a.name for a in aircraft_files() if a.shadowed_by is None] == sorted(SHIPPED)
+    assert [a.name for a in aircraft_files() if a.shadowed_by is None] == sorted(shipped_aircraft_names)
 
 
-def test_a_directory_twice_on_the_path_is_read_once(monkeypatch, tmp_path):
+def test_a_directory_twice_on_the_path_is_read_once(monkeypatch, tmp_path, shipped_aircraft_names):
     monkeypatch.setenv(AIRCRAFT_PATH_ENV, str(AIRCRAFT_DIR))
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path))
     files = aircraft_files()
-    assert [(a.name, a.origin, a.shadowed_by) for a in files] == [(n, "env", None) for n in sorted(SHIPPED)]
+    assert [(a.name, a.origin, a.shadowed_by) for a in files] == [(n, "env", None)
+                                                                   for n in sorted(shipped_aircraft_names)]
 
 
 def test_a_path_to_a_toml_file_still_works(dirs, tmp_path):
@@ -121,14 +120,14 @@ def test_unknown_aircraft_lists_the_searched_directories(dirs):
     assert msg.index(str(env1)) < msg.index(str(env2)) < msg.index(str(user)) < msg.index(str(AIRCRAFT_DIR))
 
 
-def test_list_command_json(dirs, capsys):
+def test_list_command_json(dirs, capsys, shipped_aircraft_names):
     env1, _, user = dirs
     in_env = _put(env1, "x8")
     _put(user, "my_plane")
     assert main(["aircraft", "list", "--format", "json"]) == 0
     out = json.loads(capsys.readouterr().out)
     rows = {(r["name"], r["origin"]): r for r in out["aircraft"]}
-    assert set(rows) == {(n, "shipped") for n in SHIPPED} | {("x8", "env"), ("my_plane", "user")}
+    assert set(rows) == {(n, "shipped") for n in shipped_aircraft_names} | {("x8", "env"), ("my_plane", "user")}
     assert rows["x8", "env"] == {"name": "x8", "origin": "env", "path": str(in_env), "used": True,
                                  "shadowed_by": None}
     assert rows["x8", "shipped"]["used"] is False and rows["x8", "shipped"]["shadowed_by"] == str(in_env)

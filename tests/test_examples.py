@@ -95,7 +95,8 @@ def test_quickstart(tmp_path, run_example, assert_png, score_rows):
 CHECK_LINE = re.compile(r"^(PASS|FAIL)  (.*)$")
 CHECK_BELOW = re.compile(r"^wind (\d+) m/s: (wind-triangle|wind-aware) (mean V_a error|max alpha) "
                          r"(-?[\d.]+) (m/s|deg) (<|<=) ([\d.]+) (m/s|deg)( \(stall - 3\))?$")
-CHECK_GROWS = re.compile(r"^time sampling: (\w+) grows with the wind \(([\d.]+) at (\d+) m/s -> ([\d.]+) at (\d+) m/s\)$")
+CHECK_GROWS = re.compile(r"^time sampling: (\w+) grows with the wind "
+                         r"\(([\d.]+) at (\d+) m/s -> ([\d.]+) at (\d+) m/s\)$")
 
 
 def test_paper_wind_sweep(tmp_path, run_example, assert_png):

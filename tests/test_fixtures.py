@@ -5,11 +5,6 @@ from __future__ import annotations
 import pytest
 
 
-def test_shipped_aircraft_are_the_files_of_aircraft_params(shipped_aircraft_names, repo_root):
-    files = {p.stem for p in (repo_root / "aircraft_params").glob("*.toml")}
-    assert set(shipped_aircraft_names) == files
-
-
 def test_shared_log_skips_when_the_log_is_absent(shared_log):
     with pytest.raises(pytest.skip.Exception, match="shared log no-such-log.ulg not available"):
         shared_log("no-such-log.ulg")

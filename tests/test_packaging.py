@@ -16,7 +16,6 @@ import fwctl
 from fwctl.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED_AIRCRAFT = ("advanced_plane", "aerosonde", "aerosonde_simple", "x8")
 PACKAGES = ("fwctl", "sysid")
 # what the build reads (a copy, so no build/ folder of the checkout leaks stale files into it)
 BUILD_INPUTS = ("pyproject.toml", "README.md", "aircraft_params", *PACKAGES)
@@ -46,11 +45,12 @@ def _sources(pattern: str) -> set[str]:
             if "__pycache__" not in p.parts}
 
 
-def test_wheel_holds_the_shipped_aircraft(wheel):
+def test_wheel_holds_the_shipped_aircraft(wheel, shipped_aircraft_names):
     names = set(wheel.namelist())
-    for name in SHIPPED_AIRCRAFT:
+    for name in shipped_aircraft_names:
         assert f"fwctl/aircraft_params/{name}.toml" in names
-    assert {n for n in names if n.endswith(".toml")} == {f"fwctl/aircraft_params/{a}.toml" for a in SHIPPED_AIRCRAFT}
+    assert {n for n in names if n.endswith(".toml")} == {f"fwctl/aircraft_params/{a}.toml"
+                                                          for a in shipped_aircraft_names}
     shipped = wheel.read("fwctl/aircraft_params/aerosonde.toml")
     assert shipped == (ROOT / "aircraft_params" / "aerosonde.toml").read_bytes()
 
