@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from fwctl.io.logs import TransformContext, apply_transform
+from fwctl.io.log_flight import origin_offset_ned
+from fwctl.io.log_types import TransformContext, apply_transform
 from fwctl.model.geodesy import WGS84_A, WGS84_E2, geodetic_to_ned, ned_to_geodetic, radii_of_curvature
-from fwctl.score.flight import origin_offset_ned
 
 ORIGIN = (47.397742, 8.545594, 488.0)
 

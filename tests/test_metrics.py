@@ -10,7 +10,9 @@ import pytest
 
 from fwctl.errors import ArtifactError, ConfigError, LogError
 from fwctl.io import topics
-from fwctl.score.flight import Flight, flight_from_artifact, flight_from_log
+from fwctl.io.flight_artifact import flight_from_artifact
+from fwctl.io.log_flight import flight_from_log
+from fwctl.score.flight import Flight
 from fwctl.score.metrics import METRIC_INFO, PolylinePath, compute_metrics, score_row
 
 DT = 0.01
@@ -413,13 +415,13 @@ def test_artifact_without_state_is_an_artifact_error(tmp_path):
 
 
 def _series(t, cols, fields):
-    from fwctl.io.logs import Series
+    from fwctl.io.log_types import Series
 
     return Series(np.asarray(t, float), np.column_stack(cols), tuple(fields))
 
 
 def _log(t, with_attitude=True, **extra):
-    from fwctl.io.logs import CANONICAL_FIELDS, FlightLog
+    from fwctl.io.log_types import CANONICAL_FIELDS, FlightLog
 
     v = 18.0
     n = t.size

@@ -15,8 +15,8 @@ from fwctl.cli.main import main
 from fwctl.errors import ArtifactError
 from fwctl.io import foxglove, topics
 from fwctl.io.mcap import ArtifactWriter, read_artifact
+from fwctl.io.plan_artifact import read_plan
 from fwctl.model.trim import trim
-from fwctl.plan.planner import read_plan
 
 
 @pytest.fixture(scope="module")
@@ -141,3 +141,25 @@ def test_usage_errors(fwctl_cli, one_error_line):
     r = fwctl_cli("plan", "--waypoints", "/nonexistent/wp.toml")
     assert r.code == 2
     assert one_error_line(r.err) == "fwctl: error: /nonexistent/wp.toml: waypoint file not found"
+
+
+def test_one_plan_reader_serves_sim_and_score(spiral_file, tmp_path):
+    from fwctl.io.plan_artifact import read_plan_artifact
+    from fwctl.io.score_inputs import load_plan
+
+    plan_file = read_plan_artifact(spiral_file)
+    table = plan_file.reference()
+    assert plan_file.plan().length_m == pytest.approx(table["s_m"][-1], abs=2.0)
+    art = load_plan(spiral_file)
+    assert art.kind == "plan" and set(art.table(topics.PLAN_REFERENCE)) == set(table)
+    np.testing.assert_array_equal(art.table(topics.PLAN_REFERENCE)["north_m"], table["north_m"])
+    # a plan artifact without reference rows: refused by the reader's check, for score too
+    bare = tmp_path / "bare.mcap"
+    with ArtifactWriter(str(bare), kind="plan") as wr:
+        wr.write_message(topics.TF, "foxglove.FrameTransform", foxglove.frame_transform_world_ned(0.0), 0.0)
+    with pytest.raises(ArtifactError, match="not a plan: no /plan/reference topic"):
+        read_plan_artifact(bare).reference()
+    with pytest.raises(ArtifactError, match="not a plan: no /plan/reference topic"):
+        load_plan(bare)
+    with pytest.raises(ArtifactError, match="not an fwctl plan"):
+        read_plan_artifact(bare).plan()

@@ -15,14 +15,8 @@ import pytest
 
 from fwctl.io import topics
 from fwctl.io.mcap import ArtifactWriter
-from fwctl.score.inputs import (
-    FAR_ORIGIN_M,
-    ORIGIN_ALIGNED,
-    ORIGIN_PLAN_UNKNOWN,
-    SweepEntry,
-    read_sweep_index,
-    write_sweep_index,
-)
+from fwctl.io.score_inputs import FAR_ORIGIN_M, ORIGIN_ALIGNED, ORIGIN_PLAN_UNKNOWN
+from fwctl.io.sweep_index import SweepEntry, read_sweep_index, write_sweep_index
 
 V_G = 20.0  # ground speed north, m/s
 DT = 0.1

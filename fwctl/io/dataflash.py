@@ -1,4 +1,4 @@
-"""ArduPilot DataFlash binary log (.bin) → :class:`fwctl.io.logs.FlightLog` (pymavlink DFReader).
+"""ArduPilot DataFlash binary log (.bin) → :class:`fwctl.io.log_types.FlightLog` (pymavlink DFReader).
 
 Timestamps are ``TimeUS`` (µs since boot); ``t_s`` counts from the first one read. Instanced
 messages (IMU ``I``, EKF core ``C``, ARSP ``I``) use instance 0.
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from fwctl.errors import LogError
-from fwctl.io.logs import (
+from fwctl.io.log_types import (
     ALIASES,
     FlightLog,
     Series,
@@ -136,7 +136,7 @@ def read_dataflash(path: Path) -> FlightLog:
                 break
 
     log = FlightLog(path=str(path), format="dataflash", vehicle_type=vehicle, series=series,
-                    params=params, origin=origin, warnings=warn.messages, start_time_us=t0_us)
+                    params=params, origin=origin, warnings=warn.messages)
     t_end = log.duration_s
     if vehicle == "fixed_wing":
         log.fixed_wing_segments = [(0.0, t_end)] if t_end > 0 else []
