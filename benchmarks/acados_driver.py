@@ -1,6 +1,6 @@
 """Runs the acados anchor (../shared/anchors/nmpc_bench, copied to a scratch folder that is on
 PYTHONPATH) on the pinned problem and prints a JSON summary including every step's position and
-applied input (for the agreement check of bench_nmpc.py and tests/test_nmpc_acados.py).
+applied input (for the agreement check of bench_nmpc.py and tests/control/test_nmpc_acados.py).
 Executed by bench_nmpc.py in the separate acados environment; not part of fwctl."""
 
 import json

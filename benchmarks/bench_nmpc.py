@@ -13,7 +13,7 @@ into an empty cache, then cached), and — when the acados environment is given 
 $ACADOS_PYTHON is set) — the anchor's numbers from the same run on the same machine, the
 distance between the two closed loops' positions after 5 s (must be ≤ 0.05 m) and the largest
 position and input differences over the whole first 5 s (``closed_loop_agreement``, asserted by
-tests/test_nmpc_acados.py).
+tests/control/test_nmpc_acados.py).
 """
 
 from __future__ import annotations
