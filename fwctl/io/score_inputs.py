@@ -35,16 +35,16 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 
 from fwctl.errors import ArtifactError, ConfigError, FwctlWarning, LogError
 from fwctl.io import topics
 from fwctl.io.flight_artifact import flight_from_artifact
-from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS, Origin, flight_from_log, origin_offset_ned
+from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS, Origin, flight_from_log
 from fwctl.io.log_types import FlightLog
 from fwctl.io.logs import read_log
 from fwctl.io.mcap import MCAP_MAGIC, Artifact, read_artifact
 from fwctl.io.sweep_index import SweepEntry, read_sweep_index
+from fwctl.model.geodesy import surface_distance_m
 from fwctl.score.flight import Flight
 
 INPUT_SIM = "sim"
@@ -220,8 +220,7 @@ def load_log_flight(
         flight.labels["origin"] = ORIGIN_LOG_UNKNOWN
     else:
         flight.labels["origin"] = ORIGIN_ALIGNED
-        offset = origin_offset_ned(p_origin, log.origin)
-        distance = float(np.hypot(offset[0], offset[1]))
+        distance = surface_distance_m(p_origin, log.origin)
         if notes is not None and distance > FAR_ORIGIN_M:
             notes.append(f"{p}: the plan's origin {_fmt_origin(p_origin)} lies "
                          f"{distance / 1e3:.1f} km from the log's EKF origin "

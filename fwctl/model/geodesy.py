@@ -71,3 +71,15 @@ def ned_to_geodetic(ned, origin) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         lat = lat - err[..., 0] / (rn + h0)
         lon = lon - err[..., 1] / ((re + h0) * np.cos(lat))
     return np.degrees(lat), np.degrees(lon), h0 - p[..., 2]
+
+
+MEAN_EARTH_RADIUS_M = 6371008.8  # IUGG mean radius (2a + b) / 3
+
+
+def surface_distance_m(a, b) -> float:
+    """Great-circle distance (m) between two geodetic points ``(lat_deg, lon_deg, ...)`` on a
+    sphere of the mean Earth radius (within 0.5 % of the WGS-84 geodesic, at any distance; the
+    tangent plane of :func:`geodetic_to_ned` is only meant for a local flight area)."""
+    lat1, lon1, lat2, lon2 = (math.radians(float(v)) for v in (a[0], a[1], b[0], b[1]))
+    h = math.sin((lat2 - lat1) / 2) ** 2 + math.cos(lat1) * math.cos(lat2) * math.sin((lon2 - lon1) / 2) ** 2
+    return 2.0 * MEAN_EARTH_RADIUS_M * math.asin(min(1.0, math.sqrt(h)))

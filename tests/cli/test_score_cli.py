@@ -446,7 +446,8 @@ def test_real_log_against_a_plan_names_alignment_and_origin(tmp_path, fwctl_cli,
                      r"580.0 m\) lies ([\d.]+) km from the log's EKF origin \(47.397743 deg, 8.545594 deg, 488.0 m\): "
                      r"is this the plan of this flight\?", err.strip())
     assert m, err
-    assert float(m.group(1)) > FAR_ORIGIN_M / 1e3  # why it warns (thousands of km here)
+    assert float(m.group(1)) > FAR_ORIGIN_M / 1e3  # why it warns
+    assert abs(float(m.group(1)) - 16_520.0) < 80.0  # Zurich - Canberra, great circle (geodesic 16 513 km)
 
 
 def test_real_log_without_setpoints_or_plan_says_what_is_missing(tmp_path, fwctl_cli, one_error_line):

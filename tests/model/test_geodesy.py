@@ -55,3 +55,18 @@ def test_log_positions_and_plan_origin_use_the_same_conversion():
                                geodetic_to_ned(lat, lon, alt, ORIGIN), atol=1e-9)
     np.testing.assert_array_equal(origin_offset_ned((lat[0], lon[0], alt[0]), ORIGIN),
                                   geodetic_to_ned(lat[:1], lon[:1], alt[:1], ORIGIN)[0])
+
+
+def test_surface_distance_matches_known_great_circles():
+    from fwctl.model.geodesy import surface_distance_m
+    # one degree of latitude along a meridian: 111.2 km on the mean sphere (WGS-84: 110.6-111.7 km)
+    assert abs(surface_distance_m((0.0, 10.0), (1.0, 10.0)) - 111_195.0) < 5.0
+    # antipodes: half the circumference
+    assert abs(surface_distance_m((0.0, 0.0), (0.0, 180.0)) - math.pi * 6371008.8) < 1.0
+    # Zurich - Canberra: 16 513 km on the geodesic; the sphere is within 0.5 %
+    d = surface_distance_m((47.397743, 8.545594), (-35.28, 149.13))
+    assert abs(d - 16_513e3) < 0.005 * 16_513e3
+    # short distances agree with the local tangent plane
+    from fwctl.model.geodesy import geodetic_to_ned
+    ned = geodetic_to_ned(47.40, 8.55, 500.0, (47.397743, 8.545594, 500.0))
+    assert abs(surface_distance_m((47.397743, 8.545594), (47.40, 8.55)) - math.hypot(ned[0], ned[1])) < 1.0
