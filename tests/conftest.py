@@ -4,6 +4,7 @@
   (``../shared``; ``FWCTL_SHARED_DIR`` points elsewhere) that holds third-party logs and the
   acados anchor. Tests that need it skip, naming what is missing, when it is absent.
 - ``shared_log(name)``: a third-party log of ``shared/data/logs`` (skips when absent).
+- ``fixture_log(name)``: a small real log committed in ``tests/data`` (see its README).
 - ``shipped_aircraft``: a test argument parametrised over every aircraft file shipped with fwctl.
 - ``synthetic_flight(name, duration_s, seed, amplitude_scale=None)``: an identification flight
   of ``sysid.synthetic.fly`` written as MCAP, flown once per session and arguments.
@@ -58,6 +59,21 @@ def repo_root() -> Path:
 def shared_dir() -> Path:
     """The shared folder (may not exist: check before use, or use ``shared_log``)."""
     return SHARED_DIR
+
+
+FIXTURE_DIR = REPO_ROOT / "tests" / "data"
+
+
+@pytest.fixture(scope="session")
+def fixture_log():
+    """``fixture_log(name)``: path of a real log committed in ``tests/data`` (never skips)."""
+
+    def find(name: str) -> Path:
+        path = FIXTURE_DIR / name
+        assert path.is_file(), f"test fixture {path} is missing"
+        return path
+
+    return find
 
 
 @pytest.fixture(scope="session")

@@ -510,3 +510,10 @@ def test_plot_writes_pngs_per_flight_and_a_comparison(tmp_path, fwctl_cli, asser
     code, _, err = fwctl_cli("score", a, "--plot", single)
     assert code == 0
     assert {p.name for p in single.iterdir()} == expected
+
+
+def test_committed_multicopter_ulog_is_refused(fwctl_cli, one_error_line, fixture_log):
+    path = fixture_log("px4_fmuv4pro_quad_appended.ulg")
+    code, out, err = fwctl_cli("score", path)
+    assert code == 2 and out == ""
+    assert one_error_line(err) == f"fwctl: error: {path}: {MULTICOPTER_REFUSED}"

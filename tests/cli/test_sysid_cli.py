@@ -54,3 +54,12 @@ def test_cli_missing_file_and_multicopter_exit_2(tmp_path, shared_log):
     errors = [ln for ln in r.output.splitlines() if ln.startswith("fwctl: error")]
     assert errors == [f"fwctl: error: {p}: {MULTICOPTER_REFUSED}"]
     assert not (tmp_path / "x.toml").exists()
+
+
+def test_cli_refuses_the_committed_multicopter_log(tmp_path, fixture_log):
+    p = fixture_log("px4_fmuv4pro_quad_appended.ulg")
+    out = tmp_path / "x.toml"
+    r = CliRunner().invoke(cli, ["sysid", str(p), "--base", "aerosonde", "-o", str(out)])
+    assert r.exit_code == 2
+    assert r.output == f"fwctl: error: {p}: {MULTICOPTER_REFUSED}\n"
+    assert not out.exists()

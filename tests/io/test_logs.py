@@ -314,3 +314,29 @@ def test_px4_vtol_ground_gives_airspeed_and_controls(shared_log):
     assert np.all(np.abs(ctl.values[np.isfinite(ctl.values)]) <= 1.0 + 1e-6)
     assert 1.0 < np.median(log.series["rho"].values) < 1.3
     assert log.fixed_wing_segments == []  # never left multicopter mode
+
+
+# --- real log committed in tests/data (always runs) ------------------------------------------------
+
+def test_committed_px4_log_reads_as_a_real_quadrotor(fixture_log):
+    """PX4 2017 on a PX4FMU v4 Pro, 9.8 s on the ground, written with appended data sections."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LogWarning)  # a clean log: no warning at all
+        log = read_log(fixture_log("px4_fmuv4pro_quad_appended.ulg"))
+    assert log.format == "ulog" and log.vehicle_type == "multicopter"
+    assert log.fixed_wing_segments == [] and log.origin is None  # no GPS fix on the bench
+    assert log.duration_s == pytest.approx(9.849, abs=1e-3)
+    assert {"attitude", "rates", "specific_force", "position_ned", "velocity_ned", "wind",
+            "actuator_controls", "attitude_setpoint", "rates_setpoint"} <= set(log.series)
+    # rates as logged: sensor_combined ~250 Hz, attitude ~32 Hz
+    rates = log.series["rates"]
+    assert len(rates) / (rates.t_s[-1] - rates.t_s[0]) == pytest.approx(250.0, rel=0.05)
+    for s in log.series.values():
+        assert np.all(np.diff(s.t_s) > 0) and s.t_s[0] > 0.2
+    att = log.series["attitude"].values
+    np.testing.assert_allclose(np.linalg.norm(att, axis=1), 1.0, atol=1e-6)  # w-first unit quaternions
+    # standing still: the accelerometer reads the reaction to gravity, up in FRD (-z), ~1 g
+    f = np.median(log.series["specific_force"].values, axis=0)
+    assert f[2] == pytest.approx(-9.92, abs=0.05) and np.hypot(f[0], f[1]) < 1.0
+    with pytest.raises(LogError, match=r"airspeed \(airspeed_validated, airspeed\)"):
+        log.require("airspeed")
