@@ -1,6 +1,7 @@
 """Physics of the dynamics core, trim and modes."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -11,8 +12,6 @@ from fwctl.model.dynamics import Model, ode_function, rk4_function
 from fwctl.model.layout import INPUT, STATE, make_state, orthonormalize, rotation_from_state
 from fwctl.model.rotation import euler_to_R
 from fwctl.model.trim import modes, trim
-
-SHIPPED = ["aerosonde", "aerosonde_simple", "advanced_plane", "x8"]
 
 
 def _vacuum_params(ac):
@@ -71,9 +70,8 @@ def test_rotation_drift_without_reorthonormalisation_is_bounded_but_present():
     assert 0 < drift < 1e-6  # why the plant re-orthonormalises
 
 
-@pytest.mark.parametrize("name", SHIPPED)
-def test_trim_residuals_below_1e_8(name):
-    ac = load_aircraft(name)
+def test_trim_residuals_below_1e_8(shipped_aircraft):
+    ac = load_aircraft(shipped_aircraft)
     V = ac.envelope.cruise_airspeed_m_s
     for kw in ({}, {"turn_radius_m": 150.0}, {"climb_rate_m_s": 0.8 * ac.envelope.climb_rate_max_m_s},
                {"turn_radius_m": -200.0, "climb_rate_m_s": -1.0}):
@@ -116,7 +114,6 @@ def test_coordinated_turn_wind_axis_bank(name):
         R = rotation_from_state(tr.x)
         x_w = STATE.get(tr.x, "v") / np.linalg.norm(STATE.get(tr.x, "v"))
         f_n = R @ f["force_body"]
-        y_w = np.cross(np.array([0, 0, 1.0]) * 0 + R[:, 2], x_w)  # any vector normal to x_w in the z_w-x_w plane
         f_perp = f_n - (f_n @ x_w) * x_w
         z_w = -f_perp / np.linalg.norm(f_perp)
         y_w = np.cross(z_w, x_w)
@@ -128,7 +125,9 @@ def test_coordinated_turn_wind_axis_bank(name):
 def test_infeasible_trim_is_reported_plainly():
     ac = load_aircraft("aerosonde")
     tr = trim(ac, 25.0, climb_rate_m_s=12.0)
-    assert not tr.feasible and "throttle" in tr.violations[0]
+    assert not tr.feasible
+    needed, limit = map(float, re.fullmatch(r"throttle ([\d.]+) above its limit ([\d.]+)", tr.violations[0]).groups())
+    assert limit == 1.0 and needed > limit  # full throttle cannot hold a 12 m/s climb
     with pytest.raises(InfeasibleError, match="throttle"):
         tr.require_feasible()
     with pytest.raises(InfeasibleError):

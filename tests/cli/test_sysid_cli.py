@@ -1,5 +1,4 @@
 import json
-from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -8,24 +7,18 @@ from fwctl.aircraft import aircraft_to_toml, load_aircraft
 from fwctl.cli.main import cli
 from fwctl.io.mcap import read_artifact
 from fwctl.model.trim import trim
-from fwctl.sim.excitation import default_excitation
-from sysid.synthetic import fly
-from test_sysid import perturbed_base
 
-LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
+MULTICOPTER_REFUSED = ("multicopter log: fwctl sysid identifies fixed-wing aerodynamics and this vehicle never "
+                       "flew as a fixed wing")
 
 
 @pytest.fixture(scope="module")
-def sim_mcap(tmp_path_factory):
-    ac = load_aircraft("advanced_plane")
-    f = fly(ac, duration_s=45.0, seed=2, excitation=default_excitation(ac, 45.0, amplitude_scale=2.0))
-    p = tmp_path_factory.mktemp("cli") / "flight.mcap"
-    f.write_mcap(p)
-    return p
+def sim_mcap(synthetic_flight):
+    return synthetic_flight("advanced_plane", 45.0, seed=2, amplitude_scale=2.0).path
 
 
 @pytest.fixture(scope="module")
-def wrong_base(tmp_path_factory):
+def wrong_base(tmp_path_factory, perturbed_base):
     """A base aircraft file 20 % off in every aerodynamic coefficient (the truth must not leak in)."""
     p = tmp_path_factory.mktemp("base") / "advanced_plane_wrong.toml"
     p.write_text(aircraft_to_toml(perturbed_base(load_aircraft("advanced_plane"))))
@@ -54,15 +47,27 @@ def test_cli_text_table_and_window(sim_mcap, wrong_base, tmp_path):
                                  "--from", "5", "--to", "40"])
     assert r.exit_code == 0, r.output
     assert "C_l_p" in r.output and "2σ interval" in r.output
-    assert "5.0" in load_aircraft(tmp_path / "a.toml").provenance.segments_s.__repr__()
+    segments = load_aircraft(tmp_path / "a.toml").provenance.segments_s
+    assert segments and segments[0][0] == pytest.approx(5.0, abs=0.01)  # the --from/--to window
+    assert all(5.0 - 0.01 <= t0 < t1 <= 40.0 + 0.01 for t0, t1 in segments), segments
 
 
-def test_cli_missing_file_and_multicopter_exit_2(tmp_path):
-    r = CliRunner().invoke(cli, ["sysid", str(tmp_path / "nope.ulg"), "--base", "aerosonde", "-o", str(tmp_path / "x.toml")])
-    assert r.exit_code == 2 and "not found" in r.output
-    p = LOGS / "px4_sitl_events.ulg"
-    if not p.exists():
-        pytest.skip("real logs not present")
+def test_cli_missing_file_and_multicopter_exit_2(tmp_path, shared_log):
+    missing = tmp_path / "nope.ulg"
+    r = CliRunner().invoke(cli, ["sysid", str(missing), "--base", "aerosonde", "-o", str(tmp_path / "x.toml")])
+    assert r.exit_code == 2 and r.output == f"fwctl: error: {missing}: file not found\n"
+    p = shared_log("px4_sitl_events.ulg")
     r = CliRunner().invoke(cli, ["sysid", str(p), "--base", "aerosonde", "-o", str(tmp_path / "x.toml")])
-    assert r.exit_code == 2 and "multicopter" in r.output
-    assert len([ln for ln in r.output.splitlines() if ln.startswith("fwctl: error")]) == 1
+    assert r.exit_code == 2
+    errors = [ln for ln in r.output.splitlines() if ln.startswith("fwctl: error")]
+    assert errors == [f"fwctl: error: {p}: {MULTICOPTER_REFUSED}"]
+    assert not (tmp_path / "x.toml").exists()
+
+
+def test_cli_refuses_the_committed_multicopter_log(tmp_path, fixture_log):
+    p = fixture_log("px4_fmuv4pro_quad_appended.ulg")
+    out = tmp_path / "x.toml"
+    r = CliRunner().invoke(cli, ["sysid", str(p), "--base", "aerosonde", "-o", str(out)])
+    assert r.exit_code == 2
+    assert r.output == f"fwctl: error: {p}: {MULTICOPTER_REFUSED}\n"
+    assert not out.exists()

@@ -1,38 +1,26 @@
 """Identification from synthetic flights (sysid.synthetic) and from the real logs when present."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fwctl.aircraft import PARAM_NAMES, aircraft_to_toml, load_aircraft
+from fwctl.aircraft import aircraft_to_toml, load_aircraft
 from fwctl.errors import LogError
 from fwctl.io.px4_export import export_px4_ulog
 from fwctl.model.trim import trim
 from fwctl.sim.sensors import SensorModel
-from sysid.identify import SysidOptions, identify
 from fwctl.sim.excitation import default_excitation
+from sysid.identify import SysidOptions, identify
 from sysid.synthetic import fly, fly_campaign
 
 PRIMARY = ("C_L_alpha", "C_L_delta_e", "C_m_alpha", "C_m_q", "C_m_delta_e", "C_Y_beta", "C_l_beta", "C_l_p",
            "C_l_delta_a", "C_n_beta", "C_n_r", "C_n_delta_r", "C_D_0")
-LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "logs"
 
 
 def _quiet_sensors():
     return SensorModel(0, gyro_noise=0, accel_noise=0, airspeed_noise=0, attitude_noise=0, position_noise=0,
                        velocity_noise=0, gyro_bias=0, gyro_bias_walk=0, accel_bias=0, accel_bias_walk=0)
-
-
-def perturbed_base(ac, factor=1.2):
-    """The true aircraft with every non-zero aerodynamic coefficient scaled by ``factor``: the base
-    of every identification test, so that what the data cannot identify is kept from a base that
-    is wrong and no truth leaks into the identified terms through the kept ones (also used by
-    test_sysid_cli and test_sim)."""
-    a = ac.aero
-    return ac.with_aero(**{k: getattr(a, k) * factor for k in PARAM_NAMES
-                           if k.startswith("C_") and hasattr(a, k) and getattr(a, k) != 0})
 
 
 def _errors(result, truth):
@@ -46,15 +34,12 @@ def _errors(result, truth):
 
 
 @pytest.fixture(scope="module")
-def noisy_flight(tmp_path_factory):
-    ac = load_aircraft("aerosonde")
-    f = fly(ac, duration_s=90.0, seed=5, excitation=default_excitation(ac, 90.0, amplitude_scale=2.5))
-    p = tmp_path_factory.mktemp("sysid") / "aerosonde.mcap"
-    f.write_mcap(p)
-    return ac, f, p
+def noisy_flight(synthetic_flight):
+    flown = synthetic_flight("aerosonde", 90.0, seed=5, amplitude_scale=2.5)
+    return flown.aircraft, flown.flight, flown.path
 
 
-def test_noise_free_still_air_recovers_every_primary_derivative(tmp_path):
+def test_noise_free_still_air_recovers_every_primary_derivative(tmp_path, perturbed_base):
     ac = load_aircraft("aerosonde")
     f = fly(ac, duration_s=60.0, turbulence=None, sensors=_quiet_sensors(), seed=1)
     f.write_mcap(tmp_path / "q.mcap")
@@ -82,7 +67,7 @@ def test_identification_flight_is_flown_through_the_aircraft_actuators():
             assert rate.max() <= bound_deg_s * (1 + 1e-9), rate.max()
 
 
-def test_noisy_turbulent_flight_lateral_directional(noisy_flight):
+def test_noisy_turbulent_flight_lateral_directional(noisy_flight, perturbed_base):
     """Measured on this 90 s flight (light Dryden, default sensor noise, mean-wind estimate): the
     lateral-directional primaries land within 10 % (C_n_beta 8.2 % measured); the longitudinal ones do not (see the slow
     test for the full-length numbers)."""
@@ -101,7 +86,7 @@ def test_noisy_turbulent_flight_lateral_directional(noisy_flight):
         assert r.low_2sigma - 0.03 * abs(t) <= t <= r.high_2sigma + 0.03 * abs(t), n
 
 
-def test_ulog_path_matches_mcap_path(noisy_flight, tmp_path):
+def test_ulog_path_matches_mcap_path(noisy_flight, tmp_path, perturbed_base):
     ac, f, p = noisy_flight
     a = identify(p, perturbed_base(ac))
     out = tmp_path / "f.ulg"
@@ -113,7 +98,7 @@ def test_ulog_path_matches_mcap_path(noisy_flight, tmp_path):
             assert rb.estimate == pytest.approx(ra.estimate, rel=1e-3, abs=1e-6), ra.name
 
 
-def test_identified_aircraft_loads_and_trims(noisy_flight, tmp_path):
+def test_identified_aircraft_loads_and_trims(noisy_flight, tmp_path, perturbed_base):
     ac, f, p = noisy_flight
     res = identify(p, perturbed_base(ac), SysidOptions(output_error=True))
     assert res.info["output_error"]["rms_after_rad_s"] <= res.info["output_error"]["rms_before_rad_s"]
@@ -128,7 +113,7 @@ def test_identified_aircraft_loads_and_trims(noisy_flight, tmp_path):
     assert tr.feasible and abs(math.degrees(tr.alpha)) < 10
 
 
-def test_unidentifiable_terms_are_kept_from_base(noisy_flight):
+def test_unidentifiable_terms_are_kept_from_base(noisy_flight, perturbed_base):
     ac, f, p = noisy_flight
     base = perturbed_base(ac)
     res = identify(p, base)
@@ -169,7 +154,7 @@ TARGET_NOT_MET = {
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["aerosonde", "advanced_plane"])
-def test_full_target_primary_within_5_percent(name, tmp_path):
+def test_full_target_primary_within_5_percent(name, tmp_path, perturbed_base):
     ac = load_aircraft(name)
     paths = []
     for i, f in enumerate(fly_campaign(ac, duration_s=CAMPAIGN_DURATION_S[name], n_airspeeds=CAMPAIGN_AIRSPEEDS[name],
@@ -188,7 +173,7 @@ def test_full_target_primary_within_5_percent(name, tmp_path):
 
 
 @pytest.mark.slow
-def test_two_sigma_intervals_cover_the_truth_over_seeds(tmp_path):
+def test_two_sigma_intervals_cover_the_truth_over_seeds(tmp_path, perturbed_base):
     """Repeated trials (4 seeds, 150 s, light turbulence): the reported 2σ intervals of the
     primaries must contain the true value in at least 85 % of the cases (nominal 95 %)."""
     ac = load_aircraft("aerosonde")
@@ -213,22 +198,18 @@ def test_two_sigma_intervals_cover_the_truth_over_seeds(tmp_path):
     assert inside >= 0.85 * total, misses
 
 
-def _log(name):
-    p = LOGS / name
-    if not p.exists():
-        pytest.skip(f"{p} not present")
-    return p
-
-
-def test_quadplane_telemetry_gives_coarse_table():
-    res = identify(_log("fw_quadplane_sitl_ap310.tlog"), load_aircraft("aerosonde"))
+def test_quadplane_telemetry_gives_coarse_table(shared_log):
+    res = identify(shared_log("fw_quadplane_sitl_ap310.tlog"), load_aircraft("aerosonde"))
     assert len(res.table) >= 25
     assert res.data.rate_hz < 20
-    assert any(w.startswith("coarse:") and "Hz" in w for w in res.warnings)
+    assert any(w.startswith(f"coarse: data at {res.data.rate_hz:.1f} Hz (telemetry rate)") for w in res.warnings)
     assert all(np.isfinite(r.estimate) for r in res.table)
 
 
 @pytest.mark.parametrize("name", ["px4_sitl_events.ulg", "ap_copter_apm2013.tlog", "px4_quad_corrupt_msgid.ulg"])
-def test_multicopter_and_corrupt_logs_refused_cleanly(name):
-    with pytest.raises(LogError, match="multicopter|lacks|no "):
-        identify(_log(name), load_aircraft("aerosonde"))
+def test_multicopter_and_corrupt_logs_refused_cleanly(name, shared_log):
+    path = shared_log(name)
+    with pytest.raises(LogError) as info:
+        identify(path, load_aircraft("aerosonde"))
+    assert str(info.value) == (f"{path}: multicopter log: fwctl sysid identifies fixed-wing aerodynamics and this "
+                               "vehicle never flew as a fixed wing")
