@@ -39,6 +39,18 @@ def noisy_flight(synthetic_flight):
     return flown.aircraft, flown.flight, flown.path
 
 
+def test_perturbed_base_is_wrong_in_every_coefficient(perturbed_base):
+    from fwctl.aircraft import AERO_COEFFICIENTS
+
+    ac = load_aircraft("aerosonde")
+    base = perturbed_base(ac)
+    nonzero = [k for k in AERO_COEFFICIENTS if k.startswith("C_") and getattr(ac.aero, k) != 0]
+    assert set(PRIMARY) <= set(nonzero)
+    for k in nonzero:
+        assert getattr(base.aero, k) == pytest.approx(1.2 * getattr(ac.aero, k), rel=1e-12), k
+    assert base.mass == ac.mass and base.geometry == ac.geometry and base.name == ac.name
+
+
 def test_noise_free_still_air_recovers_every_primary_derivative(tmp_path, perturbed_base):
     ac = load_aircraft("aerosonde")
     f = fly(ac, duration_s=60.0, turbulence=None, sensors=_quiet_sensors(), seed=1)
