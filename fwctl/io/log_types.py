@@ -38,6 +38,23 @@ T0_K = 288.15  # ISA sea-level temperature
 ISA_LAPSE_K_M = 0.0065
 R_AIR_J_KGK = 287.05287
 
+# MAVLink MAV_TYPE values (common.xml) by the vehicle class fwctl tells apart; a MAVLink
+# HEARTBEAT carries one, and PX4 stores its own in the MAV_TYPE parameter
+MAV_TYPE_FIXED_WING = 1
+MAV_TYPES_MULTICOPTER = frozenset({2, 3, 4, 13, 14, 15, 29, 35})
+MAV_TYPES_VTOL = frozenset(range(19, 26))
+
+
+def vehicle_type_of_mav_type(mav_type: int | None) -> str:
+    """"fixed_wing", "multicopter", "vtol" or "unknown" for a MAVLink MAV_TYPE value."""
+    if mav_type == MAV_TYPE_FIXED_WING:
+        return "fixed_wing"
+    if mav_type in MAV_TYPES_MULTICOPTER:
+        return "multicopter"
+    if mav_type in MAV_TYPES_VTOL:
+        return "vtol"
+    return "unknown"
+
 
 
 class LogWarning(FwctlWarning):

@@ -29,15 +29,13 @@ from fwctl.io.log_types import (
     series_from_table,
     topics_for,
     trim_segments_to_airspeed,
+    vehicle_type_of_mav_type,
 )
 from fwctl.model.geodesy import radii_of_curvature
 
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_INVALID = 8
-MAV_TYPE_FIXED_WING = 1
 MAV_TYPE_GCS = 6
-MAV_TYPES_MULTICOPTER = {2, 3, 4, 13, 14, 15, 29, 35}
-MAV_TYPES_VTOL = set(range(19, 26))
 MAV_TYPES_NOT_VEHICLE = {MAV_TYPE_GCS, 18, 26, 27, 30, 31}  # GCS, onboard computer, gimbal, ...
 MAV_MODE_FLAG_SAFETY_ARMED = 128
 MAV_VTOL_STATE_FW = 4
@@ -256,15 +254,9 @@ def read_tlog(path: Path) -> FlightLog:
         pid = m.param_id.decode("ascii", "ignore") if isinstance(m.param_id, bytes) else m.param_id
         params[pid.rstrip("\x00")] = float(m.param_value)
 
-    if mav_type in MAV_TYPES_VTOL or (mav_type == MAV_TYPE_FIXED_WING
-                                      and params.get("Q_ENABLE", 0) >= 1):
+    vehicle = vehicle_type_of_mav_type(mav_type)
+    if vehicle == "fixed_wing" and params.get("Q_ENABLE", 0) >= 1:  # an ArduPlane QuadPlane
         vehicle = "vtol"
-    elif mav_type == MAV_TYPE_FIXED_WING:
-        vehicle = "fixed_wing"
-    elif mav_type in MAV_TYPES_MULTICOPTER:
-        vehicle = "multicopter"
-    else:
-        vehicle = "unknown"
 
     origin = _origin(by_type, warn)
     pressure = None

@@ -25,11 +25,11 @@ import numpy as np
 from fwctl.aircraft import Aircraft
 from fwctl.errors import ArtifactError
 from fwctl.io import topics
+from fwctl.io.log_types import RHO0_KG_M3
 from fwctl.io.mcap import read_artifact
 from fwctl.io.ulog_writer import write_ulog
 
 PX4_VEHICLE_TYPE_FIXED_WING = 2
-RHO0_KG_M3 = 1.225
 
 
 def export_px4_ulog(mcap_path: str | Path, aircraft: Aircraft, out_path: str | Path, *,

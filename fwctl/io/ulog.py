@@ -24,6 +24,7 @@ from fwctl.io.log_types import (
     resolve_fields,
     series_from_table,
     topics_for,
+    vehicle_type_of_mav_type,
 )
 
 # PX4 vehicle_status.vehicle_type
@@ -31,10 +32,6 @@ _PX4_ROTARY_WING = 1
 _PX4_FIXED_WING = 2
 # PX4 vtol_vehicle_status.vehicle_vtol_state (≥ 1.14)
 _PX4_VTOL_STATE_FW = 4
-# MAVLink MAV_TYPE values used by PX4's MAV_TYPE parameter
-_MAV_TYPE_FIXED_WING = 1
-_MAV_TYPES_MULTICOPTER = {2, 3, 4, 13, 14, 15, 29, 35}
-_MAV_TYPES_VTOL = set(range(19, 26))
 
 _STATUS_TOPICS = ["vehicle_status", "vtol_vehicle_status", "vehicle_thrust_setpoint",
                   "vehicle_local_position"]
@@ -79,15 +76,7 @@ def _vehicle_type(status: dict | None, params: dict[str, float]) -> str:
         elif "is_rotary_wing" in status and len(status["is_rotary_wing"]):  # PX4 ≤ 1.9
             return "multicopter" if np.mean(status["is_rotary_wing"]) > 0.5 else "fixed_wing"
     mav_type = params.get("MAV_TYPE")
-    if mav_type is not None:
-        mt = int(mav_type)
-        if mt == _MAV_TYPE_FIXED_WING:
-            return "fixed_wing"
-        if mt in _MAV_TYPES_MULTICOPTER:
-            return "multicopter"
-        if mt in _MAV_TYPES_VTOL:
-            return "vtol"
-    return "unknown"
+    return vehicle_type_of_mav_type(None if mav_type is None else int(mav_type))
 
 
 def _vtol_fw_mask(status, vtol_status):
