@@ -13,14 +13,12 @@ import numpy as np
 
 from fwctl.errors import LogError
 from fwctl.io.log_types import (
-    ALIASES,
     FlightLog,
     Series,
     TransformContext,
     WarningSink,
+    collect_series,
     intervals,
-    resolve_fields,
-    series_from_table,
     topics_for,
     trim_segments_to_airspeed,
 )
@@ -112,28 +110,21 @@ def read_dataflash(path: Path) -> FlightLog:
     ctx = TransformContext(warn=warn, t_s=np.empty(0), origin=origin, pressure=pressure,
                            raw_imu_mg_known=True)
 
-    series = {}
-    ctx.series = series  # later transforms may refer to earlier series
-    for name, sources in ALIASES["dataflash"].items():
-        for src in sources:
-            if src.vehicles is not None and vehicle not in src.vehicles:
-                continue
-            entries = msgs.get(src.topic)
+
+    def table_of(src):
+        entries = msgs.get(src.topic)
+        if not entries:
+            return None
+        if src.instance_field and src.instance_field in entries[0].get_fieldnames():
+            entries = [m for m in entries if getattr(m, src.instance_field) == src.instance]
             if not entries:
-                continue
-            if src.instance_field and src.instance_field in entries[0].get_fieldnames():
-                entries = [m for m in entries if getattr(m, src.instance_field) == src.instance]
-                if not entries:
-                    continue
-            table = _DfTable(entries)
-            chosen = resolve_fields(src, table)
-            if chosen is None or "TimeUS" not in table:
-                continue
-            t_s = (table["TimeUS"] - t0_us) * 1e-6
-            s = series_from_table(name, src, t_s, table, ctx, chosen)
-            if s is not None and len(s):
-                series[name] = s
-                break
+                return None
+        table = _DfTable(entries)
+        if "TimeUS" not in table:
+            return None
+        return (table["TimeUS"] - t0_us) * 1e-6, table
+
+    series = collect_series("dataflash", vehicle, ctx, table_of)
 
     log = FlightLog(path=str(path), format="dataflash", vehicle_type=vehicle, series=series,
                     params=params, origin=origin, warnings=warn.messages)

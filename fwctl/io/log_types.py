@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import math
 import warnings as _warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -458,6 +460,33 @@ def resolve_fields(src: Source, available) -> list[str | None] | None:
             return None
         chosen.append(hit)
     return chosen
+
+
+def collect_series(fmt: str, vehicle: str, ctx: TransformContext,
+                   table_of: Callable[[Source], tuple[np.ndarray, Any] | None]) -> dict[str, Series]:
+    """The canonical series of one log: for every name in ``ALIASES[fmt]``, the first source (in
+    the table's order of preference, for this ``vehicle``) that the log holds and that gives
+    samples. ``table_of(src)`` returns ``(t_s, table)`` of that source in the log (times in s
+    from the log start, a column mapping), or None when the log lacks it. Series are added to
+    ``ctx.series`` as they are made, so a later transform may use an earlier series."""
+    series: dict[str, Series] = {}
+    ctx.series = series
+    for name, sources in ALIASES[fmt].items():
+        for src in sources:
+            if src.vehicles is not None and vehicle not in src.vehicles:
+                continue
+            found = table_of(src)
+            if found is None:
+                continue
+            t_s, table = found
+            chosen = resolve_fields(src, table)
+            if chosen is None:
+                continue
+            s = series_from_table(name, src, t_s, table, ctx, chosen)
+            if s is not None and len(s):
+                series[name] = s
+                break
+    return series
 
 
 def series_from_table(name: str, src: Source, t_s: np.ndarray, table, ctx: TransformContext,

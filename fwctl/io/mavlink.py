@@ -19,14 +19,12 @@ import numpy as np
 
 from fwctl.errors import LogError
 from fwctl.io.log_types import (
-    ALIASES,
     FlightLog,
     Series,
     TransformContext,
     WarningSink,
+    collect_series,
     intervals,
-    resolve_fields,
-    series_from_table,
     topics_for,
     trim_segments_to_airspeed,
     vehicle_type_of_mav_type,
@@ -268,27 +266,17 @@ def read_tlog(path: Path) -> FlightLog:
     ctx = TransformContext(warn=warn, t_s=np.empty(0), origin=origin, pressure=pressure,
                            raw_imu_mg_known=autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA)
 
-    series = {}
-    ctx.series = series  # later transforms may refer to earlier series
-    for name, sources in ALIASES["tlog"].items():
-        for src in sources:
-            if src.vehicles is not None and vehicle not in src.vehicles:
-                continue
-            entries = by_type.get(src.topic)
-            if not entries:
-                continue
-            comps = Counter(m.get_srcComponent() for m, _, _ in entries)
-            comp = comps.most_common(1)[0][0]
-            keep = [i for i, (m, _, _) in enumerate(entries) if m.get_srcComponent() == comp]
-            table = _MsgTable([entries[i][0] for i in keep])
-            chosen = resolve_fields(src, table)
-            if chosen is None:
-                continue
-            t_s = np.array(times[src.topic])[keep]
-            s = series_from_table(name, src, t_s, table, ctx, chosen)
-            if s is not None and len(s):
-                series[name] = s
-                break
+
+    def table_of(src):
+        entries = by_type.get(src.topic)
+        if not entries:
+            return None
+        # one component per message type: the one that sent most of them (the autopilot)
+        comp = Counter(m.get_srcComponent() for m, _, _ in entries).most_common(1)[0][0]
+        keep = [i for i, (m, _, _) in enumerate(entries) if m.get_srcComponent() == comp]
+        return np.array(times[src.topic])[keep], _MsgTable([entries[i][0] for i in keep])
+
+    series = collect_series("tlog", vehicle, ctx, table_of)
 
     log = FlightLog(path=str(path), format="tlog", vehicle_type=vehicle, series=series,
                     params=params, origin=origin, warnings=warn.messages)

@@ -15,14 +15,12 @@ import numpy as np
 
 from fwctl.errors import LogError
 from fwctl.io.log_types import (
-    ALIASES,
     FlightLog,
     Source,
     TransformContext,
     WarningSink,
+    collect_series,
     intervals,
-    resolve_fields,
-    series_from_table,
     topics_for,
     vehicle_type_of_mav_type,
 )
@@ -175,29 +173,20 @@ def read_ulog(path: Path) -> FlightLog:
     origin = _origin(lpos_ds.data if lpos_ds is not None else None)
 
     ctx = TransformContext(warn=warn, t_s=np.empty(0), origin=origin)
-    series = {}
-    ctx.series = series  # later transforms may refer to earlier series
-    for name, sources in ALIASES["ulog"].items():
-        for src in sources:
-            if src.vehicles is not None and vehicle not in src.vehicles:
-                continue
-            ds = _pick(datasets, src.topic, src.instance)
-            if ds is None:
-                continue
-            table = ds.data
-            t_us = table["timestamp"]
-            if any("@thrust" in c for c in src.fields):
-                fw_instance = vehicle == "fixed_wing" or (vehicle == "vtol" and src.instance == 1)
-                table = dict(table)
-                table["@thrust"] = _thrust_column(datasets, src, t_us, fw_instance)
-            chosen = resolve_fields(src, table)
-            if chosen is None:
-                continue
-            t_s = (t_us.astype(np.int64) - t0_us) * 1e-6
-            s = series_from_table(name, src, t_s, table, ctx, chosen)
-            if s is not None and len(s):
-                series[name] = s
-                break
+
+    def table_of(src):
+        ds = _pick(datasets, src.topic, src.instance)
+        if ds is None:
+            return None
+        table = ds.data
+        t_us = table["timestamp"]
+        if any("@thrust" in c for c in src.fields):
+            fw_instance = vehicle == "fixed_wing" or (vehicle == "vtol" and src.instance == 1)
+            table = dict(table)
+            table["@thrust"] = _thrust_column(datasets, src, t_us, fw_instance)
+        return (t_us.astype(np.int64) - t0_us) * 1e-6, table
+
+    series = collect_series("ulog", vehicle, ctx, table_of)
 
     log = FlightLog(path=str(path), format="ulog", vehicle_type=vehicle, series=series,
                     params=params, origin=origin, warnings=warn.messages)
