@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import math
 import warnings as _warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +39,23 @@ P0_PA = 101325.0  # ISA sea-level pressure
 T0_K = 288.15  # ISA sea-level temperature
 ISA_LAPSE_K_M = 0.0065
 R_AIR_J_KGK = 287.05287
+
+# MAVLink MAV_TYPE values (common.xml) by the vehicle class fwctl tells apart; a MAVLink
+# HEARTBEAT carries one, and PX4 stores its own in the MAV_TYPE parameter
+MAV_TYPE_FIXED_WING = 1
+MAV_TYPES_MULTICOPTER = frozenset({2, 3, 4, 13, 14, 15, 29, 35})
+MAV_TYPES_VTOL = frozenset(range(19, 26))
+
+
+def vehicle_type_of_mav_type(mav_type: int | None) -> str:
+    """"fixed_wing", "multicopter", "vtol" or "unknown" for a MAVLink MAV_TYPE value."""
+    if mav_type == MAV_TYPE_FIXED_WING:
+        return "fixed_wing"
+    if mav_type in MAV_TYPES_MULTICOPTER:
+        return "multicopter"
+    if mav_type in MAV_TYPES_VTOL:
+        return "vtol"
+    return "unknown"
 
 
 
@@ -441,6 +460,33 @@ def resolve_fields(src: Source, available) -> list[str | None] | None:
             return None
         chosen.append(hit)
     return chosen
+
+
+def collect_series(fmt: str, vehicle: str, ctx: TransformContext,
+                   table_of: Callable[[Source], tuple[np.ndarray, Any] | None]) -> dict[str, Series]:
+    """The canonical series of one log: for every name in ``ALIASES[fmt]``, the first source (in
+    the table's order of preference, for this ``vehicle``) that the log holds and that gives
+    samples. ``table_of(src)`` returns ``(t_s, table)`` of that source in the log (times in s
+    from the log start, a column mapping), or None when the log lacks it. Series are added to
+    ``ctx.series`` as they are made, so a later transform may use an earlier series."""
+    series: dict[str, Series] = {}
+    ctx.series = series
+    for name, sources in ALIASES[fmt].items():
+        for src in sources:
+            if src.vehicles is not None and vehicle not in src.vehicles:
+                continue
+            found = table_of(src)
+            if found is None:
+                continue
+            t_s, table = found
+            chosen = resolve_fields(src, table)
+            if chosen is None:
+                continue
+            s = series_from_table(name, src, t_s, table, ctx, chosen)
+            if s is not None and len(s):
+                series[name] = s
+                break
+    return series
 
 
 def series_from_table(name: str, src: Source, t_s: np.ndarray, table, ctx: TransformContext,

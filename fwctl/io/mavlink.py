@@ -19,25 +19,21 @@ import numpy as np
 
 from fwctl.errors import LogError
 from fwctl.io.log_types import (
-    ALIASES,
     FlightLog,
     Series,
     TransformContext,
     WarningSink,
+    collect_series,
     intervals,
-    resolve_fields,
-    series_from_table,
     topics_for,
     trim_segments_to_airspeed,
+    vehicle_type_of_mav_type,
 )
 from fwctl.model.geodesy import radii_of_curvature
 
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_INVALID = 8
-MAV_TYPE_FIXED_WING = 1
 MAV_TYPE_GCS = 6
-MAV_TYPES_MULTICOPTER = {2, 3, 4, 13, 14, 15, 29, 35}
-MAV_TYPES_VTOL = set(range(19, 26))
 MAV_TYPES_NOT_VEHICLE = {MAV_TYPE_GCS, 18, 26, 27, 30, 31}  # GCS, onboard computer, gimbal, ...
 MAV_MODE_FLAG_SAFETY_ARMED = 128
 MAV_VTOL_STATE_FW = 4
@@ -256,15 +252,9 @@ def read_tlog(path: Path) -> FlightLog:
         pid = m.param_id.decode("ascii", "ignore") if isinstance(m.param_id, bytes) else m.param_id
         params[pid.rstrip("\x00")] = float(m.param_value)
 
-    if mav_type in MAV_TYPES_VTOL or (mav_type == MAV_TYPE_FIXED_WING
-                                      and params.get("Q_ENABLE", 0) >= 1):
+    vehicle = vehicle_type_of_mav_type(mav_type)
+    if vehicle == "fixed_wing" and params.get("Q_ENABLE", 0) >= 1:  # an ArduPlane QuadPlane
         vehicle = "vtol"
-    elif mav_type == MAV_TYPE_FIXED_WING:
-        vehicle = "fixed_wing"
-    elif mav_type in MAV_TYPES_MULTICOPTER:
-        vehicle = "multicopter"
-    else:
-        vehicle = "unknown"
 
     origin = _origin(by_type, warn)
     pressure = None
@@ -276,27 +266,17 @@ def read_tlog(path: Path) -> FlightLog:
     ctx = TransformContext(warn=warn, t_s=np.empty(0), origin=origin, pressure=pressure,
                            raw_imu_mg_known=autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA)
 
-    series = {}
-    ctx.series = series  # later transforms may refer to earlier series
-    for name, sources in ALIASES["tlog"].items():
-        for src in sources:
-            if src.vehicles is not None and vehicle not in src.vehicles:
-                continue
-            entries = by_type.get(src.topic)
-            if not entries:
-                continue
-            comps = Counter(m.get_srcComponent() for m, _, _ in entries)
-            comp = comps.most_common(1)[0][0]
-            keep = [i for i, (m, _, _) in enumerate(entries) if m.get_srcComponent() == comp]
-            table = _MsgTable([entries[i][0] for i in keep])
-            chosen = resolve_fields(src, table)
-            if chosen is None:
-                continue
-            t_s = np.array(times[src.topic])[keep]
-            s = series_from_table(name, src, t_s, table, ctx, chosen)
-            if s is not None and len(s):
-                series[name] = s
-                break
+
+    def table_of(src):
+        entries = by_type.get(src.topic)
+        if not entries:
+            return None
+        # one component per message type: the one that sent most of them (the autopilot)
+        comp = Counter(m.get_srcComponent() for m, _, _ in entries).most_common(1)[0][0]
+        keep = [i for i, (m, _, _) in enumerate(entries) if m.get_srcComponent() == comp]
+        return np.array(times[src.topic])[keep], _MsgTable([entries[i][0] for i in keep])
+
+    series = collect_series("tlog", vehicle, ctx, table_of)
 
     log = FlightLog(path=str(path), format="tlog", vehicle_type=vehicle, series=series,
                     params=params, origin=origin, warnings=warn.messages)

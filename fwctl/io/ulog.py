@@ -15,15 +15,14 @@ import numpy as np
 
 from fwctl.errors import LogError
 from fwctl.io.log_types import (
-    ALIASES,
     FlightLog,
     Source,
     TransformContext,
     WarningSink,
+    collect_series,
     intervals,
-    resolve_fields,
-    series_from_table,
     topics_for,
+    vehicle_type_of_mav_type,
 )
 
 # PX4 vehicle_status.vehicle_type
@@ -31,10 +30,6 @@ _PX4_ROTARY_WING = 1
 _PX4_FIXED_WING = 2
 # PX4 vtol_vehicle_status.vehicle_vtol_state (≥ 1.14)
 _PX4_VTOL_STATE_FW = 4
-# MAVLink MAV_TYPE values used by PX4's MAV_TYPE parameter
-_MAV_TYPE_FIXED_WING = 1
-_MAV_TYPES_MULTICOPTER = {2, 3, 4, 13, 14, 15, 29, 35}
-_MAV_TYPES_VTOL = set(range(19, 26))
 
 _STATUS_TOPICS = ["vehicle_status", "vtol_vehicle_status", "vehicle_thrust_setpoint",
                   "vehicle_local_position"]
@@ -79,15 +74,7 @@ def _vehicle_type(status: dict | None, params: dict[str, float]) -> str:
         elif "is_rotary_wing" in status and len(status["is_rotary_wing"]):  # PX4 ≤ 1.9
             return "multicopter" if np.mean(status["is_rotary_wing"]) > 0.5 else "fixed_wing"
     mav_type = params.get("MAV_TYPE")
-    if mav_type is not None:
-        mt = int(mav_type)
-        if mt == _MAV_TYPE_FIXED_WING:
-            return "fixed_wing"
-        if mt in _MAV_TYPES_MULTICOPTER:
-            return "multicopter"
-        if mt in _MAV_TYPES_VTOL:
-            return "vtol"
-    return "unknown"
+    return vehicle_type_of_mav_type(None if mav_type is None else int(mav_type))
 
 
 def _vtol_fw_mask(status, vtol_status):
@@ -186,29 +173,20 @@ def read_ulog(path: Path) -> FlightLog:
     origin = _origin(lpos_ds.data if lpos_ds is not None else None)
 
     ctx = TransformContext(warn=warn, t_s=np.empty(0), origin=origin)
-    series = {}
-    ctx.series = series  # later transforms may refer to earlier series
-    for name, sources in ALIASES["ulog"].items():
-        for src in sources:
-            if src.vehicles is not None and vehicle not in src.vehicles:
-                continue
-            ds = _pick(datasets, src.topic, src.instance)
-            if ds is None:
-                continue
-            table = ds.data
-            t_us = table["timestamp"]
-            if any("@thrust" in c for c in src.fields):
-                fw_instance = vehicle == "fixed_wing" or (vehicle == "vtol" and src.instance == 1)
-                table = dict(table)
-                table["@thrust"] = _thrust_column(datasets, src, t_us, fw_instance)
-            chosen = resolve_fields(src, table)
-            if chosen is None:
-                continue
-            t_s = (t_us.astype(np.int64) - t0_us) * 1e-6
-            s = series_from_table(name, src, t_s, table, ctx, chosen)
-            if s is not None and len(s):
-                series[name] = s
-                break
+
+    def table_of(src):
+        ds = _pick(datasets, src.topic, src.instance)
+        if ds is None:
+            return None
+        table = ds.data
+        t_us = table["timestamp"]
+        if any("@thrust" in c for c in src.fields):
+            fw_instance = vehicle == "fixed_wing" or (vehicle == "vtol" and src.instance == 1)
+            table = dict(table)
+            table["@thrust"] = _thrust_column(datasets, src, t_us, fw_instance)
+        return (t_us.astype(np.int64) - t0_us) * 1e-6, table
+
+    series = collect_series("ulog", vehicle, ctx, table_of)
 
     log = FlightLog(path=str(path), format="ulog", vehicle_type=vehicle, series=series,
                     params=params, origin=origin, warnings=warn.messages)
