@@ -108,6 +108,28 @@ class TrimResult:
         return d
 
 
+def _limit_violations(aircraft: Aircraft, u: np.ndarray, *, alpha: float, bank_mu: float) -> list[str]:
+    """What a trim with inputs ``u`` (input layout), angle of attack ``alpha`` and wind-axis bank
+    ``bank_mu`` (rad) exceeds: actuator limits, stall angle, bank limit (one message each)."""
+    violations = []
+    lo, hi = aircraft.input_lower, aircraft.input_upper
+    labels = {"delta_t": "throttle", "delta_e": "elevator", "delta_a": "aileron", "delta_r": "rudder"}
+    for name, lab in labels.items():
+        if name == "delta_r" and not aircraft.has_rudder:
+            continue
+        i = INPUT.index(name)
+        unit, k = ("", 1.0) if name == "delta_t" else (" deg", 180 / math.pi)
+        if u[i] > hi[i] + 1e-9:
+            violations.append(f"{lab} {u[i] * k:.3f}{unit} above its limit {hi[i] * k:.3f}{unit}")
+        if u[i] < lo[i] - 1e-9:
+            violations.append(f"{lab} {u[i] * k:.3f}{unit} below its limit {lo[i] * k:.3f}{unit}")
+    if alpha > aircraft.alpha_stall_rad:
+        violations.append(f"alpha {math.degrees(alpha):.2f} deg above stall {aircraft.envelope.alpha_stall_deg} deg")
+    if abs(bank_mu) > math.radians(aircraft.envelope.bank_max_deg):
+        violations.append(f"bank {math.degrees(bank_mu):.2f} deg beyond bank_max {aircraft.envelope.bank_max_deg} deg")
+    return violations
+
+
 def trim(aircraft: Aircraft, airspeed_m_s: float, *, climb_rate_m_s: float = 0.0,
          turn_radius_m: float | None = None, coordination: str = "lateral_force", tol: float = 1e-10,
          max_iter: int = 60) -> TrimResult:
@@ -168,22 +190,7 @@ def trim(aircraft: Aircraft, airspeed_m_s: float, *, climb_rate_m_s: float = 0.0
     om_b = om_b.ravel()
     u = INPUT.vector(delta_t=z[3], delta_e=z[4], delta_a=z[5], delta_r=z[6])
     x = make_state(np.zeros(3), va_n.ravel(), R, om_b)
-    violations = []
-    lo, hi = aircraft.input_lower, aircraft.input_upper
-    labels = {"delta_t": "throttle", "delta_e": "elevator", "delta_a": "aileron", "delta_r": "rudder"}
-    for name, lab in labels.items():
-        if name == "delta_r" and not aircraft.has_rudder:
-            continue
-        i = INPUT.index(name)
-        unit, k = ("", 1.0) if name == "delta_t" else (" deg", 180 / math.pi)
-        if u[i] > hi[i] + 1e-9:
-            violations.append(f"{lab} {u[i] * k:.3f}{unit} above its limit {hi[i] * k:.3f}{unit}")
-        if u[i] < lo[i] - 1e-9:
-            violations.append(f"{lab} {u[i] * k:.3f}{unit} below its limit {lo[i] * k:.3f}{unit}")
-    if z[0] > aircraft.alpha_stall_rad:
-        violations.append(f"alpha {math.degrees(z[0]):.2f} deg above stall {aircraft.envelope.alpha_stall_deg} deg")
-    if abs(z[2]) > math.radians(aircraft.envelope.bank_max_deg):
-        violations.append(f"bank {math.degrees(z[2]):.2f} deg beyond bank_max {aircraft.envelope.bank_max_deg} deg")
+    violations = _limit_violations(aircraft, u, alpha=float(z[0]), bank_mu=float(z[2]))
     return TrimResult(
         airspeed_m_s=float(airspeed_m_s), climb_rate_m_s=float(climb_rate_m_s), turn_radius_m=turn_radius_m,
         alpha=float(z[0]), beta=float(z[1]), bank_mu=float(z[2]), euler=R_to_euler(R), x=x, u=u,
