@@ -19,7 +19,6 @@ A wind at least as strong as the reference airspeed is refused (:class:`Infeasib
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,7 +31,7 @@ from fwctl.model.rotation import R_to_quat
 from fwctl.model.trim import trim
 from fwctl.plan.columns import reference_columns
 from fwctl.plan.plan import Plan
-from fwctl.plan.sampling import check_sampling
+from fwctl.plan.sampling import check_sampling, sampling_speed
 
 PROGRESS_MODES = ("integrate", "project")
 
@@ -138,22 +137,11 @@ class ReferenceSampler:
     def _progress_speed(self, s: np.ndarray, wind: np.ndarray, t: np.ndarray | None = None) -> np.ndarray:
         """Progress speed (m/s) at arc lengths s (vectorised); ``t`` the unit tangents there."""
         s = np.atleast_1d(s)
-        if self.strategy == "time":
+        if self.strategy == "time":  # needs no tangent
             return np.full(s.shape, self.V)
         if t is None:
             t = self.plan.path.tangent(s)
-        w_par = t @ wind
-        if self.strategy == "wind-aware":
-            return self.V + w_par
-        w_perp2 = float(wind @ wind) - w_par**2
-        q = self.V**2 - w_perp2
-        if np.any(q <= 0):
-            raise InfeasibleError(f"crosswind {math.sqrt(max(w_perp2.max(), 0.0)):.1f} m/s reaches the airspeed "
-                                  f"{self.V:g} m/s: no wind triangle")
-        vg = w_par + np.sqrt(q)
-        if np.any(vg <= 0):
-            raise InfeasibleError(f"headwind leaves no ground speed at airspeed {self.V:g} m/s")
-        return vg
+        return sampling_speed(self.strategy, self.V, t @ wind, float(wind @ wind))
 
     def _nodes(self, s0: float, wind: np.ndarray) -> tuple[np.ndarray, float]:
         """Horizon arc lengths s_{k+1} = s_k + V_s(s_k) Δt: one vectorised fixed-point pass from the

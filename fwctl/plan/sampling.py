@@ -16,6 +16,8 @@ tangent and V the planned airspeed (= ground speed in still air).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from fwctl.errors import ConfigError, InfeasibleError
@@ -24,10 +26,41 @@ SAMPLINGS = ("time", "wind-aware", "wind-triangle")
 """Every sampling strategy, in the order the command line lists them."""
 
 
+def _triangle_root(airspeed: float, w_along, wind_sq: float) -> np.ndarray:
+    """sqrt(V² − |w_⊥|²) of the wind triangle (m/s), |w_⊥|² = |w|² − (w·t)²; InfeasibleError where
+    the crosswind reaches the airspeed."""
+    q = airspeed**2 - (wind_sq - w_along * w_along)
+    if np.any(q <= 0):
+        crosswind = math.sqrt(max(float(np.max(wind_sq - w_along * w_along)), 0.0))
+        raise InfeasibleError(f"crosswind {crosswind:.1f} m/s reaches the airspeed {airspeed:g} m/s: "
+                              "no wind triangle")
+    return np.sqrt(q)
+
+
+def _check_progress(V: np.ndarray, airspeed: float) -> np.ndarray:
+    if np.any(V <= 0):
+        raise InfeasibleError(f"headwind leaves no ground speed at airspeed {airspeed:g} m/s")
+    return V
+
+
+def sampling_speed(sampling: str, airspeed: float, w_along, wind_sq: float) -> np.ndarray:
+    """Speed (m/s) at which the reference moves along the path under ``sampling`` (module
+    docstring), from the wind's component along the path's unit tangent ``w_along`` = w·t (m/s,
+    array) and ``wind_sq`` = |w|² (m²/s²), for the planned ``airspeed`` (m/s). Raises
+    InfeasibleError where the wind leaves no wind triangle or no progress."""
+    w_along = np.asarray(w_along, dtype=float)
+    if sampling == "time":
+        return np.full(w_along.shape, float(airspeed))
+    if sampling == "wind-aware":
+        return airspeed + w_along
+    return _check_progress(w_along + _triangle_root(airspeed, w_along, wind_sq), airspeed)
+
+
 def speed_derivatives(d, wind, airspeed: float, sampling: str):
-    """Sampling speed V(s) and dV/ds, d²V/ds², d³V/ds³ (m/s, 1/s, 1/(m s), 1/(m² s)) of
-    ``sampling`` from the path's s-derivatives ``d`` (:meth:`BernsteinPath.eval_s`, order ≥ 4),
-    a constant ``wind`` (3,) NED m/s and the planned ``airspeed`` (m/s)."""
+    """Sampling speed V(s) (:func:`sampling_speed`) and dV/ds, d²V/ds², d³V/ds³ (m/s, 1/s,
+    1/(m s), 1/(m² s)) of ``sampling`` from the path's s-derivatives ``d``
+    (:meth:`BernsteinPath.eval_s`, order ≥ 4), a constant ``wind`` (3,) NED m/s and the planned
+    ``airspeed`` (m/s)."""
     n = d[0].shape[0]
     if sampling == "time":
         z = np.zeros(n)
@@ -35,16 +68,10 @@ def speed_derivatives(d, wind, airspeed: float, sampling: str):
     w = np.asarray(wind, dtype=float).reshape(3)
     u, u1, u2, u3 = (d[k] @ w for k in (1, 2, 3, 4))
     if sampling == "wind-aware":
-        return airspeed + u, u1, u2, u3
+        return sampling_speed(sampling, airspeed, u, float(w @ w)), u1, u2, u3
     c = airspeed**2 - float(w @ w)
-    q2 = c + u * u
-    if np.any(q2 <= 0):
-        raise InfeasibleError(f"crosswind component reaches the airspeed {airspeed:g} m/s: no wind triangle")
-    Q = np.sqrt(q2)
-    V = u + Q
-    if np.any(V <= 0):
-        raise InfeasibleError(f"wind {np.linalg.norm(w):.1f} m/s leaves no positive ground speed at "
-                              f"airspeed {airspeed:g} m/s")
+    Q = _triangle_root(airspeed, u, float(w @ w))
+    V = _check_progress(u + Q, airspeed)
     G1, G2, G3 = 1.0 + u / Q, c / Q**3, -3.0 * c * u / Q**5
     return V, G1 * u1, G2 * u1**2 + G1 * u2, G3 * u1**3 + 3 * G2 * u1 * u2 + G1 * u3
 
