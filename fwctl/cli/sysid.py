@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from fwctl.aircraft import aircraft_to_toml, load_aircraft
-from fwctl.cli.common import emit, format_option
+from fwctl.cli.common import emit, format_option, warn_user
 from fwctl.errors import FwctlError, LogError
 
 
@@ -27,8 +27,6 @@ def table_text(result) -> str:
     lines.append("R²: " + ", ".join(f"{g} {f.r_squared:.3f}" for g, f in result.fits.items()))
     lines.append(f"data: {len(result.data)} samples at {result.data.rate_hz:.1f} Hz in "
                  f"{len(result.data.segments_s)} segment(s); method: {result.aircraft.provenance.method}")
-    for w in result.warnings:
-        lines.append(f"warning: {w}")
     return "\n".join(lines)
 
 
@@ -79,6 +77,8 @@ def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_erro
         from sysid.report import write_plots
 
         write_plots(result, plot_dir)
+    for w in result.warnings:  # the identification's caveats, as every warning: on stderr
+        warn_user(f"{log}: {w}")
     summary = result.as_dict()
     summary["output"] = str(out)
     emit(summary, fmt, table_text(result) + f"\nwrote {out}")

@@ -61,3 +61,19 @@ def test_user_warnings_formats_and_restores(capsys):
         assert warnings.showwarning is before
     assert capsys.readouterr().err.splitlines() == [
         "fwctl: warning: a/b.ulg: half of it was read", "fwctl: warning: RuntimeWarning: plain"]
+
+
+def test_identification_caveats_are_warnings_on_stderr(tmp_path, synthetic_flight, perturbed_base):
+    """What sysid has to say about a short flight (no repeated excitation periods, terms kept from
+    the base) reaches stderr as warning lines naming the log; stdout keeps the result table."""
+    from fwctl.aircraft import aircraft_to_toml, load_aircraft
+
+    log = synthetic_flight("aerosonde", 30.0, 3).path
+    base = tmp_path / "base.toml"
+    base.write_text(aircraft_to_toml(perturbed_base(load_aircraft("aerosonde"))))
+    r = CliRunner().invoke(cli, ["sysid", str(log), "--base", str(base), "-o", str(tmp_path / "i.toml")])
+    assert r.exit_code == 0, r.stderr
+    warned = r.stderr.splitlines()
+    assert warned and all(ln.startswith(f"fwctl: warning: {log}: ") for ln in warned), r.stderr
+    assert any("no repeated excitation periods" in ln for ln in warned)
+    assert "warning" not in r.stdout
