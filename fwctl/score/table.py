@@ -334,7 +334,10 @@ def thresholds_from_options(options: Mapping[str, float | None]) -> dict[str, fl
         if opt not in THRESHOLD_OPTIONS:
             raise ConfigError(f"unknown threshold option --{opt} (known: "
                               f"{', '.join('--' + k for k in THRESHOLD_OPTIONS)})")
-        out[THRESHOLD_OPTIONS[opt].metric] = float(val)
+        limit = float(val)
+        if not math.isfinite(limit):
+            raise ConfigError(f"--{opt} must be a finite number, got {val}")
+        out[THRESHOLD_OPTIONS[opt].metric] = limit
     return out
 
 

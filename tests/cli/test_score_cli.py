@@ -517,3 +517,11 @@ def test_committed_multicopter_ulog_is_refused(fwctl_cli, one_error_line, fixtur
     code, out, err = fwctl_cli("score", path)
     assert code == 2 and out == ""
     assert one_error_line(err) == f"fwctl: error: {path}: {MULTICOPTER_REFUSED}"
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_non_finite_threshold_is_an_error_not_a_pass(tmp_path, fwctl_cli, one_error_line, value):
+    path = write_sim(tmp_path / "f.mcap", va_err=0.2, alpha_max_deg=6.0)
+    code, out, err = fwctl_cli("score", path, "--max-alpha-deg", value)
+    assert code == 2 and out == ""
+    assert one_error_line(err) == f"fwctl: error: --max-alpha-deg must be a finite number, got {float(value)}"
