@@ -8,7 +8,9 @@ traceback.
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 
 import click
 
@@ -48,8 +50,21 @@ cli.add_command(sysid_command)
 cli.add_command(sweep_command)
 
 
+def _terminate_as_interrupt(signum: int, frame) -> None:
+    """SIGTERM (a scheduler, a container stop, a CI timeout) ends a command the way Ctrl-C does:
+    through whatever SIGINT handler is in force (the MCAP writer's deferral while it writes a
+    record), so a long simulation still leaves a valid MCAP of what it flew."""
+    handler = signal.getsignal(signal.SIGINT)
+    if callable(handler):
+        handler(signum, frame)
+    else:
+        raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console-script entry point; returns the exit code."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     try:
         rv = cli.main(args=argv, prog_name="fwctl", standalone_mode=False)
     except click.exceptions.Exit as exc:

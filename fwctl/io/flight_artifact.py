@@ -157,10 +157,7 @@ class FlightRecorder:
         try:
             self._write_run(run)
             self._write_plan(plan_table)
-        except KeyboardInterrupt:  # keep what was written, as an interrupted flight does
-            self.w.close()
-            raise
-        except BaseException:
+        except BaseException:  # interrupted or failed before any step: no flight, no file
             self.w.abort()
             raise
 
@@ -260,6 +257,20 @@ class FlightRecorder:
     def abort(self) -> None:
         """Stop writing and delete the partial file (nothing appears at the path)."""
         self.w.abort()
+
+    @property
+    def steps(self) -> int:
+        """Control steps recorded so far."""
+        return self._k
+
+    def close_interrupted(self) -> Path | None:
+        """End an interrupted flight: seal what was flown when at least one step was recorded
+        (:meth:`close`); otherwise write nothing, so an existing file at the path stays as it was
+        (returns None)."""
+        if self._k == 0:
+            self.w.abort()
+            return None
+        return self.w.close()
 
 
 # --- reader -------------------------------------------------------------------------------------

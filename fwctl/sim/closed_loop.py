@@ -50,6 +50,11 @@ class Gust:
     amplitude_ned: tuple[float, float, float]
 
 
+MIN_CONTROL_PERIODS = 10
+"""The shortest flight a scenario may ask for, in control periods (0.1 s at 100 Hz): checked before
+anything is flown or written, so a too-short run never replaces an existing flight file."""
+
+
 @dataclass(frozen=True)
 class Scenario:
     """Everything about a simulated flight except the plan and the controller weights."""
@@ -78,6 +83,10 @@ class Scenario:
             raise ConfigError(f"duration must be positive, got {self.duration_s}")
         if self.control_period_s <= 0 or self.plant_dt_s <= 0 or self.plant_dt_s > self.control_period_s:
             raise ConfigError("need 0 < plant step <= control period")
+        if self.duration_s < MIN_CONTROL_PERIODS * self.control_period_s - 1e-9:
+            raise ConfigError(f"duration {self.duration_s:g} s is shorter than {MIN_CONTROL_PERIODS} control periods "
+                              f"({MIN_CONTROL_PERIODS * self.control_period_s:g} s): too short a flight to record "
+                              "and score")
         if self.actuation not in ("surfaces", "rates"):
             raise ConfigError(f"actuation must be 'surfaces' or 'rates', got {self.actuation!r}")
         if self.turbulence not in (None, "light", "moderate"):

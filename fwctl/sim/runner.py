@@ -86,11 +86,13 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
     try:
         stats = run(plan, scenario, nmpc_config=cfg, plant_aircraft=plant_aircraft, controller=mpc,
                     recorder=recorder, progress=progress, excitation=excitation)
+        if stats.interrupted and recorder.steps == 0:
+            raise KeyboardInterrupt  # nothing flown: nothing to keep
         summary = solver_summary(stats.solve_times_s, stats.sqp_iterations)
         summary.update(fallbacks=stats.fallbacks, not_converged=stats.not_converged, interrupted=stats.interrupted)
         recorder.write_summary(summary)
     except KeyboardInterrupt:
-        recorder.close()
+        recorder.close_interrupted()
         raise
     except BaseException:
         recorder.abort()

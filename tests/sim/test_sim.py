@@ -259,3 +259,72 @@ def test_closed_loop_flies_the_stabilizer_with_excitation_on_its_commands():
     assert np.degrees(np.abs(eul[late, 0] - phi_ref[late])).max() < 3.0
     assert pitch_dev[late].max() < 2.0
     assert np.abs(va[late] - 22.0).max() < 1.0
+
+
+@pytest.mark.parametrize("duration", ["1e-9", "0.01", "0.0999"])
+def test_a_too_short_flight_is_refused_before_it_replaces_an_existing_file(tmp_path, fwctl_cli, one_error_line,
+                                                                             duration):
+    keep = tmp_path / "keep.mcap"
+    keep.write_bytes(b"an earlier flight, not to be lost")
+    code, out, err = fwctl_cli("sim", "--duration", duration, "-o", keep)
+    assert code == 2 and out == ""
+    assert one_error_line(err) == (f"fwctl: error: duration {float(duration):g} s is shorter than 10 control periods "
+                                   "(0.1 s): too short a flight to record and score")
+    assert keep.read_bytes() == b"an earlier flight, not to be lost"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.mcap"]  # no .partial left either
+
+
+def test_the_shortest_flight_allowed_writes_and_scores(tmp_path, fwctl_cli):
+    out_file = tmp_path / "short.mcap"
+    code, _, err = fwctl_cli("sim", "--duration", "0.1", "--format", "json", "-o", out_file)
+    assert code == 0, err
+    code, out, err = fwctl_cli("score", out_file, "--format", "json")
+    assert code == 0, err
+    import json
+    assert json.loads(out)["flights"][0]["metrics"]["duration_s"]["value"] > 0
+
+
+def test_interrupted_before_the_first_step_writes_nothing_and_keeps_the_old_file(tmp_path, default_plan):
+    """An interrupt before anything was flown leaves no file and no .partial: an existing
+    flight at the output path stays as it was."""
+    from fwctl.control.nmpc import NMPC
+
+    class Interrupted(NMPC):
+        def step(self, *args, **kwargs):
+            raise KeyboardInterrupt
+
+    keep = tmp_path / "keep.mcap"
+    keep.write_bytes(b"an earlier flight")
+    mpc = Interrupted(default_plan.aircraft)
+    with pytest.raises(KeyboardInterrupt):
+        simulate(default_plan, Scenario(duration_s=5.0, sensor_noise=False), keep, controller=mpc)
+    assert keep.read_bytes() == b"an earlier flight"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.mcap"]
+
+
+def test_sigterm_mid_flight_leaves_a_complete_scorable_mcap(tmp_path, fwctl_env):
+    """SIGTERM (a scheduler or a container stop) ends `fwctl sim` as Ctrl-C does: exit 130 and
+    a complete MCAP of what was flown, which `fwctl score` reads."""
+    import json
+    import signal
+    import subprocess
+    import time
+
+    out_file = tmp_path / "term.mcap"
+    partial = tmp_path / "term.mcap.partial"
+    proc = subprocess.Popen(["fwctl", "sim", "--duration", "600", "-o", str(out_file)], env=fwctl_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120.0
+    while time.monotonic() < deadline and not (partial.exists() and partial.stat().st_size > 2_000_000):
+        time.sleep(0.2)  # some seconds of flight written (the plan alone is ~0.3 MB)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "(INTERRUPTED)" in out.splitlines()[0] and "Traceback" not in err
+    assert out_file.exists() and not partial.exists()
+    score = subprocess.run(["fwctl", "score", str(out_file), "--format", "json"], env=fwctl_env,
+                           capture_output=True, text=True)
+    assert score.returncode == 0, score.stderr
+    flown = json.loads(score.stdout)["flights"][0]["metrics"]["duration_s"]["value"]
+    assert 5.0 < flown < 600.0
