@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from fwctl.aircraft import Aircraft
-from fwctl.errors import ConfigError
+from fwctl.errors import ConfigError, InfeasibleError
 from fwctl.plan.assess import assess
 from fwctl.plan.path import BernsteinPath
 from fwctl.plan.plan import DEFAULT_SPACING_M, Plan
@@ -54,6 +54,13 @@ def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints: ArrayL
         raise ConfigError(f"airspeed must be positive, got {V!r} m/s")
     if not (math.isfinite(wind_max_m_s) and wind_max_m_s >= 0):
         raise ConfigError(f"wind max must be >= 0 m/s, got {wind_max_m_s!r}")
+    wind = np.asarray(wind_ned_m_s, dtype=float).reshape(3)
+    if not np.all(np.isfinite(wind)):
+        raise ConfigError(f"wind must be finite, got {tuple(wind)} m/s")
+    for what, speed in (("wind", float(np.linalg.norm(wind))), ("wind max", wind_max_m_s)):
+        if speed >= V:
+            raise InfeasibleError(f"{what} {speed:.1f} m/s is not weaker than the airspeed {V:g} m/s: "
+                                  "the aircraft cannot make progress along the path")
     opts = dict(shape_options or {})
     wp = None
     if shape is not None:

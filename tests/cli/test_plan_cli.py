@@ -163,3 +163,14 @@ def test_one_plan_reader_serves_sim_and_score(spiral_file, tmp_path):
         load_plan(bare)
     with pytest.raises(ArtifactError, match="not an fwctl plan"):
         read_plan_artifact(bare).plan()
+
+
+@pytest.mark.parametrize("option, value, what", [("--wind", "30,0,0", "wind 30.0"), ("--wind-max", "25", "wind max 25.0")])
+def test_wind_not_weaker_than_the_airspeed_is_refused_and_writes_nothing(tmp_path, fwctl_cli, one_error_line,
+                                                                          option, value, what):
+    out = tmp_path / "p.mcap"
+    code, stdout, err = fwctl_cli("plan", "--shape", "circle", "--airspeed", "25", option, value, "-o", out)
+    assert code == 2 and stdout == ""
+    assert one_error_line(err) == (f"fwctl: error: {what} m/s is not weaker than the airspeed 25 m/s: "
+                                   "the aircraft cannot make progress along the path")
+    assert not out.exists() and list(tmp_path.iterdir()) == []
