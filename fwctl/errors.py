@@ -8,15 +8,20 @@ from __future__ import annotations
 from pathlib import Path
 
 
-class FwctlError(Exception):
-    """Base class of every error meant for the user. ``str(err)`` is the one-line message."""
-
-    exit_code = 2
+class _FileMessage:
+    """A message about a file: ``path`` (or None) and ``message``; ``str()`` is
+    ``"<path>: <message>"``, or just the message when no file is known."""
 
     def __init__(self, message: str, *, path: str | Path | None = None):
         self.path = None if path is None else str(path)
         self.message = message
         super().__init__(f"{self.path}: {message}" if self.path else message)
+
+
+class FwctlError(_FileMessage, Exception):
+    """Base class of every error meant for the user. ``str(err)`` is the one-line message."""
+
+    exit_code = 2
 
 
 class AircraftFileError(FwctlError):
@@ -43,13 +48,8 @@ class SolverError(FwctlError):
     """A numerical solve (trim, QP, NLP) failed in a way the caller cannot recover from."""
 
 
-class FwctlWarning(UserWarning):
+class FwctlWarning(_FileMessage, UserWarning):
     """Base class of every warning meant for the user: a file was read only in part, or a value
     had to be assumed. Library code issues it with :func:`warnings.warn`; the CLI shows it as
     one line ``fwctl: warning: <file>: <message>``. ``str(w)`` is ``"<file>: <message>"`` (just
     the message when no file is known)."""
-
-    def __init__(self, message: str, *, path: str | Path | None = None):
-        self.path = None if path is None else str(path)
-        self.message = message
-        super().__init__(f"{self.path}: {message}" if self.path else message)

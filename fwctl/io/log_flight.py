@@ -47,8 +47,7 @@ def origin_offset_ned(plan_origin: Origin | None, log_origin: Origin | None) -> 
     if plan_origin is None or log_origin is None:
         return np.zeros(3)
     lat, lon, alt = (float(v) for v in plan_origin)
-    return geodetic_to_ned(np.array([lat]), np.array([lon]), np.array([alt]),
-                           tuple(float(v) for v in log_origin))[0]
+    return geodetic_to_ned(lat, lon, alt, tuple(float(v) for v in log_origin))
 
 
 def _series_columns(flight_log: FlightLog, series_name: str,

@@ -22,7 +22,7 @@ import numpy as np
 
 from fwctl.aircraft import Aircraft, aircraft_to_toml
 from fwctl.io import topics
-from fwctl.io.mcap import ArtifactWriter
+from fwctl.io.mcap import ArtifactWriter, write_rows
 
 
 @dataclass(frozen=True)
@@ -77,8 +77,7 @@ def write_sysid_report(path: str | Path, report: SysidReport) -> Path:
     t_s = np.asarray(report.t_s, dtype=float)
     with ArtifactWriter(str(path), kind="sysid", metadata={"aircraft": report.aircraft.name,
                                                            "source_log": report.source_log}) as w:
-        for t, row in zip(t_s.tolist(), rows):
-            w.write_row(topics.SYSID_FIT, topics.SYSID_FIT_SCHEMA, fields, row, max(t, 0.0))
+        write_rows(w, topics.SYSID_FIT, topics.SYSID_FIT_SCHEMA, fields, np.maximum(t_s, 0.0), rows)
         text = json.dumps(dict(report.summary), allow_nan=False, default=float)
         w.write_message(topics.SYSID_TABLE, topics.SYSID_TABLE_SCHEMA, {"json": text}, max(float(t_s[0]), 0.0),
                         schema={"type": "object", "properties": {"json": {"type": "string"}}})
