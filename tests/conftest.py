@@ -156,11 +156,7 @@ def synthetic_flight(tmp_path_factory):
 
 
 def _perturbed_base(aircraft: Aircraft, factor: float = 1.2) -> Aircraft:
-    from fwctl.aircraft import PARAM_NAMES
-
-    a = aircraft.aero
-    return aircraft.with_aero(**{k: getattr(a, k) * factor for k in PARAM_NAMES
-                                 if k.startswith("C_") and hasattr(a, k) and getattr(a, k) != 0})
+    return aircraft.scaled(aero=factor)
 
 
 @pytest.fixture(scope="session")
