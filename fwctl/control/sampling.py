@@ -25,13 +25,13 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from fwctl.control.nmpc import Horizon
-from fwctl.errors import ConfigError, InfeasibleError
+from fwctl.errors import ConfigError
 from fwctl.model.layout import INPUT, STATE, Layout, rotation_from_state, rotation_to_block
 from fwctl.model.rotation import R_to_quat
 from fwctl.model.trim import trim
 from fwctl.plan.columns import reference_columns
 from fwctl.plan.plan import Plan
-from fwctl.plan.sampling import check_sampling, sampling_speed
+from fwctl.plan.sampling import check_progress_wind, check_sampling, sampling_speed
 
 PROGRESS_MODES = ("integrate", "project")
 
@@ -129,10 +129,7 @@ class ReferenceSampler:
             raise ConfigError(f"u_ref must be 'reference' or 'trim', got {u_ref!r}")
 
     def check_wind(self, wind: np.ndarray) -> None:
-        w = np.asarray(wind, dtype=float)
-        if np.linalg.norm(w[:2]) >= self.V or np.linalg.norm(w) >= self.V:
-            raise InfeasibleError(f"wind {np.linalg.norm(w):.1f} m/s is not weaker than the reference airspeed "
-                                  f"{self.V:g} m/s: the aircraft cannot make progress along the path")
+        check_progress_wind(float(np.linalg.norm(wind)), self.V, airspeed_label="reference airspeed")
 
     def _progress_speed(self, s: np.ndarray, wind: np.ndarray, t: np.ndarray | None = None) -> np.ndarray:
         """Progress speed (m/s) at arc lengths s (vectorised); ``t`` the unit tangents there."""

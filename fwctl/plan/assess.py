@@ -9,11 +9,11 @@ import math
 
 import numpy as np
 
-from fwctl.errors import InfeasibleError
 from fwctl.plan.dense import invert_dense
 from fwctl.plan.feasibility import FeasibilityReport, WindCase, check_feasibility
 from fwctl.plan.flatness import ReferenceSample
 from fwctl.plan.plan import Plan
+from fwctl.plan.sampling import check_progress_wind
 
 
 def _wind_cases(plan: Plan, s: np.ndarray, nominal: ReferenceSample, wind_max: float,
@@ -23,8 +23,7 @@ def _wind_cases(plan: Plan, s: np.ndarray, nominal: ReferenceSample, wind_max: f
     curv = plan.path.curvature(s)
     cases = [WindCase(plan.wind_ned_m_s, nominal, np.linalg.norm(nominal.v, axis=1), curv)]
     if wind_max > 0:
-        if wind_max >= plan.airspeed_m_s:
-            raise InfeasibleError(f"--wind-max {wind_max:g} m/s is not below the airspeed {plan.airspeed_m_s:g} m/s")
+        check_progress_wind(wind_max, plan.airspeed_m_s, what="wind max")
         for k in range(directions):
             ang = 2 * math.pi * k / directions
             w = wind_max * np.array([math.cos(ang), math.sin(ang), 0.0])

@@ -16,12 +16,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from fwctl.aircraft import Aircraft
-from fwctl.errors import ConfigError, InfeasibleError
+from fwctl.errors import ConfigError
 from fwctl.plan.assess import assess
 from fwctl.plan.path import BernsteinPath
 from fwctl.plan.plan import DEFAULT_SPACING_M, Plan
 from fwctl.plan.qp import plan_geometry
 from fwctl.plan.replan import replan_waypoints
+from fwctl.plan.sampling import check_progress_wind
 from fwctl.plan.shapes import shape_path
 
 
@@ -57,10 +58,8 @@ def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints: ArrayL
     wind = np.asarray(wind_ned_m_s, dtype=float).reshape(3)
     if not np.all(np.isfinite(wind)):
         raise ConfigError(f"wind must be finite, got {tuple(wind)} m/s")
-    for what, speed in (("wind", float(np.linalg.norm(wind))), ("wind max", wind_max_m_s)):
-        if speed >= V:
-            raise InfeasibleError(f"{what} {speed:.1f} m/s is not weaker than the airspeed {V:g} m/s: "
-                                  "the aircraft cannot make progress along the path")
+    check_progress_wind(float(np.linalg.norm(wind)), V)
+    check_progress_wind(wind_max_m_s, V, what="wind max")
     opts = dict(shape_options or {})
     wp = None
     if shape is not None:

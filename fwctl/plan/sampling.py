@@ -76,6 +76,15 @@ def speed_derivatives(d, wind, airspeed: float, sampling: str):
     return V, G1 * u1, G2 * u1**2 + G1 * u2, G3 * u1**3 + 3 * G2 * u1 * u2 + G1 * u3
 
 
+def check_progress_wind(speed_m_s: float, airspeed_m_s: float, *, what: str = "wind",
+                        airspeed_label: str = "airspeed") -> None:
+    """InfeasibleError unless a wind of ``speed_m_s`` (m/s) is weaker than the airspeed (m/s):
+    otherwise no sampling can make progress along the path (the one check of plan and sim)."""
+    if not speed_m_s < airspeed_m_s:
+        raise InfeasibleError(f"{what} {speed_m_s:.1f} m/s is not weaker than the {airspeed_label} "
+                              f"{airspeed_m_s:g} m/s: the aircraft cannot make progress along the path")
+
+
 def check_sampling(name: str) -> str:
     """``name`` if it is one of :data:`SAMPLINGS`; ConfigError naming the known ones otherwise."""
     if name not in SAMPLINGS:
