@@ -82,13 +82,18 @@ def euler_to_R(roll, pitch, yaw) -> np.ndarray:
     return rz(yaw) @ ry(pitch) @ rx(roll)
 
 
+def R_to_roll(R: np.ndarray) -> np.ndarray:
+    """The roll (bank) angle (rad) of R (..., 3, 3), the first of :func:`R_to_euler`'s angles."""
+    return np.arctan2(R[..., 2, 1], R[..., 2, 2])
+
+
 def R_to_euler(R: np.ndarray) -> np.ndarray:
     """(roll, pitch, yaw) in rad from R (..., 3, 3); pitch in [−π/2, π/2]."""
     R = np.asarray(R)
     if R.shape == (3, 3):
         return np.array([math.atan2(R[2, 1], R[2, 2]), -math.asin(min(1.0, max(-1.0, R[2, 0]))),
                          math.atan2(R[1, 0], R[0, 0])])
-    roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
+    roll = R_to_roll(R)
     pitch = -np.arcsin(np.clip(R[..., 2, 0], -1.0, 1.0))
     yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
     return np.stack([roll, pitch, yaw], axis=-1)

@@ -51,7 +51,7 @@ from fwctl.aircraft import Aircraft
 from fwctl.errors import SolverError
 from fwctl.model.dynamics import NP, ParamSymbols, forces_moments_expr, inertia_expr
 from fwctl.model.layout import STATE, make_state, rotation_to_block
-from fwctl.model.rotation import R_to_euler, R_to_quat, body_to_wind_expr, rx
+from fwctl.model.rotation import R_to_quat, R_to_roll, body_to_wind_expr, rx
 from fwctl.model.trim import trim
 
 Z_NAMES = ("alpha", "beta", "delta_mu", "delta_t", "delta_e", "delta_a", "delta_r")
@@ -365,7 +365,7 @@ class FlatInversion:
         return ReferenceSample(
             p=p.copy(), v=jet[:, 0:3].copy(), a=jet[:, 3:6].copy(), R=R, quat=R_to_quat(R),
             omega=out["omega"], omega_dot=out["omega_dot"], u=z[:, N_ANGLES:NZ].copy(),
-            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=R_to_euler(out["R_wind"])[..., 0],
+            alpha=z[:, 0].copy(), beta=z[:, 1].copy(), bank=R_to_roll(out["R_wind"]),
             airspeed=np.linalg.norm(jet[:, 0:3] - w, axis=1), z=z,
             rates=out["rates"] if rates is None else np.array(rates, dtype=float), residual=res,
             converged=np.isfinite(res) & (res < CONVERGED_TOL))
