@@ -236,11 +236,6 @@ class Multisine(ChannelSignal):
         return float(np.max(np.abs(x)) / (math.sqrt(2.0) * np.sqrt(np.mean(x**2))))
 
 
-def _peak_over_period(unit: Multisine, start_s: float, period_s: float, n: int) -> float:
-    """max |unit(t)| over one period from ``start_s``, sampled at ``n`` points (s)."""
-    return float(np.max(np.abs(unit.values(start_s + np.linspace(0.0, period_s, n, endpoint=False)))))
-
-
 def orthogonal_multisines(channels: dict[str, float], *, start_s: float, period_s: float,
                           repeats: int = 1, f_min_hz: float = 0.1, f_max_hz: float = 1.5) -> Excitation:
     """One Schroeder multisine per channel on interleaved harmonics k/period_s in [f_min, f_max].
@@ -264,7 +259,9 @@ def orthogonal_multisines(channels: dict[str, float], *, start_s: float, period_
         ks = harmonics[j::len(names)]
         freqs = tuple(k / period_s for k in ks)
         unit = Multisine(name, freqs, tuple([1.0] * len(ks)), start_s, period_s * repeats)
-        amp = channels[name] / _peak_over_period(unit, start_s, period_s, 2000)
+        t = np.linspace(0.0, period_s, 2000, endpoint=False)
+        peak = max(abs(unit.value(start_s + s)) for s in t)
+        amp = channels[name] / peak
         parts.append(Multisine(name, freqs, tuple([amp] * len(ks)), start_s, period_s * repeats))
     return SumExcitation(parts)
 
@@ -327,7 +324,9 @@ def default_excitation(aircraft: Aircraft, duration_s: float, *, amplitude_scale
     # from the α terms; still orthogonal to the other channels (no shared harmonic)
     ks = tuple(range(math.floor(f_max * period) + 2, math.floor(high_band_max_hz * period) + 1, high_band_step))
     hi = Multisine("delta_e", tuple(k / period for k in ks), tuple([1.0] * len(ks)), start_s, period * reps)
-    amp = high_band_ratio * chans["delta_e"] / _peak_over_period(hi, start_s, period, 6000)
+    grid = np.linspace(0.0, period, 6000, endpoint=False)
+    peak = max(abs(hi.value(start_s + s)) for s in grid)
+    amp = high_band_ratio * chans["delta_e"] / peak
     sig = sig + Multisine("delta_e", hi.frequencies_hz, tuple([amp] * len(ks)), start_s, period * reps)
     t = start_s + 1.0
     k = 0
