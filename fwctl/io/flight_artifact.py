@@ -49,6 +49,9 @@ from fwctl.score.flight import (
 SIM_SUMMARY = "fwctl.sim_summary"
 """Metadata record written when the flight ends: solver summary, one JSON value per key."""
 
+FLUSH_EVERY_S = 1.0
+"""Flight time (s) between two flushes of a flight artifact: what a killed run can lose."""
+
 ATTACHMENT_PLANT_AIRCRAFT = "plant_aircraft.toml"
 """Attachment holding the simulated aircraft when it differs from the controller's model."""
 
@@ -141,12 +144,22 @@ class FlightRecorder:
     :meth:`record` once per control step, :meth:`log` for events, :meth:`write_summary` and
     :meth:`close` (or :meth:`abort`: no file). ``horizon_every`` / ``pose_every``: write the NMPC
     prediction / the aircraft pose every that many steps; ``path_every_s``: spacing (s) of the
-    flown-path poses.
+    flown-path poses; ``flush_every_s``: flight time (s) between two flushes of the file.
+
+    Every ``flush_every_s`` of flight time (after a whole step) the open chunk is ended and
+    handed to the operating system (:meth:`ArtifactWriter.flush`), so a run killed without a
+    chance to close the file (SIGKILL, power to the process cut) leaves a ``.partial`` that
+    :func:`~fwctl.io.mcap.read_artifact` recovers up to at most that much flight before the kill.
     """
 
     def __init__(self, path: str | Path, run: FlightRun, plan_table: Mapping[str, np.ndarray], *,
-                 horizon_every: int = 10, pose_every: int = 5, path_every_s: float = 1.0):
+                 horizon_every: int = 10, pose_every: int = 5, path_every_s: float = 1.0,
+                 flush_every_s: float = FLUSH_EVERY_S):
+        if not (flush_every_s > 0 and np.isfinite(flush_every_s)):
+            raise ValueError(f"flush_every_s must be a positive number of seconds, got {flush_every_s!r}")
         self.w = ArtifactWriter(str(path), kind="sim", metadata=run.metadata())
+        self.flush_every_s = float(flush_every_s)
+        self._next_flush_t: float | None = None
         self.rho = run.aircraft.environment.rho_kg_m3
         self.horizon_every = max(1, horizon_every)
         self.pose_every = max(1, pose_every)
@@ -157,6 +170,7 @@ class FlightRecorder:
         try:
             self._write_run(run)
             self._write_plan(plan_table)
+            self.w.flush()  # the run and the plan are on disk before the first step
         except BaseException:  # interrupted or failed before any step: no flight, no file
             self.w.abort()
             raise
@@ -227,6 +241,11 @@ class FlightRecorder:
                         tuple(m[f] for f in topics.SENSORS_FIELDS), t)
         self._write_3d(t, p, q, result.predicted_states)
         self._k += 1
+        if self._next_flush_t is None:
+            self._next_flush_t = t + self.flush_every_s
+        elif t >= self._next_flush_t - 1e-9:
+            self.w.flush()
+            self._next_flush_t = t + self.flush_every_s
 
     def _write_3d(self, t: float, p: np.ndarray, q: np.ndarray, predicted_states: np.ndarray) -> None:
         """The Foxglove 3D topics of one step: pose, NMPC horizon, flown path (decimated)."""

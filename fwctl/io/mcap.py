@@ -477,6 +477,19 @@ class ArtifactWriter:
         _check_str_dict(name, values)
         self._guarded(self._writer.add_metadata, name, values)
 
+    def flush(self) -> None:
+        """End the open chunk (if it holds messages) and hand everything written so far to the
+        operating system, so that ``<path>.partial`` is readable up to here even if the process
+        is killed (SIGKILL) before :meth:`close`: :func:`read_artifact` recovers the complete
+        chunks of a file without footer. Each flush ends a chunk, so flush per second of data,
+        not per message (compression works per chunk)."""
+        self._check_open()
+        self._guarded(self._flush_now)
+
+    def _flush_now(self) -> None:
+        self._writer.flush()
+        self._file.flush()
+
     # -- finishing --
 
     def close(self) -> Path | None:
@@ -690,6 +703,8 @@ class _Records:
         self.library: str | None = None
         self.damage: str | None = None
         self.chunks = 0
+        self.good_bytes = 0
+        self.last_time_ns = 0  # log time of the last message of the last complete chunk
 
     def take(self, record: McapRecord) -> None:
         """Keep a schema, channel or message record (top level or from inside a chunk)."""
@@ -713,11 +728,9 @@ def _read_stream(p: Path, f: BinaryIO, size: int, allow_truncated: bool) -> Arti
         if not raw_by_topic:
             raise ArtifactError(f"truncated or damaged MCAP file ({rec.damage}); no complete "
                                 "chunk to recover", path=p)
-        n = sum(len(m) for m in raw_by_topic.values())
         warnings.warn(TruncatedArtifactWarning(
-            f"truncated or damaged MCAP file ({rec.damage}); read the {rec.chunks} complete "
-            f"chunk{'s' if rec.chunks != 1 else ''} ({n} messages) before the damage", path=p),
-            stacklevel=3)
+            f"truncated or damaged MCAP file ({rec.damage}); {_recovered(rec, raw_by_topic, size)}",
+            path=p), stacklevel=3)
     return Artifact(p, rec.library, rec.metadata, rec.attachments, topic_schema, schema_defs,
                     raw_by_topic, truncated=rec.damage is not None)
 
@@ -758,6 +771,8 @@ def _scan_records(p: Path, f: BinaryIO, size: int) -> _Records:
                 break
             for item in inner:
                 rec.take(item)
+                if isinstance(item, Message):
+                    rec.last_time_ns = item.log_time
             rec.chunks += 1
         elif isinstance(record, Metadata):
             rec.metadata.setdefault(record.name, {}).update(record.metadata)
@@ -767,9 +782,18 @@ def _scan_records(p: Path, f: BinaryIO, size: int) -> _Records:
             break
         else:
             rec.take(record)
+        rec.good_bytes = _tell(f, rec.good_bytes)
     if rec.library is None:
         raise ArtifactError(f"damaged MCAP file ({rec.damage or 'empty'})", path=p)
     return rec
+
+
+def _tell(f: BinaryIO, default: int) -> int:
+    """The file position (bytes read so far), or ``default`` when the stream cannot say."""
+    try:
+        return f.tell()
+    except (OSError, ValueError):
+        return default
 
 
 def _messages_by_topic(p: Path, rec: _Records) -> tuple[dict[str, str], dict[str, dict[str, Any]],
@@ -807,13 +831,35 @@ def _messages_by_topic(p: Path, rec: _Records) -> tuple[dict[str, str], dict[str
     return topic_schema, schema_defs, raw_by_topic
 
 
+def _recovered(rec: _Records, raw_by_topic: Mapping[str, list[tuple[int, bytes]]],
+               size: int) -> str:
+    """What was read of a damaged file: chunks, messages, the time written last (the log time
+    of the last message of the last complete chunk: where a recording in time order stops)
+    and the bytes."""
+    n = sum(len(m) for m in raw_by_topic.values())
+    return (f"recovered the {rec.chunks} complete chunk{'s' if rec.chunks != 1 else ''} before "
+            f"the damage: {n} messages, written up to t = {rec.last_time_ns / 1e9:.2f} s, "
+            f"{rec.good_bytes / 1e6:.2f} of {size / 1e6:.2f} MB")
+
+
 def _describe_damage(exc: BaseException) -> str:
-    from mcap.exceptions import EndOfFile
+    """The damage behind a reading error, in words (not the MCAP library's internals)."""
+    from mcap.exceptions import EndOfFile, RecordLengthLimitExceeded
 
     if isinstance(exc, EndOfFile):
         return "file ends before its MCAP footer"
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+    if isinstance(exc, (struct.error, EOFError)):
+        return "file ends inside a record, before its MCAP footer"
+    if isinstance(exc, RecordLengthLimitExceeded):
+        return "a record's length runs past the end of the file"
+    if isinstance(exc, MemoryError):
+        return "a record claims more memory than there is"
+    name = type(exc).__name__
+    if "Zstd" in name:
+        return "a chunk cannot be decompressed"
+    if "crc" in str(exc).lower():
+        return "a chunk fails its CRC check"
+    return f"unreadable record ({name})"
 
 
 def write_rows(writer: ArtifactWriter, topic: str, schema_name: str, fields: tuple[str, ...],

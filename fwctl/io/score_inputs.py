@@ -110,11 +110,14 @@ def collect_warnings(sink: list[str]) -> Iterator[None]:
 def load_sim_flight(path: str | Path, *, name: str | None = None) -> Flight:
     """A :class:`Flight` from a ``fwctl sim`` MCAP.
 
-    Raises ArtifactError for a foreign, truncated or damaged MCAP, for a plan or sysid artifact
-    given as a flight, and for an MCAP without the ``/fwctl/state`` topic.
+    A truncated or damaged file (a copy cut short, the ``.partial`` of a killed run) is read
+    up to its last complete chunk, as every reader of :func:`fwctl.io.mcap.read_artifact` does,
+    with a :class:`~fwctl.io.mcap.TruncatedArtifactWarning` saying how much was recovered.
+    Raises ArtifactError for a foreign MCAP, one with nothing to recover, a plan or sysid
+    artifact given as a flight, and an MCAP without the ``/fwctl/state`` topic.
     """
     p = Path(path)
-    art = read_artifact(p, allow_truncated=False)
+    art = read_artifact(p)
     kind = art.kind
     if not art.has(topics.STATE):
         if kind in _NON_FLIGHT_KINDS:
@@ -161,7 +164,7 @@ def load_plan(path: str | Path) -> Artifact:
     p = Path(path)
     if not p.exists():
         raise ConfigError("plan file not found", path=p)
-    plan_file = read_plan_artifact(p, allow_truncated=False)
+    plan_file = read_plan_artifact(p)  # a truncated plan: its complete chunks, with a warning
     plan_file.reference()  # checks the rows score needs
     return plan_file.artifact
 

@@ -27,7 +27,7 @@ ALPHA_STALL_DEG = 12.0
 
 def write_sim(path: Path, *, va_err: float = 1.0, alpha_max_deg: float = 8.0,
               labels: dict | None = None, kind: str = "sim", with_reference: bool = True,
-              wind_e: float = 4.0) -> Path:
+              wind_e: float = 4.0, chunk_size: int | None = None) -> Path:
     """A straight level flight north at 20 m/s, 1.5 m east of its reference, sampled at 10 Hz.
 
     Airspeed error alternates +va_err (even samples) and -va_err/2 (odd samples); alpha ramps
@@ -41,7 +41,8 @@ def write_sim(path: Path, *, va_err: float = 1.0, alpha_max_deg: float = 8.0,
     meta = {"alpha_stall_rad": repr(math.radians(ALPHA_STALL_DEG))}
     if labels is not None:
         meta["labels"] = json.dumps(labels)
-    with ArtifactWriter(path, kind=kind, metadata=meta) as w:
+    chunking = {} if chunk_size is None else {"chunk_size": chunk_size}
+    with ArtifactWriter(path, kind=kind, metadata=meta, **chunking) as w:
         for i in range(n):
             state = dict.fromkeys(topics.STATE_FIELDS, 0.0)
             state.update(north_m=V_G * t[i], east_m=CROSS, down_m=-100.0, vn_m_s=V_G, qw=1.0,
@@ -323,7 +324,7 @@ def _foreign_mcap(path: Path) -> Path:
 def test_bad_inputs_give_one_line_and_exit_2(tmp_path, fwctl_cli, one_error_line):
     good = write_sim(tmp_path / "good.mcap")
     truncated = tmp_path / "cut.mcap"
-    truncated.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    truncated.write_bytes(good.read_bytes()[:400])  # inside the first chunk: nothing to recover
     garbage = tmp_path / "noise.bin"
     garbage.write_bytes(np.random.default_rng(1).bytes(3000))
     plan = tmp_path / "plan.mcap"
@@ -357,6 +358,35 @@ def test_bad_inputs_give_one_line_and_exit_2(tmp_path, fwctl_cli, one_error_line
     code, _, err = fwctl_cli("score", good, "--from", 50)
     assert code == 2
     one_error_line(err, "fewer than 2 samples")
+
+
+@pytest.mark.parametrize("fraction", [0.9, 0.99])
+def test_a_cut_flight_is_scored_up_to_its_last_complete_chunk(tmp_path, fwctl_cli, fraction):
+    """A flight cut short (a copy interrupted, a killed run's .partial) is scored as far as it
+    can be read, with one warning saying so and how much was kept: the recovery of
+    read_artifact, which `sim --plan` and `sysid` use too, not a refusal."""
+    from fwctl.io.mcap import TruncatedArtifactWarning, read_artifact
+
+    good = write_sim(tmp_path / "good.mcap", chunk_size=2048)
+    from mcap.reader import make_reader
+
+    with open(good, "rb") as fh:
+        last = make_reader(fh).get_summary().chunk_indexes[-1]
+    data_end = last.chunk_start_offset + last.chunk_length  # the summary follows the chunks
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(good.read_bytes()[: int(data_end * fraction)])
+    with pytest.warns(TruncatedArtifactWarning):
+        kept = read_artifact(cut).table(topics.STATE)["t_s"]
+    assert 0 < kept[-1] < DURATION
+    code, out, err = fwctl_cli("score", cut, "--format", "json")
+    assert code == 0, err
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        f"fwctl: warning: {cut}: truncated or damaged MCAP file ("), err
+    assert re.search(r"recovered the \d+ complete chunks before the damage: \d+ messages, "
+                     r"written up to t = [0-9.]+ s, [0-9.]+ of [0-9.]+ MB$", lines[0]), lines[0]
+    duration = json.loads(out)["flights"][0]["metrics"]["duration_s"]["value"]
+    assert duration == pytest.approx(kept[-1] - kept[0])
 
 
 def test_log_with_plan_errors(tmp_path, fwctl_cli, one_error_line):

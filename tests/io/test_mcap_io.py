@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import signal
 import threading
 from pathlib import Path
@@ -503,6 +504,39 @@ def test_truncated_file_recovers_complete_chunks_with_warning(tmp_path):
     with pytest.raises(ArtifactError, match="truncated") as err:
         read_artifact(path, allow_truncated=False)
     _one_line_naming(err, path)
+
+
+def test_flush_makes_the_partial_file_readable_up_to_the_flush(tmp_path):
+    """What a killed writer leaves: the .partial holds every record written before the last
+    flush, readable by read_artifact (with a warning), although the chunk is far from full."""
+    path = tmp_path / "live.mcap"
+    w = ArtifactWriter(path, kind="sim")  # 1 MiB chunks: 250 rows fill a fraction of one
+    _write_inputs(w, 250)
+    w.flush()
+    _write_inputs(w, 10)  # after the flush: in memory only
+    partial = Path(f"{path}.partial")
+    with pytest.warns(TruncatedArtifactWarning, match="written up to t = 2.49 s") as caught:
+        art = read_artifact(partial)
+    assert art.table(topics.INPUT)["t_s"].size == 250
+    assert "file ends before its MCAP footer" in str(caught[0].message)
+    w.close()
+    assert read_artifact(path).table(topics.INPUT)["t_s"].size == 260
+
+
+@pytest.mark.parametrize("cut", [0.3, 0.5, 0.9, 0.99])
+def test_damage_is_described_without_library_internals(tmp_path, cut):
+    """A cut anywhere is described in words ("file ends inside a record"), never by the MCAP
+    library's exception text ("unpack requires a buffer of 8 bytes")."""
+    path = tmp_path / "cut.mcap"
+    _multi_chunk_file(path)
+    data = path.read_bytes()
+    path.write_bytes(data[: int(len(data) * cut)])
+    with pytest.warns(TruncatedArtifactWarning) as caught:
+        read_artifact(path)
+    text = str(caught[0].message)
+    assert "unpack" not in text and "error:" not in text and "Exceeded" not in text, text
+    assert re.search(r"\((file ends (before its MCAP footer|inside a record, before its MCAP "
+                     r"footer)|a record's length runs past the end of the file)\)", text), text
 
 
 def test_truncated_without_any_complete_chunk_is_an_error(tmp_path):
