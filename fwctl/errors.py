@@ -53,3 +53,8 @@ class FwctlWarning(_FileMessage, UserWarning):
     had to be assumed. Library code issues it with :func:`warnings.warn`; the CLI shows it as
     one line ``fwctl: warning: <file>: <message>``. ``str(w)`` is ``"<file>: <message>"`` (just
     the message when no file is known)."""
+
+
+class OutputError(FwctlError):
+    """An output cannot be written where it was asked for (its folder is missing, is a file or
+    is not writable, or the output path is a folder)."""

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import sys
 import warnings
 from collections.abc import Iterator
+from pathlib import Path
 
 import click
 
-from fwctl.errors import FwctlError, FwctlWarning
+from fwctl.errors import FwctlError, FwctlWarning, OutputError
 
 
 class FwctlGroup(click.Group):
@@ -24,6 +26,17 @@ class FwctlGroup(click.Group):
             except FwctlError as exc:
                 click.echo(f"fwctl: error: {exc}", err=True)
                 ctx.exit(exc.exit_code)
+
+
+def usage_error_line(exc: click.ClickException) -> str:
+    """A click error (a bad option value, a missing argument, a usage mistake) as the text of one
+    ``fwctl: error:`` line, like every other error: click's message and, for a usage error, where
+    to find the command's help (instead of click's three-line usage block)."""
+    text = "; ".join(ln.strip() for ln in exc.format_message().splitlines() if ln.strip())
+    ctx = getattr(exc, "ctx", None)
+    if isinstance(exc, click.UsageError) and ctx is not None:
+        text += f" (see '{ctx.command_path} --help')"
+    return text
 
 
 def warn_user(text: str) -> None:
@@ -52,6 +65,48 @@ def user_warnings() -> Iterator[None]:
         yield
     finally:
         warnings.showwarning = previous
+
+
+def _writable_folder(folder: Path, path: Path, option: str) -> None:
+    """``folder`` exists, is a folder and can be written in; else OutputError naming ``path``."""
+    if not folder.exists():
+        raise OutputError(f"cannot write {option}: folder {folder} does not exist", path=path)
+    if not folder.is_dir():
+        raise OutputError(f"cannot write {option}: {folder} is a file, not a folder", path=path)
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write {option}: no permission to write in {folder}", path=path)
+
+
+def check_output_file(path: str | os.PathLike[str] | None, option: str = "--output") -> None:
+    """Before any work: the output file ``path`` of ``option`` can be written (it is not a
+    folder, its folder exists and is writable). None (no output asked for) passes. Raises
+    OutputError, one line naming the file, so a command fails at once instead of after the work."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise OutputError(f"cannot write {option}: it is a folder, not a file", path=p)
+    if p.exists() and not os.access(p, os.W_OK):
+        raise OutputError(f"cannot write {option}: the file is not writable", path=p)
+    _writable_folder(p.parent if str(p.parent) else Path("."), p, option)
+
+
+def check_output_dir(path: str | os.PathLike[str] | None, option: str) -> None:
+    """Before any work: the output folder ``path`` of ``option`` is a folder that can be written
+    in, or can be created (its nearest existing parent is a writable folder). None passes.
+    Raises OutputError naming the folder."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.exists():
+        if not p.is_dir():
+            raise OutputError(f"cannot write {option}: it is a file, not a folder", path=p)
+        _writable_folder(p, p, option)
+        return
+    parent = p.absolute().parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    _writable_folder(parent, p, option)
 
 
 def aircraft_option(default: str | None = "aerosonde", help_extra: str = ""):

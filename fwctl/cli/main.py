@@ -16,7 +16,7 @@ import click
 
 from fwctl import __version__
 from fwctl.cli.aircraft import aircraft_group
-from fwctl.cli.common import FwctlGroup
+from fwctl.cli.common import FwctlGroup, usage_error_line
 from fwctl.cli.plan import plan_command
 from fwctl.cli.score import score_command
 from fwctl.cli.sim import sim_command
@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     except click.exceptions.Exit as exc:
         return exc.exit_code
     except click.ClickException as exc:
-        exc.show()
+        click.echo(f"fwctl: error: {usage_error_line(exc)}", err=True)
         return exc.exit_code
     except click.exceptions.Abort:
         click.echo("fwctl: interrupted", err=True)

@@ -7,7 +7,7 @@ import math
 import click
 
 from fwctl.aircraft import load_aircraft
-from fwctl.cli.common import aircraft_option, emit, format_option, output_option, wind_option
+from fwctl.cli.common import aircraft_option, check_output_file, emit, format_option, output_option, wind_option
 from fwctl.errors import InfeasibleError
 from fwctl.io.plan_artifact import write_plan
 from fwctl.plan.planner import make_plan
@@ -69,6 +69,7 @@ def plan_command(aircraft, shape, waypoints_file, closed, airspeed, altitude, ra
     """
     if (shape is None) == (waypoints_file is None):
         raise click.UsageError("give exactly one of --shape or --waypoints")
+    check_output_file(output, "--output")
     ac = load_aircraft(aircraft)
     kwargs = dict(airspeed_m_s=airspeed, wind_max_m_s=wind_max, wind_ned_m_s=wind,
                   jumps=[(j[0], j[1:]) for j in jumps], replan=not no_replan, spacing_m=spacing_m)

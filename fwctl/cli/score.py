@@ -14,7 +14,7 @@ from pathlib import Path
 
 import click
 
-from fwctl.cli.common import warn_user
+from fwctl.cli.common import check_output_dir, warn_user
 from fwctl.errors import ConfigError
 from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS
 from fwctl.io.score_inputs import resolve_inputs
@@ -85,6 +85,7 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
       fwctl score sweep.json --format markdown --plot plots/
     """
     thresholds = thresholds_from_options(threshold_values)
+    check_output_dir(plot_dir, "--plot")
     notes: list[str] = []
     try:
         resolved = resolve_inputs(flights, plan=plan, alignment=alignment, warnings=notes)

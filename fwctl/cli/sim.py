@@ -10,7 +10,8 @@ import sys
 import click
 
 from fwctl.aircraft import load_aircraft
-from fwctl.cli.common import aircraft_option, emit, format_option, progress_bar, wind_option
+from fwctl.cli.common import (aircraft_option, check_output_file, emit, format_option, progress_bar,
+                              wind_option)
 from fwctl.control.config import NMPCConfig, load_config
 from fwctl.control.sampling import PROGRESS_MODES
 from fwctl.errors import ConfigError
@@ -79,6 +80,8 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     With no options: the Aerosonde on a 150 m circle at 22 m/s in 8 m/s wind (towards east),
     60 s, the paper's wind-aware sampling. Wind is NED, the velocity of the air mass (towards).
     """
+    check_output_file(output, "--output")
+    check_output_file(ulog_file, "--ulog")
     cfg = _nmpc_config(config_file, mode, u_ref)
     wind_given = click.get_current_context().get_parameter_source("wind") != click.core.ParameterSource.DEFAULT
     plan, wind = _plan_and_wind(plan_file, aircraft, wind, wind_given)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from fwctl.cli.common import aircraft_option, emit, format_option, progress_bar
+from fwctl.cli.common import aircraft_option, check_output_dir, emit, format_option, progress_bar
 from fwctl.plan.sampling import SAMPLINGS
 from fwctl.sim.closed_loop import Scenario
 from fwctl.sim.sweep import run_sweep, sweep_cases
@@ -39,6 +39,7 @@ def sweep_command(plan_file, aircraft, winds, samplings, directions, seeds, dura
 
     Then: fwctl score OUTDIR/sweep.json (rows = wind speed, columns = sampling strategy).
     """
+    check_output_dir(outdir, "--outdir")
     cases = sweep_cases(_floats(winds), samplings, directions, [int(v) for v in _floats(seeds)])
     base = Scenario(duration_s=duration, turbulence=turbulence)
     with progress_bar(len(cases), "sweep") as bar:

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from fwctl.aircraft import aircraft_to_toml, load_aircraft
-from fwctl.cli.common import emit, format_option, warn_user
+from fwctl.cli.common import check_output_dir, check_output_file, emit, format_option, warn_user
 from fwctl.errors import FwctlError, LogError
 
 
@@ -53,6 +53,9 @@ def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_erro
     The log's wind estimate is used as the velocity of the air mass (NED, the direction it
     blows TOWARDS). Prints the coefficients with 2σ intervals next to the base values.
     """
+    check_output_file(output, "--output")  # before the fit, which takes a while
+    check_output_file(report, "--report")
+    check_output_dir(plot_dir, "--plot")
     from sysid.identify import SysidOptions, identify
 
     base_ac = load_aircraft(base)

@@ -9,7 +9,9 @@ The cache key is a hash of the C source (for generated code: the Function's seri
 the compiler command, the CasADi version and the CPU, so a change of model code or flags
 rebuilds and everything else reuses the library. Location: ``$FWCTL_CACHE_DIR`` or
 ``~/.cache/fwctl``. Libraries are written to a temporary name and renamed into place, so
-concurrent builds never load a half-written file. Without a C compiler (or with
+concurrent builds never load a half-written file. Beside each library ``<name>.so`` its SHA-256
+is kept in ``<name>.so.sha256``: an entry whose library does not match it (cut short or changed
+on disk, or written before the hash was kept) is rebuilt, and so is one that fails to load. Without a C compiler (or with
 ``FWCTL_NO_COMPILE=1``) the Function is used as is through CasADi's virtual machine: correct,
 but slower; :func:`compiled_source` then returns None and its caller uses its NumPy path.
 """
@@ -166,18 +168,72 @@ def compiled_source(source: Traversable | str | os.PathLike, *, optimize: str = 
     flags = (optimize,) + CFLAGS
     key = hashlib.sha256(code + " ".join((cc,) + flags).encode() + _cpu_id().encode()).hexdigest()[:16]
     lib = cache_dir() / f"{Path(src.name).stem}_{key}.so"
-    if not lib.exists():
+
+    def build() -> None:
         with importlib.resources.as_file(src) as path:  # a real file for the compiler
             _compile(cc, flags, path, lib)
-    return ctypes.CDLL(str(lib))
+
+    loaded, _ = _cached(lib, build, lambda: ctypes.CDLL(str(lib)))
+    return loaded
+
+
+def _digest_path(lib: Path) -> Path:
+    """Where the SHA-256 of a cached library is kept: beside it, ``<name>.so.sha256``."""
+    return lib.with_name(lib.name + ".sha256")
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _is_intact(lib: Path) -> bool:
+    """The cached library exists and matches the SHA-256 recorded beside it when it was built."""
+    try:
+        return _digest_path(lib).read_text(encoding="ascii").strip() == _sha256(lib)
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+# what loading a shared library that is cut short, damaged or foreign raises: ctypes (OSError, a
+# missing symbol: AttributeError) and casadi.external (RuntimeError)
+_LOAD_ERRORS = (OSError, RuntimeError, AttributeError)
+
+
+def _cached(lib: Path, build, load):
+    """``(load(), was it cached)`` for the cache entry ``lib``: built by ``build()`` first unless
+    it is intact (:func:`_is_intact`); an intact entry that still fails to load is rebuilt once.
+    SolverError (one line) when a freshly built library does not load."""
+    cached = _is_intact(lib)
+    if not cached:
+        build()
+    try:
+        return load(), cached
+    except _LOAD_ERRORS as exc:
+        if not cached:
+            raise SolverError(f"the compiled library {lib} does not load ({_first_line(exc)})") from None
+    build()
+    try:
+        return load(), False
+    except _LOAD_ERRORS as exc:
+        raise SolverError(f"the compiled library {lib} does not load ({_first_line(exc)})") from None
+
+
+def _first_line(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return lines[0] if lines else type(exc).__name__
 
 
 def _compile(cc: str, flags: tuple[str, ...], src: Path, lib: Path) -> None:
-    """Compile ``src`` into the shared library ``lib`` atomically (a temporary file, then rename)."""
+    """Compile ``src`` into the shared library ``lib`` atomically (a temporary file, then rename),
+    with its SHA-256 beside it (written first: a library is never newer than its digest)."""
     tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
     proc = subprocess.run([cc, *flags, str(src), "-o", str(tmp_lib), "-lm"], capture_output=True, text=True)
     if proc.returncode != 0:
         raise SolverError(f"compiling {src.name} failed: {proc.stderr.strip().splitlines()[-1:]}")
+    digest = _digest_path(lib)
+    tmp_digest = digest.with_name(f"{digest.name}.{os.getpid()}.tmp")
+    tmp_digest.write_text(_sha256(tmp_lib) + "\n", encoding="ascii")
+    os.replace(tmp_digest, digest)
     os.replace(tmp_lib, lib)
 
 
@@ -185,32 +241,33 @@ def compiled_direct(fn: ca.Function, *, optimize: str = "-O1") -> tuple[DirectFu
     """Like :func:`compiled`, wrapped for direct calls (falls back to CasADi without a compiler)."""
     if compiler() is None:
         return DirectFunction(fn, None), {"compiled": False, "cached": False, "library": None}
-    lib, cached = _library(fn, optimize)
-    return DirectFunction(fn, str(lib)), {"compiled": True, "cached": cached, "library": str(lib)}
+    lib = _library_path(fn, optimize)
+    direct, cached = _cached(lib, lambda: _build(fn, optimize, lib), lambda: DirectFunction(fn, str(lib)))
+    return direct, {"compiled": True, "cached": cached, "library": str(lib)}
 
 
-def _library(fn: ca.Function, optimize: str) -> tuple[Path, bool]:
-    """(shared library path, was it cached). The key hashes the Function's serialisation (cheaper
-    than generating its C code, which happens only on a cache miss), the compiler command, the
-    CasADi version and the CPU."""
-    cc = compiler()
+def _library_path(fn: ca.Function, optimize: str) -> Path:
+    """The cache entry of ``fn``. The key hashes the Function's serialisation (cheaper than
+    generating its C code, which happens only on a cache miss), the compiler command, the CasADi
+    version and the CPU."""
     flags = (optimize,) + CFLAGS
-    name = fn.name()
-    key = hashlib.sha256(fn.serialize().encode() + " ".join((cc,) + flags).encode() + ca.__version__.encode()
-                         + _cpu_id().encode()).hexdigest()[:16]
-    lib = cache_dir() / f"{name}_{key}.so"
-    if lib.exists():
-        return lib, True
+    key = hashlib.sha256(fn.serialize().encode() + " ".join((compiler(),) + flags).encode()
+                         + ca.__version__.encode() + _cpu_id().encode()).hexdigest()[:16]
+    return cache_dir() / f"{fn.name()}_{key}.so"
+
+
+def _build(fn: ca.Function, optimize: str, lib: Path) -> None:
+    """Generate the C code of ``fn`` and compile it into the cache entry ``lib``."""
     with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "mex": False})
+        cg = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False, "mex": False})
         cg.add(fn)
-        _compile(cc, flags, Path(cg.generate(tmp + os.sep)), lib)
-    return lib, False
+        _compile(compiler(), (optimize,) + CFLAGS, Path(cg.generate(tmp + os.sep)), lib)
 
 
 def compiled(fn: ca.Function, *, optimize: str = "-O1") -> tuple[ca.Function, dict]:
     """(callable Function, build info) — the compiled version of ``fn`` when a compiler exists."""
     if compiler() is None:
         return fn, {"compiled": False, "cached": False, "library": None}
-    lib, cached = _library(fn, optimize)
-    return ca.external(fn.name(), str(lib)), {"compiled": True, "cached": cached, "library": str(lib)}
+    lib = _library_path(fn, optimize)
+    ext, cached = _cached(lib, lambda: _build(fn, optimize, lib), lambda: ca.external(fn.name(), str(lib)))
+    return ext, {"compiled": True, "cached": cached, "library": str(lib)}

@@ -137,7 +137,9 @@ def test_waypoint_file_and_jumps(tmp_path, capsys):
 def test_usage_errors(fwctl_cli, one_error_line):
     for args in ((), ("--shape", "circle", "--waypoints", "x.toml")):
         r = fwctl_cli("plan", *args)
-        assert r.code == 2 and r.err.rstrip().endswith("Error: give exactly one of --shape or --waypoints"), r.err
+        assert r.code == 2
+        assert one_error_line(r.err) == ("fwctl: error: give exactly one of --shape or --waypoints "
+                                         "(see 'fwctl plan --help')")
     r = fwctl_cli("plan", "--waypoints", "/nonexistent/wp.toml")
     assert r.code == 2
     assert one_error_line(r.err) == "fwctl: error: /nonexistent/wp.toml: waypoint file not found"

@@ -102,3 +102,67 @@ def test_nmpc_without_a_compiler_gives_the_compiled_solutions(monkeypatch):
         iterations.append(a.sqp_iterations)
         x = np.asarray(plant(x, a.u, wind, p, 0.01)).ravel()
     assert iterations[0] > 5 and sum(iterations) > 40  # the loop exercised many SQP iterations
+
+
+def _damaged_entry(monkeypatch, tmp_path, build, damage: str):
+    """Build into cache A (loaded by this process), then give cache B the same entry damaged:
+    ``cut`` (the library cut to 100 bytes, its old digest kept), ``no-digest`` (the library
+    whole, no digest beside it: a cache of an older fwctl) or ``foreign`` (bytes that are no
+    library, with their own digest: the check passes, the load fails). Returns B's entry."""
+    import hashlib
+    import shutil
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    monkeypatch.setenv("FWCTL_CACHE_DIR", str(a))
+    lib_a = build()
+    b.mkdir()
+    lib_b = b / lib_a.name
+    digest_a = lib_a.with_name(lib_a.name + ".sha256")
+    digest_b = lib_b.with_name(lib_b.name + ".sha256")
+    if damage == "cut":
+        lib_b.write_bytes(lib_a.read_bytes()[:100])
+        if digest_a.exists():
+            shutil.copy(digest_a, digest_b)
+    elif damage == "no-digest":
+        shutil.copy(lib_a, lib_b)
+    else:
+        junk = b"\x7fELF" + bytes(200)
+        lib_b.write_bytes(junk)
+        digest_b.write_text(hashlib.sha256(junk).hexdigest() + "\n")
+    monkeypatch.setenv("FWCTL_CACHE_DIR", str(b))
+    return lib_b, lib_a.stat().st_size
+
+
+@needs_cc
+@pytest.mark.parametrize("damage", ["cut", "no-digest", "foreign"])
+def test_a_damaged_cache_entry_is_rebuilt(monkeypatch, tmp_path, damage):
+    """A cached library cut short on disk (``head -c 100`` over the .so), one without its digest,
+    or one that does not load is rebuilt, not loaded (no traceback), and works."""
+    import hashlib
+    from pathlib import Path
+
+    fn = _function()
+    lib, size = _damaged_entry(monkeypatch, tmp_path, lambda: Path(compiled_direct(fn)[1]["library"]),
+                               damage)
+    direct, info = compiled_direct(fn)
+    assert info["library"] == str(lib) and not info["cached"]
+    assert lib.stat().st_size == size
+    digest = lib.with_name(lib.name + ".sha256").read_text().strip()
+    assert digest == hashlib.sha256(lib.read_bytes()).hexdigest()
+    direct.set("x", [0.1, 0.2, 0.3])
+    direct.set("y", [2.0, 1.0])
+    direct.evaluate()
+    np.testing.assert_allclose(direct.output("f").ravel(), 2.0 * np.sin([0.1, 0.2, 0.3]) + 1.0, rtol=1e-14)
+    ext, info = compiled(fn)  # the casadi.external path reads the same entry, now intact
+    assert info["cached"]
+    np.testing.assert_allclose(ext(np.array([0.1, 0.2, 0.3]), np.array([2.0, 1.0]))[0].full().ravel(),
+                               2.0 * np.sin([0.1, 0.2, 0.3]) + 1.0, rtol=1e-14)
+
+
+@needs_cc
+def test_a_cut_hand_written_library_is_rebuilt(monkeypatch, tmp_path):
+    from pathlib import Path
+
+    lib, size = _damaged_entry(monkeypatch, tmp_path, lambda: Path(compiled_source(CONDENSE_C)._name), "cut")
+    assert compiled_source(CONDENSE_C) is not None
+    assert lib.stat().st_size == size
