@@ -44,14 +44,34 @@ def warn_user(text: str) -> None:
     click.echo(f"fwctl: warning: {text}", err=True)
 
 
+_SUBJECTS: list[str] = []
+"""The files the warnings of the running command are about (innermost last): see
+:func:`warnings_about`."""
+
+
 def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
                   file=None, line=None) -> None:
     """:func:`warnings.showwarning` for the CLI: ``<file>: <message>`` for a
-    :class:`FwctlWarning`, ``<Category>: <message>`` for any other, never the source line."""
+    :class:`FwctlWarning`; ``<file>: <Category>: <message>`` for any other (numpy's
+    RuntimeWarning, a library's UserWarning) raised while a command works on ``<file>``
+    (:func:`warnings_about`), ``<Category>: <message>`` outside; never the source line."""
     if isinstance(message, FwctlWarning):
         warn_user(str(message))
     else:
-        warn_user(f"{category.__name__}: {message}")
+        text = " ".join(str(message).split())  # one line, whatever the library wrote
+        where = f"{_SUBJECTS[-1]}: " if _SUBJECTS else ""
+        warn_user(f"{where}{category.__name__}: {text}")
+
+
+@contextlib.contextmanager
+def warnings_about(path: str | os.PathLike[str]) -> Iterator[None]:
+    """Inside the block the command works on ``path`` (the log sysid fits, the plan sim reads):
+    a warning that does not name its file itself is shown as ``fwctl: warning: <path>: ...``."""
+    _SUBJECTS.append(str(path))
+    try:
+        yield
+    finally:
+        _SUBJECTS.pop()
 
 
 @contextlib.contextmanager

@@ -11,7 +11,7 @@ import click
 
 from fwctl.aircraft import load_aircraft
 from fwctl.cli.common import (aircraft_option, check_output_file, emit, format_option, progress_bar,
-                              wind_option)
+                              warnings_about, wind_option)
 from fwctl.control.config import NMPCConfig, load_config
 from fwctl.control.sampling import PROGRESS_MODES
 from fwctl.errors import ConfigError
@@ -136,9 +136,10 @@ def _plan_and_wind(plan_file: str | None, aircraft: str | None, wind: tuple[floa
     if plan_file is None:
         plan = default_plan(load_aircraft(aircraft or DEFAULT_AIRCRAFT))
         return plan, (wind if wind_given else DEFAULT_WIND_NED)
-    plan = read_plan(plan_file)
-    if aircraft is not None:
-        plan = with_aircraft(plan, load_aircraft(aircraft))
+    with warnings_about(plan_file):
+        plan = read_plan(plan_file)
+        if aircraft is not None:
+            plan = with_aircraft(plan, load_aircraft(aircraft))
     return plan, wind
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from fwctl.aircraft import aircraft_to_toml, load_aircraft
-from fwctl.cli.common import check_output_dir, check_output_file, emit, format_option, warn_user
+from fwctl.cli.common import check_output_dir, check_output_file, emit, format_option, warn_user, warnings_about
 from fwctl.errors import FwctlError, LogError
 
 
@@ -60,8 +60,9 @@ def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_erro
 
     base_ac = load_aircraft(base)
     try:
-        result = identify(log, base_ac, SysidOptions(t_from_s=t_from, t_to_s=t_to, imu_lever_arm_m=tuple(lever),
-                                                     output_error=output_error, name=Path(output).stem))
+        with warnings_about(log):
+            result = identify(log, base_ac, SysidOptions(t_from_s=t_from, t_to_s=t_to, imu_lever_arm_m=tuple(lever),
+                                                         output_error=output_error, name=Path(output).stem))
     except FwctlError:
         raise
     except (ValueError, IndexError, KeyError, OverflowError, FloatingPointError, RuntimeError) as exc:

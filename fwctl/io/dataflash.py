@@ -18,7 +18,9 @@ from fwctl.io.log_types import (
     TransformContext,
     WarningSink,
     collect_series,
+    describe_read_error,
     intervals,
+    library_output,
     topics_for,
     trim_segments_to_airspeed,
 )
@@ -56,10 +58,13 @@ def _collect(reader, wanted, msgs, warn) -> None:
     while True:
         try:
             m = reader.recv_match(type=wanted)
+        except LogError:
+            raise
         except Exception as exc:
             errors += 1
             if errors > _MAX_PARSE_ERRORS:
-                warn(f"stopped reading after DataFlash parse errors ({type(exc).__name__}: {exc})")
+                warn(f"stopped reading after {errors} DataFlash parse errors (last: "
+                     f"{describe_read_error(exc)})")
                 break
             continue
         if m is None:
@@ -72,21 +77,57 @@ def _collect(reader, wanted, msgs, warn) -> None:
         warn(f"{errors} DataFlash records could not be parsed and were skipped")
 
 
-def read_dataflash(path: Path) -> FlightLog:
-    """Read a DataFlash .bin log; corrupt records are skipped with a warning."""
+def _guarded_reader(path: Path):
+    """pymavlink's DataFlash reader, refusing a record that does not move it forward: a damaged
+    FMT record declaring a length below the 3 header bytes makes DFReader step back and parse
+    the same bytes for ever (found by fuzzing; the file would hang ``fwctl``)."""
     from pymavlink import DFReader
 
+    class GuardedReader(DFReader.DFReader_binary):
+        def _parse_next(self):
+            before = self.offset
+            message = super()._parse_next()
+            if message is not None and self.offset <= before:
+                raise LogError(f"damaged FMT table: message type {message.get_type()} declares a "
+                               "record length shorter than its header (the reader cannot advance)",
+                               path=path)
+            return message
+
+    return GuardedReader(str(path), zero_time_base=False)
+
+
+def read_dataflash(path: Path) -> FlightLog:
+    """Read a DataFlash .bin log; corrupt records are skipped with a warning."""
     warn = WarningSink(str(path))
     try:
-        reader = DFReader.DFReader_binary(str(path), zero_time_base=False)
+        with library_output(warn, "DataFlash reader", native=True):
+            reader = _guarded_reader(path)
+    except LogError:
+        raise
     except Exception as exc:  # DFReader raises on damaged FMT tables and truncated headers
-        raise LogError(f"unreadable DataFlash log ({type(exc).__name__}: {exc})", path=path) from None
+        raise LogError(f"unreadable DataFlash log: {describe_read_error(exc)}", path=path) from None
     wanted = sorted(set(topics_for("dataflash")) | set(_EXTRA_TYPES))
     msgs: dict[str, list] = defaultdict(list)
     try:
-        _collect(reader, wanted, msgs, warn)
+        with library_output(warn, "DataFlash reader", native=True):
+            _collect(reader, wanted, msgs, warn)
     finally:
         reader.close()
+    try:
+        return _flight_log(path, msgs, warn)
+    except (AttributeError, KeyError, TypeError, ValueError, IndexError) as exc:
+        # a damaged FMT table can define a known message type without the fields it must have
+        raise LogError(f"unreadable DataFlash log: a record lacks a field its message type "
+                       f"must have ({_field_of(exc)})", path=path) from None
+
+
+def _field_of(exc: BaseException) -> str:
+    text = str(exc).strip("'\" ")
+    return text if text.isidentifier() else type(exc).__name__
+
+
+def _flight_log(path: Path, msgs: dict[str, list], warn: WarningSink) -> FlightLog:
+    """The FlightLog of the records read (``msgs``: message type -> records)."""
 
     params = {}
     for m in msgs.get("PARM", ()):

@@ -21,9 +21,13 @@ naming the file.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
+import re
+import struct
 import warnings as _warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -345,6 +349,88 @@ class WarningSink:
             return
         self.messages.append(message)
         _warnings.warn(LogWarning(message, path=self.path), stacklevel=3)
+
+
+def describe_read_error(exc: BaseException) -> str:
+    """What a log library's exception says about the file, in words (not the library's
+    internals such as "unpack requires a buffer of 8 bytes")."""
+    if isinstance(exc, (struct.error, EOFError)):
+        return "the file ends inside a record, or a record's length is damaged"
+    if isinstance(exc, UnicodeDecodeError):
+        return "a text field of a record is not valid text"
+    if isinstance(exc, MemoryError):
+        return "a record claims more memory than there is (a damaged length)"
+    if isinstance(exc, OverflowError):
+        return "a number in a record is out of range"
+    if isinstance(exc, (KeyError, IndexError)):
+        return "a record refers to a message format or field the file does not define"
+    if isinstance(exc, OSError) and exc.strerror:
+        return f"the file cannot be read as a log ({exc.strerror.lower()})"
+    text = " ".join(str(exc).split())
+    if type(exc) is Exception and text and len(text) <= 120:
+        return f"a record is malformed ({text})"  # a reader's own words about the file
+    return f"a record is malformed ({type(exc).__name__})"
+
+
+def _own_words(line: str) -> str:
+    """A library's printed line with Python's own exception texts put in words."""
+    if re.fullmatch(r"unpack requires a buffer of \d+ bytes", line):
+        return "a record is cut short (the file ends inside it, or its length is damaged)"
+    return line
+
+
+@contextlib.contextmanager
+def _native_output(sink: io.StringIO) -> Iterator[None]:
+    """Capture what compiled code writes to file descriptors 1 and 2 (C ``fprintf``), which
+    :func:`contextlib.redirect_stdout` cannot see, into ``sink``."""
+    import ctypes
+    import os
+    import sys
+    import tempfile
+
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    with tempfile.TemporaryFile() as tmp:
+        saved = (os.dup(1), os.dup(2))
+        try:
+            os.dup2(tmp.fileno(), 1)
+            os.dup2(tmp.fileno(), 2)
+            yield
+        finally:
+            with contextlib.suppress(Exception):
+                ctypes.CDLL(None).fflush(None)  # C stdio buffers go to the capture, not later
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
+            tmp.seek(0)
+            sink.write(tmp.read().decode("utf-8", errors="replace"))
+
+
+@contextlib.contextmanager
+def library_output(warn: WarningSink, reader: str, max_lines: int = 5,
+                   native: bool = False) -> Iterator[None]:
+    """Inside the block, what a log library prints on stdout or stderr (pymavlink's DFReader
+    prints "bad header 0x..." per skipped byte, from compiled code: ``native=True`` captures
+    that too; pyulog prints its warnings) becomes warnings ``<reader>: <line>`` of the file
+    instead of reaching the user's terminal (or a JSON result on stdout): the first
+    ``max_lines`` distinct lines, then one line counting the rest."""
+    printed = io.StringIO()
+    try:
+        with contextlib.ExitStack() as stack:
+            if native:
+                stack.enter_context(_native_output(printed))
+            stack.enter_context(contextlib.redirect_stdout(printed))
+            stack.enter_context(contextlib.redirect_stderr(printed))
+            yield
+    finally:
+        lines = list(dict.fromkeys(_own_words(ln.strip()) for ln in printed.getvalue().splitlines()
+                                   if ln.strip()))
+        for line in lines[:max_lines]:
+            warn(f"{reader}: {line}")
+        if len(lines) > max_lines:
+            warn(f"{reader}: {len(lines) - max_lines} more messages like these")
 
 
 def make_series(name: str, t_s: np.ndarray, values: np.ndarray, warn: WarningSink) -> Series | None:

@@ -24,6 +24,7 @@ from fwctl.io.log_types import (
     TransformContext,
     WarningSink,
     collect_series,
+    describe_read_error,
     intervals,
     topics_for,
     trim_segments_to_airspeed,
@@ -90,7 +91,7 @@ def _read_messages(path: Path, warn: WarningSink):
                                     srcComponent=conn.source_component)
         conn.mav.robust_parsing = True
     except Exception as exc:
-        raise LogError(f"cannot open MAVLink log ({type(exc).__name__}: {exc})", path=path) from None
+        raise LogError(f"cannot open MAVLink log: {describe_read_error(exc)}", path=path) from None
     out = []
     errors = 0
     bad = 0
@@ -102,7 +103,8 @@ def _read_messages(path: Path, warn: WarningSink):
             except Exception as exc:  # pymavlink raises on some corrupt frames
                 errors += 1
                 if errors > _MAX_PARSE_ERRORS or conn.f.tell() == pos:
-                    warn(f"stopped reading after MAVLink parse errors ({type(exc).__name__}: {exc})")
+                    warn(f"stopped reading after {errors} MAVLink parse errors (last: "
+                         f"{describe_read_error(exc)})")
                     break
                 continue
             if msg is None:

@@ -7,8 +7,6 @@ table asks for another one (VTOL fixed-wing controls).
 
 from __future__ import annotations
 
-import contextlib
-import io
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +18,9 @@ from fwctl.io.log_types import (
     TransformContext,
     WarningSink,
     collect_series,
+    describe_read_error,
     intervals,
+    library_output,
     topics_for,
     vehicle_type_of_mav_type,
 )
@@ -140,16 +140,11 @@ def read_ulog(path: Path) -> FlightLog:
 
     warn = WarningSink(str(path))
     wanted = sorted(set(topics_for("ulog")) | set(_STATUS_TOPICS))
-    printed = io.StringIO()
     try:
-        with contextlib.redirect_stdout(printed):
+        with library_output(warn, "pyulog", max_lines=20):
             ulog = ULog(str(path), message_name_filter_list=wanted, disable_str_exceptions=True)
     except Exception as exc:  # pyulog raises many types on foreign/corrupt input
-        raise LogError(f"unreadable ULog ({type(exc).__name__}: {exc})", path=path) from None
-    for line in printed.getvalue().splitlines():
-        line = line.strip()
-        if line:
-            warn(f"pyulog: {line}")
+        raise LogError(f"unreadable ULog: {describe_read_error(exc)}", path=path) from None
     if ulog.file_corruption:
         warn("file corruption detected; unreadable messages were skipped")
     cut = _truncation(path)

@@ -26,6 +26,16 @@ from fwctl.plan.sampling import check_progress_wind
 from fwctl.plan.shapes import shape_path
 
 
+def _check_shape_numbers(shape: str, altitude_m: float, opts: dict) -> None:
+    """ConfigError naming the parameter when the altitude or a number of the shape is not finite
+    (the shape's own points are then not the user's waypoints, so they must not be blamed)."""
+    named = {"altitude_m": altitude_m, **{k: v for k, v in opts.items()
+                                          if isinstance(v, (int, float)) and not isinstance(v, bool)}}
+    for key, value in named.items():
+        if not math.isfinite(float(value)):
+            raise ConfigError(f"{shape}: {key} must be a finite number, got {value!r}")
+
+
 def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints: ArrayLike | None = None,
               path: BernsteinPath | None = None, airspeed_m_s: float | None = None, closed: bool = False,
               shape_options: dict[str, float | int | bool] | None = None, altitude_m: float = 100.0,
@@ -63,6 +73,7 @@ def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints: ArrayL
     opts = dict(shape_options or {})
     wp = None
     if shape is not None:
+        _check_shape_numbers(shape, altitude_m, opts)
         geom = shape_path(shape, airspeed_m_s=V, altitude_m=altitude_m, **opts)
         source = {"kind": "shape", "shape": shape, "altitude_m": float(altitude_m),
                   **{k: (v if isinstance(v, bool) else float(v) if isinstance(v, (int, float)) else str(v))

@@ -54,6 +54,11 @@ MIN_CONTROL_PERIODS = 10
 """The shortest flight a scenario may ask for, in control periods (0.1 s at 100 Hz): checked before
 anything is flown or written, so a too-short run never replaces an existing flight file."""
 
+MAX_INITIAL_OFFSET_M = 1000.0
+"""The largest initial position offset from the reference (m, norm): a start disturbance, which
+the NMPC's horizon can close. Farther away the reference and the aircraft have nothing in common
+(the solver overflows from a few km) and the scenario is refused."""
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -87,6 +92,14 @@ class Scenario:
             raise ConfigError(f"duration {self.duration_s:g} s is shorter than {MIN_CONTROL_PERIODS} control periods "
                               f"({MIN_CONTROL_PERIODS * self.control_period_s:g} s): too short a flight to record "
                               "and score")
+        offset = np.asarray(self.initial_offset_ned, dtype=float)
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise ConfigError(f"initial offset must be three finite numbers N E D (m), got "
+                              f"{tuple(self.initial_offset_ned)}")
+        if np.linalg.norm(offset) > MAX_INITIAL_OFFSET_M:
+            raise ConfigError(f"initial offset {np.linalg.norm(offset):.4g} m from the reference is more than "
+                              f"{MAX_INITIAL_OFFSET_M:g} m: a start that far away is another mission, not a "
+                              "disturbance the NMPC can close")
         if self.actuation not in ("surfaces", "rates"):
             raise ConfigError(f"actuation must be 'surfaces' or 'rates', got {self.actuation!r}")
         if self.turbulence not in (None, "light", "moderate"):
