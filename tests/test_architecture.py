@@ -40,6 +40,7 @@ LAYERS: dict[str, int] = {
     "fwctl.score": 3,
     "fwctl.control": 4,
     "fwctl.io": 4,
+    "fwctl.jsbsim": 4,
     "fwctl.sim": 5,
     "fwctl.report": 6,
     "sysid": 6,
