@@ -116,14 +116,17 @@ class _Bar:
         self.enabled = progress_enabled()
         self._last = -1
 
-    def __call__(self, done: int, total: int | None = None) -> None:
+    def __call__(self, done: int, total: int | None = None, note: str = "") -> None:
+        """Show ``done`` of the total; ``note`` (e.g. counts and an ETA) follows the percentage and
+        forces a redraw."""
         if not self.enabled:
             return
         pct = int(100 * done / self.total)
-        if pct != self._last:
+        if pct != self._last or note:
             self._last = pct
             n = pct // 4
-            sys.stderr.write(f"\r{self.label} [{'#' * n}{'.' * (25 - n)}] {pct:3d}%")
+            tail = f" {note}" if note else ""
+            sys.stderr.write(f"\r{self.label} [{'#' * n}{'.' * (25 - n)}] {pct:3d}%{tail}\033[K")
             sys.stderr.flush()
 
     def close(self) -> None:

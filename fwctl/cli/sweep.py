@@ -1,48 +1,112 @@
-"""``fwctl sweep``: fly a grid of winds × sampling strategies × directions × seeds → sweep.json."""
+"""``fwctl sweep``: fly a grid of flights (winds × samplings × directions × seeds × turbulence ×
+aircraft × plants × controllers) locally or on a Dask cluster → sweep.json; resumable."""
 
 from __future__ import annotations
 
 import click
 
-from fwctl.cli.common import aircraft_option, emit, format_option, progress_bar
+from fwctl.cli.common import emit, format_option, progress_bar
 from fwctl.plan.sampling import SAMPLINGS
 from fwctl.sim.closed_loop import Scenario
-from fwctl.sim.sweep import run_sweep, sweep_cases
+from fwctl.sim.sweep import CONTROLLERS, TURBULENCE_LEVELS, SweepGrid, run_sweep
 
 
-def _floats(text: str) -> list[float]:
+def _floats(text: str | None) -> tuple[float, ...] | None:
+    if text is None:
+        return None
     try:
-        return [float(v) for v in text.replace(",", " ").split()]
+        return tuple(float(v) for v in text.replace(",", " ").split())
     except ValueError:
         raise click.BadParameter(f"expected numbers, got {text!r}") from None
 
 
+def _ints(text: str | None) -> tuple[int, ...] | None:
+    values = _floats(text)
+    if values is None:
+        return None
+    if any(v != int(v) for v in values):
+        raise click.BadParameter(f"expected integers, got {text!r}")
+    return tuple(int(v) for v in values)
+
+
+def _eta(seconds: float | None) -> str:
+    if seconds is None:
+        return "ETA --"
+    m, s = divmod(int(round(seconds)), 60)
+    return f"ETA {m}m{s:02d}s" if m else f"ETA {s}s"
+
+
+GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", "wind-aware", "wind-triangle"),
+                 "directions": 4, "seeds": (0,)}
+
+
 @click.command("sweep")
 @click.option("--plan", "plan_file", type=click.Path(dir_okay=False), default=None,
-              help="plan.mcap (default: the built-in mission of 'fwctl sim').")
-@aircraft_option()
-@click.option("--winds", default="2 4 6 8 10", show_default=True, help="Wind speeds, m/s.")
+              help="plan.mcap (default: the built-in mission of 'fwctl sim' for each aircraft).")
+@click.option("--grid", "grid_file", type=click.Path(dir_okay=False), default=None,
+              help="TOML sweep file with a [grid] table (keys: winds_m_s, samplings, directions, seeds, turbulence, "
+                   "aircraft, plants, controllers); options given here override it.")
+@click.option("--aircraft", "aircraft", multiple=True,
+              help="Aircraft name or TOML file (repeat for an aircraft axis; default aerosonde).")
+@click.option("--winds", default=None, help="Wind speeds, m/s.  [default: 2 4 6 8 10]")
 @click.option("--sampling", "samplings", multiple=True, type=click.Choice(SAMPLINGS),
-              default=("time", "wind-aware", "wind-triangle"), show_default=True)
-@click.option("--directions", type=int, default=4, show_default=True,
-              help="Wind directions (towards), evenly spaced from north.")
-@click.option("--seeds", default="0", show_default=True, help="Seeds (turbulence, noise).")
+              help="Reference sampling strategies (repeat).  [default: time, wind-aware, wind-triangle]")
+@click.option("--directions", type=int, default=None, help="Wind directions (towards), evenly spaced from north.  "
+                                                           "[default: 4]")
+@click.option("--seeds", default=None, help="Seeds of turbulence, noise and perturbation.  [default: 0]")
+@click.option("--turbulence", "turbulence", multiple=True, type=click.Choice(TURBULENCE_LEVELS),
+              help="Turbulence levels (repeat for an axis).  [default: none]")
+@click.option("--plant", "plants", multiple=True,
+              help="Plants (repeat): builtin, or perturbed:SCALE (coefficients scaled by a seeded factor in "
+                   "[1-SCALE, 1+SCALE]).  [default: builtin]")
+@click.option("--controller", "controllers", multiple=True, type=click.Choice(CONTROLLERS),
+              help="Controllers (repeat).  [default: nmpc]")
 @click.option("--duration", type=float, default=60.0, show_default=True, help="Flight time per case, s.")
-@click.option("--turbulence", type=click.Choice(["light", "moderate"]), default=None)
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None, help="NMPC config TOML.")
-@click.option("--jobs", type=int, default=None, help="Parallel flights (default: the number of cores).")
+@click.option("--workers", "--jobs", "workers", type=int, default=None,
+              help="Local worker processes (default: the number of cores).")
+@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
+              help="Run the cases on this Dask scheduler's cluster instead of locally (pip install 'fwctl[cluster]').")
+@click.option("--shared-dir", is_flag=True,
+              help="The cluster's workers can write to OUTDIR (else each flight comes back to this machine).")
 @click.option("--outdir", "-o", default="sweep", show_default=True, help="Folder for the flights and sweep.json.")
 @format_option
-def sweep_command(plan_file, aircraft, winds, samplings, directions, seeds, duration, turbulence, config_file, jobs,
-                  outdir, fmt) -> None:
-    """Fly the seed's wind table: every wind speed × sampling strategy × direction × seed.
+def sweep_command(plan_file, grid_file, aircraft, winds, samplings, directions, seeds, turbulence, plants, controllers,
+                  duration, config_file, workers, scheduler, shared_dir, outdir, fmt) -> int:
+    """Fly a grid of flights; rerun the same command to resume (finished cases are skipped).
 
-    Then: fwctl score OUTDIR/sweep.json (rows = wind speed, columns = sampling strategy).
+    The seed's wind table is the default grid: every wind speed × sampling strategy × direction ×
+    seed. Then: fwctl score OUTDIR/sweep.json (rows = wind speed, columns = sampling strategy).
+    Exit code 1 when some cases failed (each is recorded in sweep.json with its error).
     """
-    cases = sweep_cases(_floats(winds), samplings, directions, [int(v) for v in _floats(seeds)])
-    base = Scenario(duration_s=duration, turbulence=turbulence)
+    given = {"winds_m_s": _floats(winds), "samplings": tuple(samplings) or None, "directions": directions,
+             "seeds": _ints(seeds), "turbulence": tuple(turbulence) or None,
+             "aircraft": tuple(aircraft) if len(aircraft) > 1 else None, "plants": tuple(plants) or None,
+             "controllers": tuple(controllers) or None}
+    if grid_file:
+        grid = SweepGrid.from_toml(grid_file, **given)
+    else:
+        grid = SweepGrid(**{**GRID_DEFAULTS, **{k: v for k, v in given.items() if v is not None}})
+    cases = grid.cases()
+    base = Scenario(duration_s=duration)
     with progress_bar(len(cases), "sweep") as bar:
-        index = run_sweep(outdir, cases=cases, base=base, plan_file=plan_file, aircraft=aircraft,
-                          config_file=config_file, jobs=jobs, progress=bar)
-    emit({"index": str(index), "flights": len(cases)}, fmt,
-         f"flew {len(cases)} flights; wrote {index}\nscore them with: fwctl score {index}")
+        def progress(state):
+            bar(state.done + state.failed + state.skipped, state.total,
+                note=f"{state.done} done, {state.failed} failed, {state.skipped} skipped, {state.left} left, "
+                     f"{_eta(state.eta_s)}")
+
+        outcome = run_sweep(outdir, cases=cases, base=base, plan_file=plan_file,
+                            aircraft=aircraft[0] if len(aircraft) == 1 else "aerosonde", config_file=config_file,
+                            jobs=workers, scheduler=scheduler, shared_dir=shared_dir, progress=progress)
+    index = outcome.index
+    if outcome.flown == 0 and not outcome.failed:
+        text = f"nothing to do: all {outcome.skipped} cases are already done ({index})"
+    else:
+        text = (f"flew {outcome.flown} flights, skipped {outcome.skipped} already done, {len(outcome.failed)} failed; "
+                f"wrote {index}\nscore them with: fwctl score {index}")
+        for name, error in sorted(outcome.failed.items()):
+            text += f"\nfailed: {name}: {error}"
+    emit({"index": str(index), "cases": len(cases), "flown": outcome.flown, "skipped": outcome.skipped,
+          "failed": outcome.failed, "workers": list(outcome.workers), "controllers_built": outcome.controllers_built},
+         fmt, text)
+    return 1 if outcome.failed else 0

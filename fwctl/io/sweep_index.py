@@ -18,6 +18,12 @@ booleans (``wind_m_s``, ``sampling``, ``wind_dir_deg``, ``seed``, ...); they are
 (:func:`fwctl.score.flight.label_text`: integral numbers without a decimal point, booleans as
 ``true``/``false``) and override labels of the same name in the flight's own run metadata.
 ``name`` is optional (default: the file stem, made unique across the sweep).
+
+Version 2 (written by ``fwctl sweep`` since it became resumable) adds, per entry, ``case`` (the
+case's parameters), ``key`` (a SHA-256 of everything that determines the flight) and ``sha256``
+(of the flight file), and records a case that failed as an entry with ``error`` (its one-line
+message) and no ``path``. Readers of flights (:func:`read_sweep_index`) skip failed entries with
+a warning; :func:`read_sweep_record` gives every entry as stored (what a resumed sweep reads).
 """
 
 from __future__ import annotations
@@ -28,16 +34,18 @@ import math
 import os
 import re
 import tempfile
+import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from fwctl.errors import ConfigError
+from fwctl.errors import ConfigError, FwctlWarning
 from fwctl.score.flight import label_text
 
 SWEEP_KIND = "fwctl.sweep"
-SWEEP_VERSION = 1
+SWEEP_VERSION = 2
+_ENTRY_KEYS = {"path", "labels", "name", "case", "key", "sha256", "error"}
 
 
 @dataclass(frozen=True)
@@ -80,14 +88,18 @@ def read_sweep_index(path: str | Path) -> list[SweepEntry]:
         raise ConfigError("sweep index has no 'flights' list (or it is empty)", path=p)
     base = p.resolve().parent
     entries = []
+    failed: list[str] = []
     for i, item in enumerate(flights):
         where = f"flights[{i}]"
         if not isinstance(item, dict):
             raise ConfigError(f"{where} is not an object", path=p)
-        unknown = sorted(set(item) - {"path", "labels", "name"})
+        unknown = sorted(set(item) - _ENTRY_KEYS)
         if unknown:
             raise ConfigError(f"{where} has unknown key(s) {', '.join(unknown)} "
-                              "(allowed: path, labels, name)", path=p)
+                              f"(allowed: {', '.join(sorted(_ENTRY_KEYS))})", path=p)
+        if item.get("error") is not None and "path" not in item:
+            failed.append(str(item.get("name") or where))
+            continue
         fp = item.get("path")
         if not isinstance(fp, str) or not fp:
             raise ConfigError(f"{where} has no 'path' string", path=p)
@@ -105,7 +117,28 @@ def read_sweep_index(path: str | Path) -> list[SweepEntry]:
         entries.append(SweepEntry(path=target if target.is_absolute() else base / target,
                                   labels={str(k): label_text(v) for k, v in labels.items()},
                                   name=name))
+    if failed:
+        warnings.warn(FwctlWarning(f"{len(failed)} case(s) of the sweep failed and are left out: "
+                                   f"{', '.join(failed[:5])}{' ...' if len(failed) > 5 else ''}", path=p),
+                      stacklevel=2)
+    if not entries:
+        raise ConfigError("every case of the sweep failed: no flight to read", path=p)
     return entries
+
+
+def read_sweep_record(path: str | Path) -> list[dict]:
+    """Every entry of a sweep index as stored (failed ones included), for a sweep that resumes;
+    an unreadable index is an error (ConfigError naming the file) rather than a fresh start, so
+    that no finished case is silently flown again over a damaged index."""
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ConfigError(f"cannot read the sweep index to resume from ({exc}); move it away to start afresh",
+                          path=p) from None
+    if not isinstance(doc, dict) or doc.get("kind") != SWEEP_KIND or not isinstance(doc.get("flights"), list):
+        raise ConfigError("not an fwctl sweep index; move it away to start afresh", path=p)
+    return [item for item in doc["flights"] if isinstance(item, dict)]
 
 
 def _json_label(value: Any) -> Any:
@@ -134,21 +167,25 @@ def write_sweep_index(path: str | Path, entries: Iterable[SweepEntry | Mapping[s
     base = p.resolve().parent
     flights = []
     for i, e in enumerate(entries):
+        extra: dict[str, Any] = {}
         if isinstance(e, SweepEntry):
             fp, labels, name = e.path, dict(e.labels), e.name
-        elif isinstance(e, Mapping) and e.get("path"):
-            fp, labels, name = e["path"], dict(e.get("labels") or {}), e.get("name")
+        elif isinstance(e, Mapping) and (e.get("path") or e.get("error")):
+            fp, labels, name = e.get("path"), dict(e.get("labels") or {}), e.get("name")
+            extra = {k: e[k] for k in ("case", "key", "sha256", "error") if e.get(k) is not None}
         else:
             raise ConfigError(f"sweep entry {i} has no path", path=p)
-        target = Path(fp).resolve()
-        try:
-            stored = target.relative_to(base).as_posix()
-        except ValueError:
-            stored = str(target)
-        item: dict[str, Any] = {"path": stored,
-                                "labels": {str(k): _json_label(v) for k, v in labels.items()}}
+        item: dict[str, Any] = {}
+        if fp is not None and not extra.get("error"):
+            target = Path(fp).resolve()
+            try:
+                item["path"] = target.relative_to(base).as_posix()
+            except ValueError:
+                item["path"] = str(target)
+        item["labels"] = {str(k): _json_label(v) for k, v in labels.items()}
         if name:
             item["name"] = str(name)
+        item.update(extra)
         flights.append(item)
     if not flights:
         raise ConfigError("a sweep index needs at least one flight", path=p)

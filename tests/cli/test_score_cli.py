@@ -203,7 +203,7 @@ def test_sweep_index_round_trip(tmp_path):
          "name": "out"},
     ])
     doc = json.loads(index.read_text())
-    assert doc["kind"] == "fwctl.sweep" and doc["version"] == 1
+    assert doc["kind"] == "fwctl.sweep" and doc["version"] == 2  # 2: case records, checksums, failed cases
     assert doc["flights"][0]["path"] == "x.mcap"  # below the index: relative
     assert doc["flights"][1]["path"] == str(outside.resolve())  # elsewhere: absolute
     assert doc["flights"][1]["labels"] == {"wind_m_s": 2.5, "sampling": "wind-aware", "turb": True}
@@ -211,6 +211,9 @@ def test_sweep_index_round_trip(tmp_path):
     assert entries[0].path == a.resolve() and entries[0].labels == {"wind_m_s": "4", "sampling": "time"}
     assert entries[1].labels == {"wind_m_s": "2.5", "sampling": "wind-aware", "turb": "true"}
     assert entries[1].name == "out" and entries[0].name is None
+    doc["version"] = 1  # a version 1 index (before resumable sweeps) still reads
+    index.write_text(json.dumps(doc))
+    assert [e.name for e in read_sweep_index(index)] == [None, "out"]
 
 
 def test_sweep_renders_one_pivot_table_in_seed_layout(tmp_path, fwctl_cli, score_rows):
