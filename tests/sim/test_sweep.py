@@ -124,7 +124,7 @@ def test_dask_cluster_with_a_killed_worker_gives_the_local_flights(tmp_path, fwc
         procs += workers
         out = tmp_path / "cluster"
         sweep = subprocess.Popen([sys.executable, "-m", "fwctl.cli.main", "sweep", *args, "--scheduler", address,
-                                  "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                  "-o", str(out), "--format", "json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                  env=fwctl_env)
         # kill one worker once the first flights are back
         deadline = time.monotonic() + 240
@@ -135,7 +135,10 @@ def test_dask_cluster_with_a_killed_worker_gives_the_local_flights(tmp_path, fwc
             time.sleep(0.2)
         stdout, stderr = sweep.communicate(timeout=300)
         assert sweep.returncode == 0, stderr
-        assert "flew 12 flights" in stdout and "0 failed" in stdout
+        summary = json.loads(stdout)
+        assert (summary["flown"], summary["failed"]) == (12, {})
+        # each worker built its solver once, for its first case, and reused it for the others
+        assert summary["controllers_built"] == len(summary["workers"]) == 2
         assert workers[0].poll() is not None  # the worker really died mid-sweep
         again = fwctl_cli("sweep", *args, "--scheduler", address, "-o", str(out))
         assert again.code == 0 and "nothing to do: all 12 cases are already done" in again.out
