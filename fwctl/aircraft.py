@@ -166,7 +166,9 @@ class Stall:
 class Propulsion:
     """Thrust along body x. ``model = "linear"``: T = δt · max_thrust_N.
     ``model = "beard_mclain"``: DC motor + propeller (Beard & McLain 2nd ed. §4.3), the motor
-    voltage is δt · max_voltage_V and the propeller speed solves the torque balance."""
+    voltage is δt · max_voltage_V and the propeller speed solves the torque balance.
+    ``model = "polynomial"``: T = Σ_ij T_t{i}v{j} · δt^i · V_a^j (i, j ≤ 2), a fit to an engine and
+    propeller at steady speed (``fwctl aircraft from-jsbsim``); no propeller torque."""
 
     model: str = "linear"
     max_thrust_N: float = 0.0
@@ -183,6 +185,20 @@ class Propulsion:
     C_T1: float = 0.0
     C_T0: float = 0.0
     torque_on_roll: bool = True
+    T_t0v0_N: float = 0.0
+    T_t1v0_N: float = 0.0
+    T_t2v0_N: float = 0.0
+    T_t0v1_N_s_m: float = 0.0
+    T_t1v1_N_s_m: float = 0.0
+    T_t2v1_N_s_m: float = 0.0
+    T_t0v2_N_s2_m2: float = 0.0
+    T_t1v2_N_s2_m2: float = 0.0
+    T_t2v2_N_s2_m2: float = 0.0
+
+
+POLYNOMIAL_THRUST_KEYS: tuple[str, ...] = tuple(f"T_t{i}v{j}_{unit}" for j, unit in enumerate(("N", "N_s_m", "N_s2_m2"))
+                                                for i in range(3))
+"""The coefficients k_ij of ``model = "polynomial"`` (T = Σ k_ij δt^i V_a^j), j-major."""
 
 
 @dataclass(frozen=True)
@@ -305,10 +321,84 @@ def _surface_max_rad(actuators: Actuators) -> tuple[float, float, float]:
             math.radians(actuators.rudder_max_deg))
 
 
+JSBSIM_COMMANDS = ("fcs/throttle-cmd-norm", "fcs/elevator-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm")
+"""JSBSim's FCS command properties, in the input layout's order (δt, δe, δa, δr)."""
+
+
+@dataclass(frozen=True)
+class JSBSimActuatorMap:
+    """Sign/scale map between internal deflections (rad, Beard & McLain signs) and a JSBSim
+    aircraft's FCS (docs/jsbsim.md), measured by ``fwctl aircraft from-jsbsim``.
+
+    Internal δ = ``*_sign`` · p, p being the JSBSim surface position ``*_property`` (rad); the
+    FCS maps its command c = ``fcs/*-cmd-norm`` ∈ [−1, 1] to p piecewise linearly about 0:
+    p = c · ``*_at_cmd_plus1_deg`` for c ≥ 0 and p = −c · ``*_at_cmd_minus1_deg`` for c < 0 (the
+    signed positions at c = +1 and c = −1). The throttle is ``fcs/throttle-cmd-norm`` = δt, every
+    engine alike. An all-zero surface (the default) means the aircraft has no JSBSim map.
+    """
+
+    elevator_sign: float = 1.0
+    aileron_sign: float = 1.0
+    rudder_sign: float = 1.0
+    elevator_at_cmd_plus1_deg: float = 0.0
+    elevator_at_cmd_minus1_deg: float = 0.0
+    aileron_at_cmd_plus1_deg: float = 0.0
+    aileron_at_cmd_minus1_deg: float = 0.0
+    rudder_at_cmd_plus1_deg: float = 0.0
+    rudder_at_cmd_minus1_deg: float = 0.0
+    elevator_property: str = "fcs/elevator-pos-rad"
+    aileron_property: str = "fcs/left-aileron-pos-rad"
+    rudder_property: str = "fcs/rudder-pos-rad"
+
+    @property
+    def defined(self) -> bool:
+        return any(getattr(self, f"{s}_at_cmd_{e}_deg") != 0.0 for s in ("elevator", "aileron") for e in ("plus1", "minus1"))
+
+    @property
+    def position_properties(self) -> tuple[str, str, str]:
+        """The JSBSim surface positions (rad) of δe, δa, δr."""
+        return self.elevator_property, self.aileron_property, self.rudder_property
+
+    def _sides(self):
+        return [(getattr(self, f"{s}_sign"), math.radians(getattr(self, f"{s}_at_cmd_plus1_deg")),
+                 math.radians(getattr(self, f"{s}_at_cmd_minus1_deg"))) for s in ("elevator", "aileron", "rudder")]
+
+    def to_commands(self, inputs) -> np.ndarray:
+        """(n, 4) JSBSim commands in :data:`JSBSIM_COMMANDS` order (throttle clipped to [0, 1],
+        surfaces to [−1, 1]) from internal inputs (n, 4) δt, δe, δa, δr (rad)."""
+        u = np.asarray(inputs, dtype=float).reshape(-1, 4)
+        out = np.zeros_like(u)
+        out[:, 0] = np.clip(u[:, 0], 0.0, 1.0)
+        for k, (sign, plus, minus) in enumerate(self._sides(), start=1):
+            p = sign * u[:, k]
+            c_plus = np.divide(p, plus, out=np.zeros_like(p), where=plus != 0) if plus else np.zeros_like(p)
+            c_minus = np.divide(-p, minus, out=np.zeros_like(p), where=minus != 0) if minus else np.zeros_like(p)
+            out[:, k] = np.clip(np.where(p * plus >= 0, c_plus, c_minus), -1.0, 1.0)
+        return out
+
+    def from_commands(self, commands) -> np.ndarray:
+        """Internal inputs (n, 4) from JSBSim commands (n, 4) in :data:`JSBSIM_COMMANDS` order:
+        the inverse of :meth:`to_commands` within the limits."""
+        c = np.asarray(commands, dtype=float).reshape(-1, 4)
+        out = np.zeros_like(c)
+        out[:, 0] = c[:, 0]
+        for k, (sign, plus, minus) in enumerate(self._sides(), start=1):
+            out[:, k] = sign * np.where(c[:, k] >= 0, c[:, k] * plus, -c[:, k] * minus)
+        return out
+
+    def from_positions(self, throttle, positions_rad) -> np.ndarray:
+        """Internal inputs (n, 4) from the throttle (n,) and the JSBSim surface positions (n, 3),
+        rad, of :attr:`position_properties`."""
+        pos = np.asarray(positions_rad, dtype=float).reshape(-1, 3)
+        signs = np.array([self.elevator_sign, self.aileron_sign, self.rudder_sign])
+        return np.column_stack([np.asarray(throttle, dtype=float).reshape(-1), pos * signs])
+
+
 @dataclass(frozen=True)
 class ActuatorMaps:
     px4: ActuatorMap = field(default_factory=ActuatorMap)
     ardupilot: ActuatorMap = field(default_factory=ActuatorMap)
+    jsbsim: JSBSimActuatorMap = field(default_factory=JSBSimActuatorMap)
 
 
 @dataclass(frozen=True)
@@ -416,7 +506,10 @@ _PARAM_GETTERS.update({
     "C_T1": lambda a: a.propulsion.C_T1,
     "C_T0": lambda a: a.propulsion.C_T0,
     "prop_torque_on_roll": lambda a: 1.0 if a.propulsion.torque_on_roll else 0.0,
+    "prop_is_polynomial": lambda a: 1.0 if a.propulsion.model == "polynomial" else 0.0,
 })
+for _k in POLYNOMIAL_THRUST_KEYS:
+    _PARAM_GETTERS[_k] = (lambda n: (lambda a: getattr(a.propulsion, n)))(_k)
 PARAM_NAMES: tuple[str, ...] = tuple(_PARAM_GETTERS)
 AERO_COEFFICIENTS: tuple[str, ...] = tuple(f.name for f in fields(Aero) if f.name != "oswald_efficiency")
 
@@ -670,8 +763,11 @@ def _check_physics(ac: Aircraft, fail) -> None:
         for k in ("prop_diameter_m", "KV_V_s_rad", "KQ_N_m_A", "resistance_ohm", "max_voltage_V"):
             if getattr(p, k) <= 0:
                 fail(f"'propulsion.{k}' must be positive for model = \"beard_mclain\"")
+    elif p.model == "polynomial":
+        if not any(getattr(p, k) for k in POLYNOMIAL_THRUST_KEYS):
+            fail("model = \"polynomial\" needs thrust coefficients (propulsion.T_t*v*_*)")
     else:
-        fail(f"'propulsion.model' must be \"linear\" or \"beard_mclain\", got {p.model!r}")
+        fail(f"'propulsion.model' must be \"linear\", \"beard_mclain\" or \"polynomial\", got {p.model!r}")
     if ac.stall.enabled and (ac.stall.blend_rate <= 0 or ac.stall.alpha0_rad <= 0):
         fail("stall.blend_rate and stall.alpha0_rad must be positive")
     if ac.aero.oswald_efficiency < 0 or ac.aero.oswald_efficiency > 1.5:

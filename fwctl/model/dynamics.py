@@ -6,7 +6,7 @@ the Functions built here. Their inputs are named:
 * ``x`` (18): state, see :mod:`fwctl.model.layout` (p NED m, v NED m/s, R columns, ω body rad/s)
 * ``u`` (4): δt [0,1], δe, δa, δr (rad, Beard & McLain signs)
 * ``wind`` (3): velocity of the air mass, NED, m/s (constant over a call)
-* ``params`` (63): :meth:`fwctl.aircraft.Aircraft.param_vector`, ordered as
+* ``params`` (73): :meth:`fwctl.aircraft.Aircraft.param_vector`, ordered as
   :data:`fwctl.aircraft.PARAM_NAMES` — coefficients, mass properties and the propulsion model
   are parameters, never constants, so one (compiled) build serves every aircraft file.
 
@@ -24,7 +24,7 @@ import functools
 import casadi as ca
 import numpy as np
 
-from fwctl.aircraft import PARAM_NAMES, Aircraft
+from fwctl.aircraft import PARAM_NAMES, POLYNOMIAL_THRUST_KEYS, Aircraft
 from fwctl.model.airdata import air_data_expr
 from fwctl.model.layout import NU, NW, NX, STATE
 from fwctl.model.rotation import skew
@@ -70,8 +70,12 @@ def propulsion_expr(dt, Va, P: ParamSymbols):
     n = omega_p / (2 * np.pi)
     t_motor = rho * n**2 * D**4 * C_T
     q_motor = rho * n**2 * D**5 * C_Q
+    # polynomial fit T = sum k_ij dt^i Va^j (POLYNOMIAL_THRUST_KEYS, j-major)
+    k = [getattr(P, name) for name in POLYNOMIAL_THRUST_KEYS]
+    t_poly = sum(k[3 * j + i] * dt**i * Va**j for j in range(3) for i in range(3))
     use_motor = P.prop_is_motor > 0.5
-    thrust = ca.if_else(use_motor, t_motor, t_linear)
+    t_other = ca.if_else(P.prop_is_polynomial > 0.5, t_poly, t_linear)
+    thrust = ca.if_else(use_motor, t_motor, t_other)
     torque = ca.if_else(use_motor, q_motor * P.prop_torque_on_roll, 0.0)
     return thrust, torque
 
