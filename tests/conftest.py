@@ -37,7 +37,7 @@ if TYPE_CHECKING:
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED_DIR = Path(os.environ.get("FWCTL_SHARED_DIR") or REPO_ROOT.parent / "shared")
-SHIPPED_AIRCRAFT = ("aerosonde", "aerosonde_simple", "advanced_plane", "x8")
+SHIPPED_AIRCRAFT = ("aerosonde", "aerosonde_simple", "advanced_plane", "c172p", "j3cub", "x8")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 

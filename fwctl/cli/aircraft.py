@@ -129,3 +129,46 @@ def modes_command(aircraft: str, airspeed, fmt) -> None:
             status += f" (doubles in {math.log(2) / lam.real:.1f} s)"
         lines.append(f"  {m.name:<13} {ev:>24} {m.natural_frequency_rad_s:14.4f} {m.damping_ratio:7.3f} {t:11.3f}  {status}")
     emit({"aircraft": ac.name, "airspeed_m_s": va, "modes": [m.as_dict() for m in ms]}, fmt, "\n".join(lines))
+
+
+@aircraft_group.command("from-jsbsim")
+@click.argument("model")
+@click.option("--output", "-o", "output", type=click.Path(dir_okay=False), required=True,
+              help="The aircraft TOML to write (written atomically; an existing file is replaced, as fwctl sysid does).")
+@click.option("--airspeed", type=float, default=None,
+              help="Conversion airspeed, m/s (default: level flight at JSBSim trim throttle 0.7).")
+@click.option("--altitude", type=float, default=None, help="Conversion altitude above sea level, m (default 300).")
+@click.option("--name", default=None, help="Aircraft name in the file (default: the file's stem).")
+@format_option
+def from_jsbsim_command(model: str, output: str, airspeed, altitude, name, fmt) -> None:
+    """Convert the JSBSim aircraft MODEL (a bundled name such as c172p or J3Cub, or a path to
+    .../aircraft/NAME/NAME.xml) into an fwctl aircraft file, linearised about JSBSim's own trim
+    (docs/jsbsim.md)."""
+    from pathlib import Path
+
+    from fwctl.jsbsim.convert import convert
+    from fwctl.jsbsim.trim import DEFAULT_ALTITUDE_M
+
+    out = Path(output)
+    conv = convert(model, airspeed_m_s=airspeed, altitude_m=DEFAULT_ALTITUDE_M if altitude is None else altitude,
+                   name=name or out.stem)
+    tmp = out.with_name(out.name + ".partial")
+    tmp.write_text(conv.toml, encoding="utf-8")
+    tmp.replace(out)
+    ac, tr = conv.aircraft, conv.trim
+    fw = trim(ac, ac.envelope.cruise_airspeed_m_s)
+    rep = dict(conv.report, output=str(out),
+               fwctl_trim={"alpha_deg": math.degrees(fw.alpha), "delta_e_deg": math.degrees(fw.u[1]),
+                           "delta_t": float(fw.u[0])})
+    lines = [f"{ac.name}: from JSBSim {conv.report['model']} (JSBSim {conv.report['jsbsim_version']}) -> {out}",
+             f"  mass {ac.mass.mass_kg:.1f} kg, span {ac.geometry.span_m:.2f} m, wing {ac.geometry.wing_area_m2:.2f} m2",
+             f"  cruise {ac.envelope.cruise_airspeed_m_s:.2f} m/s (range {ac.envelope.airspeed_min_m_s:.1f}.."
+             f"{ac.envelope.airspeed_max_m_s:.1f}), stall alpha {ac.envelope.alpha_stall_deg:.1f} deg",
+             f"  trim     JSBSim: alpha {math.degrees(tr.alpha):7.3f} deg  elevator {math.degrees(tr.u[1]):7.3f} deg  "
+             f"throttle {tr.u[0]:.4f}",
+             f"           fwctl:  alpha {math.degrees(fw.alpha):7.3f} deg  elevator {math.degrees(fw.u[1]):7.3f} deg  "
+             f"throttle {fw.u[0]:.4f}",
+             f"  thrust fit RMS {conv.report['thrust_fit']['rms_N']:.1f} N over the envelope",
+             "  not expressed by the TOML (sizes at the conversion point):"]
+    lines += [f"    - {s['text']}" for s in conv.report["unexpressed"]]
+    emit(rep, fmt, "\n".join(lines))

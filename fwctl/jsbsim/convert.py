@@ -414,7 +414,8 @@ def _convert(fdm, model: JSBSimModel, airspeed, altitude_m, latitude_deg, name, 
            f"{DEFAULT_SURFACE_TAU_S} s and {DEFAULT_SURFACE_RATE_DEG_S:g} deg/s")
         + f"; throttle time constant = JSBSim's thrust response to a +0.1 throttle step at trim (63 %).")
     provenance = Provenance(
-        source=f"JSBSim aircraft {model.name} ({model.xml}), JSBSim {version}, converted by fwctl aircraft from-jsbsim",
+        source=f"JSBSim aircraft {model.spec} (file {_shown_path(model)}), JSBSim {version}, converted by fwctl "
+               "aircraft from-jsbsim",
         url="https://github.com/JSBSim-Team/jsbsim", method=method, notes=notes, base_aircraft=model.spec)
     ac = Aircraft(
         name=name, description=f"{_description(model)} (JSBSim {model.name}), linearised about level trim at "
@@ -424,9 +425,10 @@ def _convert(fdm, model: JSBSimModel, airspeed, altitude_m, latitude_deg, name, 
         geometry=Geometry(wing_area_m2=S, span_m=b, chord_m=c),
         environment=Environment(rho_kg_m3=rho, gravity_m_s2=g), aero=aero, stall=Stall(enabled=False),
         propulsion=propulsion, actuators=actuators, envelope=envelope, actuator_map=ActuatorMaps(jsbsim=amap))
-    header = (f"{ac.name}: converted from the JSBSim aircraft {model.name} by\n"
-              f"  fwctl aircraft from-jsbsim {model.name} --airspeed {airspeed:.3f}\n"
-              "(generated file: regenerate rather than edit; [provenance] says how each number was obtained)")
+    header = (f"{ac.name}: generated from the JSBSim aircraft {model.spec} (JSBSim {version}) by\n"
+              f"  fwctl aircraft from-jsbsim {model.name} -o {ac.name}.toml\n"
+              f"conversion airspeed {airspeed:.3f} m/s ({cruise_how}), altitude {altitude_m:g} m.\n"
+              "Regenerate rather than edit; [provenance] says how each number was obtained.")
     text = aircraft_to_toml(ac, header=header)
     ac = aircraft_from_dict(tomllib.loads(text), default_name=name)
     report = {
@@ -445,6 +447,12 @@ def _convert(fdm, model: JSBSimModel, airspeed, altitude_m, latitude_deg, name, 
         "unexpressed": sizes,
     }
     return Conversion(aircraft=ac, toml=text, trim=tr, report=report)
+
+
+def _shown_path(model: JSBSimModel) -> str:
+    """The aircraft file relative to its JSBSim root (``aircraft/c172p/c172p.xml``) for a
+    bundled model, the full path otherwise."""
+    return str(model.xml.relative_to(model.root)) if model.spec == f"jsbsim:{model.name}" else str(model.xml)
 
 
 def _description(model: JSBSimModel) -> str:

@@ -113,7 +113,7 @@ def test_unknown_aircraft_lists_the_searched_directories(dirs):
     with pytest.raises(AircraftFileError) as err:
         load_aircraft("boeing")
     msg = str(err.value)
-    assert msg.startswith("unknown aircraft 'boeing' (known: advanced_plane, aerosonde, aerosonde_simple, x8;")
+    assert msg.startswith("unknown aircraft 'boeing' (known: advanced_plane, aerosonde, aerosonde_simple, c172p, j3cub, x8;")
     for d, origin in ((env1, AIRCRAFT_PATH_ENV), (env2, AIRCRAFT_PATH_ENV), (user, "user"),
                       (AIRCRAFT_DIR, "shipped")):
         assert f"{d} ({origin})" in msg

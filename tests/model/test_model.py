@@ -73,8 +73,9 @@ def test_rotation_drift_without_reorthonormalisation_is_bounded_but_present():
 def test_trim_residuals_below_1e_8(shipped_aircraft):
     ac = load_aircraft(shipped_aircraft)
     V = ac.envelope.cruise_airspeed_m_s
-    for kw in ({}, {"turn_radius_m": 150.0}, {"climb_rate_m_s": 0.8 * ac.envelope.climb_rate_max_m_s},
-               {"turn_radius_m": -200.0, "climb_rate_m_s": -1.0}):
+    r30 = V**2 / (ac.environment.gravity_m_s2 * math.tan(math.radians(30)))  # radius of a 30 deg bank at cruise
+    for kw in ({}, {"turn_radius_m": max(150.0, r30)}, {"climb_rate_m_s": 0.8 * ac.envelope.climb_rate_max_m_s},
+               {"turn_radius_m": -max(200.0, 1.3 * r30), "climb_rate_m_s": -1.0}):
         tr = trim(ac, V, **kw)
         assert tr.force_residual_N < 1e-8 and tr.moment_residual_N_m < 1e-8, kw
         assert tr.feasible, (kw, tr.violations)
