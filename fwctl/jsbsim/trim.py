@@ -243,5 +243,11 @@ def jsbsim_simple_trim(fdm_or_bridge, airspeed_m_s: float, *, flight_path_rad: f
     # wind-axis bank: the roll of the wind frame about the velocity (R_wn = R_bn C_wb^T)
     R_wn = R @ np.array(body_to_wind_expr(rd.alpha, rd.beta), dtype=float).T
     bank = math.atan2(R_wn[2, 1], R_wn[2, 2])
+    # FGTrim moves the elevator through fcs/pitch-trim-cmd-norm: fold every trim input into its
+    # command (from the next step on), so that the FDM is left on the plain commands a bridge drives
+    for cmd, trim_cmd in zip(JSBSIM_COMMANDS[1:], ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm",
+                                                  "fcs/yaw-trim-cmd-norm")):
+        fdm[cmd] = max(-1.0, min(1.0, fdm[cmd] + fdm[trim_cmd]))
+        fdm[trim_cmd] = 0.0
     return _result(fdm, amap, rd, (R, v, w), rd.airspeed_m_s, gamma, 0.0, altitude_m, 0.0, alpha=rd.alpha,
                    beta=rd.beta, bank_mu=bank, iterations=0, method="jsbsim")
