@@ -15,7 +15,6 @@ quasi-static state, α̇ = β̇ = 0, as fwctl's build-up has no α̇ or β̇ ter
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -138,7 +137,3 @@ def air_state(airspeed_m_s: float, alpha: float, beta: float, *, bank_mu: float 
     v_ned = R_wn @ np.array([airspeed_m_s, 0.0, 0.0])
     omega = R_bn.T @ np.array([0.0, 0.0, turn_rate_rad_s]) + np.asarray(omega_extra_body, dtype=float)
     return R_bn, v_ned, omega
-
-
-def deg(x: float) -> float:
-    return math.degrees(x)
