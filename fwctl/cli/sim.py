@@ -22,6 +22,7 @@ from fwctl.plan.planner import with_aircraft
 from fwctl.plan.sampling import SAMPLINGS
 from fwctl.score.metrics import Metric, compute_metrics
 from fwctl.sim.closed_loop import Gust, Scenario
+from fwctl.sim.jsbsim_plant import default_plant_dt_s, is_jsbsim_spec, plant_from_spec
 from fwctl.sim.plant import perturbed_aircraft
 from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, default_plan, simulate
 
@@ -33,6 +34,11 @@ from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, def
                  "with --plan it re-inverts the plan's geometry for this aircraft.")
 @click.option("--plant-aircraft", default=None,
               help="Aircraft file of the simulated (true) aircraft, if it differs from the controller's model.")
+@click.option("--plant", "plant_spec", default=None, metavar="builtin|jsbsim:MODEL",
+              help="The simulated (true) aircraft: fwctl's own plant (default) or a JSBSim aircraft, bundled "
+                   "(jsbsim:c172p) or a path (jsbsim:PATH/aircraft/NAME/NAME.xml); the NMPC keeps --aircraft.")
+@click.option("--plant-dt", type=float, default=None,
+              help="Plant integration step, s (default: 0.001 for the built-in plant, 1/120 for JSBSim).")
 @click.option("--duration", type=float, default=None,
               help="Flight time, s (default: 60 s, or one pass of an open plan).")
 @wind_option("--wind", help_extra=" Default 0,8,0 (8 m/s towards east) for the built-in mission, else 0.")
@@ -71,9 +77,9 @@ from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, def
 @click.option("--output", "-o", "output", type=click.Path(dir_okay=False), default="flight.mcap", show_default=True,
               help="Output MCAP file.")
 @format_option
-def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence, gusts, sampling, progress_mode,
-                actuation, mode, config_file, u_ref, wind_estimate, state_estimate, perturb, initial_offset, seed,
-                labels, excite, excite_amplitude, ulog_file, output, fmt) -> None:
+def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, duration, wind, turbulence, gusts,
+                sampling, progress_mode, actuation, mode, config_file, u_ref, wind_estimate, state_estimate, perturb,
+                initial_offset, seed, labels, excite, excite_amplitude, ulog_file, output, fmt) -> None:
     """Fly a plan in closed loop with the NMPC and write flight.mcap.
 
     With no options: the Aerosonde on a 150 m circle at 22 m/s in 8 m/s wind (towards east),
@@ -85,10 +91,15 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     if duration is None:
         duration = 60.0 if plan.closed else plan.duration_s
     lab = _parse_labels(labels)
+    if is_jsbsim_spec(plant_spec) and (plant_aircraft or perturb > 0):
+        raise ConfigError(f"--plant {plant_spec} is the true aircraft: it cannot be combined with "
+                          + ("--plant-aircraft" if plant_aircraft else "--perturb") + " (the built-in plant's options)")
     scn = Scenario(duration_s=duration, wind_ned=tuple(wind), turbulence=turbulence,
+                   plant_dt_s=plant_dt if plant_dt is not None else default_plant_dt_s(plant_spec),
                    gusts=tuple(Gust(g[0], g[1], tuple(g[2:])) for g in gusts), wind_estimate=wind_estimate,
                    state_estimate=state_estimate, sampling=sampling, progress=progress_mode, actuation=actuation,
                    initial_offset_ned=tuple(initial_offset), seed=seed)
+    plant = plant_from_spec(plant_spec, scn)
     truth = load_aircraft(plant_aircraft) if plant_aircraft else None
     if perturb > 0:
         truth = perturbed_aircraft(truth or plan.aircraft, scale=perturb, seed=seed)
@@ -101,16 +112,19 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     n_steps = int(round(duration / scn.control_period_s))
     with progress_bar(n_steps, "flying") as bar:
         out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, excitation=excitation,
-                       labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]))
+                       labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]), plant=plant)
     skip = min(10.0, duration / 3)
     metrics = compute_metrics(load_flight(out.path), skip_s=skip)
-    result = {"output": str(out.path), "aircraft": plan.aircraft.name, "duration_s": out.stats.steps * scn.control_period_s,
+    result = {"output": str(out.path), "aircraft": plan.aircraft.name,
+              "plant": plant.description() if plant is not None else "builtin",
+              "duration_s": out.stats.steps * scn.control_period_s,
               "interrupted": out.stats.interrupted, "build": out.build_info, "solver": out.solver,
               "metrics": {k: m.value for k, m in metrics.items()}}
     if ulog_file:
         export_px4_ulog(out.path, plan.aircraft, ulog_file)
         result["ulog"] = str(ulog_file)
-    emit(result, fmt, _summary_text(out, plan.aircraft.name, scn, wind, metrics, skip, ulog_file))
+    emit(result, fmt, _summary_text(out, plan.aircraft.name, scn, wind, metrics, skip, ulog_file,
+                                    plant.model.spec if plant is not None else None))
     if out.stats.interrupted:
         raise click.exceptions.Exit(130)
 
@@ -151,7 +165,8 @@ def _parse_labels(items: tuple[str, ...]) -> dict[str, str]:
 
 
 def _summary_text(out: SimOutcome, aircraft_name: str, scn: Scenario, wind: tuple[float, float, float],
-                  metrics: dict[str, Metric], skip_s: float, ulog_file: str | None) -> str:
+                  metrics: dict[str, Metric], skip_s: float, ulog_file: str | None,
+                  plant: str | None = None) -> str:
     """The human-readable summary of a flight in ``wind`` (NED towards, m/s): tracking metrics
     after ``skip_s`` and NMPC timing."""
 
@@ -161,7 +176,8 @@ def _summary_text(out: SimOutcome, aircraft_name: str, scn: Scenario, wind: tupl
 
     s = out.solver
     return "\n".join([
-        f"flew {out.stats.steps * scn.control_period_s:.1f} s of {aircraft_name}: {scn.sampling} sampling, "
+        f"flew {out.stats.steps * scn.control_period_s:.1f} s of {aircraft_name}"
+        + (f" on the {plant} plant" if plant else "") + f": {scn.sampling} sampling, "
         f"wind {tuple(wind)} m/s" + (" (INTERRUPTED)" if out.stats.interrupted else ""),
         f"  position RMSE  {g('position_rmse_m', ' m')}   cross-track RMSE {g('cross_track_rmse_m', ' m')}"
         f"   (after the first {skip_s:.3g} s)",

@@ -14,8 +14,9 @@ Run metadata (``fwctl.run``) of a flight, as written and read here: ``aircraft``
 ``plant_aircraft`` (names), ``labels`` (JSON object), ``alpha_stall_rad`` (a number),
 ``input_lower`` / ``input_upper`` (JSON lists of 4 in the order
 :data:`fwctl.model.layout.INPUT`, null = unknown), ``scenario``, ``nmpc`` and ``plan``
-(JSON objects describing the run). The closing record ``fwctl.sim_summary`` holds the solver
-summary, one JSON value per key.
+(JSON objects describing the run), and ``plant`` (a JSON object: kind, name, step, version of a
+plant other than the built-in one, e.g. JSBSim; absent for the built-in plant). The closing record
+``fwctl.sim_summary`` holds the solver summary, one JSON value per key.
 """
 
 from __future__ import annotations
@@ -102,7 +103,8 @@ class FlightRun:
     ``aircraft``: the controller's model; ``plant_aircraft``: the simulated aircraft when it
     differs (else None); ``labels``: sweep parameters (str -> JSON value); ``scenario``,
     ``nmpc``, ``plan``: JSON-ready descriptions of the scenario, the NMPC set-up and the plan;
-    ``command_line``: replaces the one taken from ``sys.argv`` when given.
+    ``command_line``: replaces the one taken from ``sys.argv`` when given; ``plant``: a JSON-ready
+    description of a plant other than the built-in one (its ``name`` becomes ``plant_aircraft``).
     """
 
     aircraft: Aircraft
@@ -112,6 +114,7 @@ class FlightRun:
     plan: Mapping[str, Any]
     plant_aircraft: Aircraft | None = None
     command_line: str | None = None
+    plant: Mapping[str, Any] | None = None
 
     def metadata(self) -> dict[str, str]:
         """The run metadata (``fwctl.run``, str -> str) of the artifact (module docstring)."""
@@ -129,6 +132,9 @@ class FlightRun:
         }
         if self.command_line is not None:
             meta["command_line"] = self.command_line
+        if self.plant is not None:
+            meta["plant_aircraft"] = str(self.plant["name"])
+            meta["plant"] = json.dumps(dict(self.plant), default=float)
         return meta
 
 

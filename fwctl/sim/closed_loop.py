@@ -2,17 +2,21 @@
 
 Per control period (default 10 ms), :meth:`ClosedLoop.fly`::
 
+    w = plant.wind_seen(wind(t, x))       the true wind (the field's, or the plant's last sample)
     x̂ = estimator(x)                      state estimate (truth or noisy)
     ŵ = wind_estimator(w)                 wind estimate (truth, lagged, noisy, horizontal-only)
     cmd = controller.step(t, x̂, ŵ)        the controller block (fwctl.sim.controller)
     u = clip(cmd.u + excitation(t))       optional identification manoeuvres on the command
     recorder.record(...)                   the flight record (state, inputs, wind, sensors)
-    plant.step(actuators, u, T, wind)      fine-step plant (1 kHz) with actuator dynamics
+    plant.step(actuators, u, T, wind)      the plant block: built-in (1 kHz, fwctl's actuator
+                                           dynamics) or JSBSim (its own step and FCS)
 
 The controller is the NMPC with its reference sampling (:func:`run`, what ``fwctl sim`` flies;
 :class:`fwctl.sim.tracking.TrackingController`) or the attitude-hold autopilot of the synthetic
 identification flights (:class:`fwctl.sim.stabilizer.AttitudeHoldStabilizer`, flown by
-``sysid.synthetic``): one plant, one actuator model, one wind and sensor model for both.
+``sysid.synthetic``): one plant, one actuator model, one wind and sensor model for both. The plant is a
+:class:`fwctl.sim.plant.PlantBlock`: the built-in plant (the default) or one given to the loop,
+e.g. :class:`fwctl.sim.jsbsim_plant.JSBSimPlant`.
 The random streams of a flight (turbulence, wind estimate, state estimate, sensors) derive from
 the scenario's seed (:func:`fwctl.sim.environment.random_stream`). A solver failure never stops
 the flight: the NMPC falls back to its shifted previous solution; fallbacks are counted, logged
@@ -38,7 +42,7 @@ from fwctl.sim.actuators import ActuatorModel
 from fwctl.sim.controller import Command, Controller
 from fwctl.sim.environment import (CompositeWind, ConstantWind, DrydenTurbulence, OneMinusCosineGust, WindEstimator,
                                    WindModel, random_stream)
-from fwctl.sim.plant import Measurements, Plant
+from fwctl.sim.plant import Measurements, Plant, PlantBlock
 from fwctl.sim.sensors import SensorModel, StateEstimate
 from fwctl.sim.tracking import RateController, TrackingController
 
@@ -157,9 +161,11 @@ class ClosedLoop:
     """The block diagram of the module docstring for one flight of ``scenario``.
 
     ``aircraft`` sets the actuators (limits, lags, rate limits) and, unless ``plant_aircraft``
-    is given, the plant. ``nominal_airspeed_m_s`` (m/s) is the airspeed with which the wind is
-    sampled at the start of each period. ``excitation(t) -> (4,)`` adds manoeuvres to the
-    commands; ``sensors`` defaults to the scenario's (:func:`scenario_sensors`). The wind and
+    or ``plant`` is given, the plant: ``plant_aircraft`` is a different aircraft for the built-in
+    plant, ``plant`` another plant block (placed by :meth:`start`, which then starts the
+    actuators at the input the plant returns, e.g. its trim). ``nominal_airspeed_m_s`` (m/s) is
+    the airspeed with which the wind is sampled at the start of each period.
+    ``excitation(t) -> (4,)`` adds manoeuvres to the commands; ``sensors`` defaults to the scenario's (:func:`scenario_sensors`). The wind and
     the estimators are built from the scenario at construction; :meth:`start` places the
     aircraft, :meth:`fly` flies it.
     """
@@ -167,7 +173,9 @@ class ClosedLoop:
     def __init__(self, scenario: Scenario, aircraft: Aircraft, controller: Controller, *,
                  nominal_airspeed_m_s: float, plant_aircraft: Aircraft | None = None,
                  excitation: Callable[[float], np.ndarray] | None = None, recorder: Recorder | None = None,
-                 sensors: SensorModel | None = None):
+                 sensors: SensorModel | None = None, plant: PlantBlock | None = None):
+        if plant is not None and plant_aircraft is not None:
+            raise ConfigError("give the closed loop a plant aircraft (built-in plant) or a plant block, not both")
         scn = scenario
         self.scenario = scn
         self.aircraft = aircraft
@@ -181,13 +189,25 @@ class ClosedLoop:
         self.state_estimator = StateEstimate(scn.state_estimate, seed=random_stream(scn.seed, "state_estimate"))
         self.sensors = sensors if sensors is not None else scenario_sensors(scn)
         self.actuators = ActuatorModel.for_aircraft(aircraft)
-        self.plant: Plant | None = None
+        self._given_plant = plant
+        self.plant: PlantBlock | None = None
         self._period: dict = {}  # time, position, airspeed and attitude at the start of the control period
 
     def start(self, x0: np.ndarray, u0: np.ndarray) -> None:
-        """The plant at state ``x0`` (named state layout) with the actuators at ``u0`` (clamped)."""
+        """The plant at state ``x0`` (named state layout) with the actuators at ``u0`` (clamped);
+        a given plant block is placed there and the actuators start at the input it returns."""
         scn = self.scenario
-        self.plant = Plant(self.plant_aircraft, x0, dt_s=scn.plant_dt_s, period_s=scn.control_period_s)
+        if self._given_plant is None:
+            n_sub = scn.control_period_s / scn.plant_dt_s
+            if abs(n_sub - round(n_sub)) > 1e-9 * n_sub:
+                raise ConfigError(f"the built-in plant needs a control period ({scn.control_period_s:g} s) that is a "
+                                  f"whole number of plant steps ({scn.plant_dt_s:g} s)")
+            self.plant = Plant(self.plant_aircraft, x0, dt_s=scn.plant_dt_s, period_s=scn.control_period_s)
+        else:
+            self.plant = self._given_plant
+            R0 = rotation_from_state(x0)
+            w0 = self.wind.wind_ned(0.0, STATE.get(x0, "p"), self.nominal_airspeed_m_s, R0)
+            u0 = self.plant.place(x0, u0, w0)
         self.actuators.reset(np.clip(u0, self.aircraft.input_lower, self.aircraft.input_upper))
 
     def fly(self, progress: Callable[[int, int], None] | None = None) -> SimStats:
@@ -207,7 +227,7 @@ class ClosedLoop:
             for k in range(n_steps):
                 t = k * Tc
                 x = plant.x
-                w_true = self._wind_at_period_start(t, x)
+                w_true = plant.wind_seen(self._wind_at_period_start(t, x))
                 w_est = self.wind_estimator.estimate(t, w_true, Tc)
                 x_hat = self._estimate(x)
                 cmd = self.controller.step(t, x_hat, w_est)
@@ -275,11 +295,13 @@ def tracking_controller(plan, scn: Scenario, mpc: NMPC, cfg: NMPCConfig) -> Trac
 
 
 def run(plan, scenario: Scenario, *, nmpc_config: NMPCConfig | None = None, plant_aircraft: Aircraft | None = None,
-        controller: NMPC | None = None, recorder=None, progress=None, excitation=None) -> SimStats:
+        controller: NMPC | None = None, recorder=None, progress=None, excitation=None,
+        plant: PlantBlock | None = None) -> SimStats:
     """Fly ``plan`` under ``scenario`` with the NMPC; rows go to ``recorder`` (a :class:`Recorder`, e.g.
     :class:`fwctl.io.flight_artifact.FlightRecorder`).
 
     ``plant_aircraft`` defaults to the plan's aircraft (a perturbed copy tests robustness);
+    ``plant`` replaces the built-in plant by another plant block (e.g. JSBSim);
     ``controller`` is a prebuilt NMPC (default: one from ``nmpc_config``); ``excitation(t) -> (4,)``
     adds manoeuvres to the commanded inputs (system identification); ``progress(step, n_steps)``
     is called every step. KeyboardInterrupt stops the loop and returns the statistics so far
@@ -291,7 +313,7 @@ def run(plan, scenario: Scenario, *, nmpc_config: NMPCConfig | None = None, plan
     mpc = controller or NMPC(ac, cfg, control_period_s=scn.control_period_s)
     tracking = tracking_controller(plan, scn, mpc, cfg)
     loop = ClosedLoop(scn, ac, tracking, nominal_airspeed_m_s=plan.airspeed_m_s, plant_aircraft=plant_aircraft,
-                      excitation=excitation, recorder=recorder)
+                      excitation=excitation, recorder=recorder, plant=plant)
     w0 = loop.wind.wind_ned(0.0, np.zeros(3), plan.airspeed_m_s)
     tracking.sampler.check_wind(w0)
     x0 = initial_state(plan, tracking.sampler, scn, loop.wind_estimator.estimate(0.0, w0, 0.0))

@@ -1,5 +1,10 @@
-"""The simulated aircraft: the dynamics core integrated at a fine step (default 1 kHz).
+"""The simulated aircraft: the plant block of the closed loop, and the built-in plant.
 
+:class:`PlantBlock` is what the closed loop (:mod:`fwctl.sim.closed_loop`) asks of a plant; two
+exist: the built-in :class:`Plant` below (fwctl's own dynamics core) and JSBSim
+(:class:`fwctl.sim.jsbsim_plant.JSBSimPlant`).
+
+The built-in plant integrates the dynamics core at a fine step (default 1 kHz):
 ``plant.step(actuators, u_cmd, dt, wind_fn)`` advances the true state by one control period
 ``dt`` (s) in one compiled call of RK4 steps of ``plant.dt_s``, sampling the wind at every
 sub-step (zero-order hold over one sub-step) and holding the actuator positions that
@@ -11,6 +16,7 @@ A perturbed plant (scaled coefficients, mass, inertia) is built with :func:`pert
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import casadi as ca
 import numpy as np
@@ -63,8 +69,34 @@ class Measurements:
     beta_rad: float
 
 
+class PlantBlock(Protocol):
+    """The plant of the closed loop: the true aircraft.
+
+    ``x``: its state now (named state layout); ``dt_s``: its integration step (s), by which the
+    loop advances the wind field once per call of ``wind_fn``. :meth:`place` puts it at a state
+    of the plan and returns the input it starts with (a plant may trim there);
+    :meth:`step` flies one control period under the command and returns the input applied at
+    its end; :meth:`wind_seen` is the wind it flies in now, given the field's wind at the
+    period's start; :meth:`measure` gives what an IMU and air-data system would see now.
+    """
+
+    x: np.ndarray
+    dt_s: float
+
+    def place(self, x0: np.ndarray, u0: np.ndarray, wind_ned: np.ndarray) -> np.ndarray: ...
+
+    def step(self, actuators, u_cmd: np.ndarray, duration_s: float, wind_fn) -> np.ndarray: ...
+
+    def wind_seen(self, field_wind_ned: np.ndarray) -> np.ndarray: ...
+
+    def measure(self, u: np.ndarray, wind: np.ndarray) -> Measurements: ...
+
+    def description(self) -> dict: ...
+
+
 class Plant:
-    """True aircraft state and its integration (``x`` in the named state layout)."""
+    """True aircraft state and its integration (``x`` in the named state layout): the built-in
+    :class:`PlantBlock`."""
 
     def __init__(self, aircraft: Aircraft, x0: np.ndarray, *, dt_s: float = 0.001, period_s: float = 0.01):
         if dt_s <= 0:
@@ -113,7 +145,22 @@ class Plant:
         self.x = orthonormalize(self.x)
         return u_app
 
+    def place(self, x0: np.ndarray, u0: np.ndarray, wind_ned: np.ndarray) -> np.ndarray:
+        """Put the aircraft at ``x0``; it starts with the input ``u0`` as given (no trim)."""
+        self.x = np.array(x0, dtype=float)
+        return np.asarray(u0, dtype=float)
+
+    def wind_seen(self, field_wind_ned: np.ndarray) -> np.ndarray:
+        """The built-in plant flies in the field's wind as sampled at the period's start."""
+        return field_wind_ned
+
+    def description(self) -> dict:
+        """What a flight record says about the plant (JSON-ready)."""
+        return {"kind": "builtin", "name": self.aircraft.name, "dt_s": self.dt_s}
+
     def measure(self, u: np.ndarray, wind: np.ndarray) -> Measurements:
+        """Air data, specific force and angular acceleration at the state now under ``u`` and
+        ``wind`` (NED m/s)."""
         self._f_x[:, 0] = self.x
         self._f_u[:, 0] = u
         self._f_wind[:, 0] = wind

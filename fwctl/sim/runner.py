@@ -19,6 +19,7 @@ from fwctl.io.flight_artifact import FlightRecorder, FlightRun
 from fwctl.plan.plan import Plan
 from fwctl.plan.planner import make_plan
 from fwctl.sim.closed_loop import Scenario, SimStats, run
+from fwctl.sim.plant import PlantBlock
 
 DEFAULT_AIRCRAFT = "aerosonde"
 DEFAULT_MISSION = {"shape": "circle", "radius_m": 150.0, "airspeed_m_s": 22.0, "altitude_m": 100.0}
@@ -61,31 +62,40 @@ def solver_summary(times_s: Sequence[float], iterations: Sequence[float]) -> dic
 def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config: NMPCConfig | None = None,
              plant_aircraft: Aircraft | None = None, excitation: Callable[[float], np.ndarray] | None = None,
              progress: Callable[[int, int], None] | None = None, labels: Mapping[str, object] | None = None,
-             command_line: str | None = None, controller: NMPC | None = None) -> SimOutcome:
+             command_line: str | None = None, controller: NMPC | None = None,
+             plant: PlantBlock | None = None) -> SimOutcome:
     """Fly ``plan`` under ``scenario`` with the NMPC and write the flight artifact ``output``
     (:mod:`fwctl.io.flight_artifact`).
 
     ``plant_aircraft``: the simulated aircraft when it differs from the plan's (the controller's
     model); ``excitation(t) -> (4,)``: manoeuvres added to the commands; ``progress(step,
     n_steps)``: called every step; ``labels``: stored with the flight (over the defaults
-    aircraft, sampling, actuation, wind_m_s, seed); ``controller``: an NMPC to reuse.
+    aircraft, sampling, actuation, wind_m_s, seed, and for another plant block: plant and its
+    version); ``controller``: an NMPC to reuse; ``plant``: a plant block replacing the built-in
+    plant (e.g. :class:`fwctl.sim.jsbsim_plant.JSBSimPlant`), described in the run metadata.
     """
     cfg = nmpc_config or NMPCConfig()
     ac = plan.aircraft
     mpc = controller or NMPC(ac, cfg, control_period_s=scenario.control_period_s)
     lab = {"aircraft": ac.name, "sampling": scenario.sampling, "actuation": scenario.actuation,
            "wind_m_s": round(float(np.linalg.norm(scenario.wind_ned)), 3), "seed": scenario.seed}
+    plant_desc = None
+    if plant is not None:
+        plant_desc = plant.description()
+        lab["plant"] = plant_desc["name"]
+        if "jsbsim_version" in plant_desc:
+            lab["jsbsim_version"] = plant_desc["jsbsim_version"]
     lab.update(labels or {})
     flight_run = FlightRun(
         aircraft=ac, plant_aircraft=plant_aircraft, labels=lab, scenario=scenario.as_dict(),
         nmpc={"horizon_steps": mpc.N, "horizon_s": cfg.horizon_s, "rk4_substeps": mpc.substeps,
               "mode": cfg.mode, "u_ref": cfg.u_ref, "weights": cfg.weights.__dict__},
-        plan=plan.summary(), command_line=command_line)
+        plan=plan.summary(), command_line=command_line, plant=plant_desc)
     recorder = FlightRecorder(output, flight_run, plan.sample(), horizon_every=scenario.horizon_every,
                               pose_every=scenario.pose_every)
     try:
         stats = run(plan, scenario, nmpc_config=cfg, plant_aircraft=plant_aircraft, controller=mpc,
-                    recorder=recorder, progress=progress, excitation=excitation)
+                    recorder=recorder, progress=progress, excitation=excitation, plant=plant)
         if stats.interrupted and recorder.steps == 0:
             raise KeyboardInterrupt  # nothing flown: nothing to keep
         summary = solver_summary(stats.solve_times_s, stats.sqp_iterations)

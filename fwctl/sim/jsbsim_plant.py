@@ -1,0 +1,211 @@
+"""JSBSim as the plant block of the closed loop (``fwctl sim --plant jsbsim:MODEL``).
+
+:class:`JSBSimPlant` is a :class:`fwctl.sim.plant.PlantBlock` around a
+:class:`fwctl.jsbsim.bridge.JSBSimBridge`: the NMPC keeps its own model (an fwctl aircraft), the
+true aircraft is JSBSim's (its aerodynamic tables, engine and propeller, FCS, mass properties,
+round rotating Earth and atmosphere).
+
+Time. JSBSim integrates at its own step ``dt_s`` (default JSBSim's 1/120 s), the controller runs
+at its period (10 ms): the ratio need not be whole. Each control period runs the JSBSim steps
+whose *end* times fall inside the period (t, t + T], so JSBSim's clock never passes the loop's
+and every period runs ⌊·⌋ or ⌈·⌉ of T / dt steps (at 120 Hz against 100 Hz: one step, or two
+every fifth period). The state the loop reads at the period start t is JSBSim's state at its
+last step time t_j ≤ t (at most one JSBSim step old, 8.3 ms at 120 Hz; none with a step that
+divides the period, e.g. 1/200 s), and the command of the period is held from the step that
+starts at t_j. The record is stamped with the loop's time t.
+
+Actuators. JSBSim's FCS is the actuator: the command (clamped to the controller aircraft's
+limits) goes to ``fcs/*-cmd-norm`` through the bridge's measured command map and JSBSim's own
+FCS moves the surfaces; fwctl's actuator model (lag, rate limit) is not applied on top. The
+input recorded as applied is what JSBSim applied at the end of the period (``fcs/*-pos-rad``).
+
+Wind. fwctl's wind field (constant, Dryden, 1-cos gusts; seeded) is sampled once per JSBSim step
+and written to JSBSim's atmosphere (``atmosphere/wind-*-fps``, JSBSim's turbulence off), so one
+scenario flies on either plant; the field advances by one JSBSim step per sample. The wind the
+loop records, measures with and estimates from is the one JSBSim flew its last step in.
+
+Start. :meth:`JSBSimPlant.place` puts JSBSim at the plan's first state and trims it there
+(airspeed, air-relative flight-path angle and turn rate of that state, in the wind at the
+start); the loop starts from JSBSim's trimmed state and inputs. An aircraft JSBSim cannot trim
+there is a one-line :class:`fwctl.errors.InfeasibleError`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fwctl.errors import ConfigError, InfeasibleError, SolverError
+from fwctl.jsbsim.bridge import DEFAULT_DT_S, JSBSimBridge
+from fwctl.jsbsim.fdm import FT_M, quiet
+from fwctl.jsbsim.model_files import PLANT_PREFIX, JSBSimModel, resolve_model
+from fwctl.model.layout import INPUT, NU, STATE, rotation_from_state
+from fwctl.model.rotation import R_to_euler
+from fwctl.sim.plant import Measurements
+
+_TRIM_MODE_FULL = 1  # JSBSim's FGTrim modes: tFull (straight), tTurn (coordinated turn at the ic bank)
+_TRIM_MODE_TURN = 5
+_TURN_BANK_RAD = math.radians(0.5)  # below this bank the start is trimmed as straight flight
+
+
+def jsbsim_version() -> str:
+    import jsbsim
+
+    return str(jsbsim.__version__)
+
+
+def trim_conditions(x: np.ndarray, wind_ned: np.ndarray) -> dict:
+    """The trim a state asks for: airspeed (m/s), air-relative flight-path angle (rad, climb
+    positive), turn rate (rad/s, ψ̇ from the body rates and Euler angles) and bank (rad)."""
+    va = STATE.get(x, "v") - np.asarray(wind_ned, dtype=float)
+    V = float(np.linalg.norm(va))
+    roll, pitch, _ = R_to_euler(rotation_from_state(x))
+    _, q, r = STATE.get(x, "omega")
+    return {"airspeed_m_s": V, "flight_path_rad": float(math.asin(-va[2] / V)) if V > 0 else 0.0,
+            "turn_rate_rad_s": float((q * math.sin(roll) + r * math.cos(roll)) / math.cos(pitch)),
+            "bank_rad": float(roll)}
+
+
+def is_jsbsim_spec(spec: str | None) -> bool:
+    """Whether a ``--plant`` specification names a JSBSim aircraft (else the built-in plant)."""
+    return spec is not None and spec != "builtin"
+
+
+def default_plant_dt_s(spec: str | None) -> float:
+    """The plant step (s) of a ``--plant`` specification: JSBSim's own 1/120 s, or the built-in
+    plant's 1 ms."""
+    return DEFAULT_DT_S if is_jsbsim_spec(spec) else 0.001
+
+
+def plant_from_spec(spec: str | None, scenario) -> JSBSimPlant | None:
+    """The plant block a ``--plant`` specification names for ``scenario`` (its ``plant_dt_s`` is
+    JSBSim's step): None or ``builtin`` for the built-in plant (None), ``jsbsim:MODEL`` for
+    JSBSim. ConfigError for anything else; AircraftFileError (one line) for a model that cannot
+    be found or loaded."""
+    if not is_jsbsim_spec(spec):
+        return None
+    if not spec.startswith(PLANT_PREFIX):
+        raise ConfigError(f"--plant wants builtin or {PLANT_PREFIX}MODEL (e.g. {PLANT_PREFIX}c172p), got {spec!r}")
+    return JSBSimPlant(spec, dt_s=scenario.plant_dt_s)
+
+
+class JSBSimPlant:
+    """A JSBSim aircraft as the plant block (module docstring). ``model``: a resolved
+    :class:`~fwctl.jsbsim.model_files.JSBSimModel` or a ``jsbsim:MODEL`` specification;
+    ``dt_s``: JSBSim's step (s)."""
+
+    def __init__(self, model: JSBSimModel | str, *, dt_s: float = DEFAULT_DT_S,
+                 home_lla: tuple[float, float, float] | None = None):
+        self.model = model if isinstance(model, JSBSimModel) else resolve_model(model)
+        kw = {} if home_lla is None else {"home_lla": home_lla}
+        self.bridge = JSBSimBridge(self.model, dt_s=dt_s, **kw)
+        self.dt_s = self.bridge.dt_s
+        self.x = np.zeros(STATE.size)
+        self.trim: dict = {}
+        self._steps = 0  # JSBSim steps flown since place()
+        self._t_s = 0.0  # loop time flown since place()
+        self._wind = np.zeros(3)  # the wind of JSBSim's last step (NED m/s)
+        self._lower, self._upper = np.full(NU, -np.inf), np.full(NU, np.inf)
+        self._U: list[np.ndarray] = []
+
+    # --- the plant block ---------------------------------------------------------------------------
+    def place(self, x0: np.ndarray, u0: np.ndarray, wind_ned: np.ndarray) -> np.ndarray:
+        """JSBSim at ``x0`` (position, velocity, attitude, rates) in the wind ``wind_ned``, trimmed
+        for the airspeed, flight path and turn of ``x0``; returns the trimmed input (internal
+        convention) and leaves the trimmed state in :attr:`x`. InfeasibleError when JSBSim cannot
+        be trimmed there."""
+        b = self.bridge
+        w = np.asarray(wind_ned, dtype=float)
+        cond = trim_conditions(x0, w)
+        b.initialize(x0, u0, w)
+        self.trim = _trim_straight_or_turn(b, cond)
+        self._steps, self._t_s = 0, 0.0
+        self._wind = w.copy()
+        self.x = b.state()
+        return b.applied_inputs()
+
+    def step(self, actuators, u_cmd: np.ndarray, duration_s: float, wind_fn) -> np.ndarray:
+        """One control period of ``duration_s``: the command, clamped to ``actuators``' limits,
+        to JSBSim's FCS; the JSBSim steps ending in the period, each in the wind ``wind_fn(t_offset)``
+        at its start (s after the period's start; negative for a step begun before it). Returns
+        the input JSBSim applies at the end."""
+        b = self.bridge
+        b.set_inputs(np.clip(u_cmd, actuators.lower, actuators.upper))
+        t0 = self._t_s
+        self._t_s = t0 + duration_s
+        n_end = int(math.floor(self._t_s / self.dt_s + 1e-6))
+        U = []
+        while self._steps < n_end:
+            w = wind_fn(self._steps * self.dt_s - t0)
+            b.set_wind(w)
+            b.run(1)
+            self._steps += 1
+            self._wind = w
+            U.append(b.applied_inputs())
+        self._U = U
+        x = b.state()
+        if not np.all(np.isfinite(x)):
+            raise SolverError("JSBSim's state became non-finite")
+        self.x = x
+        return U[-1] if U else b.applied_inputs()
+
+    def wind_seen(self, field_wind_ned: np.ndarray) -> np.ndarray:
+        """The wind JSBSim flew its last step in (before the first step: the wind it was placed in)."""
+        return self._wind.copy()
+
+    def measure(self, u: np.ndarray, wind: np.ndarray) -> Measurements:
+        """JSBSim's own air data, specific force at the CG and angular acceleration now (the
+        arguments are JSBSim's already: its applied input and its wind)."""
+        m = self.bridge.measurements()
+        return Measurements(np.asarray(m["specific_force_body"], dtype=float), np.asarray(m["omega_dot"], dtype=float),
+                            float(m["airspeed"]), float(m["alpha"]), float(m["beta"]))
+
+    def description(self) -> dict:
+        """What a flight record says about the plant (JSON-ready)."""
+        return {"kind": "jsbsim", "name": self.model.spec, "jsbsim_version": jsbsim_version(), "dt_s": self.dt_s,
+                "home_lla": list(self.bridge.home_lla)}
+
+    @property
+    def substep_inputs(self) -> np.ndarray:
+        """The inputs (4, n) JSBSim applied at the end of each of its steps of the last period."""
+        return np.array(self._U).T.copy() if self._U else np.zeros((NU, 0))
+
+    @property
+    def position(self) -> np.ndarray:
+        return STATE.get(self.x, "p")
+
+
+def _trim_straight_or_turn(bridge: JSBSimBridge, cond: dict) -> dict:
+    """JSBSim's own trim (``simulation/do_simple_trim``) at the airspeed and air-relative flight
+    path of ``cond``: a coordinated turn at its bank, or straight flight when the bank is below
+    0.5°. The trim's FCS trim commands are moved into the surface commands so that fwctl's
+    commands start from the trimmed surfaces. Returns what was trimmed (JSON-ready)."""
+    import jsbsim
+
+    fdm = bridge.fdm
+    turn = abs(cond["bank_rad"]) >= _TURN_BANK_RAD
+    fdm["ic/vt-fps"] = cond["airspeed_m_s"] / FT_M
+    fdm["ic/gamma-rad"] = cond["flight_path_rad"]
+    fdm["ic/phi-rad"] = cond["bank_rad"] if turn else 0.0
+    mode = _TRIM_MODE_TURN if turn else _TRIM_MODE_FULL
+    shape = f"a turn at {math.degrees(cond['bank_rad']):.1f} deg bank" if turn else "straight flight"
+    what = (f"{shape} at {cond['airspeed_m_s']:.1f} m/s, flight path {math.degrees(cond['flight_path_rad']):.1f} deg")
+    with quiet():
+        try:
+            fdm["simulation/do_simple_trim"] = mode
+        except jsbsim.TrimFailureError:
+            ok = False
+        else:
+            ok = True
+    if not ok:
+        raise InfeasibleError(f"JSBSim cannot trim {bridge.model.name} for {what} (the start of the plan)")
+    u = bridge.applied_inputs()
+    for prop in ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm", "fcs/yaw-trim-cmd-norm"):
+        if fdm.get_property_manager().hasNode(prop):
+            fdm[prop] = 0.0
+    bridge.set_inputs(u)
+    return {"method": "do_simple_trim", "mode": "turn" if turn else "straight", "airspeed_m_s": cond["airspeed_m_s"],
+            "flight_path_deg": math.degrees(cond["flight_path_rad"]), "bank_deg": math.degrees(fdm["attitude/phi-rad"]),
+            "alpha_deg": math.degrees(fdm["aero/alpha-rad"]),
+            **{name: float(u[INPUT.index(name)]) for name in INPUT.element_names}}
