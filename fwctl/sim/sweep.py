@@ -19,6 +19,7 @@ from fwctl.errors import ConfigError
 from fwctl.io.sweep_index import SweepEntry, write_sweep_index
 from fwctl.sim.closed_loop import Scenario
 from fwctl.sim.environment import wind_from_speed_direction
+from fwctl.sim.jsbsim_plant import plant_from_spec
 
 
 @dataclass(frozen=True)
@@ -51,10 +52,10 @@ def sweep_cases(winds, samplings, directions: int, seeds) -> list[SweepCase]:
     return [SweepCase(float(w), d, s, int(seed)) for w, s, d, seed in itertools.product(winds, samplings, dirs, seeds)]
 
 
-def _fly(job: tuple[str | None, str, Scenario, SweepCase, str, str | None]) -> tuple[str, int]:
+def _fly(job: tuple[str | None, str, Scenario, SweepCase, str, str | None, str | None]) -> tuple[str, int]:
     """Fly one case in a worker: (plan file or None, aircraft, base scenario, case, output MCAP,
-    NMPC config file or None) -> (path written, number of fallbacks)."""
-    plan_file, aircraft_path, base, case, out, cfg_path = job
+    NMPC config file or None, plant specification or None) -> (path written, number of fallbacks)."""
+    plan_file, aircraft_path, base, case, out, cfg_path, plant_spec = job
     from fwctl.aircraft import load_aircraft
     from fwctl.control.config import load_config
     from fwctl.io.plan_artifact import read_plan
@@ -63,19 +64,23 @@ def _fly(job: tuple[str | None, str, Scenario, SweepCase, str, str | None]) -> t
     plan = read_plan(plan_file) if plan_file else default_plan(load_aircraft(aircraft_path))
     w = wind_from_speed_direction(case.wind_m_s, case.towards_deg)
     scn = replace(base, wind_ned=tuple(float(v) for v in w), sampling=case.sampling, seed=case.seed)
-    res = simulate(plan, scn, out, nmpc_config=load_config(cfg_path), labels=case.labels())
+    res = simulate(plan, scn, out, nmpc_config=load_config(cfg_path), labels=case.labels(),
+                   plant=plant_from_spec(plant_spec, scn))
     return str(res.path), res.stats.fallbacks
 
 
 def run_sweep(outdir: str | Path, *, cases: list[SweepCase], base: Scenario, plan_file: str | None = None,
               aircraft: str = "aerosonde", config_file: str | None = None, jobs: int | None = None,
-              progress=None) -> Path:
+              progress=None, plant: str | None = None) -> Path:
     """Fly every case (``jobs`` worker processes, default one per core) into ``outdir`` and
     write its ``sweep.json``; returns the index's path. ``progress(done, total)`` after each
-    flight."""
+    flight. ``plant``: a ``--plant`` specification (``jsbsim:MODEL``; default the built-in
+    plant) flown by every case, at the base scenario's ``plant_dt_s``; it is resolved and loaded
+    once here, so a bad model is one error before anything is flown."""
+    plant_from_spec(plant, base)  # a missing or broken model fails here, before any flight or folder
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
-    todo = [(plan_file, aircraft, base, c, str(out / f"{c.name}.mcap"), config_file) for c in cases]
+    todo = [(plan_file, aircraft, base, c, str(out / f"{c.name}.mcap"), config_file, plant) for c in cases]
     jobs = max(1, min(jobs or (os.cpu_count() or 1), len(todo)))
     if jobs == 1:
         entries = _entries(map(_fly, todo), cases, progress)
