@@ -113,7 +113,7 @@ def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, durat
     with progress_bar(n_steps, "flying") as bar:
         out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, excitation=excitation,
                        labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]), plant=plant)
-    skip = min(10.0, duration / 3)
+    skip = min(10.0, out.stats.steps * scn.control_period_s / 3)  # of what was flown (an interrupt may cut it)
     metrics = compute_metrics(load_flight(out.path), skip_s=skip)
     result = {"output": str(out.path), "aircraft": plan.aircraft.name,
               "plant": plant.description() if plant is not None else "builtin",

@@ -25,8 +25,10 @@ scenario flies on either plant; the field advances by one JSBSim step per sample
 loop records, measures with and estimates from is the one JSBSim flew its last step in.
 
 Start. :meth:`JSBSimPlant.place` puts JSBSim at the plan's first state and trims it there
-(airspeed, air-relative flight-path angle and turn rate of that state, in the wind at the
-start); the loop starts from JSBSim's trimmed state and inputs. An aircraft JSBSim cannot trim
+(airspeed, air-relative flight-path angle and turn rate of that state): trimmed in still air at
+the air-relative velocity, then placed again with the ground velocity of the wind at the start
+(a steady state in a constant wind is the still-air trim carried by the air mass); the loop
+starts from JSBSim's trimmed state and inputs. An aircraft JSBSim cannot trim
 there is a one-line :class:`fwctl.errors.InfeasibleError`.
 """
 
@@ -118,8 +120,16 @@ class JSBSimPlant:
         b = self.bridge
         w = np.asarray(wind_ned, dtype=float)
         cond = trim_conditions(x0, w)
-        b.initialize(x0, u0, w)
+        # a steady state in a constant wind is the still-air trim carried by the air mass: trim in
+        # still air at the air-relative velocity (JSBSim's initial conditions mix ground and air
+        # velocity in wind), then place the trimmed aircraft again with the wind's ground velocity
+        x_air = np.array(x0, dtype=float)
+        x_air[STATE.slice("v")] -= w
+        b.initialize(x_air, u0)
         self.trim = _trim_straight_or_turn(b, cond)
+        x_trim, u_trim = b.state(), b.applied_inputs()
+        x_trim[STATE.slice("v")] += w
+        b.initialize(x_trim, u_trim, w)
         self._steps, self._t_s = 0, 0.0
         self._wind = w.copy()
         self.x = b.state()
