@@ -109,7 +109,6 @@ class JSBSimPlant:
         self._t_s = 0.0  # loop time flown since place()
         self._wind = np.zeros(3)  # the wind of JSBSim's last step (NED m/s)
         self._lower, self._upper = np.full(NU, -np.inf), np.full(NU, np.inf)
-        self._U: list[np.ndarray] = []
 
     # --- the plant block ---------------------------------------------------------------------------
     def place(self, x0: np.ndarray, u0: np.ndarray, wind_ned: np.ndarray) -> np.ndarray:
@@ -145,20 +144,17 @@ class JSBSimPlant:
         t0 = self._t_s
         self._t_s = t0 + duration_s
         n_end = int(math.floor(self._t_s / self.dt_s + 1e-6))
-        U = []
         while self._steps < n_end:
             w = wind_fn(self._steps * self.dt_s - t0)
             b.set_wind(w)
             b.run(1)
             self._steps += 1
             self._wind = w
-            U.append(b.applied_inputs())
-        self._U = U
         x = b.state()
         if not np.all(np.isfinite(x)):
             raise SolverError("JSBSim's state became non-finite")
         self.x = x
-        return U[-1] if U else b.applied_inputs()
+        return b.applied_inputs()
 
     def wind_seen(self, field_wind_ned: np.ndarray) -> np.ndarray:
         """The wind JSBSim flew its last step in (before the first step: the wind it was placed in)."""
@@ -175,11 +171,6 @@ class JSBSimPlant:
         """What a flight record says about the plant (JSON-ready)."""
         return {"kind": "jsbsim", "name": self.model.spec, "jsbsim_version": jsbsim_version(), "dt_s": self.dt_s,
                 "home_lla": list(self.bridge.home_lla)}
-
-    @property
-    def substep_inputs(self) -> np.ndarray:
-        """The inputs (4, n) JSBSim applied at the end of each of its steps of the last period."""
-        return np.array(self._U).T.copy() if self._U else np.zeros((NU, 0))
 
     @property
     def position(self) -> np.ndarray:
