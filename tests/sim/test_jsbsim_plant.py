@@ -203,15 +203,16 @@ def test_interrupted_jsbsim_flight_leaves_a_valid_mcap(tmp_path, default_plan):
 
 def test_sweep_flies_the_jsbsim_plant_and_labels_it(tmp_path):
     from fwctl.io.sweep_index import read_sweep_index
-    from fwctl.sim.sweep import run_sweep, sweep_cases
+    from fwctl.sim.sweep import SweepGrid, run_sweep
 
-    cases = sweep_cases([3.0], ["wind-triangle"], 1, [0])
-    index = run_sweep(tmp_path, cases=cases, base=Scenario(duration_s=0.5, plant_dt_s=1 / 120), jobs=1,
-                      plant="jsbsim:J3Cub")
-    entries = read_sweep_index(index)
+    cases = SweepGrid(winds_m_s=(3.0,), samplings=("wind-triangle",), directions=1, plants=("jsbsim:J3Cub",)).cases()
+    outcome = run_sweep(tmp_path, cases=cases, base=Scenario(duration_s=0.5), jobs=1)
+    assert outcome.failed == {}
+    entries = read_sweep_index(outcome.index)
     assert len(entries) == 1
     run = read_artifact(entries[0].path).metadata[topics.METADATA_RUN]
     assert json.loads(run["labels"])["plant"] == "jsbsim:J3Cub"
+    assert json.loads(run["scenario"])["plant_dt_s"] == pytest.approx(1 / 120)  # JSBSim's own step by default
 
 
 @pytest.mark.slow
