@@ -95,6 +95,40 @@ def wind_option(name: str = "--wind", help_extra: str = ""):
              "as PX4 reports it, not the meteorological 'from')." + help_extra)
 
 
+class FloatList(click.ParamType):
+    """Numbers written "a,b,c" (commas or spaces): ``--excite-airspeeds 18,22,28``."""
+
+    name = "V1,V2,..."
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        try:
+            vals = tuple(float(v) for v in str(value).replace(",", " ").split())
+        except ValueError:
+            vals = ()
+        if not vals:
+            self.fail(f"expected numbers separated by commas, got {value!r}", param, ctx)
+        return vals
+
+
+def excitation_options(f):
+    """The identification-manoeuvre options of commands that fly (``--excite``,
+    ``--excite-amplitude``, ``--excite-airspeeds``); the names are those of
+    :data:`fwctl.sim.excitation.MANOEUVRES`."""
+    f = click.option("--excite-airspeeds", "excite_airspeeds", type=FloatList(), default=None,
+                     help="Fly the manoeuvres at each of these trim airspeeds (m/s) in turn, in one flight: one "
+                          "segment per airspeed, recorded in the flight (/log, metadata fwctl.excitation).")(f)
+    f = click.option("--excite-amplitude", type=float, default=1.0, show_default=True,
+                     help="Scale of the manoeuvre amplitudes (sized from the aircraft's control power).")(f)
+    f = click.option("--excite", default="none", show_default=True, metavar="NAME[+NAME...]",
+                     help="Identification manoeuvres added to the controller's commands: none, doublet, 3211, "
+                          "multisine, throttle-steps, or sequence (each axis in turn: doublet, 3-2-1-1, "
+                          "multisine; then throttle steps). Names joined by '+' are flown one after the other; "
+                          "multisine alone is the multi-axis orthogonal multisine over the whole flight.")(f)
+    return f
+
+
 def emit(result: dict, fmt: str, text: str) -> None:
     """Print a result on stdout as text or JSON."""
     if fmt == "json":

@@ -10,20 +10,22 @@ import sys
 import click
 
 from fwctl.aircraft import load_aircraft
-from fwctl.cli.common import aircraft_option, emit, format_option, progress_bar, wind_option
+from fwctl.cli.common import aircraft_option, emit, excitation_options, format_option, progress_bar, wind_option
 from fwctl.control.config import NMPCConfig, load_config
 from fwctl.control.sampling import PROGRESS_MODES
 from fwctl.errors import ConfigError
 from fwctl.io.flight_artifact import load_flight
 from fwctl.io.plan_artifact import read_plan
 from fwctl.io.px4_export import export_px4_ulog
+from fwctl.io.tlog_export import export_tlog
 from fwctl.plan.plan import Plan
 from fwctl.plan.planner import with_aircraft
 from fwctl.plan.sampling import SAMPLINGS
 from fwctl.score.metrics import Metric, compute_metrics
 from fwctl.sim.closed_loop import Gust, Scenario
 from fwctl.sim.plant import perturbed_aircraft
-from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, default_plan, simulate
+from fwctl.sim.runner import (DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, default_plan, excitation_program,
+                              identification_plan, simulate, uses_identification_plan)
 
 
 @click.command("sim")
@@ -61,19 +63,17 @@ from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, def
               help="Initial position offset from the reference, m (NED).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of turbulence, noise and perturbation.")
 @click.option("--label", "labels", multiple=True, metavar="KEY=VALUE", help="Label stored with the flight (sweeps).")
-@click.option("--excite", type=click.Choice(["none", "multisine"]), default="none", show_default=True,
-              help="Inject identification manoeuvres on top of the NMPC's commands: orthogonal multisines on "
-                   "every surface and the throttle plus 3-2-1-1 pulses (for fwctl sysid).")
-@click.option("--excite-amplitude", type=float, default=1.0, show_default=True,
-              help="Scale of the manoeuvre amplitudes.")
+@excitation_options
 @click.option("--ulog", "ulog_file", type=click.Path(dir_okay=False), default=None,
               help="Also export the flight as a PX4 ULog.")
+@click.option("--tlog", "tlog_file", type=click.Path(dir_okay=False), default=None,
+              help="Also export the flight as a MAVLink 2 telemetry log (.tlog, as a PX4 fixed wing streams it).")
 @click.option("--output", "-o", "output", type=click.Path(dir_okay=False), default="flight.mcap", show_default=True,
               help="Output MCAP file.")
 @format_option
 def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence, gusts, sampling, progress_mode,
                 actuation, mode, config_file, u_ref, wind_estimate, state_estimate, perturb, initial_offset, seed,
-                labels, excite, excite_amplitude, ulog_file, output, fmt) -> None:
+                labels, excite, excite_amplitude, excite_airspeeds, ulog_file, tlog_file, output, fmt) -> None:
     """Fly a plan in closed loop with the NMPC and write flight.mcap.
 
     With no options: the Aerosonde on a 150 m circle at 22 m/s in 8 m/s wind (towards east),
@@ -81,9 +81,15 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     """
     cfg = _nmpc_config(config_file, mode, u_ref)
     wind_given = click.get_current_context().get_parameter_source("wind") != click.core.ParameterSource.DEFAULT
-    plan, wind = _plan_and_wind(plan_file, aircraft, wind, wind_given)
+    if plan_file is None and uses_identification_plan(excite, excite_airspeeds):
+        plan = identification_plan(load_aircraft(aircraft or DEFAULT_AIRCRAFT), excite_airspeeds)
+    else:
+        plan, wind = _plan_and_wind(plan_file, aircraft, wind, wind_given)
+    flight_s = 60.0 if plan.closed else plan.duration_s
+    program = excitation_program(excite, plan.aircraft, airspeeds_m_s=excite_airspeeds,
+                                 amplitude_scale=excite_amplitude, duration_s=duration or flight_s)
     if duration is None:
-        duration = 60.0 if plan.closed else plan.duration_s
+        duration = program.end_s + 5.0 if program is not None and not program.spans_flight else flight_s
     lab = _parse_labels(labels)
     scn = Scenario(duration_s=duration, wind_ned=tuple(wind), turbulence=turbulence,
                    gusts=tuple(Gust(g[0], g[1], tuple(g[2:])) for g in gusts), wind_estimate=wind_estimate,
@@ -92,15 +98,13 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     truth = load_aircraft(plant_aircraft) if plant_aircraft else None
     if perturb > 0:
         truth = perturbed_aircraft(truth or plan.aircraft, scale=perturb, seed=seed)
-    excitation = None
-    if excite == "multisine":
-        from fwctl.sim.excitation import default_excitation
-
-        excitation = default_excitation(plan.aircraft, duration, amplitude_scale=excite_amplitude)
-        lab.setdefault("excitation", "multisine")
+    if program is not None:
+        lab.setdefault("excitation", excite)
+        if excite_airspeeds:
+            lab.setdefault("excite_airspeeds_m_s", ",".join(f"{v:g}" for v in excite_airspeeds))
     n_steps = int(round(duration / scn.control_period_s))
     with progress_bar(n_steps, "flying") as bar:
-        out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, excitation=excitation,
+        out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, program=program,
                        labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]))
     skip = min(10.0, duration / 3)
     metrics = compute_metrics(load_flight(out.path), skip_s=skip)
@@ -110,7 +114,13 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     if ulog_file:
         export_px4_ulog(out.path, plan.aircraft, ulog_file)
         result["ulog"] = str(ulog_file)
-    emit(result, fmt, _summary_text(out, plan.aircraft.name, scn, wind, metrics, skip, ulog_file))
+    if tlog_file:
+        export_tlog(out.path, plan.aircraft, tlog_file)
+        result["tlog"] = str(tlog_file)
+    if program is not None:
+        result["excitation"] = {"windows": len(program.windows), "segments": [list(x) for x in program.segments]}
+    written = " and ".join(str(f) for f in (ulog_file, tlog_file) if f) or None
+    emit(result, fmt, _summary_text(out, plan.aircraft.name, scn, wind, metrics, skip, written))
     if out.stats.interrupted:
         raise click.exceptions.Exit(130)
 

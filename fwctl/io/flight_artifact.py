@@ -49,6 +49,12 @@ from fwctl.score.flight import (
 SIM_SUMMARY = "fwctl.sim_summary"
 """Metadata record written when the flight ends: solver summary, one JSON value per key."""
 
+EXCITATION = "fwctl.excitation"
+"""Metadata record of an identification flight: ``windows`` (JSON list of the manoeuvres flown:
+name, channel, start_s, end_s, amplitude, airspeed_m_s) and ``segments`` (JSON list of
+[start_s, airspeed_m_s] of each trim-airspeed segment; empty for one airspeed). The same
+windows are on ``/log`` as INFO lines ``excite: NAME CHANNEL t0-t1 s ...``."""
+
 ATTACHMENT_PLANT_AIRCRAFT = "plant_aircraft.toml"
 """Attachment holding the simulated aircraft when it differs from the controller's model."""
 
@@ -90,7 +96,9 @@ class ReferenceSample(Protocol):
 
 
 class SensorModel(Protocol):
-    """A noisy sensor view of the truth (:class:`fwctl.sim.sensors.SensorModel`)."""
+    """A noisy sensor view of the truth (:class:`fwctl.sim.sensors.SensorModel`); when it has an
+    ``aux`` model (:class:`fwctl.sim.sensors.AuxiliarySensors`: ``setup()`` and ``measure(t,
+    truth) -> (aux row, GNSS row or None)``), its air data, magnetometer and GNSS are recorded too."""
 
     def measure(self, truth: Mapping[str, object]) -> Mapping[str, float]: ...
 
@@ -225,6 +233,17 @@ class FlightRecorder:
                                  "rho": self.rho, "inputs": u_applied})
             w.write_row(topics.SENSORS, topics.SENSORS_SCHEMA, topics.SENSORS_FIELDS,
                         tuple(m[f] for f in topics.SENSORS_FIELDS), t)
+            aux_model = getattr(sensors, "aux", None)
+            if aux_model is not None:
+                if self._k == 0:
+                    self.add_metadata(topics.METADATA_SENSORS, aux_model.setup())
+                aux, fix = aux_model.measure(t, {"p_ned": p, "v_ned": v, "q_wxyz": q, "rho": self.rho,
+                                                 "airspeed_meas": m["airspeed_m_s"]})
+                w.write_row(topics.SENSORS_AUX, topics.SENSORS_AUX_SCHEMA, topics.SENSORS_AUX_FIELDS,
+                            tuple(aux[f] for f in topics.SENSORS_AUX_FIELDS), t)
+                if fix is not None:
+                    w.write_row(topics.GNSS, topics.GNSS_SCHEMA, topics.GNSS_FIELDS,
+                                tuple(fix[f] for f in topics.GNSS_FIELDS), t)
         self._write_3d(t, p, q, result.predicted_states)
         self._k += 1
 
@@ -244,6 +263,11 @@ class FlightRecorder:
             pts = np.array([a for a, _ in self._path])
             qs = np.array([b for _, b in self._path])
             w.write_message(topics.FLOWN_PATH, "foxglove.PosesInFrame", fx.poses_in_frame(t, pts, qs), t)
+
+    def add_metadata(self, name: str, record: Mapping[str, Any]) -> None:
+        """A metadata record ``name`` of the flight (one JSON value per key), e.g.
+        :data:`EXCITATION` (the identification manoeuvres flown)."""
+        self.w.add_metadata(name, {k: json.dumps(v) for k, v in record.items()})
 
     def write_summary(self, summary: Mapping[str, Any]) -> None:
         """The solver summary of the whole flight (:data:`SIM_SUMMARY`, one JSON value per key)."""

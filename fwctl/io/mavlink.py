@@ -12,6 +12,7 @@ bursts from one scheduler tick; this keeps the vehicle clock and the order insid
 from __future__ import annotations
 
 import math
+import struct
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -228,6 +229,21 @@ def _origin(by_type, warn) -> tuple[float, float, float] | None:
     return None
 
 
+MAV_AUTOPILOT_PX4 = 12
+_MAV_PARAM_INT_FORMATS = {1: "<B", 2: "<b", 3: "<H", 4: "<h", 5: "<I", 6: "<i"}  # MAV_PARAM_TYPE 1..6
+
+
+def _param_value(msg, autopilot: int | None) -> float:
+    """A PARAM_VALUE's number: PX4 sends integer parameters bytewise in the float field
+    (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE), ArduPilot as the float of the integer."""
+    fmt = _MAV_PARAM_INT_FORMATS.get(int(getattr(msg, "param_type", 0)))
+    if autopilot == MAV_AUTOPILOT_PX4 and fmt is not None:
+        raw = struct.pack("<f", float(msg.param_value))
+        size = struct.calcsize(fmt)
+        return float(struct.unpack(fmt, raw[:size])[0])
+    return float(msg.param_value)
+
+
 def read_tlog(path: Path) -> FlightLog:
     """Read a MAVLink .tlog; corrupt frames are skipped with a warning."""
     warn = WarningSink(str(path))
@@ -250,7 +266,7 @@ def read_tlog(path: Path) -> FlightLog:
     params: dict[str, float] = {}
     for m, _, _ in by_type.get("PARAM_VALUE", ()):
         pid = m.param_id.decode("ascii", "ignore") if isinstance(m.param_id, bytes) else m.param_id
-        params[pid.rstrip("\x00")] = float(m.param_value)
+        params[pid.rstrip("\x00")] = _param_value(m, autopilot)
 
     vehicle = vehicle_type_of_mav_type(mav_type)
     if vehicle == "fixed_wing" and params.get("Q_ENABLE", 0) >= 1:  # an ArduPlane QuadPlane

@@ -75,6 +75,25 @@ SENSORS_FIELDS = (
     "delta_t", "delta_e_rad", "delta_a_rad", "delta_r_rad",
 )
 
+# Air data, magnetometer and GNSS of the flight (what PX4 logs besides the IMU and the estimate);
+# the ULog and tlog exports read them. Pressures Pa, temperatures °C, field Gauss (body FRD).
+SENSORS_AUX = "/fwctl/sensors_aux"
+SENSORS_AUX_SCHEMA = "fwctl.SensorsAux"
+SENSORS_AUX_FIELDS = (
+    "baro_pressure_pa", "baro_temperature_c", "baro_altitude_m",
+    "diff_pressure_pa", "air_temperature_c",
+    "mag_x_gauss", "mag_y_gauss", "mag_z_gauss",
+)
+# One row per GNSS fix (at the receiver's rate, ``sample_t_s`` = the time the fix describes, one
+# latency before the row's time).
+GNSS = "/fwctl/gnss"
+GNSS_SCHEMA = "fwctl.Gnss"
+GNSS_FIELDS = (
+    "lat_deg", "lon_deg", "alt_m", "vn_m_s", "ve_m_s", "vd_m_s",
+    "eph_m", "epv_m", "satellites", "fix_type", "sample_t_s",
+)
+METADATA_SENSORS = "fwctl.sensors"  # geodetic origin (home) of the flight and the sensor set-up
+
 # --- plan artifacts ------------------------------------------------------------------------------
 PLAN_GEOMETRY = "/plan/geometry"  # fwctl.PlanGeometry: one message, control points + segment data
 PLAN_FEASIBILITY = "/plan/feasibility"  # fwctl.Feasibility: one message

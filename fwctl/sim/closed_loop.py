@@ -34,13 +34,14 @@ from fwctl.control.nmpc import NMPC, STATUS_CONVERGED
 from fwctl.control.sampling import ReferenceSampler
 from fwctl.errors import ConfigError
 from fwctl.model.layout import STATE, make_state, rotation_from_state
+from fwctl.plan.sampling import check_progress_wind
 from fwctl.sim.actuators import ActuatorModel
 from fwctl.sim.controller import Command, Controller
 from fwctl.sim.environment import (CompositeWind, ConstantWind, DrydenTurbulence, OneMinusCosineGust, WindEstimator,
                                    WindModel, random_stream)
 from fwctl.sim.plant import Measurements, Plant
 from fwctl.sim.sensors import SensorModel, StateEstimate
-from fwctl.sim.tracking import RateController, TrackingController
+from fwctl.sim.tracking import RateController, ScheduledTracking, TrackingController
 
 
 @dataclass(frozen=True)
@@ -261,10 +262,11 @@ def initial_state(plan, sampler: ReferenceSampler, scn: Scenario, wind_est) -> n
     return x0
 
 
-def tracking_controller(plan, scn: Scenario, mpc: NMPC, cfg: NMPCConfig) -> TrackingController:
-    """The NMPC of ``mpc`` with the scenario's reference sampling and (actuation "rates") rate loop."""
+def tracking_controller(plan, scn: Scenario, mpc: NMPC, cfg: NMPCConfig, *, s0_m: float = 0.0) -> TrackingController:
+    """The NMPC of ``mpc`` with the scenario's reference sampling (from arc length ``s0_m``, m)
+    and (actuation "rates") rate loop."""
     sampler = ReferenceSampler(plan, scn.sampling, horizon_steps=mpc.N, dt_s=mpc.dt, progress=scn.progress,
-                               u_ref=cfg.u_ref)
+                               u_ref=cfg.u_ref, s0_m=s0_m)
     rate_loop = None
     if scn.actuation == "rates":
         from fwctl.model.trim import trim
@@ -274,26 +276,54 @@ def tracking_controller(plan, scn: Scenario, mpc: NMPC, cfg: NMPCConfig) -> Trac
                               rate_setpoint_lead_s=scn.rate_setpoint_lead_s)
 
 
+def with_airspeed(plan, airspeed_m_s: float):
+    """The plan's geometry, aircraft and nominal wind at another planned airspeed (m/s)."""
+    if abs(airspeed_m_s - plan.airspeed_m_s) < 1e-9:
+        return plan
+    return type(plan)(plan.path, plan.aircraft, airspeed_m_s, wind_ned_m_s=plan.wind_ned_m_s,
+                      source={**plan.source, "airspeed_override_m_s": float(airspeed_m_s)},
+                      spacing_m=plan.spacing_m, jit=plan.jit)
+
+
+def scheduled_controller(plan, scn: Scenario, mpc: NMPC, cfg: NMPCConfig, schedule) -> ScheduledTracking:
+    """The NMPC flying ``plan``'s path at the trim airspeeds of ``schedule`` = [(start_s,
+    airspeed_m_s)] (:class:`fwctl.sim.tracking.ScheduledTracking`)."""
+    def maker(v):
+        p = with_airspeed(plan, v)
+        return lambda s0: tracking_controller(p, scn, mpc, cfg, s0_m=s0)
+
+    return ScheduledTracking([(float(t0), maker(float(v))) for t0, v in schedule])
+
+
 def run(plan, scenario: Scenario, *, nmpc_config: NMPCConfig | None = None, plant_aircraft: Aircraft | None = None,
-        controller: NMPC | None = None, recorder=None, progress=None, excitation=None) -> SimStats:
+        controller: NMPC | None = None, recorder=None, progress=None, excitation=None,
+        airspeed_schedule=()) -> SimStats:
     """Fly ``plan`` under ``scenario`` with the NMPC; rows go to ``recorder`` (a :class:`Recorder`, e.g.
     :class:`fwctl.io.flight_artifact.FlightRecorder`).
 
     ``plant_aircraft`` defaults to the plan's aircraft (a perturbed copy tests robustness);
     ``controller`` is a prebuilt NMPC (default: one from ``nmpc_config``); ``excitation(t) -> (4,)``
     adds manoeuvres to the commanded inputs (system identification); ``progress(step, n_steps)``
-    is called every step. KeyboardInterrupt stops the loop and returns the statistics so far
-    with ``interrupted = True``.
+    is called every step; ``airspeed_schedule`` = [(start_s, airspeed_m_s)] flies the plan's path at
+    those planned airspeeds in turn (:func:`scheduled_controller`; the first segment's airspeed
+    is the one the flight starts at). KeyboardInterrupt stops the loop and returns the statistics
+    so far with ``interrupted = True``.
     """
     scn = scenario
     ac = plan.aircraft
     cfg = nmpc_config or NMPCConfig()
     mpc = controller or NMPC(ac, cfg, control_period_s=scn.control_period_s)
-    tracking = tracking_controller(plan, scn, mpc, cfg)
+    if airspeed_schedule:
+        tracking = scheduled_controller(plan, scn, mpc, cfg, airspeed_schedule)
+        plan = tracking.sampler.plan
+    else:
+        tracking = tracking_controller(plan, scn, mpc, cfg)
     loop = ClosedLoop(scn, ac, tracking, nominal_airspeed_m_s=plan.airspeed_m_s, plant_aircraft=plant_aircraft,
                       excitation=excitation, recorder=recorder)
     w0 = loop.wind.wind_ned(0.0, np.zeros(3), plan.airspeed_m_s)
     tracking.sampler.check_wind(w0)
+    for _, v in airspeed_schedule:
+        check_progress_wind(float(np.linalg.norm(w0)), float(v), airspeed_label="scheduled airspeed")
     x0 = initial_state(plan, tracking.sampler, scn, loop.wind_estimator.estimate(0.0, w0, 0.0))
     ref0 = plan.reference_at(np.array([tracking.sampler.s]), w0, sampling="wind-triangle")
     loop.start(x0, ref0["u"][0])

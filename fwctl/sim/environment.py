@@ -66,7 +66,7 @@ def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
 #: The independent random streams of one simulated flight, all derived from its one seed: the
 #: i-th name is the i-th child of ``numpy.random.SeedSequence(seed)`` (append new names at the
 #: end, so that the existing streams keep their realisations).
-RANDOM_STREAMS = ("turbulence", "wind_estimate", "state_estimate", "sensors", "perturbation")
+RANDOM_STREAMS = ("turbulence", "wind_estimate", "state_estimate", "sensors", "perturbation", "sensors_aux")
 
 
 def random_stream(seed: int | np.random.SeedSequence, name: str) -> np.random.Generator:

@@ -13,12 +13,14 @@ from pathlib import Path
 import numpy as np
 
 from fwctl.aircraft import Aircraft
+from fwctl.errors import ConfigError
 from fwctl.control.config import NMPCConfig
 from fwctl.control.nmpc import NMPC
-from fwctl.io.flight_artifact import FlightRecorder, FlightRun
+from fwctl.io.flight_artifact import EXCITATION, FlightRecorder, FlightRun
 from fwctl.plan.plan import Plan
 from fwctl.plan.planner import make_plan
 from fwctl.sim.closed_loop import Scenario, SimStats, run
+from fwctl.sim.excitation import ExcitationProgram, identification_program, parse_excitation, schedule_program
 
 DEFAULT_AIRCRAFT = "aerosonde"
 DEFAULT_MISSION = {"shape": "circle", "radius_m": 150.0, "airspeed_m_s": 22.0, "altitude_m": 100.0}
@@ -34,6 +36,47 @@ def default_plan(aircraft: Aircraft, *, airspeed_m_s: float | None = None) -> Pl
         V = env.cruise_airspeed_m_s
     return make_plan(aircraft, shape="circle", airspeed_m_s=V, altitude_m=DEFAULT_MISSION["altitude_m"],
                      shape_options={"radius_m": DEFAULT_MISSION["radius_m"]})
+
+
+IDENTIFICATION_BANK_DEG = 15.0
+IDENTIFICATION_ALTITUDE_M = 150.0
+
+
+def identification_plan(aircraft: Aircraft, airspeeds_m_s: Sequence[float] | None = None) -> Plan:
+    """The identification flights' mission: a circle at 150 m whose radius needs 15° of bank at
+    the fastest of ``airspeeds_m_s`` (default cruise) in still air, so the manoeuvres start from
+    near wings-level flight and the heading (and the wind relative to the body) turns slowly."""
+    env = aircraft.envelope
+    speeds = tuple(airspeeds_m_s or (env.cruise_airspeed_m_s,))
+    v_max = max(speeds)
+    radius = max(v_max**2 / (aircraft.environment.gravity_m_s2 * np.tan(np.radians(IDENTIFICATION_BANK_DEG))), 100.0)
+    return make_plan(aircraft, shape="circle", airspeed_m_s=speeds[0], altitude_m=IDENTIFICATION_ALTITUDE_M,
+                     shape_options={"radius_m": round(float(radius), 1)})
+
+
+def excitation_program(spec: str | None, aircraft: Aircraft, *, airspeeds_m_s: Sequence[float] | None = None,
+                       amplitude_scale: float = 1.0, duration_s: float | None = None) -> ExcitationProgram | None:
+    """The program of ``fwctl sim --excite SPEC [--excite-airspeeds ...]``: None for ``none``;
+    the named manoeuvres in turn (:func:`identification_program`), at each airspeed of
+    ``airspeeds_m_s`` in turn when given (:func:`schedule_program`). ``multisine`` alone at one
+    airspeed spans the flight's ``duration_s`` (:func:`default_excitation`); at several airspeeds
+    it is the per-axis multisines in turn."""
+    names = parse_excitation(spec)
+    if not names:
+        if airspeeds_m_s:
+            raise ConfigError("--excite-airspeeds needs manoeuvres (--excite)")
+        return None
+    if airspeeds_m_s:
+        return schedule_program(names, aircraft, airspeeds_m_s, amplitude_scale=amplitude_scale)
+    return identification_program(names, aircraft, amplitude_scale=amplitude_scale, duration_s=duration_s)
+
+
+def uses_identification_plan(spec: str | None, airspeeds_m_s: Sequence[float] | None) -> bool:
+    """Whether ``fwctl sim --excite SPEC`` without ``--plan`` flies :func:`identification_plan`
+    (every manoeuvre but the historical ``multisine`` at one airspeed, which keeps the built-in
+    mission)."""
+    names = parse_excitation(spec)
+    return bool(names) and (names != ("multisine",) or bool(airspeeds_m_s))
 
 
 @dataclass
@@ -61,15 +104,27 @@ def solver_summary(times_s: Sequence[float], iterations: Sequence[float]) -> dic
 def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config: NMPCConfig | None = None,
              plant_aircraft: Aircraft | None = None, excitation: Callable[[float], np.ndarray] | None = None,
              progress: Callable[[int, int], None] | None = None, labels: Mapping[str, object] | None = None,
-             command_line: str | None = None, controller: NMPC | None = None) -> SimOutcome:
+             command_line: str | None = None, controller: NMPC | None = None,
+             program: ExcitationProgram | None = None) -> SimOutcome:
     """Fly ``plan`` under ``scenario`` with the NMPC and write the flight artifact ``output``
     (:mod:`fwctl.io.flight_artifact`).
 
     ``plant_aircraft``: the simulated aircraft when it differs from the plan's (the controller's
     model); ``excitation(t) -> (4,)``: manoeuvres added to the commands; ``progress(step,
     n_steps)``: called every step; ``labels``: stored with the flight (over the defaults
-    aircraft, sampling, actuation, wind_m_s, seed); ``controller``: an NMPC to reuse.
+    aircraft, sampling, actuation, wind_m_s, seed); ``controller``: an NMPC to reuse;
+    ``program``: an identification program (:func:`fwctl.sim.excitation.identification_program`,
+    instead of ``excitation``) whose manoeuvre windows and airspeed segments the flight records
+    (metadata :data:`fwctl.io.flight_artifact.EXCITATION` and INFO lines on ``/log``) and whose
+    airspeed schedule it flies.
     """
+    schedule = ()
+    if program is not None:
+        if excitation is not None:
+            raise ValueError("give an excitation or a program, not both")
+        n = int(round(scenario.duration_s / scenario.control_period_s))
+        excitation = program.signal.on_grid(scenario.control_period_s, n)
+        schedule = program.segments
     cfg = nmpc_config or NMPCConfig()
     ac = plan.aircraft
     mpc = controller or NMPC(ac, cfg, control_period_s=scenario.control_period_s)
@@ -84,8 +139,15 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
     recorder = FlightRecorder(output, flight_run, plan.sample(), horizon_every=scenario.horizon_every,
                               pose_every=scenario.pose_every)
     try:
+        if program is not None:
+            recorder.add_metadata(EXCITATION, {"windows": [w.as_dict() for w in program.windows],
+                                               "segments": [list(seg) for seg in program.segments]})
+            for t0, v in program.segments:
+                recorder.log(t0, f"excite: segment trim airspeed {v:g} m/s from {t0:.2f} s", level="INFO")
+            for w in program.windows:
+                recorder.log(w.start_s, w.text(), level="INFO")
         stats = run(plan, scenario, nmpc_config=cfg, plant_aircraft=plant_aircraft, controller=mpc,
-                    recorder=recorder, progress=progress, excitation=excitation)
+                    recorder=recorder, progress=progress, excitation=excitation, airspeed_schedule=schedule)
         if stats.interrupted and recorder.steps == 0:
             raise KeyboardInterrupt  # nothing flown: nothing to keep
         summary = solver_summary(stats.solve_times_s, stats.sqp_iterations)

@@ -43,10 +43,13 @@ import numpy as np
 
 from fwctl.errors import ConfigError
 from fwctl.io.topics import SENSORS_FIELDS
-from fwctl.model.rotation import quat_multiply, quat_times_rotvec, rotvec_to_quat, rotvec_to_R
+from fwctl.model.geodesy import ned_to_geodetic
+from fwctl.model.rotation import quat_multiply, quat_times_rotvec, quat_to_R, rotvec_to_quat, rotvec_to_R
 from fwctl.sim.environment import as_generator
 
 __all__ = [
+    "AuxiliarySensors",
+    "DEFAULT_HOME",
     "SensorModel",
     "StateEstimate",
     "DEFAULT_SAMPLE_RATE_HZ",
@@ -89,6 +92,9 @@ class SensorModel:
     accel_bias, accel_bias_value, accel_bias_walk : the same for the accelerometer (m/s², m/s³/√Hz).
     sample_rate_hz : rate at which :meth:`measure` is called (the bias walks advance 1/rate
         per call).
+    aux : also model the barometer, airspeed sensor, magnetometer and GNSS
+        (:class:`AuxiliarySensors`, attribute ``aux``; its own random stream, spawned from this
+        one's, so the draws of :meth:`measure` do not change).
 
     ``measure(truth)`` reads truth keys ``q_wxyz`` (4,), ``omega_body`` (3,),
     ``specific_force_body`` (3,), ``p_ned``, ``v_ned``, ``airspeed``, ``wind_est_ned``, ``rho``,
@@ -102,7 +108,7 @@ class SensorModel:
                  attitude_noise=3.5e-3, position_noise=0.5, velocity_noise=0.3,
                  gyro_bias=8.7e-3, gyro_bias_walk=3.9e-5, gyro_bias_value=None,
                  accel_bias=0.196, accel_bias_walk=6.0e-3, accel_bias_value=None,
-                 sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ):
+                 sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ, aux: bool = True):
         if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0.0):
             raise ConfigError(f"sensor sample rate must be > 0 Hz, got {sample_rate_hz!r}")
         self._rng = as_generator(seed)
@@ -136,6 +142,9 @@ class SensorModel:
             self.attitude_noise, [self.airspeed_noise]])
         self._n_white = self._scale.size
         self._zero_attitude = not np.any(self.attitude_noise > 0.0)
+        # barometer, airspeed sensor, magnetometer and GNSS: their own stream (a child of this
+        # one's seed sequence, so the IMU/estimate stream above keeps its realisation)
+        self.aux = AuxiliarySensors(self._rng.spawn(1)[0]) if aux else None
 
     @property
     def gyro_bias(self) -> np.ndarray:
@@ -240,3 +249,149 @@ class StateEstimate:
         else:
             att = att @ rotvec_to_R(e[_EST_ATT])
         return p, v, att, om
+
+
+# --- air data, magnetometer and GNSS -----------------------------------------------------------
+
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)
+"""Geodetic origin (lat °, lon °, alt m AMSL) of a simulated flight's NED frame: PX4 SITL's default
+home (Zurich), which the ULog/tlog GNSS and global positions are given about."""
+
+ISA_T0_K, ISA_P0_PA, ISA_LAPSE_K_M, R_AIR, G0 = 288.15, 101325.0, 0.0065, 287.05287, 9.80665
+EARTH_FIELD_NED_GAUSS = (0.2152, 0.0113, 0.4244)
+"""Earth's field at the default home (WMM2020 at 47.4° N 8.5° E: 48 µT, inclination 63°,
+declination +3°), NED, Gauss."""
+
+
+def isa_pressure_altitude_of_density(rho_kg_m3: float) -> float:
+    """The ISA troposphere altitude (m) whose density is ``rho_kg_m3``."""
+    expo = G0 / (R_AIR * ISA_LAPSE_K_M) - 1.0
+    rho0 = ISA_P0_PA / (R_AIR * ISA_T0_K)
+    return ISA_T0_K / ISA_LAPSE_K_M * (1.0 - (rho_kg_m3 / rho0) ** (1.0 / expo))
+
+
+def isa_pressure_temperature(h_m: float) -> tuple[float, float]:
+    """ISA static pressure (Pa) and temperature (K) at pressure altitude ``h_m``."""
+    t = ISA_T0_K - ISA_LAPSE_K_M * h_m
+    return ISA_P0_PA * (t / ISA_T0_K) ** (G0 / (R_AIR * ISA_LAPSE_K_M)), t
+
+
+class AuxiliarySensors:
+    """Barometer, differential-pressure (airspeed) sensor, magnetometer and GNSS receiver.
+
+    ``measure(t_s, truth)`` (once per control step, in time order) returns the row of
+    :data:`fwctl.io.topics.SENSORS_AUX_FIELDS` and, when a fix is due, the GNSS row of
+    :data:`fwctl.io.topics.GNSS_FIELDS` (else None). ``truth`` holds ``p_ned``, ``v_ned``,
+    ``q_wxyz``, ``rho`` (kg/m³) and ``airspeed_meas`` (the airspeed sensor's reading, m/s).
+
+    The atmosphere is ISA shifted so that its density at the first sample's altitude is the
+    flight's ρ (the plant flies constant ρ): pressure altitude = h_ρ + (altitude − first
+    altitude), h_ρ the ISA altitude of ρ. So the static pressure and the air temperature a log
+    carries give back the flight's density (ρ = p / (R T)).
+
+    Defaults (σ per sample; sources):
+
+    ====================  ==========  ==========================================================
+    baro white            3.0 Pa      MS5611 datasheet: 0.012 mbar RMS at OSR 4096, ×2.5 for
+                                      airflow pressure noise in flight (≈ 0.25 m)
+    baro offset           30 Pa       MS5611 absolute accuracy ±1.5 mbar (2.5σ), drawn per run
+    baro temperature      +5 K        the barometer sits on the autopilot board, which self-heats
+                                      (PX4 logs this board temperature); noise 0.1 K
+    differential press.   from the    dp = ½ ρ V_meas², the airspeed sensor's reading of
+                          airspeed    :class:`SensorModel` (0.3 m/s ≈ 8 Pa at 22 m/s: MS4525DO
+                                      noise plus PX4 filtering)
+    air temperature       0.3 K       MS4525DO / SDP3x temperature output (±0.5 K accuracy)
+    magnetometer white    2 mG        IST8310 / RM3100 class noise with motor interference
+    magnetometer bias     10 mG       uncalibrated hard iron left after calibration, per run
+    GNSS rate, latency    10 Hz, 110  u-blox M8/M9 navigation rate PX4 configures; EKF2_GPS_DELAY
+                          ms          default (110 ms)
+    GNSS position         0.8 m h,    u-blox M8N datasheet CEP 2.5 m (SBAS ~1 m): first-order
+                          1.5 m v     Gauss–Markov, τ 30 s (slowly wandering, not white)
+    GNSS velocity         0.05 m/s h  u-blox M8N datasheet velocity accuracy 0.05 m/s
+                          0.08 m/s v
+    ====================  ==========  ==========================================================
+    """
+
+    def __init__(self, seed: int | np.random.Generator | None = 0, *, home=DEFAULT_HOME,
+                 baro_noise_pa=3.0, baro_offset_pa=30.0, baro_board_offset_k=5.0, baro_temperature_noise_k=0.1,
+                 air_temperature_noise_k=0.3, mag_noise_gauss=0.002, mag_bias_gauss=0.01,
+                 gnss_rate_hz=10.0, gnss_latency_s=0.11, gnss_position_sigma=(0.8, 0.8, 1.5),
+                 gnss_position_tau_s=30.0, gnss_velocity_noise=(0.05, 0.05, 0.08),
+                 earth_field_ned_gauss=EARTH_FIELD_NED_GAUSS):
+        self._rng = as_generator(seed)
+        self.home = tuple(float(x) for x in home)
+        if not (math.isfinite(gnss_rate_hz) and gnss_rate_hz > 0):
+            raise ConfigError(f"GNSS rate must be > 0 Hz, got {gnss_rate_hz!r}")
+        self.gnss_period_s = 1.0 / float(gnss_rate_hz)
+        self.gnss_latency_s = _sigma1(gnss_latency_s, "GNSS latency (s)")
+        self.baro_noise = _sigma1(baro_noise_pa, "baro noise (Pa)")
+        self.baro_board_offset_k = float(baro_board_offset_k)
+        self.baro_temperature_noise = _sigma1(baro_temperature_noise_k, "baro temperature noise (K)")
+        self.air_temperature_noise = _sigma1(air_temperature_noise_k, "air temperature noise (K)")
+        self.mag_noise = _sigma3(mag_noise_gauss, "magnetometer noise (Gauss)")
+        self.gnss_sigma = _sigma3(gnss_position_sigma, "GNSS position sigma (m)")
+        self.gnss_tau_s = float(gnss_position_tau_s)
+        self.gnss_velocity_noise = _sigma3(gnss_velocity_noise, "GNSS velocity noise (m/s)")
+        self.earth_field = np.asarray(earth_field_ned_gauss, dtype=float)
+        self.baro_offset = _sigma1(baro_offset_pa, "baro offset (Pa)") * float(self._rng.standard_normal())
+        self.mag_bias = _sigma3(mag_bias_gauss, "magnetometer bias (Gauss)") * self._rng.standard_normal(3)
+        self._gnss_error = self.gnss_sigma * self._rng.standard_normal(3)
+        self._history: list[tuple[float, np.ndarray, np.ndarray]] = []
+        self._next_fix_s = 0.0
+        self._last_fix_s: float | None = None
+        self._h_ref: float | None = None
+        self._h_rho = 0.0
+
+    def setup(self) -> dict:
+        """The set-up the flight record keeps (home, rates, latency)."""
+        return {"home_lat_deg": self.home[0], "home_lon_deg": self.home[1], "home_alt_m": self.home[2],
+                "gnss_rate_hz": 1.0 / self.gnss_period_s, "gnss_latency_s": self.gnss_latency_s}
+
+    def measure(self, t_s: float, truth: Mapping[str, object]) -> tuple[dict[str, float], dict[str, float] | None]:
+        p = np.asarray(truth["p_ned"], dtype=float)
+        v = np.asarray(truth["v_ned"], dtype=float)
+        rho = float(truth["rho"])
+        rng = self._rng
+        h = -float(p[2])
+        if self._h_ref is None:
+            self._h_ref, self._h_rho = h, isa_pressure_altitude_of_density(rho)
+        press, temp_k = isa_pressure_temperature(self._h_rho + h - self._h_ref)
+        e = rng.standard_normal(9)
+        va = max(float(truth["airspeed_meas"]), 0.0)
+        R = quat_to_R(np.asarray(truth["q_wxyz"], dtype=float))
+        mag = R.T @ self.earth_field + self.mag_bias + self.mag_noise * e[3:6]
+        aux = {
+            "baro_pressure_pa": press + self.baro_offset + self.baro_noise * e[0],
+            "baro_temperature_c": temp_k - 273.15 + self.baro_board_offset_k + self.baro_temperature_noise * e[1],
+            "baro_altitude_m": 0.0,
+            "diff_pressure_pa": 0.5 * rho * va * va,
+            "air_temperature_c": temp_k - 273.15 + self.air_temperature_noise * e[2],
+            "mag_x_gauss": float(mag[0]), "mag_y_gauss": float(mag[1]), "mag_z_gauss": float(mag[2]),
+        }
+        p_meas = aux["baro_pressure_pa"]
+        aux["baro_altitude_m"] = ISA_T0_K / ISA_LAPSE_K_M * (1.0 - (p_meas / ISA_P0_PA) ** (R_AIR * ISA_LAPSE_K_M / G0))
+        # GNSS: truth kept for the latency; Gauss-Markov position error advanced per call
+        self._history.append((float(t_s), p.copy(), v.copy()))
+        while len(self._history) > 2 and self._history[1][0] <= t_s - self.gnss_latency_s - 1.0:
+            self._history.pop(0)
+        fix = None
+        if t_s + 1e-9 >= self._next_fix_s and t_s - self.gnss_latency_s >= self._history[0][0] - 1e-9:
+            dt = self.gnss_period_s if self._last_fix_s is None else t_s - self._last_fix_s
+            phi = math.exp(-dt / self.gnss_tau_s) if self.gnss_tau_s > 0 else 0.0
+            self._gnss_error = phi * self._gnss_error + self.gnss_sigma * math.sqrt(max(1 - phi * phi, 0.0)) * e[6:9]
+            ts = t_s - self.gnss_latency_s
+            tt = np.array([x[0] for x in self._history])
+            pp = np.array([x[1] for x in self._history])
+            vv = np.array([x[2] for x in self._history])
+            p_fix = np.array([np.interp(ts, tt, pp[:, i]) for i in range(3)]) + self._gnss_error
+            v_fix = np.array([np.interp(ts, tt, vv[:, i]) for i in range(3)]) \
+                + self.gnss_velocity_noise * rng.standard_normal(3)
+            lat, lon, alt = ned_to_geodetic(p_fix[None, :], self.home)
+            fix = {"lat_deg": float(np.ravel(lat)[0]), "lon_deg": float(np.ravel(lon)[0]),
+                   "alt_m": float(np.ravel(alt)[0]), "vn_m_s": float(v_fix[0]), "ve_m_s": float(v_fix[1]),
+                   "vd_m_s": float(v_fix[2]), "eph_m": float(self.gnss_sigma[0]), "epv_m": float(self.gnss_sigma[2]),
+                   "satellites": 14.0, "fix_type": 3.0, "sample_t_s": ts}
+            self._last_fix_s = t_s
+            self._next_fix_s = self._next_fix_s + self.gnss_period_s * max(1, math.floor((t_s - self._next_fix_s)
+                                                                                           / self.gnss_period_s) + 1)
+        return aux, fix

@@ -105,3 +105,38 @@ class TrackingController:
         note = (f"NMPC fallback at t = {t_s:.2f} s ({res.status_name}); shifted previous solution applied"
                 if res.fallback else None)
         return Command(u=u_cmd, omega_sp=om_sp, sampled=sampled, result=res, note=note)
+
+
+class ScheduledTracking:
+    """The NMPC tracking one path at a schedule of trim airspeeds (identification flights at
+    several airspeeds in one flight).
+
+    ``segments`` = [(start_s, make_controller)] in time order, the first starting at or before
+    the first step; ``make_controller(s0_m)`` builds the :class:`TrackingController` of that
+    segment (the same geometry at the segment's airspeed, sharing one NMPC) starting at arc
+    length ``s0_m`` (m), so the reference continues where the previous segment's left it. The
+    switch is a step in the reference airspeed that the NMPC flies out, as a pilot changing the
+    airspeed setpoint would.
+    """
+
+    def __init__(self, segments):
+        self._segments = sorted(segments, key=lambda seg: seg[0])
+        if not self._segments:
+            raise ValueError("a schedule needs at least one segment")
+        self._index = 0
+        self.current: TrackingController = self._segments[0][1](0.0)
+
+    @property
+    def sampler(self) -> ReferenceSampler:
+        return self.current.sampler
+
+    @property
+    def segment(self) -> int:
+        """Index of the segment being flown."""
+        return self._index
+
+    def step(self, t_s: float, x_hat: np.ndarray, wind_est: np.ndarray) -> Command:
+        while self._index + 1 < len(self._segments) and t_s >= self._segments[self._index + 1][0] - 1e-9:
+            self._index += 1
+            self.current = self._segments[self._index][1](self.current.sampler.s)
+        return self.current.step(t_s, x_hat, wind_est)
