@@ -13,7 +13,18 @@ STATE truth:
 * ``vehicle_air_data.rho``;
 * ``actuator_controls_0.control[0..3]`` = roll, pitch, yaw, throttle through the aircraft's
   PX4 actuator map (:meth:`fwctl.aircraft.ActuatorMap.to_controls`);
-* ``vehicle_status.vehicle_type = 2`` (fixed wing).
+* ``actuator_servos.control[0..7]`` / ``actuator_motors.control[0..7]`` (PX4 ≥ 1.14: the
+  allocation's servo and motor outputs, NaN = unused) with the output and allocation parameters
+  of :func:`fwctl.io.px4_outputs.px4_output_params` (``CA_SV_CS{i}_TYPE``, ``PWM_MAIN_FUNC{n}``, …);
+* ``vehicle_status.vehicle_type = 2`` (fixed wing);
+* with the flight's air data, magnetometer and GNSS (``/fwctl/sensors_aux``, ``/fwctl/gnss``):
+  ``sensor_baro.pressure`` (Pa) / ``temperature`` (°C), ``vehicle_air_data.baro_pressure_pa`` /
+  ``baro_alt_meter`` / ``baro_temp_celcius``, ``differential_pressure.differential_pressure_pa`` /
+  ``temperature``, ``vehicle_magnetometer.magnetometer_ga[3]`` (body FRD), and
+  ``vehicle_gps_position`` at the receiver's rate (PX4 ≤ 1.13 layout: ``lat``/``lon`` degE7,
+  ``alt`` mm AMSL, ``vel_n/e/d_m_s``, ``eph``, ``epv``, ``fix_type``, ``satellites_used``,
+  ``timestamp_sample`` the fix's own time, one latency before its ``timestamp``);
+* the identification windows (``/log`` lines ``excite: ...``) as 'L' logged messages (INFO).
 """
 
 from __future__ import annotations
@@ -27,6 +38,7 @@ from fwctl.errors import ArtifactError
 from fwctl.io import topics
 from fwctl.io.log_types import RHO0_KG_M3
 from fwctl.io.mcap import read_artifact
+from fwctl.io.px4_outputs import px4_output_params, servo_values
 from fwctl.io.ulog_writer import write_ulog
 
 PX4_VEHICLE_TYPE_FIXED_WING = 2
@@ -93,5 +105,44 @@ def export_px4_ulog(mcap_path: str | Path, aircraft: Aircraft, out_path: str | P
         "vehicle_status": {"timestamp": status_ts,
                            "vehicle_type": np.full(len(status_ts), PX4_VEHICLE_TYPE_FIXED_WING, dtype=np.uint8)},
     }
-    write_ulog(out_path, tlist, info={"sys_name": "fwctl", "ver_hw": "fwctl_sim",
-                                      "fwctl_aircraft": aircraft.name})
+    params = px4_output_params(aircraft.has_rudder)
+    servos, motor = servo_values(ctl, params)
+    sv = np.full((n, 8), np.nan, dtype=np.float32)
+    sv[:, :servos.shape[1]] = servos
+    mo = np.full((n, 8), np.nan, dtype=np.float32)
+    mo[:, 0] = motor
+    tlist["actuator_servos"] = {"timestamp": ts, "control": sv}
+    tlist["actuator_motors"] = {"timestamp": ts, "control": mo}
+
+    def us(x):
+        return (np.round(np.asarray(x, dtype=float) * 1e6).astype(np.int64) + int(start_us)).astype(np.uint64)
+
+    if art.has(topics.SENSORS_AUX):
+        a = art.table(topics.SENSORS_AUX)
+        ta = us(a["t_s"])
+        tlist["sensor_baro"] = {"timestamp": ta, "pressure": a["baro_pressure_pa"].astype(np.float32),
+                                "temperature": a["baro_temperature_c"].astype(np.float32)}
+        tlist["vehicle_air_data"].update(
+            baro_pressure_pa=np.interp(t, a["t_s"], a["baro_pressure_pa"]).astype(np.float32),
+            baro_alt_meter=np.interp(t, a["t_s"], a["baro_altitude_m"]).astype(np.float32),
+            baro_temp_celcius=np.interp(t, a["t_s"], a["baro_temperature_c"]).astype(np.float32))
+        tlist["differential_pressure"] = {"timestamp": ta,
+                                          "differential_pressure_pa": a["diff_pressure_pa"].astype(np.float32),
+                                          "temperature": a["air_temperature_c"].astype(np.float32)}
+        tlist["vehicle_magnetometer"] = {"timestamp": ta, "magnetometer_ga": np.column_stack(
+            [a["mag_x_gauss"], a["mag_y_gauss"], a["mag_z_gauss"]]).astype(np.float32)}
+    if art.has(topics.GNSS):
+        g = art.table(topics.GNSS)
+        tlist["vehicle_gps_position"] = {
+            "timestamp": us(g["t_s"]), "timestamp_sample": us(g["sample_t_s"]),
+            "lat": np.round(g["lat_deg"] * 1e7).astype(np.int32), "lon": np.round(g["lon_deg"] * 1e7).astype(np.int32),
+            "alt": np.round(g["alt_m"] * 1e3).astype(np.int32), "eph": g["eph_m"].astype(np.float32),
+            "epv": g["epv_m"].astype(np.float32), "vel_n_m_s": g["vn_m_s"].astype(np.float32),
+            "vel_e_m_s": g["ve_m_s"].astype(np.float32), "vel_d_m_s": g["vd_m_s"].astype(np.float32),
+            "fix_type": g["fix_type"].astype(np.uint8), "satellites_used": g["satellites"].astype(np.uint8)}
+    logged = []
+    if art.has(topics.LOG):
+        logged = [(int(us([tl])[0]), 6, str(m.get("message", ""))) for tl, m in art.messages(topics.LOG)
+                  if str(m.get("message", "")).startswith("excite:")]
+    write_ulog(out_path, tlist, params=params, logged=logged,
+               info={"sys_name": "fwctl", "ver_hw": "fwctl_sim", "fwctl_aircraft": aircraft.name})

@@ -128,15 +128,17 @@ def _fields_of(path: Path, topic: str, data: dict[str, np.ndarray]):
 
 
 def write_ulog(path: str | Path, topics: dict[str, dict[str, np.ndarray]], *,
-               params: dict[str, float] | None = None, info: dict[str, str] | None = None) -> None:
+               params: dict[str, float] | None = None, info: dict[str, str] | None = None,
+               logged: list[tuple[int, int, str]] | None = None) -> None:
     """Write a ULog file atomically (temporary file in the same folder, then rename).
 
     ``topics`` maps a uORB topic name to its fields: ``timestamp`` (µs, uint64) plus numeric
     arrays of the same length. Floating fields are stored as float32; integer and bool arrays keep
     their type (e.g. ``vehicle_status.vehicle_type`` as uint8). Array fields may be given as
     ``q[0]``..``q[3]`` or as an (n, k) array under ``q``. ``params`` become 'P' messages (ints as
-    int32_t, others as float), ``info`` 'I' messages (char strings). Each topic is logged with
-    multi id 0.
+    int32_t, others as float), ``info`` 'I' messages (char strings), ``logged`` = [(timestamp µs,
+    level 0..7 as syslog, text)] 'L' logged-string messages (what PX4's ``mavlink_log_*`` and
+    ``PX4_INFO`` write) placed in time order among the data. Each topic is logged with multi id 0.
     """
     out = Path(path)
     header_ts = 0
@@ -192,7 +194,20 @@ def write_ulog(path: str | Path, topics: dict[str, dict[str, np.ndarray]], *,
         order = np.lexsort((ri, ti, st))
         view = [memoryview(raw) for raw, _ in rows_per_topic]
         sizes = [size for _, size in rows_per_topic]
-        chunks.extend(view[k][r * sizes[k]:(r + 1) * sizes[k]] for k, r in zip(ti[order], ri[order]))
+        data = [view[k][r * sizes[k]:(r + 1) * sizes[k]] for k, r in zip(ti[order], ri[order])]
+        st_sorted = st[order]
+    else:
+        data, st_sorted = [], np.zeros(0, dtype=np.uint64)
+    if logged:
+        # 'L': uint8 log level (ASCII digit), uint64 timestamp, message; inserted after the data
+        # of the same timestamp
+        inserts = sorted((int(ts), i, _message(b"L", struct.pack("<BQ", ord(str(int(level))[0]), int(ts))
+                                                + text.encode("utf-8")))
+                         for i, (ts, level, text) in enumerate(logged))
+        pos = np.searchsorted(st_sorted, np.array([x[0] for x in inserts], dtype=np.uint64), side="right")
+        for j, (_, _, msg) in sorted(zip(pos.tolist(), inserts), key=lambda z: (z[0], z[1][1]), reverse=True):
+            data.insert(int(j), msg)
+    chunks.extend(data)
 
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
