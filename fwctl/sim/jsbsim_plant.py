@@ -25,11 +25,13 @@ scenario flies on either plant; the field advances by one JSBSim step per sample
 loop records, measures with and estimates from is the one JSBSim flew its last step in.
 
 Start. :meth:`JSBSimPlant.place` puts JSBSim at the plan's first state and trims it there
-(airspeed, air-relative flight-path angle and turn rate of that state): trimmed in still air at
-the air-relative velocity, then placed again with the ground velocity of the wind at the start
+(:func:`fwctl.jsbsim.trim.trim_jsbsim`: the airspeed, air-relative flight-path angle and turn
+rate of that state, a coordinated turn with the engines at steady RPM, at its position, altitude
+and course): trimmed in still air, then placed with the ground velocity of the wind at the start
 (a steady state in a constant wind is the still-air trim carried by the air mass); the loop
-starts from JSBSim's trimmed state and inputs. An aircraft JSBSim cannot trim
-there is a one-line :class:`fwctl.errors.InfeasibleError`.
+starts from JSBSim's trimmed state and inputs. An aircraft JSBSim cannot trim there is a
+one-line :class:`fwctl.errors.InfeasibleError` (a command at its limit) or
+:class:`fwctl.errors.SolverError`.
 """
 
 from __future__ import annotations
@@ -40,15 +42,13 @@ import numpy as np
 
 from fwctl.errors import ConfigError, InfeasibleError, SolverError
 from fwctl.jsbsim.bridge import DEFAULT_DT_S, JSBSimBridge
-from fwctl.jsbsim.fdm import FT_M, quiet
 from fwctl.jsbsim.model_files import PLANT_PREFIX, JSBSimModel, resolve_model
+from fwctl.jsbsim.trim import trim_jsbsim
+from fwctl.model.geodesy import ned_to_geodetic
 from fwctl.model.layout import INPUT, NU, STATE, rotation_from_state
 from fwctl.model.rotation import R_to_euler
 from fwctl.sim.plant import Measurements
 
-_TRIM_MODE_FULL = 1  # JSBSim's FGTrim modes: tFull (straight), tTurn (coordinated turn at the ic bank)
-_TRIM_MODE_TURN = 5
-_TURN_BANK_RAD = math.radians(0.5)  # below this bank the start is trimmed as straight flight
 
 
 def jsbsim_version() -> str:
@@ -124,9 +124,7 @@ class JSBSimPlant:
         # velocity in wind), then place the trimmed aircraft again with the wind's ground velocity
         x_air = np.array(x0, dtype=float)
         x_air[STATE.slice("v")] -= w
-        b.initialize(x_air, u0)
-        self.trim = _trim_straight_or_turn(b, cond)
-        x_trim, u_trim = b.state(), b.applied_inputs()
+        x_trim, u_trim, self.trim = _trim_on_plan(b, x_air, cond)
         x_trim[STATE.slice("v")] += w
         b.initialize(x_trim, u_trim, w)
         self._steps, self._t_s = 0, 0.0
@@ -177,36 +175,21 @@ class JSBSimPlant:
         return STATE.get(self.x, "p")
 
 
-def _trim_straight_or_turn(bridge: JSBSimBridge, cond: dict) -> dict:
-    """JSBSim's own trim (``simulation/do_simple_trim``) at the airspeed and air-relative flight
-    path of ``cond``: a coordinated turn at its bank, or straight flight when the bank is below
-    0.5°. The trim's FCS trim commands are moved into the surface commands so that fwctl's
-    commands start from the trimmed surfaces. Returns what was trimmed (JSON-ready)."""
-    import jsbsim
-
-    fdm = bridge.fdm
-    turn = abs(cond["bank_rad"]) >= _TURN_BANK_RAD
-    fdm["ic/vt-fps"] = cond["airspeed_m_s"] / FT_M
-    fdm["ic/gamma-rad"] = cond["flight_path_rad"]
-    fdm["ic/phi-rad"] = cond["bank_rad"] if turn else 0.0
-    mode = _TRIM_MODE_TURN if turn else _TRIM_MODE_FULL
-    shape = f"a turn at {math.degrees(cond['bank_rad']):.1f} deg bank" if turn else "straight flight"
-    what = (f"{shape} at {cond['airspeed_m_s']:.1f} m/s, flight path {math.degrees(cond['flight_path_rad']):.1f} deg")
-    with quiet():
-        try:
-            fdm["simulation/do_simple_trim"] = mode
-        except jsbsim.TrimFailureError:
-            ok = False
-        else:
-            ok = True
-    if not ok:
-        raise InfeasibleError(f"JSBSim cannot trim {bridge.model.name} for {what} (the start of the plan)")
-    u = bridge.applied_inputs()
-    for prop in ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm", "fcs/yaw-trim-cmd-norm"):
-        if fdm.get_property_manager().hasNode(prop):
-            fdm[prop] = 0.0
-    bridge.set_inputs(u)
-    return {"method": "do_simple_trim", "mode": "turn" if turn else "straight", "airspeed_m_s": cond["airspeed_m_s"],
-            "flight_path_deg": math.degrees(cond["flight_path_rad"]), "bank_deg": math.degrees(fdm["attitude/phi-rad"]),
-            "alpha_deg": math.degrees(fdm["aero/alpha-rad"]),
-            **{name: float(u[INPUT.index(name)]) for name in INPUT.element_names}}
+def _trim_on_plan(bridge: JSBSimBridge, x_air: np.ndarray, cond: dict) -> tuple[np.ndarray, np.ndarray, dict]:
+    """fwctl's trim of the JSBSim FDM (:func:`fwctl.jsbsim.trim.trim_jsbsim`: still air, engines
+    at steady RPM, a coordinated turn at the turn rate of ``cond``) at the airspeed, air-relative
+    flight path and turn rate of ``cond``, at the position, altitude and course of the
+    air-relative state ``x_air``. Returns the trimmed air-relative state (at ``x_air``'s
+    position), the trimmed inputs and what was trimmed (JSON-ready)."""
+    va = STATE.get(x_air, "v")
+    course = math.atan2(va[1], va[0])
+    lat, lon, alt = ned_to_geodetic(STATE.get(x_air, "p"), bridge.home_lla)
+    try:
+        tr = trim_jsbsim(bridge, cond["airspeed_m_s"], flight_path_rad=cond["flight_path_rad"],
+                         turn_rate_rad_s=cond["turn_rate_rad_s"], altitude_m=float(alt), heading_rad=course,
+                         latitude_deg=float(lat), longitude_deg=float(lon))
+    except (InfeasibleError, SolverError) as exc:
+        raise type(exc)(f"{exc.message} (the start of the plan)", path=exc.path) from None
+    x = tr.x.copy()
+    x[STATE.slice("p")] = STATE.get(x_air, "p")
+    return x, tr.u.copy(), tr.as_dict()

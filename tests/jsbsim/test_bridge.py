@@ -34,8 +34,9 @@ def test_initial_state_and_inputs_read_back_exactly(bridge):
 
 def test_the_asymmetric_elevator_range_is_inverted_exactly():
     b = JSBSimBridge(resolve_model("c172p"))
-    lo, hi = b.command_map.surfaces["delta_e"].deflection_range_rad
-    assert np.degrees([lo, hi]) == pytest.approx([-28.0, 23.0], abs=0.1)  # c172p.xml elevator range
+    m = b.actuator_map
+    lo, hi = sorted(m.elevator_sign * np.array([m.elevator_at_cmd_minus1_deg, m.elevator_at_cmd_plus1_deg]))
+    assert [lo, hi] == pytest.approx([-28.0, 23.0], abs=0.1)  # c172p.xml elevator range
     for de in (np.radians(-25.0), np.radians(-5.0), np.radians(20.0)):
         b.initialize(level_state(50.0), np.array([0.6, de, 0.0, 0.0]))
         assert b.applied_inputs()[INPUT.index("delta_e")] == pytest.approx(de, abs=1e-4)

@@ -55,7 +55,8 @@ def test_jsbsim_steps_ending_in_the_period_and_the_straight_trim_holds(actuators
     plant = JSBSimPlant("jsbsim:J3Cub")
     x0 = _level(V_CUB)
     u = plant.place(x0, np.array([0.5, 0.0, 0.0, 0.0]), np.zeros(3))
-    assert plant.trim["mode"] == "straight" and 0.0 < u[INPUT.index("delta_t")] < 1.0
+    assert plant.trim["method"] == "fwctl" and plant.trim["turn_rate_deg_s"] == 0.0
+    assert 0.0 < u[INPUT.index("delta_t")] < 1.0
     np.testing.assert_allclose(STATE.get(plant.x, "p"), STATE.get(x0, "p"), atol=1e-6)
     steps, offsets = _fly_held(plant, actuators, u, 100)
     # 1/120 s against 10 ms: one step per period, two every fifth; JSBSim is never ahead of the
@@ -82,7 +83,7 @@ def test_turn_trim_at_the_plan_bank_and_trimmed_inputs_come_back_as_commands(act
     assert cond["turn_rate_rad_s"] == pytest.approx(9.81 * math.tan(bank) / V_CUB, rel=1e-9)
     plant = JSBSimPlant("jsbsim:J3Cub")
     u = plant.place(x0, np.array([0.5, 0.0, 0.0, 0.0]), np.zeros(3))
-    assert plant.trim["mode"] == "turn"
+    assert plant.trim["turn_rate_deg_s"] == pytest.approx(math.degrees(cond["turn_rate_rad_s"]))
     _fly_held(plant, actuators, u, 300)  # 3 s holding the trimmed inputs as fwctl commands
     roll = R_to_euler(rotation_from_state(plant.x))[0]
     assert math.degrees(roll) == pytest.approx(30.0, abs=1.0)
@@ -109,7 +110,8 @@ def test_fwctl_wind_drives_jsbsim_atmosphere_and_is_what_the_record_sees(actuato
 
 
 def test_a_start_jsbsim_cannot_trim_is_one_line():
-    with pytest.raises(InfeasibleError, match=r"^JSBSim cannot trim J3Cub for straight flight at 6\.0 m/s"):
+    with pytest.raises(InfeasibleError, match=r"^JSBSim J3Cub cannot be trimmed at 6 m/s.*at its limit.*"
+                                              r"\(the start of the plan\)$"):
         JSBSimPlant("jsbsim:J3Cub").place(_level(6.0), np.zeros(4), np.zeros(3))
 
 
