@@ -53,3 +53,7 @@ class FwctlWarning(_FileMessage, UserWarning):
     had to be assumed. Library code issues it with :func:`warnings.warn`; the CLI shows it as
     one line ``fwctl: warning: <file>: <message>``. ``str(w)`` is ``"<file>: <message>"`` (just
     the message when no file is known)."""
+
+
+class LinkError(FwctlError):
+    """A MAVLink connection cannot be opened, or the vehicle on it does not answer as needed."""

@@ -43,6 +43,7 @@ LAYERS: dict[str, int] = {
     "fwctl.jsbsim": 4,
     "fwctl.sim": 5,
     "fwctl.report": 6,
+    "fwctl.link": 6,
     "sysid": 6,
     "fwctl.cli": 7,
 }

@@ -17,6 +17,7 @@ import click
 from fwctl import __version__
 from fwctl.cli.aircraft import aircraft_group
 from fwctl.cli.common import FwctlGroup
+from fwctl.cli.fly import fly_command, sitl_command
 from fwctl.cli.plan import plan_command
 from fwctl.cli.score import score_command
 from fwctl.cli.sim import sim_command
@@ -35,6 +36,8 @@ def cli() -> None:
     fwctl sim     NMPC closed loop in wind                       -> flight.mcap
     fwctl score   metrics, comparison tables and plots of flights
     fwctl sweep   fly a grid of winds x sampling strategies        -> sweep.json
+    fwctl fly     the NMPC flies a PX4 vehicle over MAVLink          -> flight.mcap
+    fwctl sitl    a MAVLink test vehicle (not an autopilot) for fly
     fwctl aircraft show|trim|modes   inspect an aircraft file
 
     Frames: NED inertial, FRD body; SI units; wind is the velocity of the air mass
@@ -48,6 +51,8 @@ cli.add_command(sim_command)
 cli.add_command(score_command)
 cli.add_command(sysid_command)
 cli.add_command(sweep_command)
+cli.add_command(fly_command)
+cli.add_command(sitl_command)
 
 
 def _terminate_as_interrupt(signum: int, frame) -> None:

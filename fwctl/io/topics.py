@@ -63,6 +63,20 @@ SOLVER_FIELDS = (
     "primal_residual", "stationarity", "fallback",
 )
 
+# Real-time accounting of a flown flight (fwctl fly), one row per control period.
+REALTIME = "/fwctl/realtime"
+REALTIME_SCHEMA = "fwctl.Realtime"
+REALTIME_FIELDS = (
+    "state_age_s",  # age of the newest vehicle state at the period's start (local receive clock)
+    "lateness_s",  # how late the period started against its schedule
+    "solve_time_s",  # NMPC solve (the solver's own clock)
+    "send_time_s",  # from the period's scheduled start to the setpoint written to the link
+    "state_to_setpoint_s",  # from receiving the newest state to writing the setpoint
+    "missed_deadline",  # 1 when the setpoint left after the period's end (or not at all)
+    "streaming",  # 1 when setpoints were sent this period (0: shadow mode or handed back)
+    "offboard",  # 1 when the vehicle's last heartbeat said OFFBOARD
+)
+
 # Noisy sensor view of the flight (what a real log would hold); sysid reads this.
 SENSORS = "/fwctl/sensors"
 SENSORS_SCHEMA = "fwctl.Sensors"

@@ -96,8 +96,7 @@ class TrackingController:
         u_cmd = res.u.copy()
         om = self._omega
         if self.rate_loop is not None:
-            frac = min(self.rate_setpoint_lead_s / mpc.dt, 1.0)
-            om_sp = (1 - frac) * res.predicted_states[0, om] + frac * res.predicted_states[1, om]
+            om_sp = self.lead_rate_setpoint(res)
             va_hat = float(np.linalg.norm(STATE.get(x_hat, "v") - wind_est))
             u_cmd = self.rate_loop.command(t_s, om_sp, STATE.get(x_hat, "omega"), va_hat, res.u[self._i_thrust])
         else:
@@ -105,3 +104,10 @@ class TrackingController:
         note = (f"NMPC fallback at t = {t_s:.2f} s ({res.status_name}); shifted previous solution applied"
                 if res.fallback else None)
         return Command(u=u_cmd, omega_sp=om_sp, sampled=sampled, result=res, note=note)
+
+    def lead_rate_setpoint(self, res) -> np.ndarray:
+        """The body-rate setpoint (rad/s, FRD) of a solve for a rate loop: the optimal trajectory's
+        ω ``rate_setpoint_lead_s`` ahead (linear between its first two nodes)."""
+        om = self._omega
+        frac = min(self.rate_setpoint_lead_s / self.nmpc.dt, 1.0)
+        return (1 - frac) * res.predicted_states[0, om] + frac * res.predicted_states[1, om]
