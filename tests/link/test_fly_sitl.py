@@ -1,0 +1,150 @@
+"""``fwctl fly`` against ``fwctl sitl`` over UDP loopback, in wall-clock time (two processes).
+
+Short flights: the offboard switch with signed setpoints accepted and Ctrl-C handing back, a 1 s
+link outage that the vehicle's failsafe answers while fly stops with one line, and a wrong signing
+key that gets no setpoint accepted. The 60 s comparison with ``fwctl sim`` is in
+benchmarks/bench_fly.py and the slow test below.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fwctl.io import topics
+from fwctl.io.flight_artifact import load_flight
+from fwctl.io.mcap import read_artifact
+from fwctl.score.metrics import compute_metrics
+
+KEY = "a test passphrase for the link"
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Proc:
+    """A background fwctl process whose stderr is collected to a file."""
+
+    def __init__(self, args: list[str], env: dict, tmp: Path, name: str):
+        self.err_path = tmp / f"{name}.err"
+        self.out_path = tmp / f"{name}.out"
+        self.p = subprocess.Popen(["fwctl", *args], env=env, stdout=open(self.out_path, "w"),
+                                  stderr=open(self.err_path, "w"))
+
+    def err(self) -> str:
+        return self.err_path.read_text()
+
+    def out(self) -> str:
+        return self.out_path.read_text()
+
+    def wait_for(self, text: str, timeout_s: float) -> float:
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            if text in self.err():
+                return time.monotonic()
+            if self.p.poll() is not None:
+                break
+            time.sleep(0.05)
+        raise AssertionError(f"{text!r} not seen; stderr:\n{self.err()[-2000:]}")
+
+    def stop(self, timeout_s: float = 15.0) -> int:
+        if self.p.poll() is None:
+            self.p.send_signal(signal.SIGINT)
+        return self.p.wait(timeout=timeout_s)
+
+
+@pytest.fixture
+def sitl(fwctl_env, tmp_path):
+    procs = []
+
+    def start(*extra: str) -> tuple[Proc, int]:
+        port = free_udp_port()
+        proc = Proc(["sitl", "--listen", f"udpin:127.0.0.1:{port}", "--wind", "0,8,0", "--format", "json", *extra],
+                    fwctl_env, tmp_path, f"sitl{len(procs)}")
+        procs.append(proc)
+        proc.wait_for("a test vehicle, not an autopilot", 60)
+        return proc, port
+
+    yield start
+    for proc in procs:
+        if proc.p.poll() is None:
+            proc.p.kill()
+
+
+def sitl_summary(proc: Proc) -> dict:
+    assert proc.stop() == 0, proc.err()
+    return json.loads(proc.out())
+
+
+def test_offboard_signed_setpoints_and_ctrl_c_hands_back(sitl, fwctl_env, tmp_path):
+    vehicle, port = sitl("--signing-key", KEY)
+    out = tmp_path / "flight.mcap"
+    fly = Proc(["fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--signing-key", KEY, "-o", str(out)],
+               fwctl_env, tmp_path, "fly")
+    vehicle.wait_for("mode OFFBOARD", 60)
+    time.sleep(1.5)
+    fly.p.send_signal(signal.SIGINT)
+    assert fly.p.wait(timeout=20) == 130, fly.err()
+    summary = sitl_summary(vehicle)
+    modes = [(m["mode"], m["cause"]) for m in summary["modes"]]
+    assert modes == [("OFFBOARD", "requested by 255/191"), ("AUTO.LOITER", "requested by 255/191")]
+    assert summary["setpoints_accepted"] >= 50 and summary["rejected_messages"] == 0
+    assert summary["failsafes"] == 0
+
+    art = read_artifact(out)
+    assert art.kind == "fly" and not art.truncated
+    for topic in (topics.STATE, topics.REFERENCE, topics.COMMAND, topics.SOLVER, topics.REALTIME,
+                  topics.AIRCRAFT_POSE, topics.HORIZON):
+        assert art.count(topic) > 0, topic
+    summ = {k: json.loads(v) for k, v in art.metadata["fwctl.sim_summary"].items()}
+    assert summ["ended_by"] == "interrupted"
+    assert summ["handback"]["requested"] and summ["handback"]["requested_s"] < 0.01  # within one period
+    assert summ["handback"]["mode"] == "AUTO.LOITER"
+    assert "***" in art.metadata["fwctl.run"]["command_line"] and KEY not in art.metadata["fwctl.run"]["command_line"]
+    rt = art.table(topics.REALTIME)
+    assert np.nanmax(rt["offboard"]) == 1.0 and np.all(np.asarray(rt["streaming"]) == 1.0)
+    flight = load_flight(out)  # what fwctl score reads
+    metrics = compute_metrics(flight, skip_s=0.5)
+    assert np.isfinite(metrics["position_rmse_m"].value) and metrics["position_rmse_m"].value < 10.0
+
+
+def test_link_loss_failsafe_engages_and_fly_stops_in_one_line(sitl, fwctl_env, tmp_path):
+    vehicle, port = sitl("--offboard-loss", "0.5", "--blackout", "1.0,1.0")
+    out = tmp_path / "flight.mcap"
+    proc = subprocess.run(["fwctl", "fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "-o", str(out)],
+                          env=fwctl_env, capture_output=True, text=True, timeout=90)
+    assert proc.returncode == 4, proc.stderr
+    stops = [line for line in proc.stderr.splitlines() if line.startswith("fwctl: fly: stopped:")]
+    assert len(stops) == 1 and "no vehicle state" in stops[0] and "AUTO.LOITER" in stops[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+    summary = sitl_summary(vehicle)
+    assert summary["failsafes"] == 1
+    assert [m["mode"] for m in summary["modes"]] == ["OFFBOARD", "AUTO.LOITER"]
+    assert summary["modes"][1]["cause"].startswith("failsafe: offboard lost")
+    art = read_artifact(out)
+    assert art.kind == "fly" and not art.truncated and art.count(topics.STATE) > 50
+    assert np.isfinite(compute_metrics(load_flight(out), skip_s=0.5)["position_rmse_m"].value)
+
+
+def test_a_wrong_signing_key_gets_no_setpoint_accepted(sitl, fwctl_env, tmp_path):
+    vehicle, port = sitl("--signing-key", KEY)
+    proc = subprocess.run(["fwctl", "fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--signing-key",
+                           "not the vehicle's key", "--connect-timeout", "3", "-o", str(tmp_path / "f.mcap")],
+                          env=fwctl_env, capture_output=True, text=True, timeout=90)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1].startswith("fwctl: error: no vehicle heartbeat")
+    assert "signature" in proc.stderr
+    summary = sitl_summary(vehicle)
+    assert summary["setpoints_received"] == 0 and summary["setpoints_accepted"] == 0
+    assert summary["rejected_messages"] > 0 and summary["modes"] == []
+    assert not (tmp_path / "f.mcap").exists()
