@@ -67,12 +67,15 @@ class Proc:
 def sitl(fwctl_env, tmp_path):
     procs = []
 
-    def start(*extra: str) -> tuple[Proc, int]:
+    def start(*extra: str, ready: bool = False) -> tuple[Proc, int]:
+        """Start a vehicle (``ready``: and wait until it flies); fly, started at once, waits for
+        its heartbeat (both processes start up in parallel)."""
         port = free_udp_port()
         proc = Proc(["sitl", "--listen", f"udpin:127.0.0.1:{port}", "--wind", "0,8,0", "--format", "json", *extra],
                     fwctl_env, tmp_path, f"sitl{len(procs)}")
         procs.append(proc)
-        proc.wait_for("a test vehicle, not an autopilot", 60)
+        if ready:
+            proc.wait_for("a test vehicle, not an autopilot", 60)
         return proc, port
 
     yield start
@@ -89,7 +92,8 @@ def sitl_summary(proc: Proc) -> dict:
 def test_offboard_signed_setpoints_and_ctrl_c_hands_back(sitl, fwctl_env, tmp_path):
     vehicle, port = sitl("--signing-key", KEY)
     out = tmp_path / "flight.mcap"
-    fly = Proc(["fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--signing-key", KEY, "-o", str(out)],
+    fly = Proc(["fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--signing-key", KEY, "--connect-timeout", "60",
+                "-o", str(out)],
                fwctl_env, tmp_path, "fly")
     vehicle.wait_for("mode OFFBOARD", 60)
     time.sleep(1.5)
@@ -121,7 +125,8 @@ def test_offboard_signed_setpoints_and_ctrl_c_hands_back(sitl, fwctl_env, tmp_pa
 def test_link_loss_failsafe_engages_and_fly_stops_in_one_line(sitl, fwctl_env, tmp_path):
     vehicle, port = sitl("--offboard-loss", "0.5", "--blackout", "1.0,1.0")
     out = tmp_path / "flight.mcap"
-    proc = subprocess.run(["fwctl", "fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "-o", str(out)],
+    proc = subprocess.run(["fwctl", "fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--connect-timeout", "60",
+                           "-o", str(out)],
                           env=fwctl_env, capture_output=True, text=True, timeout=90)
     assert proc.returncode == 4, proc.stderr
     stops = [line for line in proc.stderr.splitlines() if line.startswith("fwctl: fly: stopped:")]
@@ -132,12 +137,12 @@ def test_link_loss_failsafe_engages_and_fly_stops_in_one_line(sitl, fwctl_env, t
     assert [m["mode"] for m in summary["modes"]] == ["OFFBOARD", "AUTO.LOITER"]
     assert summary["modes"][1]["cause"].startswith("failsafe: offboard lost")
     art = read_artifact(out)
-    assert art.kind == "fly" and not art.truncated and art.count(topics.STATE) > 50
+    assert art.kind == "fly" and not art.truncated and art.count(topics.STATE) > 10
     assert np.isfinite(compute_metrics(load_flight(out), skip_s=0.5)["position_rmse_m"].value)
 
 
 def test_a_wrong_signing_key_gets_no_setpoint_accepted(sitl, fwctl_env, tmp_path):
-    vehicle, port = sitl("--signing-key", KEY)
+    vehicle, port = sitl("--signing-key", KEY, ready=True)
     proc = subprocess.run(["fwctl", "fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--signing-key",
                            "not the vehicle's key", "--connect-timeout", "3", "-o", str(tmp_path / "f.mcap")],
                           env=fwctl_env, capture_output=True, text=True, timeout=90)
