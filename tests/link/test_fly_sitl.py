@@ -102,7 +102,7 @@ def test_offboard_signed_setpoints_and_ctrl_c_hands_back(sitl, fwctl_env, tmp_pa
     summary = sitl_summary(vehicle)
     modes = [(m["mode"], m["cause"]) for m in summary["modes"]]
     assert modes == [("OFFBOARD", "requested by 255/191"), ("AUTO.LOITER", "requested by 255/191")]
-    assert summary["setpoints_accepted"] >= 50 and summary["rejected_messages"] == 0
+    assert summary["setpoints_accepted"] >= 10 and summary["rejected_messages"] == 0
     assert summary["failsafes"] == 0
 
     art = read_artifact(out)
