@@ -55,7 +55,7 @@ def assert_artifact(path: Path, kind: str, topics: tuple[str, ...]) -> None:
 
 def test_every_example_has_its_files():
     names = sorted(p.name for p in EXAMPLES.iterdir() if p.is_dir())
-    assert names == ["infeasible_reference", "paper_wind_sweep", "quickstart", "real_log_scoring",
+    assert names == ["fly_sitl", "infeasible_reference", "paper_wind_sweep", "quickstart", "real_log_scoring",
                      "sysid_to_flight"]
     for name in names:
         script = (EXAMPLES / name / "run.sh").read_text()
@@ -249,3 +249,14 @@ def test_real_log_scoring_with_a_user_log(tmp_path, run_example, assert_png, sco
     assert metric(rows, "cross_track_rmse [m]") < 1.5
     assert metric(rows, "cross_track_max [m]") < 4.0
     assert_png(out / "mine" / "path_3d.png")
+
+
+def test_fly_sitl(tmp_path, run_example):
+    proc = run_example("fly_sitl", tmp_path)
+    assert_artifact(tmp_path / "flight.mcap", "fly",
+                    ("/fwctl/state", "/fwctl/reference", "/fwctl/realtime", "/aircraft/pose", "/nmpc/horizon"))
+    vehicle = json.loads((tmp_path / "sitl.json").read_text())
+    assert [m["mode"] for m in vehicle["modes"]] == ["OFFBOARD", "AUTO.LOITER"]
+    assert vehicle["setpoints_accepted"] > 0 and vehicle["failsafes"] == 0
+    assert "ended: duration" in (tmp_path / "fly.txt").read_text()
+    assert "position" in proc.stdout
