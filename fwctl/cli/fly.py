@@ -23,6 +23,7 @@ from fwctl.link.protocol import LinkImpairment, MavLink, parse_signing_key
 from fwctl.link.sitl import SitlConfig, SitlVehicle
 from fwctl.plan.planner import with_aircraft
 from fwctl.score.metrics import compute_metrics
+from fwctl.sim.jsbsim_plant import default_plant_dt_s, plant_from_spec
 from fwctl.sim.runner import DEFAULT_AIRCRAFT, default_plan
 
 FLY_SYSTEM_ID, FLY_COMPONENT_ID = 255, 191  # a ground/companion system id; MAV_COMP_ID_ONBOARD_COMPUTER
@@ -160,8 +161,9 @@ def _fly_text(out, cfg: FlyConfig, metrics, skip_s: float) -> str:
 @click.option("--plan", "plan_file", type=click.Path(dir_okay=False), default=None,
               help="plan.mcap: the vehicle starts trimmed at its start (default: the built-in mission).")
 @wind_option("--wind", help_extra=" Default 0.")
-@click.option("--plant", "plant", default="builtin", show_default=True,
-              help="The simulated aircraft's model: builtin (fwctl's plant at 1 kHz).")
+@click.option("--plant", "plant", default="builtin", show_default=True, metavar="builtin|jsbsim:MODEL",
+              help="The simulated aircraft: builtin (fwctl's plant at 1 kHz) or a JSBSim aircraft (jsbsim:c172p); "
+                   "the rate loop and hold keep --aircraft's model.")
 @click.option("--latency-ms", type=float, default=0.0, show_default=True, help="One-way link delay, each direction.")
 @click.option("--jitter-ms", type=float, default=0.0, show_default=True, help="Uniform extra delay up to this.")
 @click.option("--loss", type=float, default=0.0, show_default=True, help="Packet loss probability, each direction.")
@@ -184,16 +186,16 @@ def sitl_command(url, aircraft, plan_file, wind, plant, latency_ms, jitter_ms, l
     while body-rate setpoints stream, the offboard-loss failsafe to Hold, heartbeats with PX4's
     custom modes, SET_MESSAGE_INTERVAL. Events go to stderr; the summary to stdout at the end.
     """
-    if plant != "builtin":
-        raise ConfigError(f"--plant {plant!r}: only 'builtin' is available to fwctl sitl")
     plan = _plan(plan_file, None)
     ac = load_aircraft(aircraft) if aircraft else plan.aircraft
-    cfg = SitlConfig(wind_ned=tuple(wind), offboard_loss_s=offboard_loss, blackout=_pair(blackout))
+    cfg = SitlConfig(wind_ned=tuple(wind), offboard_loss_s=offboard_loss, blackout=_pair(blackout),
+                     plant_dt_s=min(default_plant_dt_s(plant), 0.01))
+    plant_block = plant_from_spec(plant, cfg)
     key = parse_signing_key(signing_key) if signing_key else None
     imp = LinkImpairment(latency_s=latency_ms * 1e-3, jitter_s=jitter_ms * 1e-3, loss=loss, seed=seed)
     link = MavLink(url, system=cfg.system_id, component=cfg.component_id, signing_key=key, impairment=imp)
     try:
-        vehicle = SitlVehicle(plan, ac, cfg, link,
+        vehicle = SitlVehicle(plan, ac, cfg, link, plant=plant_block,
                               on_event=lambda t, text: click.echo(f"fwctl sitl: t = {t:.2f} s: {text}", err=True))
         click.echo(f"fwctl sitl: {ac.name} in AUTO.LOITER at the plan's start on {url} (a test vehicle, not an "
                    "autopilot)", err=True)

@@ -38,7 +38,7 @@ from fwctl.model.rotation import R_to_euler, R_to_quat
 from fwctl.model.trim import trim
 from fwctl.sim.actuators import ActuatorModel
 from fwctl.sim.environment import ConstantWind
-from fwctl.sim.plant import Plant
+from fwctl.sim.plant import Plant, PlantBlock
 from fwctl.sim.tracking import RateController
 
 #: Telemetry the vehicle streams unasked, Hz (MAV_CMD_SET_MESSAGE_INTERVAL changes them).
@@ -121,7 +121,7 @@ class SitlVehicle:
     ``on_event(t, text)`` hears mode changes, failsafes and command results."""
 
     def __init__(self, plan, aircraft: Aircraft, config: SitlConfig, link: proto.MavLink, *,
-                 on_event: Callable[[float, str], None] | None = None):
+                 on_event: Callable[[float, str], None] | None = None, plant: PlantBlock | None = None):
         self.cfg = cfg = config
         self.link = link
         self.mav = link.mav
@@ -132,9 +132,11 @@ class SitlVehicle:
         wind0 = np.asarray(cfg.wind_ned, dtype=float)
         ref = plan.reference_at(np.array([0.0]), wind0, sampling="wind-triangle")
         x0, u0 = ref["x"][0], ref["u"][0]
-        self.plant = Plant(aircraft, x0, dt_s=cfg.plant_dt_s, period_s=cfg.control_period_s)
+        # the plant block: fwctl's plant, or another one (JSBSim) behind the closed loop's plant protocol
+        self.plant = plant or Plant(aircraft, x0, dt_s=cfg.plant_dt_s, period_s=cfg.control_period_s)
+        u_start = self.plant.place(x0, u0, wind0)
         self.actuators = ActuatorModel.for_aircraft(aircraft)
-        self.actuators.reset(np.clip(u0, aircraft.input_lower, aircraft.input_upper))
+        self.actuators.reset(np.clip(u_start, aircraft.input_lower, aircraft.input_upper))
         tr = trim(aircraft, plan.airspeed_m_s)
         self.rate_loop = RateController(aircraft, cfg.rate_loop_hz, tr.u)
         self.hold = HoldController(plan.airspeed_m_s, float(tr.euler[1]), float(tr.u[INPUT.index("delta_t")]))
@@ -240,7 +242,7 @@ class SitlVehicle:
             self.stats.failsafes += 1
             self._set_mode(proto.HOLD, f"failsafe: offboard lost for {cfg.offboard_loss_s:g} s")
         x = self.plant.x
-        wind = self.wind_model.wind_ned(self._t, STATE.get(x, "p"), 0.0)
+        wind = self.plant.wind_seen(self.wind_model.wind_ned(self._t, STATE.get(x, "p"), 0.0))
         va = float(np.linalg.norm(STATE.get(x, "v") - wind))
         if self.mode == proto.OFFBOARD:
             omega_sp, thrust = self._setpoint
