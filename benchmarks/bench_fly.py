@@ -58,12 +58,13 @@ def fly_case(tmp: Path, duration: float, latency_ms: float, loss: float) -> dict
     sitl = subprocess.Popen([FWCTL, "sitl", "--listen", f"udpin:127.0.0.1:{port}", "--wind", "0,8,0",
                              "--latency-ms", str(latency_ms), "--loss", str(loss), "--format", "json"],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    # SIGTERM ends it like Ctrl-C (and works where a background job ignores SIGINT)
     try:
         proc = subprocess.run([FWCTL, "fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--duration",
                                str(duration), "--connect-timeout", "60", "--format", "json", "-o", str(out)],
                               capture_output=True, text=True, timeout=duration + 180)
     finally:
-        sitl.send_signal(signal.SIGINT)
+        sitl.send_signal(signal.SIGTERM)
         vehicle = json.loads(sitl.communicate(timeout=30)[0])
     if proc.returncode != 0:
         return {"error": proc.stderr.strip().splitlines()[-1:], "vehicle": vehicle}

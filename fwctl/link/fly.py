@@ -157,7 +157,7 @@ class _Clock:
         return int((time.monotonic() - self.t0) * 1e3) & 0xFFFFFFFF
 
 
-def wait_for_vehicle(link: proto.MavLink, timeout_s: float) -> tuple[int, int, VehicleTelemetry | None]:
+def wait_for_vehicle(link: proto.MavLink, timeout_s: float) -> tuple[int, int]:
     """The (system, component) of the first autopilot heartbeat on ``link``; LinkError after
     ``timeout_s`` without one (naming rejected signatures when there were any)."""
     m = proto.mavlink_module()
@@ -167,7 +167,7 @@ def wait_for_vehicle(link: proto.MavLink, timeout_s: float) -> tuple[int, int, V
         for msg in link.poll():
             if msg.get_type() == "HEARTBEAT" and msg.autopilot != m.MAV_AUTOPILOT_INVALID \
                     and msg.type not in (m.MAV_TYPE_GCS, m.MAV_TYPE_ONBOARD_CONTROLLER):
-                return msg.get_srcSystem(), msg.get_srcComponent(), None
+                return msg.get_srcSystem(), msg.get_srcComponent()
         time.sleep(0.05)
     hint = (f"; {link.rejected} message(s) refused for their signature: is the signing key the vehicle's?"
             if link.rejected else "")
@@ -277,7 +277,7 @@ class OffboardFlight:
     # --- the flight -------------------------------------------------------------------------------
     def run(self) -> FlyOutcome:
         cfg = self.cfg
-        self.sys, self.comp, _ = wait_for_vehicle(self.link, cfg.connect_timeout_s)
+        self.sys, self.comp = wait_for_vehicle(self.link, cfg.connect_timeout_s)
         self.tel = VehicleTelemetry(self.sys, frame=cfg.frame)
         self._request_rates()
         self._wait_state()

@@ -38,8 +38,10 @@ class Proc:
     def __init__(self, args: list[str], env: dict, tmp: Path, name: str):
         self.err_path = tmp / f"{name}.err"
         self.out_path = tmp / f"{name}.out"
+        # Ctrl-C reaches the child even when the tests run as a background job (which ignores SIGINT)
         self.p = subprocess.Popen(["fwctl", *args], env=env, stdout=open(self.out_path, "w"),
-                                  stderr=open(self.err_path, "w"))
+                                  stderr=open(self.err_path, "w"),
+                                  preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
     def err(self) -> str:
         return self.err_path.read_text()
