@@ -11,14 +11,15 @@ PORT="${PORT:-$("$PYTHON" -c 'import socket; s = socket.socket(socket.AF_INET, s
 # 1. The test vehicle: fwctl's plant, airborne at the plan's start in Hold (not an autopilot).
 fwctl sitl --listen "udpin:127.0.0.1:$PORT" --wind 0,8,0 --format json > "$OUT/sitl.json" 2> "$OUT/sitl.log" &
 SITL=$!
-trap 'kill -INT $SITL 2>/dev/null || true' EXIT
+trap 'kill -TERM $SITL 2>/dev/null || true' EXIT
 
 # 2. Take it over, fly the plan for DURATION s, hand it back (exit 0), record flight.mcap.
 fwctl fly --connect "udpout:127.0.0.1:$PORT" --takeover --duration "$DURATION" --connect-timeout 60 \
     -o "$OUT/flight.mcap" | tee "$OUT/fly.txt"
 
-# 3. Stop the vehicle (it prints what it saw) and score the flight like a sim flight.
-kill -INT $SITL; wait $SITL || true
+# 3. Stop the vehicle (SIGTERM ends it like Ctrl-C; a background job ignores SIGINT), show what it
+#    saw, and score the flight like a sim flight.
+kill -TERM $SITL; wait $SITL || true
 trap - EXIT
 cat "$OUT/sitl.json"; echo
 fwctl score "$OUT/flight.mcap" | tee "$OUT/score.txt"
