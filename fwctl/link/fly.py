@@ -46,6 +46,9 @@ from fwctl.sim.tracking import TrackingController
 REQUESTED_RATES_HZ = {"ATTITUDE_QUATERNION": None, "LOCAL_POSITION_NED": None, "VFR_HUD": 20.0,
                       "WIND_COV": 10.0, "HIGHRES_IMU": 50.0, "HOME_POSITION": 1.0}
 
+#: The corridor check (distance to the plan) runs every this many periods.
+CORRIDOR_EVERY = 10
+
 #: Why a flight ended (FlyOutcome.ended_by); those after "interrupted" are safety hand-backs.
 ENDINGS = ("duration", "interrupted", "stale_state", "deviation", "fallbacks", "vehicle_left_offboard",
            "offboard_refused")
@@ -383,9 +386,11 @@ class OffboardFlight:
                 if fallbacks_in_row >= cfg.max_fallbacks:
                     ended_by, message = "fallbacks", f"{fallbacks_in_row} solver fallbacks in a row at t = {t:.2f} s"
                     break
-                p = STATE.get(x_hat, "p")
-                s_proj = float(self.plan.path.project(p, s_proj))
-                deviation = float(np.linalg.norm(p - self.plan.path.position(s_proj)))
+                deviation = 0.0
+                if k % CORRIDOR_EVERY == 0:  # the corridor at 10 Hz: a projection costs ~ a solve
+                    p = STATE.get(x_hat, "p")
+                    s_proj = float(self.plan.path.project(p, s_proj, iterations=4))
+                    deviation = float(np.linalg.norm(p - self.plan.path.position(s_proj)))
                 if deviation > cfg.max_deviation_m and streaming:
                     ended_by = "deviation"
                     message = (f"aircraft {deviation:.1f} m from the plan (> --max-deviation "
