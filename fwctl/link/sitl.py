@@ -179,6 +179,8 @@ class SitlVehicle:
             if msg.target_system not in (0, self.cfg.system_id):
                 return
             if proto.is_rate_setpoint(msg.type_mask):
+                if self.stats.setpoints_received == 0:
+                    self._event(f"offboard setpoints arriving from {msg.get_srcSystem()}/{msg.get_srcComponent()}")
                 self.stats.setpoints_received += 1
                 self._last_signal_t = self._t
                 if self.mode == proto.OFFBOARD:

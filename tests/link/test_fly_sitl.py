@@ -1,9 +1,9 @@
 """``fwctl fly`` against ``fwctl sitl`` over UDP loopback, in wall-clock time (two processes).
 
-Short flights: the offboard switch with signed setpoints accepted and Ctrl-C handing back, a 1 s
-link outage that the vehicle's failsafe answers while fly stops with one line, and a wrong signing
-key that gets no setpoint accepted. The 60 s comparison with ``fwctl sim`` is in
-benchmarks/bench_fly.py and the slow test below.
+Short flights: a wrong signing key getting no setpoint accepted, then the offboard switch with
+signed setpoints accepted and Ctrl-C handing back (one vehicle); a 1 s link outage that the
+vehicle's failsafe answers while fly stops with one line. The 60 s comparison with ``fwctl sim``
+(with and without latency and loss) is benchmarks/bench_fly.py.
 """
 
 from __future__ import annotations
@@ -91,12 +91,22 @@ def sitl_summary(proc: Proc) -> dict:
     return json.loads(proc.out())
 
 
-def test_offboard_signed_setpoints_and_ctrl_c_hands_back(sitl, fwctl_env, tmp_path):
-    vehicle, port = sitl("--signing-key", KEY)
+def test_wrong_key_refused_then_signed_offboard_and_ctrl_c_hands_back(sitl, fwctl_env, tmp_path):
+    """One signed vehicle: a fly with the wrong key gets no setpoint through, then one with the
+    right key takes over, flies and hands back on Ctrl-C."""
+    vehicle, port = sitl("--signing-key", KEY, ready=True)
+    wrong = subprocess.run(["fwctl", "fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--signing-key",
+                            "not the vehicle's key", "--connect-timeout", "3", "-o", str(tmp_path / "wrong.mcap")],
+                           env=fwctl_env, capture_output=True, text=True, timeout=90)
+    assert wrong.returncode == 2
+    assert wrong.stderr.strip().splitlines()[-1].startswith("fwctl: error: no vehicle heartbeat")
+    assert "signature" in wrong.stderr
+    assert "setpoints arriving" not in vehicle.err() and "mode " not in vehicle.err()
+    assert not (tmp_path / "wrong.mcap").exists()
+
     out = tmp_path / "flight.mcap"
-    fly = Proc(["fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--signing-key", KEY, "--connect-timeout", "60",
-                "-o", str(out)],
-               fwctl_env, tmp_path, "fly")
+    fly = Proc(["fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--signing-key", KEY, "--connect-timeout",
+                "60", "-o", str(out)], fwctl_env, tmp_path, "fly")
     vehicle.wait_for("mode OFFBOARD", 60)
     time.sleep(1.5)
     fly.p.send_signal(signal.SIGINT)
@@ -104,8 +114,9 @@ def test_offboard_signed_setpoints_and_ctrl_c_hands_back(sitl, fwctl_env, tmp_pa
     summary = sitl_summary(vehicle)
     modes = [(m["mode"], m["cause"]) for m in summary["modes"]]
     assert modes == [("OFFBOARD", "requested by 255/191"), ("AUTO.LOITER", "requested by 255/191")]
-    assert summary["setpoints_accepted"] >= 10 and summary["rejected_messages"] == 0
-    assert summary["failsafes"] == 0
+    assert summary["setpoints_accepted"] >= 10 and summary["failsafes"] == 0
+    assert summary["rejected_messages"] > 0  # the wrong key's messages, all of them refused
+    assert summary["setpoints_received"] >= summary["setpoints_accepted"]
 
     art = read_artifact(out)
     assert art.kind == "fly" and not art.truncated
@@ -141,17 +152,3 @@ def test_link_loss_failsafe_engages_and_fly_stops_in_one_line(sitl, fwctl_env, t
     art = read_artifact(out)
     assert art.kind == "fly" and not art.truncated and art.count(topics.STATE) > 10
     assert np.isfinite(compute_metrics(load_flight(out), skip_s=0.5)["position_rmse_m"].value)
-
-
-def test_a_wrong_signing_key_gets_no_setpoint_accepted(sitl, fwctl_env, tmp_path):
-    vehicle, port = sitl("--signing-key", KEY, ready=True)
-    proc = subprocess.run(["fwctl", "fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--signing-key",
-                           "not the vehicle's key", "--connect-timeout", "3", "-o", str(tmp_path / "f.mcap")],
-                          env=fwctl_env, capture_output=True, text=True, timeout=90)
-    assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines()[-1].startswith("fwctl: error: no vehicle heartbeat")
-    assert "signature" in proc.stderr
-    summary = sitl_summary(vehicle)
-    assert summary["setpoints_received"] == 0 and summary["setpoints_accepted"] == 0
-    assert summary["rejected_messages"] > 0 and summary["modes"] == []
-    assert not (tmp_path / "f.mcap").exists()
