@@ -55,8 +55,8 @@ def assert_artifact(path: Path, kind: str, topics: tuple[str, ...]) -> None:
 
 def test_every_example_has_its_files():
     names = sorted(p.name for p in EXAMPLES.iterdir() if p.is_dir())
-    assert names == ["infeasible_reference", "paper_wind_sweep", "quickstart", "real_log_scoring",
-                     "sysid_to_flight"]
+    assert names == ["infeasible_reference", "jsbsim_any_aircraft", "paper_wind_sweep", "quickstart",
+                     "real_log_scoring", "sysid_to_flight"]
     for name in names:
         script = (EXAMPLES / name / "run.sh").read_text()
         assert script.startswith("#!/usr/bin/env bash") and "set -euo pipefail" in script, name
@@ -207,6 +207,24 @@ def test_sysid_to_flight(tmp_path, run_example):
     assert ident["thresholds"]["passed"] is True and ident["thresholds"]["failures"] == []
     assert r_ident <= limit
     assert pass_line == "PASS: the identified model flies within 1.5x of the true model's position RMSE"
+
+
+def test_jsbsim_any_aircraft(tmp_path, run_example, assert_png, score_rows):
+    """J3Cub converted from JSBSim and flown against JSBSim: the script's own thresholds passed
+    (exit 0); the numbers it printed are checked again here."""
+    proc = run_example("jsbsim_any_aircraft", tmp_path)
+    assert "flown on JSBSim within 3 m, 1 m/s and stall - 2 deg" in proc.stdout
+    toml = (tmp_path / "plane.toml").read_text()
+    assert "[actuator_map.jsbsim]" in toml and "JSBSim" in toml
+    for case in ("calm", "wind"):
+        assert_artifact(tmp_path / f"flight_{case}.mcap", "sim", ("/fwctl/state",))
+        assert (tmp_path / f"flight_{case}.ulg").stat().st_size > 10_000
+    rows = score_rows((tmp_path / "score.txt").read_text())
+    assert rows["aircraft"] == ["plane", "plane"]
+    for col in (0, 1):
+        assert metric(rows, "position_rmse [m]", col) < 3.0
+        assert metric(rows, "airspeed_error_mean [m/s]", col) < 1.0
+    assert_png(tmp_path / "plots" / "flight_wind" / "path_3d.png")
 
 
 def test_real_log_scoring(tmp_path, run_example, assert_png, score_rows, shared_dir):
