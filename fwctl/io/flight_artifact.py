@@ -14,7 +14,8 @@ Run metadata (``fwctl.run``) of a flight, as written and read here: ``aircraft``
 ``plant_aircraft`` (names), ``labels`` (JSON object), ``alpha_stall_rad`` (a number),
 ``input_lower`` / ``input_upper`` (JSON lists of 4 in the order
 :data:`fwctl.model.layout.INPUT`, null = unknown), ``scenario``, ``nmpc`` and ``plan``
-(JSON objects describing the run). The closing record ``fwctl.sim_summary`` holds the solver
+(JSON objects describing the run), and ``controller`` (a JSON object) for a flight not flown by
+the NMPC. The closing record ``fwctl.sim_summary`` holds the solver
 summary, one JSON value per key.
 """
 
@@ -102,7 +103,9 @@ class FlightRun:
     ``aircraft``: the controller's model; ``plant_aircraft``: the simulated aircraft when it
     differs (else None); ``labels``: sweep parameters (str -> JSON value); ``scenario``,
     ``nmpc``, ``plan``: JSON-ready descriptions of the scenario, the NMPC set-up and the plan;
-    ``command_line``: replaces the one taken from ``sys.argv`` when given.
+    ``command_line``: replaces the one taken from ``sys.argv`` when given; ``controller``: a
+    JSON-ready description of a controller other than the NMPC (the PX4-style baseline's name and
+    parameters), written as the ``controller`` metadata key when given.
     """
 
     aircraft: Aircraft
@@ -112,6 +115,7 @@ class FlightRun:
     plan: Mapping[str, Any]
     plant_aircraft: Aircraft | None = None
     command_line: str | None = None
+    controller: Mapping[str, Any] | None = None
 
     def metadata(self) -> dict[str, str]:
         """The run metadata (``fwctl.run``, str -> str) of the artifact (module docstring)."""
@@ -129,6 +133,8 @@ class FlightRun:
         }
         if self.command_line is not None:
             meta["command_line"] = self.command_line
+        if self.controller is not None:
+            meta["controller"] = json.dumps(dict(self.controller))
         return meta
 
 
@@ -196,7 +202,9 @@ class FlightRecorder:
         plant received, ``u_cmd``: what the controller asked for (order ``INPUT``); ``omega_sp``:
         body-rate set-point (rad/s, FRD); ``wind`` / ``wind_est``: true and estimated wind (NED,
         towards, m/s); ``sampled.reference``: the reference row (columns REFERENCE_FIELDS);
-        ``result``: the NMPC solve (``u``, solver statistics, ``predicted_states``); ``meas``:
+        ``result``: the NMPC solve (``u``, solver statistics, ``predicted_states``), or None for a
+        controller without a solver (no SOLVER row, no horizon; the thrust setpoint is the
+        commanded throttle); ``meas``:
         the plant's air data, specific force and angular acceleration; ``sensors``: a sensor
         model whose ``measure`` gives the SENSORS row, or None. ``x_hat`` is not recorded.
         """
@@ -212,28 +220,29 @@ class FlightRecorder:
         w.write_row(topics.REFERENCE, topics.REFERENCE_SCHEMA, topics.REFERENCE_FIELDS,
                     tuple(float(ref[f][0]) for f in topics.REFERENCE_FIELDS), t)
         w.write_row(topics.INPUT, topics.INPUT_SCHEMA, topics.INPUT_FIELDS, tuple(u_applied), t)
-        thrust = float(result.u[0])
+        thrust = float(result.u[0]) if result is not None else float(u_cmd[0])
         w.write_row(topics.COMMAND, topics.COMMAND_SCHEMA, topics.COMMAND_FIELDS,
                     (*u_cmd, *omega_sp, thrust), t)
         w.write_row(topics.WIND, topics.WIND_SCHEMA, topics.WIND_FIELDS, (*wind, *wind_est), t)
-        w.write_row(topics.SOLVER, topics.SOLVER_SCHEMA, topics.SOLVER_FIELDS, (
-            result.solve_time_s, result.sqp_iterations, result.qp_iterations, result.status, result.cost,
-            result.primal_residual, result.stationarity, int(result.fallback)), t)
+        if result is not None:
+            w.write_row(topics.SOLVER, topics.SOLVER_SCHEMA, topics.SOLVER_FIELDS, (
+                result.solve_time_s, result.sqp_iterations, result.qp_iterations, result.status, result.cost,
+                result.primal_residual, result.stationarity, int(result.fallback)), t)
         if sensors is not None:
             m = sensors.measure({"q_wxyz": q, "omega_body": om, "specific_force_body": meas.specific_force_body,
                                  "p_ned": p, "v_ned": v, "airspeed": meas.airspeed_m_s, "wind_est_ned": wind_est,
                                  "rho": self.rho, "inputs": u_applied})
             w.write_row(topics.SENSORS, topics.SENSORS_SCHEMA, topics.SENSORS_FIELDS,
                         tuple(m[f] for f in topics.SENSORS_FIELDS), t)
-        self._write_3d(t, p, q, result.predicted_states)
+        self._write_3d(t, p, q, None if result is None else result.predicted_states)
         self._k += 1
 
-    def _write_3d(self, t: float, p: np.ndarray, q: np.ndarray, predicted_states: np.ndarray) -> None:
+    def _write_3d(self, t: float, p: np.ndarray, q: np.ndarray, predicted_states: np.ndarray | None) -> None:
         """The Foxglove 3D topics of one step: pose, NMPC horizon, flown path (decimated)."""
         w = self.w
         if self._k % self.pose_every == 0:
             w.write_message(topics.AIRCRAFT_POSE, "foxglove.PoseInFrame", fx.pose_in_frame(t, p, q), t)
-        if self._k % self.horizon_every == 0:
+        if predicted_states is not None and self._k % self.horizon_every == 0:
             pts = predicted_states[:, 0:3]
             if np.all(np.isfinite(pts)):
                 w.write_message(topics.HORIZON, "foxglove.SceneUpdate",

@@ -15,10 +15,14 @@ import numpy as np
 from fwctl.aircraft import Aircraft
 from fwctl.control.config import NMPCConfig
 from fwctl.control.nmpc import NMPC
+from fwctl.control.px4.gains import fitted_params
+from fwctl.control.px4.params import Px4Params
+from fwctl.errors import ConfigError
 from fwctl.io.flight_artifact import FlightRecorder, FlightRun
 from fwctl.plan.plan import Plan
 from fwctl.plan.planner import make_plan
 from fwctl.sim.closed_loop import Scenario, SimStats, run
+from fwctl.sim.px4 import run_px4
 
 DEFAULT_AIRCRAFT = "aerosonde"
 DEFAULT_MISSION = {"shape": "circle", "radius_m": 150.0, "airspeed_m_s": 22.0, "altitude_m": 100.0}
@@ -58,22 +62,38 @@ def solver_summary(times_s: Sequence[float], iterations: Sequence[float]) -> dic
             "steps": int(t.size)}
 
 
+CONTROLLERS = ("nmpc", "px4")
+"""The controllers ``fwctl sim --controller`` flies: the NMPC, or the PX4-style baseline
+(:mod:`fwctl.sim.px4`)."""
+
+
 def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config: NMPCConfig | None = None,
              plant_aircraft: Aircraft | None = None, excitation: Callable[[float], np.ndarray] | None = None,
              progress: Callable[[int, int], None] | None = None, labels: Mapping[str, object] | None = None,
-             command_line: str | None = None, controller: NMPC | None = None) -> SimOutcome:
-    """Fly ``plan`` under ``scenario`` with the NMPC and write the flight artifact ``output``
-    (:mod:`fwctl.io.flight_artifact`).
+             command_line: str | None = None, controller: NMPC | None = None,
+             controller_kind: str = "nmpc", px4_params: Px4Params | None = None) -> SimOutcome:
+    """Fly ``plan`` under ``scenario`` with the NMPC (``controller_kind`` "nmpc") or the PX4-style
+    baseline ("px4", with ``px4_params``, default: PX4's defaults fitted to the plan's aircraft,
+    :func:`fwctl.control.px4.gains.fitted_params`) and write the flight artifact ``output``
+    (:mod:`fwctl.io.flight_artifact`). The flight's labels carry ``controller``; a PX4-style
+    flight's ``sampling`` label is "px4" (it samples no reference), so that it is a column of
+    its own in a sweep's pivot.
 
     ``plant_aircraft``: the simulated aircraft when it differs from the plan's (the controller's
     model); ``excitation(t) -> (4,)``: manoeuvres added to the commands; ``progress(step,
     n_steps)``: called every step; ``labels``: stored with the flight (over the defaults
-    aircraft, sampling, actuation, wind_m_s, seed); ``controller``: an NMPC to reuse.
+    aircraft, controller, sampling, actuation, wind_m_s, seed); ``controller``: an NMPC to reuse.
     """
+    if controller_kind not in CONTROLLERS:
+        raise ConfigError(f"unknown controller {controller_kind!r} (known: {', '.join(CONTROLLERS)})")
+    if controller_kind == "px4":
+        return _simulate_px4(plan, scenario, output, plant_aircraft=plant_aircraft, excitation=excitation,
+                             progress=progress, labels=labels, command_line=command_line,
+                             params=px4_params or fitted_params(plan.aircraft))
     cfg = nmpc_config or NMPCConfig()
     ac = plan.aircraft
     mpc = controller or NMPC(ac, cfg, control_period_s=scenario.control_period_s)
-    lab = {"aircraft": ac.name, "sampling": scenario.sampling, "actuation": scenario.actuation,
+    lab = {"aircraft": ac.name, "controller": "nmpc", "sampling": scenario.sampling, "actuation": scenario.actuation,
            "wind_m_s": round(float(np.linalg.norm(scenario.wind_ned)), 3), "seed": scenario.seed}
     lab.update(labels or {})
     flight_run = FlightRun(
@@ -99,3 +119,32 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
         raise
     path = recorder.close()
     return SimOutcome(path=path, stats=stats, build_info=mpc.build_info, solver=summary)
+
+
+def _simulate_px4(plan: Plan, scenario: Scenario, output: str | Path, *, plant_aircraft, excitation, progress,
+                  labels, command_line, params: Px4Params) -> SimOutcome:
+    """:func:`simulate` with the PX4-style baseline (no solver: the summary counts steps only)."""
+    ac = plan.aircraft
+    lab = {"aircraft": ac.name, "controller": "px4", "sampling": "px4", "actuation": "rates",
+           "wind_m_s": round(float(np.linalg.norm(scenario.wind_ned)), 3), "seed": scenario.seed}
+    lab.update(labels or {})
+    flight_run = FlightRun(aircraft=ac, plant_aircraft=plant_aircraft, labels=lab, scenario=scenario.as_dict(),
+                           nmpc={}, plan=plan.summary(), command_line=command_line,
+                           controller={"name": "px4", "params": params.as_dict()})
+    recorder = FlightRecorder(output, flight_run, plan.sample(), horizon_every=scenario.horizon_every,
+                              pose_every=scenario.pose_every)
+    try:
+        stats = run_px4(plan, scenario, params, plant_aircraft=plant_aircraft, recorder=recorder, progress=progress,
+                        excitation=excitation)
+        if stats.interrupted and recorder.steps == 0:
+            raise KeyboardInterrupt  # nothing flown: nothing to keep
+        summary = {"steps": stats.steps, "interrupted": stats.interrupted}
+        recorder.write_summary(summary)
+    except KeyboardInterrupt:
+        recorder.close_interrupted()
+        raise
+    except BaseException:
+        recorder.abort()
+        raise
+    path = recorder.close()
+    return SimOutcome(path=path, stats=stats, build_info={"controller": "px4"}, solver=summary)
