@@ -18,7 +18,7 @@ from fwctl.cli.common import warn_user
 from fwctl.errors import ConfigError
 from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS
 from fwctl.io.score_inputs import resolve_inputs
-from fwctl.score.metrics import score_row
+from fwctl.score.metrics import METRIC_INFO, score_row
 from fwctl.score.table import (
     FORMATS,
     THRESHOLD_OPTIONS,
@@ -31,8 +31,9 @@ from fwctl.score.table import (
 THRESHOLD_EXIT_CODE = 3
 DEFAULT_PIVOT = ("wind_m_s", "sampling")
 PIVOT_METRICS = ("airspeed_error_mean_m_s", "alpha_max_deg")
-PIVOT_COL_ORDER = ("wind-aware", "wind-triangle", "time")
-"""Sampling strategies first in this order: the seed's "with | without sampling"."""
+PIVOT_COL_ORDER = ("wind-aware", "wind-triangle", "time", "px4")
+"""Sampling strategies first in this order: the seed's "with | without sampling", then the
+PX4-style baseline."""
 
 
 def _threshold_options(fn):
@@ -70,10 +71,13 @@ def _threshold_options(fn):
               help="Also print the seed table layout: rows = ROW_KEY label, column groups = "
                    "COL_KEY label, cells = mean airspeed error and max alpha (default for a sweep "
                    "index: wind_m_s sampling).")
+@click.option("--pivot-metric", "pivot_metrics", multiple=True, metavar="METRIC",
+              help="A metric of the pivot's cells (repeatable; default: airspeed_error_mean_m_s and "
+                   "alpha_max_deg), e.g. cross_track_rmse_m.")
 @_threshold_options
 @click.pass_context
 def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_margin_deg, fmt,
-                  plot_dir, pivot, **threshold_values) -> None:
+                  plot_dir, pivot, pivot_metrics, **threshold_values) -> None:
     """Score flights: sim MCAPs, real logs (.ulg/.tlog/.bin, with --plan or against their own
     setpoints) or a sweep index (sweep.json); several flights are shown side by side.
 
@@ -85,6 +89,9 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
       fwctl score sweep.json --format markdown --plot plots/
     """
     thresholds = thresholds_from_options(threshold_values)
+    unknown = [m for m in pivot_metrics if m not in METRIC_INFO]
+    if unknown:
+        raise ConfigError(f"unknown --pivot-metric {', '.join(unknown)} (known: {', '.join(METRIC_INFO)})")
     notes: list[str] = []
     try:
         resolved = resolve_inputs(flights, plan=plan, alignment=alignment, warnings=notes)
@@ -99,7 +106,7 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
     pivot_keys = tuple(pivot) if pivot else (DEFAULT_PIVOT if resolved.from_sweep else None)
     if pivot_keys is not None:
         try:
-            pivot_table = pivot_sweep(rows, *pivot_keys, metrics=PIVOT_METRICS,
+            pivot_table = pivot_sweep(rows, *pivot_keys, metrics=tuple(pivot_metrics) or PIVOT_METRICS,
                                       col_order=PIVOT_COL_ORDER)
         except ConfigError as exc:
             if pivot:

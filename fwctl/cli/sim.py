@@ -1,4 +1,5 @@
-"""``fwctl sim``: fly a plan with the NMPC in wind → flight.mcap (and optionally a PX4 ULog)."""
+"""``fwctl sim``: fly a plan with the NMPC (or the PX4-style baseline) in wind → flight.mcap (and
+optionally a PX4 ULog)."""
 
 from __future__ import annotations
 
@@ -23,7 +24,9 @@ from fwctl.plan.sampling import SAMPLINGS
 from fwctl.score.metrics import Metric, compute_metrics
 from fwctl.sim.closed_loop import Gust, Scenario
 from fwctl.sim.plant import perturbed_aircraft
-from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, default_plan, simulate
+from fwctl.control.px4.gains import fitted_params
+from fwctl.control.px4.params import load_px4_params
+from fwctl.sim.runner import CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, default_plan, simulate
 
 
 @click.command("sim")
@@ -46,6 +49,11 @@ from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, def
               help="How the reference advances: integrate the progress speed, or project the aircraft on the path.")
 @click.option("--actuation", type=click.Choice(["surfaces", "rates"]), default="surfaces", show_default=True,
               help="Apply the NMPC's surfaces directly, or its body rates + thrust through a PX4-like rate loop.")
+@click.option("--controller", "controller_kind", type=click.Choice(CONTROLLERS), default="nmpc", show_default=True,
+              help="The NMPC, or the PX4-style baseline (NPFG, TECS, attitude and rate loops; docs/px4_baseline.md).")
+@click.option("--px4-params", "px4_params_file", type=click.Path(dir_okay=False), default=None,
+              help="QGroundControl .params file overriding the PX4-style baseline's parameters (after the "
+                   "[px4] table of --config).")
 @click.option("--mode", type=click.Choice(["sqp", "rti"]), default=None,
               help="NMPC solve: SQP to convergence (default) or real-time iteration.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None,
@@ -72,7 +80,7 @@ from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, def
               help="Output MCAP file.")
 @format_option
 def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence, gusts, sampling, progress_mode,
-                actuation, mode, config_file, u_ref, wind_estimate, state_estimate, perturb, initial_offset, seed,
+                actuation, controller_kind, px4_params_file, mode, config_file, u_ref, wind_estimate, state_estimate, perturb, initial_offset, seed,
                 labels, excite, excite_amplitude, ulog_file, output, fmt) -> None:
     """Fly a plan in closed loop with the NMPC and write flight.mcap.
 
@@ -98,10 +106,13 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
 
         excitation = default_excitation(plan.aircraft, duration, amplitude_scale=excite_amplitude)
         lab.setdefault("excitation", "multisine")
+    px4 = (load_px4_params(fitted_params(plan.aircraft), config_file=config_file, params_file=px4_params_file)
+           if controller_kind == "px4" else None)
     n_steps = int(round(duration / scn.control_period_s))
     with progress_bar(n_steps, "flying") as bar:
         out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, excitation=excitation,
-                       labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]))
+                       labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]),
+                       controller_kind=controller_kind, px4_params=px4)
     skip = min(10.0, duration / 3)
     metrics = compute_metrics(load_flight(out.path), skip_s=skip)
     result = {"output": str(out.path), "aircraft": plan.aircraft.name, "duration_s": out.stats.steps * scn.control_period_s,
@@ -110,7 +121,8 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     if ulog_file:
         export_px4_ulog(out.path, plan.aircraft, ulog_file)
         result["ulog"] = str(ulog_file)
-    emit(result, fmt, _summary_text(out, plan.aircraft.name, scn, wind, metrics, skip, ulog_file))
+    result["controller"] = controller_kind
+    emit(result, fmt, _summary_text(out, plan.aircraft.name, scn, wind, metrics, skip, ulog_file, controller_kind))
     if out.stats.interrupted:
         raise click.exceptions.Exit(130)
 
@@ -151,7 +163,7 @@ def _parse_labels(items: tuple[str, ...]) -> dict[str, str]:
 
 
 def _summary_text(out: SimOutcome, aircraft_name: str, scn: Scenario, wind: tuple[float, float, float],
-                  metrics: dict[str, Metric], skip_s: float, ulog_file: str | None) -> str:
+                  metrics: dict[str, Metric], skip_s: float, ulog_file: str | None, controller: str = "nmpc") -> str:
     """The human-readable summary of a flight in ``wind`` (NED towards, m/s): tracking metrics
     after ``skip_s`` and NMPC timing."""
 
@@ -160,14 +172,17 @@ def _summary_text(out: SimOutcome, aircraft_name: str, scn: Scenario, wind: tupl
         return "n/a" if m is None or not math.isfinite(m.value) else f"{m.value:.{d}f}{unit}"
 
     s = out.solver
+    how = "the PX4-style baseline" if controller == "px4" else f"the NMPC, {scn.sampling} sampling"
+    solver_line = ("  PX4-style: NPFG + TECS + attitude and rate loops, no solver" if controller == "px4" else
+        f"  NMPC  median {s.get('solve_time_median_ms', math.nan):.3f} ms   p99 {s.get('solve_time_p99_ms', math.nan):.3f} ms"
+        f"   SQP iterations {s.get('sqp_iterations_mean', math.nan):.2f}   fallbacks {out.stats.fallbacks}"
+        + (f"   not converged in {out.stats.not_converged} steps (iteration limit)" if out.stats.not_converged else ""))
     return "\n".join([
-        f"flew {out.stats.steps * scn.control_period_s:.1f} s of {aircraft_name}: {scn.sampling} sampling, "
+        f"flew {out.stats.steps * scn.control_period_s:.1f} s of {aircraft_name} with {how}, "
         f"wind {tuple(wind)} m/s" + (" (INTERRUPTED)" if out.stats.interrupted else ""),
         f"  position RMSE  {g('position_rmse_m', ' m')}   cross-track RMSE {g('cross_track_rmse_m', ' m')}"
         f"   (after the first {skip_s:.3g} s)",
         f"  airspeed error mean {g('airspeed_error_mean_m_s', ' m/s')}   max alpha {g('alpha_max_deg', ' deg')}",
-        f"  NMPC  median {s.get('solve_time_median_ms', math.nan):.3f} ms   p99 {s.get('solve_time_p99_ms', math.nan):.3f} ms"
-        f"   SQP iterations {s.get('sqp_iterations_mean', math.nan):.2f}   fallbacks {out.stats.fallbacks}"
-        + (f"   not converged in {out.stats.not_converged} steps (iteration limit)" if out.stats.not_converged else ""),
+        solver_line,
         f"  wrote {out.path}" + (f" and {ulog_file}" if ulog_file else ""),
     ])

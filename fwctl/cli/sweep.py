@@ -1,4 +1,5 @@
-"""``fwctl sweep``: fly a grid of winds × sampling strategies × directions × seeds → sweep.json."""
+"""``fwctl sweep``: fly a grid of winds × controllers (× sampling strategies) × directions × seeds →
+sweep.json."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import click
 from fwctl.cli.common import aircraft_option, emit, format_option, progress_bar
 from fwctl.plan.sampling import SAMPLINGS
 from fwctl.sim.closed_loop import Scenario
-from fwctl.sim.sweep import run_sweep, sweep_cases
+from fwctl.sim.sweep import CONTROLLERS, run_sweep, sweep_cases
 
 
 def _floats(text: str) -> list[float]:
@@ -24,6 +25,10 @@ def _floats(text: str) -> list[float]:
 @click.option("--winds", default="2 4 6 8 10", show_default=True, help="Wind speeds, m/s.")
 @click.option("--sampling", "samplings", multiple=True, type=click.Choice(SAMPLINGS),
               default=("time", "wind-aware", "wind-triangle"), show_default=True)
+@click.option("--controller", "controllers", multiple=True, type=click.Choice(CONTROLLERS), default=("nmpc",),
+              show_default=True,
+              help="Controllers to fly (repeatable): the NMPC with each --sampling, and/or the PX4-style "
+                   "baseline once per wind (its column: px4).")
 @click.option("--directions", type=int, default=4, show_default=True,
               help="Wind directions (towards), evenly spaced from north.")
 @click.option("--seeds", default="0", show_default=True, help="Seeds (turbulence, noise).")
@@ -33,13 +38,14 @@ def _floats(text: str) -> list[float]:
 @click.option("--jobs", type=int, default=None, help="Parallel flights (default: the number of cores).")
 @click.option("--outdir", "-o", default="sweep", show_default=True, help="Folder for the flights and sweep.json.")
 @format_option
-def sweep_command(plan_file, aircraft, winds, samplings, directions, seeds, duration, turbulence, config_file, jobs,
+def sweep_command(plan_file, aircraft, winds, samplings, controllers, directions, seeds, duration, turbulence, config_file, jobs,
                   outdir, fmt) -> None:
-    """Fly the seed's wind table: every wind speed × sampling strategy × direction × seed.
+    """Fly the seed's wind table: every wind speed × sampling strategy (× controller) × direction × seed.
 
     Then: fwctl score OUTDIR/sweep.json (rows = wind speed, columns = sampling strategy).
     """
-    cases = sweep_cases(_floats(winds), samplings, directions, [int(v) for v in _floats(seeds)])
+    cases = sweep_cases(_floats(winds), samplings, directions, [int(v) for v in _floats(seeds)],
+                        controllers=controllers)
     base = Scenario(duration_s=duration, turbulence=turbulence)
     with progress_bar(len(cases), "sweep") as bar:
         index = run_sweep(outdir, cases=cases, base=base, plan_file=plan_file, aircraft=aircraft,

@@ -98,7 +98,9 @@ def substeps_for(rate_max_1_s: float, dt_s: float, *, lam_h_max: float = 2.5, mi
 
 
 def load_config(path: str | Path | None = None) -> NMPCConfig:
-    """Defaults, overridden by a TOML file (top-level options and a ``[weights]`` table)."""
+    """Defaults, overridden by a TOML file (top-level options and a ``[weights]`` table; a
+    ``[px4]`` table belongs to the PX4-style baseline and is read by
+    :func:`fwctl.control.px4.params.load_toml_overrides`)."""
     if path is None:
         return NMPCConfig()
     p = Path(path)
@@ -111,6 +113,8 @@ def load_config(path: str | Path | None = None) -> NMPCConfig:
     top = {f.name: f for f in dataclasses.fields(NMPCConfig)}
     kwargs = {}
     for k, v in data.items():
+        if k == "px4":  # the PX4-style baseline's parameters (fwctl.control.px4.params)
+            continue
         if k not in top:
             raise ConfigError(f"unknown key '{k}' (known: {', '.join(sorted(top))})", path=p)
         if k == "weights":

@@ -230,3 +230,15 @@ def read_qgc_params(path: str | Path) -> dict[str, float]:
         raise ConfigError("not a text file (expected a QGroundControl .params file)", path=p) from None
     known = {f.name for f in dataclasses.fields(Px4Params)}
     return {k: v for k, v in parse_qgc_params(text, source=p).items() if k in known}
+
+
+def load_px4_params(aircraft_params: Px4Params, *, config_file: str | Path | None = None,
+                    params_file: str | Path | None = None) -> Px4Params:
+    """``aircraft_params`` (the fitted parameters) with the ``[px4]`` table of ``config_file``
+    and then the parameters of the QGroundControl ``params_file`` applied (module docstring)."""
+    out = aircraft_params
+    if config_file is not None:
+        out = out.replace(load_toml_overrides(config_file), source=config_file)
+    if params_file is not None:
+        out = out.replace(read_qgc_params(params_file), source=params_file)
+    return out
