@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The seed's table "NMPC airspeed tracking and AoA performance": wind 2..10 m/s x {wind-aware
-# sampling (the paper), no sampling (time), exact wind triangle} x wind directions, then the
-# table in the seed's layout and the airspeed-tracking figure (with vs without adjustment).
+# sampling (the paper), no sampling (time), exact wind triangle, and the PX4-style baseline
+# (NPFG + TECS + attitude/rate loops)} x wind directions, then the table in the seed's layout
+# and the airspeed-tracking figure (with vs without adjustment).
 # Outputs go to ${OUT:-./out}. QUICK=1: winds 2 and 10, one direction, 8 s flights
 # (the reproduction targets are then printed but not enforced: 8 s is a fraction of a lap).
 set -euo pipefail
@@ -17,15 +18,18 @@ fi
 FIG_WIND="${WINDS##* }"
 if [[ "$DIRECTIONS" -ge 4 ]]; then FIG_DIR=90; else FIG_DIR=0; fi
 
-# 1. Fly the grid in parallel (one process per core): 3 sampling strategies x winds x directions.
+# 1. Fly the grid in parallel (one process per core): 3 NMPC sampling strategies + the PX4-style
+#    baseline x winds x directions.
 fwctl sweep --aircraft aerosonde --winds "$WINDS" --directions "$DIRECTIONS" --seeds 0 \
-    --duration "$DURATION" -o "$OUT/sweep"
+    --duration "$DURATION" --controller nmpc --controller px4 -o "$OUT/sweep"
 
 # 2. Score it. The full output (one column per flight, then the pivot) goes to files; the pivot
 #    (rows = wind speed, column groups = sampling strategy) is printed.
-fwctl score "$OUT/sweep/sweep.json" > "$OUT/score.txt"
-fwctl score "$OUT/sweep/sweep.json" --format markdown > "$OUT/score.md"
-fwctl score "$OUT/sweep/sweep.json" --format json > "$OUT/score.json"
+PIVOT=(--pivot-metric airspeed_error_mean_m_s --pivot-metric alpha_max_deg
+       --pivot-metric position_rmse_m --pivot-metric cross_track_rmse_m)
+fwctl score "$OUT/sweep/sweep.json" "${PIVOT[@]}" > "$OUT/score.txt"
+fwctl score "$OUT/sweep/sweep.json" "${PIVOT[@]}" --format markdown > "$OUT/score.md"
+fwctl score "$OUT/sweep/sweep.json" "${PIVOT[@]}" --format json > "$OUT/score.json"
 awk 'BEGIN { RS = "" } { last = $0 } END { print last }' "$OUT/score.txt" | tee "$OUT/table.txt"
 
 # 3. The airspeed-tracking figure: with vs without wind adjustment (and the wind triangle).
