@@ -60,7 +60,8 @@ GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", 
               help="Plants (repeat): builtin, or perturbed:SCALE (coefficients scaled by a seeded factor in "
                    "[1-SCALE, 1+SCALE]).  [default: builtin]")
 @click.option("--controller", "controllers", multiple=True, type=click.Choice(CONTROLLERS),
-              help="Controllers (repeat).  [default: nmpc]")
+              help="Controllers (repeat): nmpc (one case per sampling) and px4, the PX4-style baseline "
+                   "(one case per wind, its pivot column px4).  [default: nmpc]")
 @click.option("--duration", type=float, default=60.0, show_default=True, help="Flight time per case, s.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None, help="NMPC config TOML.")
 @click.option("--workers", "--jobs", "workers", type=int, default=None,
