@@ -93,7 +93,7 @@ def test_quickstart(tmp_path, run_example, assert_png, score_rows):
 
 # one line of check_trend.py: "PASS  <text>" or "FAIL  <text>", the text holding the numbers
 CHECK_LINE = re.compile(r"^(PASS|FAIL)  (.*)$")
-CHECK_BELOW = re.compile(r"^wind (\d+) m/s: (wind-triangle|wind-aware) (mean V_a error|max alpha) "
+CHECK_BELOW = re.compile(r"^wind (\d+) m/s: (wind-triangle|wind-aware|px4) (mean V_a error|max alpha) "
                          r"(-?[\d.]+) (m/s|deg) (<|<=) ([\d.]+) (m/s|deg)( \(stall - 3\))?$")
 CHECK_GROWS = re.compile(r"^time sampling: (\w+) grows with the wind "
                          r"\(([\d.]+) at (\d+) m/s -> ([\d.]+) at (\d+) m/s\)$")
@@ -102,20 +102,20 @@ CHECK_GROWS = re.compile(r"^time sampling: (\w+) grows with the wind "
 def test_paper_wind_sweep(tmp_path, run_example, assert_png):
     proc = run_example("paper_wind_sweep", tmp_path)
     index = json.loads((tmp_path / "sweep" / "sweep.json").read_text())
-    assert len(index["flights"]) == 2 * 3  # winds 2 and 10, three samplings, one direction and seed
+    assert len(index["flights"]) == 2 * 4  # winds 2 and 10, three samplings + the baseline, one direction, seed
     table = (tmp_path / "table.txt").read_text()
     assert table.strip() in proc.stdout
     header = table.splitlines()[0]
-    assert "wind-aware" in header and "time" in header and "wind-triangle" in header
+    assert "wind-aware" in header and "time" in header and "wind-triangle" in header and "px4" in header
     rows = {line.split()[0]: line.split()[1:] for line in table.splitlines()[3:] if line[:1].isdigit()}
     assert set(rows) == {"2", "10"}
-    for cells in rows.values():
-        assert len(cells) == 6 and all(float(c) >= 0 for c in cells)
+    for cells in rows.values():  # 4 strategies x (V_a error, max alpha, position RMSE, cross-track RMSE)
+        assert len(cells) == 16 and all(float(c) >= 0 for c in cells)
     # even the short form shows the trend of the airspeed error: without sampling it grows with
-    # the wind and exceeds the wind-triangle error (columns: wind-aware, wind-triangle, time)
-    assert float(rows["10"][4]) > float(rows["2"][4]) > float(rows["2"][2])
+    # the wind and exceeds the wind-triangle error (groups: wind-aware, wind-triangle, time, px4)
+    assert float(rows["10"][8]) > float(rows["2"][8]) > float(rows["2"][4])
     assert_png(tmp_path / "airspeed_tracking.png")
-    for sampling in ("time", "wind-aware", "wind-triangle"):
+    for sampling in ("time", "wind-aware", "wind-triangle", "px4"):
         assert_artifact(tmp_path / "sweep" / f"w10_d0_{sampling}_s0.mcap", "sim", ("/fwctl/state",))
 
     # every check of checks.txt: its verdict is the comparison of the numbers it prints, and
@@ -123,9 +123,10 @@ def test_paper_wind_sweep(tmp_path, run_example, assert_png):
     # targets may fail there (the wind-aware error in the strongest wind, the growth of the
     # time sampling's max alpha); every other one must pass.
     col = {("wind-aware", "mean V_a error"): 0, ("wind-aware", "max alpha"): 1,
-           ("wind-triangle", "mean V_a error"): 2, ("wind-triangle", "max alpha"): 3}
+           ("wind-triangle", "mean V_a error"): 4, ("wind-triangle", "max alpha"): 5,
+           ("px4", "mean V_a error"): 12, ("px4", "max alpha"): 13}
     lines = (tmp_path / "checks.txt").read_text().splitlines()
-    assert len(lines) == 2 * 4 + 2
+    assert len(lines) == 2 * 6 + 2
     may_fail = []
     for line in lines:
         verdict, text = CHECK_LINE.match(line).groups()
@@ -141,7 +142,7 @@ def test_paper_wind_sweep(tmp_path, run_example, assert_png):
             name, lo_value, lo_wind, hi_value, hi_wind = m.groups()
             assert (lo_wind, hi_wind) == ("2", "10")
             holds = float(hi_value) > float(lo_value)
-            column = 4 if name == "airspeed_error_mean_m_s" else 5
+            column = 8 if name == "airspeed_error_mean_m_s" else 9
             assert float(lo_value) == pytest.approx(float(rows["2"][column]), abs=1e-3), line
             assert float(hi_value) == pytest.approx(float(rows["10"][column]), abs=1e-3), line
             quick_limited = name == "alpha_max_deg"

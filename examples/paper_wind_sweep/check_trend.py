@@ -9,7 +9,10 @@ its pivot (rows = wind_m_s, columns = sampling):
 - wind-aware (the paper's sampling): mean airspeed error below 1.5 m/s;
 - both: max angle of attack at least ``--margin-deg`` below the aircraft's alpha_stall_deg;
 - time (no sampling): mean airspeed error and max alpha grow with the wind speed (each at
-  the strongest wind above its value at the weakest).
+  the strongest wind above its value at the weakest);
+- px4 (the PX4-style baseline, when the sweep flew it): max angle of attack at least
+  ``--margin-deg`` below stall and mean airspeed error below 1.5 m/s (TECS holds the airspeed
+  whatever the wind; NPFG holds the track).
 
 Prints one line per check and exits 1 if any fails (0 if all pass).
 """
@@ -57,6 +60,11 @@ def main() -> int:
             a = cells.get((w, s, ALPHA))
             check(a is not None and a <= alpha_limit,
                   f"wind {w} m/s: {s} max alpha {f(a)} deg <= {alpha_limit:g} deg (stall - {args.margin_deg:g})")
+        a, e = cells.get((w, "px4", ALPHA)), cells.get((w, "px4", ERR))
+        if a is not None or e is not None:
+            check(a is not None and a <= alpha_limit,
+                  f"wind {w} m/s: px4 max alpha {f(a)} deg <= {alpha_limit:g} deg (stall - {args.margin_deg:g})")
+            check(e is not None and e < 1.5, f"wind {w} m/s: px4 mean V_a error {f(e)} m/s < 1.5 m/s")
     lo, hi = winds[0], winds[-1]
     for metric in (ERR, ALPHA):
         a, b = cells.get((lo, "time", metric)), cells.get((hi, "time", metric))
