@@ -127,15 +127,16 @@ class Px4StyleController:
 
 
 def run_px4(plan: Plan, scenario: Scenario, params: Px4Params, *, plant_aircraft: Aircraft | None = None,
-            recorder=None, progress=None, excitation=None) -> SimStats:
+            recorder=None, progress=None, excitation=None, plant=None) -> SimStats:
     """Fly ``plan`` under ``scenario`` with the PX4-style baseline (the counterpart of
     :func:`fwctl.sim.closed_loop.run`). The flight starts on the plan's wind-triangle reference
     at s = 0 for the estimated wind (trimmed in the wind, as every strategy of a sweep starts); in
     a wind not weaker than the airspeed, where no wind triangle exists, on the still-air reference
-    carried by the wind (NPFG's excess-wind handling then takes over). KeyboardInterrupt stops the loop and returns the statistics so far (``interrupted``)."""
+    carried by the wind (NPFG's excess-wind handling then takes over). KeyboardInterrupt stops the
+    loop and returns the statistics so far (``interrupted``)."""
     ctrl = Px4StyleController(plan, params, control_period_s=scenario.control_period_s)
     loop = ClosedLoop(scenario, plan.aircraft, ctrl, nominal_airspeed_m_s=plan.airspeed_m_s,
-                      plant_aircraft=plant_aircraft, excitation=excitation, recorder=recorder)
+                      plant_aircraft=plant_aircraft, excitation=excitation, recorder=recorder, plant=plant)
     w0 = loop.wind.wind_ned(0.0, np.zeros(3), plan.airspeed_m_s)
     w_est = loop.wind_estimator.estimate(0.0, w0, 0.0)
     w_h = np.array([w_est[0], w_est[1], 0.0])

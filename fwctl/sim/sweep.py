@@ -38,9 +38,11 @@ from pathlib import Path
 
 from fwctl import __version__
 from fwctl.errors import ConfigError, FwctlError
+from fwctl.jsbsim.model_files import PLANT_PREFIX, resolve_model
 from fwctl.io.sweep_index import SweepEntry, read_sweep_record, write_sweep_index
 from fwctl.sim.closed_loop import Scenario
 from fwctl.sim.environment import wind_from_speed_direction
+from fwctl.sim.jsbsim_plant import default_plant_dt_s, plant_from_spec
 from fwctl.sim.sweep_executors import LostTask, dask_executor, local_executor
 
 BUILTIN_PLANT = "builtin"
@@ -52,10 +54,15 @@ TURBULENCE_LEVELS = ("none", "light", "moderate")
 
 
 def check_plant(spec: str) -> str:
-    """A plant of the grid: ``builtin`` (the controller's own model at a fine step) or
+    """A plant of the grid: ``builtin`` (the controller's own model at a fine step),
     ``perturbed:SCALE`` (every main coefficient scaled by a seeded factor in [1 − SCALE,
-    1 + SCALE], :func:`fwctl.sim.plant.perturbed_aircraft`). Returns ``spec``; ConfigError otherwise."""
+    1 + SCALE], :func:`fwctl.sim.plant.perturbed_aircraft`) or ``jsbsim:MODEL`` (a JSBSim
+    aircraft, :mod:`fwctl.sim.jsbsim_plant`; the model must be found here, on the client). Returns
+    ``spec``; ConfigError (AircraftFileError for a JSBSim model) otherwise."""
     if spec == BUILTIN_PLANT:
+        return spec
+    if spec.startswith(PLANT_PREFIX):
+        resolve_model(spec)
         return spec
     if spec.startswith(PERTURBED_PREFIX):
         try:
@@ -65,7 +72,7 @@ def check_plant(spec: str) -> str:
         if 0.0 < scale < 1.0:
             return spec
         raise ConfigError(f"plant {spec!r}: the perturbation scale must be a number in (0, 1), e.g. perturbed:0.2")
-    raise ConfigError(f"unknown plant {spec!r} (builtin or perturbed:SCALE)")
+    raise ConfigError(f"unknown plant {spec!r} (builtin, perturbed:SCALE or {PLANT_PREFIX}MODEL)")
 
 
 @dataclass(frozen=True)
@@ -203,8 +210,9 @@ class SweepJob:
     """Everything a worker needs for one case, as plain data (it travels to another process or
     machine): the plan file's bytes (None: the built-in mission), the case's aircraft file (its
     file name and TOML text, resolved on the client), the base scenario, the case, the NMPC config
-    TOML text (None: defaults), and where to write (``shared_path``: a path every worker reaches;
-    None: send the MCAP back as bytes)."""
+    TOML text (None: defaults), the plant's integration step (s; None: the plant's default,
+    :func:`fwctl.sim.jsbsim_plant.default_plant_dt_s`), and where to write (``shared_path``: a
+    path every worker reaches; None: send the MCAP back as bytes)."""
 
     plan_bytes: bytes | None
     aircraft_file: str
@@ -212,6 +220,7 @@ class SweepJob:
     base: Scenario
     case: SweepCase
     config_text: str | None
+    plant_dt_s: float | None = None
     shared_path: str | None = None
 
 
@@ -279,8 +288,11 @@ def fly_case(job: SweepJob) -> CaseResult:
             plan, cfg = _worker_inputs(job, tmp)
             ac = plan.aircraft
             w = wind_from_speed_direction(case.wind_m_s, case.towards_deg)
+            jsbsim = case.plant.startswith(PLANT_PREFIX)
+            dt = job.plant_dt_s if job.plant_dt_s is not None else default_plant_dt_s(case.plant if jsbsim else None)
             scn = replace(job.base, wind_ned=tuple(float(v) for v in w), sampling=case.sampling, seed=case.seed,
-                          turbulence=None if case.turbulence == "none" else case.turbulence)
+                          turbulence=None if case.turbulence == "none" else case.turbulence, plant_dt_s=dt)
+            plant = plant_from_spec(case.plant, scn) if jsbsim else None
             plant_aircraft = None
             if case.plant.startswith(PERTURBED_PREFIX):
                 plant_aircraft = perturbed_aircraft(ac, scale=float(case.plant[len(PERTURBED_PREFIX):]),
@@ -303,7 +315,7 @@ def fly_case(job: SweepJob) -> CaseResult:
                 built = True
             mpc.reset()  # a reset controller solves as a new one: results independent of case order
             res = simulate(plan, scn, out, nmpc_config=cfg, plant_aircraft=plant_aircraft, controller=mpc,
-                           labels=case.labels())
+                           labels=case.labels(), plant=plant)
             data = out.read_bytes()
             return CaseResult(case, None if job.shared_path else data, _digest(data), res.stats.fallbacks, None,
                               worker, built, time.perf_counter() - t0)
@@ -353,7 +365,8 @@ class SweepOutcome:
 def case_key(job: SweepJob) -> str:
     """SHA-256 of everything that determines the job's flight (module docstring)."""
     doc = {"case": asdict(job.case), "scenario": job.base.as_dict(), "plan": _digest(job.plan_bytes),
-           "aircraft": _digest(job.aircraft_text), "config": _digest(job.config_text), "fwctl": __version__}
+           "aircraft": _digest(job.aircraft_text), "config": _digest(job.config_text), "plant_dt_s": job.plant_dt_s,
+           "fwctl": __version__}
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()
 
 
@@ -370,7 +383,7 @@ def _read_text(path: str | Path | None, what: str) -> str | None:
 
 
 def plan_jobs(cases: Sequence[SweepCase], *, base: Scenario, plan_file: str | None = None,
-              aircraft: str = "aerosonde", config_file: str | None = None,
+              aircraft: str = "aerosonde", config_file: str | None = None, plant_dt_s: float | None = None,
               outdir: Path | None = None) -> list[SweepJob]:
     """The jobs of ``cases``, every file read (and checked) once here on the client: the plan,
     each aircraft (the case's or ``aircraft``, resolved on the search path), the NMPC config.
@@ -396,13 +409,13 @@ def plan_jobs(cases: Sequence[SweepCase], *, base: Scenario, plan_file: str | No
             files[name] = (path.name, _read_text(path, "aircraft"))
         fname, text = files[name]
         shared = str((outdir / f"{c.name}.mcap").resolve()) if outdir is not None else None
-        jobs.append(SweepJob(plan_bytes, fname, text, base, c, config_text, shared))
+        jobs.append(SweepJob(plan_bytes, fname, text, base, c, config_text, plant_dt_s, shared))
     return jobs
 
 
 def run_sweep(outdir: str | Path, *, cases: Sequence[SweepCase], base: Scenario, plan_file: str | None = None,
               aircraft: str = "aerosonde", config_file: str | None = None, jobs: int | None = None,
-              scheduler: str | None = None, shared_dir: bool = False,
+              scheduler: str | None = None, shared_dir: bool = False, plant_dt_s: float | None = None,
               progress: Callable[[SweepProgress], None] | None = None) -> SweepOutcome:
     """Fly every case not already done into ``outdir`` and keep its ``sweep.json`` (module
     docstring). ``scheduler``: a Dask scheduler address (``tcp://host:8786``); None flies in
@@ -416,7 +429,7 @@ def run_sweep(outdir: str | Path, *, cases: Sequence[SweepCase], base: Scenario,
         raise ConfigError("sweep output exists and is not a folder", path=out)
     out.mkdir(parents=True, exist_ok=True)
     all_jobs = plan_jobs(cases, base=base, plan_file=plan_file, aircraft=aircraft, config_file=config_file,
-                         outdir=out if (shared_dir or scheduler is None) else None)
+                         plant_dt_s=plant_dt_s, outdir=out if (shared_dir or scheduler is None) else None)
     index_path = out / "sweep.json"
     done = _done_cases(index_path, out)
     order = [case_key(j) for j in all_jobs]
