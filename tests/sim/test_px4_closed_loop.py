@@ -5,6 +5,8 @@ waypoints × calm and 10 m/s wind with moderate turbulence) and the 150 m circle
 where NPFG — with its wind-corrected curvature feed-forward — is designed to hold the track with
 no steady-state error; what remains comes from the roll response lag (NPFG_ROLL_TC)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -54,11 +56,15 @@ def test_sim_cli_flies_px4_and_reads_a_params_file(tmp_path, fwctl_cli, one_erro
 
 
 def _plans(ac, V):
-    yield "circle", make_plan(ac, shape="circle", airspeed_m_s=V, shape_options={"radius_m": 150.0})
+    """Circle, spiral and a waypoint square, 150 m radius or what a 30° bank turns at V (a
+    Cessna 172 at its 52 m/s cruise needs 490 m)."""
+    R = max(150.0, V**2 / (9.81 * math.tan(math.radians(30.0))))
+    side = max(400.0, 2.7 * R)
+    yield "circle", make_plan(ac, shape="circle", airspeed_m_s=V, shape_options={"radius_m": R})
     yield "spiral", make_plan(ac, shape="spiral", airspeed_m_s=V,
-                              shape_options={"radius_m": 150.0, "turns": 2.0, "climb_rate_m_s": 1.0})
-    yield "waypoints", make_plan(ac, waypoints=np.array([[0.0, 0.0, -100.0], [400.0, 0.0, -100.0],
-                                                         [400.0, 400.0, -110.0], [0.0, 400.0, -100.0]]),
+                              shape_options={"radius_m": R, "turns": 2.0, "climb_rate_m_s": 1.0})
+    yield "waypoints", make_plan(ac, waypoints=np.array([[0.0, 0.0, -100.0], [side, 0.0, -100.0],
+                                                         [side, side, -110.0], [0.0, side, -100.0]]),
                                  airspeed_m_s=V)
 
 

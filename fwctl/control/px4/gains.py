@@ -18,7 +18,8 @@ baseline is tuned as well as a careful user would tune it, on every aircraft:
   - FW_xR_I = FW_xR_P/(5 τ): integral time 5 τ, which trims out the steady error without
     moving the dominant pole much (PX4's default ratio I/P = 2 1/s is the same for τ = 0.1 s).
 
-  τ defaults to 0.1 s: four times the 100 Hz loop's 10 ms plus the actuator lag, and a quarter
+  The yaw loop uses 3 τ (it coordinates the turn rather than tracking a rate command). τ
+  defaults to 0.1 s: four times the 100 Hz loop's 10 ms plus the actuator lag, and a quarter
   of the attitude loops' FW_R_TC / FW_P_TC = 0.4 s, so the cascade stays separated.
 * **Trims.** TRIM_ROLL/PITCH/YAW and FW_THR_TRIM are the level trim at FW_AIRSPD_TRIM;
   FW_DTRIM_*_VMIN/VMAX and FW_THR_ASPD_MIN/MAX the increments and throttles at FW_AIRSPD_MIN /
@@ -47,6 +48,10 @@ from fwctl.model.layout import INPUT
 from fwctl.model.trim import MINIMAL_STATES, TrimResult, linearize, trim
 
 DEFAULT_RATE_TIME_CONSTANT_S = 0.1
+YAW_TIME_CONSTANT_FACTOR = 3.0
+"""The yaw loop is designed 3 times slower than roll and pitch: it coordinates the turn and damps
+the Dutch roll; asked for 0.1 s, a weak rudder (the J-3 Cub's) needs gains that, with the
+airspeed scaling below trim, destabilise the lateral modes."""
 AXES = (("roll", "p", "RR"), ("pitch", "q", "PR"), ("yaw", "r", "YR"))
 
 
@@ -81,18 +86,19 @@ def rate_loop_design(aircraft: Aircraft, tr: TrimResult, *,
     out = {}
     for k, (axis, rate, _) in enumerate(AXES):
         i = MINIMAL_STATES.index(rate)
+        tau_axis = rate_time_constant_s * YAW_TIME_CONSTANT_FACTOR if axis == "yaw" else rate_time_constant_s
         a = float(A[i, i])
         b = float(B[i, :] @ Jc[:, k])
         if abs(b) < 1e-9:  # no actuator on this axis (a flying wing's yaw)
-            out[axis] = AxisDesign(axis, a, 0.0, rate_time_constant_s, 0.0, 0.0, 0.0)
+            out[axis] = AxisDesign(axis, a, 0.0, tau_axis, 0.0, 0.0, 0.0)
             continue
         if b < 0:
             raise ConfigError(f"{aircraft.name}: a positive PX4 {axis} command gives a negative {axis} "
                               "acceleration: check the [actuator_map.px4] signs")
         # pole at -1/τ; where the airframe's own damping is faster already, keep 20 % more than it
-        P = max((1.0 / rate_time_constant_s + a) / b, 0.2 * abs(a) / b)
+        P = max((1.0 / tau_axis + a) / b, 0.2 * abs(a) / b)
         tau = 1.0 / (b * P - a)
-        out[axis] = AxisDesign(axis, a, b, tau, P, P / (5.0 * rate_time_constant_s), -a / b)
+        out[axis] = AxisDesign(axis, a, b, tau, P, P / (5.0 * tau_axis), -a / b)
     return out
 
 
