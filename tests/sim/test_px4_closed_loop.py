@@ -83,7 +83,8 @@ def test_px4_flies_every_shipped_aircraft_on_every_plan(tmp_path, shipped_aircra
 
 @pytest.mark.slow
 def test_px4_cross_track_on_the_150_m_circle_in_8_m_s_wind(tmp_path, default_plan):
-    """Measured 0.62 m RMSE (1.5 m max) after the first 10 s, 60 s flight, Aerosonde, 22 m/s."""
+    """Measured 0.52 m RMSE (1.2 m max) after the first 10 s, 60 s flight, Aerosonde, 22 m/s, wind
+    towards east."""
     out, m = _fly(tmp_path, default_plan, duration_s=60.0, wind_ned=(0.0, 8.0, 0.0), skip_s=10.0)
     assert m["cross_track_rmse_m"] < 1.5, m
     assert m["airspeed_error_mean_m_s"] < 0.5, m
