@@ -62,7 +62,8 @@ GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", 
 @click.option("--plant-dt", type=float, default=None,
               help="Plant integration step, s (default: 0.001 for the built-in plant, 1/120 for JSBSim).")
 @click.option("--controller", "controllers", multiple=True, type=click.Choice(CONTROLLERS),
-              help="Controllers (repeat).  [default: nmpc]")
+              help="Controllers (repeat): nmpc (one case per sampling) and px4, the PX4-style baseline "
+                   "(one case per wind, its pivot column px4).  [default: nmpc]")
 @click.option("--duration", type=float, default=60.0, show_default=True, help="Flight time per case, s.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None, help="NMPC config TOML.")
 @click.option("--workers", "--jobs", "workers", type=int, default=None,
