@@ -30,6 +30,7 @@ class SysidOptions:
     imu_lever_arm_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     output_error: bool = False
     domain: str = "auto"
+    highpass_hz: float = 0.3
     cutoff_hz: float = 5.0
     estimate_biases: bool = True
     velocity_fusion_hz: float = 0.1
@@ -115,7 +116,8 @@ def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | 
                                                  estimate_biases=opt.estimate_biases,
                                                  fusion_hz=opt.velocity_fusion_hz)
                         for s in sources])
-    fits, meas, info = equation_error(data, base_aircraft, significance=opt.significance, domain=opt.domain)
+    fits, meas, info = equation_error(data, base_aircraft, significance=opt.significance, domain=opt.domain,
+                                       highpass_hz=opt.highpass_hz)
     exc = excitation_report(data)
     warnings = list(data.warnings) + _coarseness_warnings(data, exc, base_aircraft)
     estimates: dict[str, float] = {}
@@ -133,8 +135,11 @@ def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | 
                f"{info['periods']} periods of {info['period_s']:g} s, jackknife standard errors")
     elif info["domain"] == "frequency":
         how = "frequency-domain slopes at the excited input lines, Newey-West standard errors"
+    elif info.get("highpass_hz"):
+        how = (f"time-domain least squares on the series above {info['highpass_hz']:g} Hz (intercepts from the "
+               "means), standard errors corrected for coloured residuals")
     else:
-        how = "time-domain least squares, Newey-West standard errors"
+        how = "time-domain least squares, standard errors corrected for coloured residuals"
     if not info.get("periods"):
         warnings.append(
             "no repeated excitation periods (fewer than 4): the slopes are plain least squares, which "

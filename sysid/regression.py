@@ -311,6 +311,96 @@ def detect_periodicity(data: IdentificationData, freqs_hz: np.ndarray, *, min_pe
     return None
 
 
+@dataclass(frozen=True)
+class DomainChoice:
+    """Which estimator runs (``domain``: "time" or "frequency") and why (``reason``, one sentence
+    for the user); ``periodicity`` the repeated excitation found (None: none), ``periodic_fraction``
+    the largest share of a commanded surface's variance that repeats with that period."""
+
+    domain: str
+    reason: str
+    periodicity: Periodicity | None = None
+    periodic_fraction: float = 0.0
+    lines: int = 0
+
+
+PERIODIC_FRACTION_MIN = 0.5
+"""``auto`` picks the frequency domain only when at least this share of a commanded surface's
+variance (each period's mean removed, so that slow trim changes do not count) repeats with the
+excitation's period."""
+SURFACE_CHANNELS = (1, 2, 3)  # δe, δa, δr columns of IdentificationData.inputs
+
+
+def periodic_fraction(data: IdentificationData, channels=SURFACE_CHANNELS, *, min_period_s: float = 5.0,
+                      highpass_hz: float = 0.1) -> tuple[float, float]:
+    """(share, period_s): the largest, over the surface ``channels`` and over lags from
+    ``min_period_s`` to half the longest segment, normalised autocorrelation of a commanded
+    surface high-passed at ``highpass_hz`` (slow trim and speed changes are no excitation) —
+    the share of its variance that repeats with that lag (about 1 for a repeated multisine, small
+    for doublets and 3-2-1-1 flown at irregular times). (0, nan) when no segment is long enough."""
+    from scipy.signal import butter, sosfiltfilt
+
+    counts = np.bincount(data.segment)
+    seg = int(np.argmax(counts))
+    m = data.segment == seg
+    n = int(m.sum())
+    k0 = int(math.ceil(min_period_s * data.rate_hz))
+    if n < 2 * k0 + 2:
+        return 0.0, math.nan
+    sos = butter(2, highpass_hz / (0.5 * data.rate_hz), btype="high", output="sos")
+    best, lag = 0.0, math.nan
+    nfft = 1 << int(math.ceil(math.log2(2 * n)))
+    for j in channels:
+        x = sosfiltfilt(sos, data.inputs[m, j])
+        if float(np.std(x)) < REGRESSOR_STD_FLOOR["delta_e"] * 0.5:
+            continue
+        F = np.fft.rfft(x, nfft)
+        r = np.fft.irfft(np.abs(F) ** 2, nfft)[: n // 2 + 1]
+        overlap = n - np.arange(len(r))
+        r = r / overlap
+        rho = r[k0:] / r[0]
+        i = int(np.argmax(rho))
+        if rho[i] > best:
+            best, lag = float(rho[i]), (k0 + i) / data.rate_hz
+    return min(best, 1.0), lag
+
+
+def choose_domain(data: IdentificationData, requested: str = "auto", *, min_lines: int = 12) -> DomainChoice:
+    """The estimator for these data: ``requested`` "time" or "frequency" as asked (frequency falls
+    back on time when the inputs carry no spectral lines at all); "auto" the frequency domain
+    only for a periodic excitation — a commanded surface whose variance repeats by at least
+    :data:`PERIODIC_FRACTION_MIN` at some period (:func:`periodic_fraction`) and inputs with at
+    least ``min_lines`` spectral lines — and the time domain for transient manoeuvres (doublets,
+    3-2-1-1, steps, free flight), whose spectra are continuous: their prominent bins at slow trim
+    and speed changes are no lines. The periodicity used by the bias-compensated estimator (4 or
+    more whole periods) is :func:`detect_periodicity`'s."""
+    if requested not in ("auto", "time", "frequency"):
+        raise ValueError(f"domain must be auto, time or frequency, not {requested!r}")
+    if requested == "time":
+        return DomainChoice("time", "time domain as requested (--domain time)")
+    freqs = excited_frequencies(data)
+    per = detect_periodicity(data, freqs) if len(freqs) else None
+    frac, lag = periodic_fraction(data)
+    if requested == "frequency":
+        if not len(freqs):
+            return DomainChoice("time", "frequency domain requested, but the inputs carry no spectral lines: "
+                                "time domain instead")
+        return DomainChoice("frequency", f"frequency domain as requested (--domain frequency), {len(freqs)} lines",
+                            per, frac, len(freqs))
+    if frac < PERIODIC_FRACTION_MIN:
+        return DomainChoice("time", f"no periodic excitation (at most {100 * frac:.0f} % of a surface command "
+                            f"repeats; the spectra's {len(freqs)} prominent bins are transient manoeuvres and "
+                            "trim changes, not multisine lines): time domain", None, frac, len(freqs))
+    if len(freqs) < min_lines:
+        return DomainChoice("time", f"the surface commands repeat every {lag:.3g} s ({100 * frac:.0f} %), but "
+                            f"carry only {len(freqs)} spectral lines (< {min_lines}): time domain",
+                            None, frac, len(freqs))
+    return DomainChoice("frequency", f"periodic multisine: {100 * frac:.0f} % of a surface command repeats every "
+                        f"{lag:.3g} s, {len(freqs)} lines"
+                        + (f", {len(per.harmonics)} harmonics over whole periods" if per is not None else "")
+                        + ": frequency domain", per, frac, len(freqs))
+
+
 class Spectra:
     """Fourier coefficients of time series at the excited lines, per analysis window.
 
@@ -463,13 +553,112 @@ def _fit_frequency(X_t, y_t, spectra: Spectra, max_lag):
     return theta, cov, cov.copy(), e
 
 
+DEFAULT_HIGHPASS_HZ = 0.3
+"""Lower band edge of the time-domain slopes (Hz): transient manoeuvres (doublets, 3-2-1-1) put
+their power above it; turbulence, which the mean-wind estimate leaves in α and β and which the
+aircraft responds to (so that the regressor error correlates with the regressor and biases the
+slopes toward zero), has most of its power below it. Measured on turbulent c172p flights of
+doublets and 3-2-1-1 (docs/sysid.md): C_l_p −21 % → −2 %, C_Y_beta +43 % → +3 %, C_L_alpha
+−56 % → −26 %; in still air the slopes move by < 2 %."""
+
+
+@dataclass(frozen=True)
+class TimeBand:
+    """Band-limited time domain: the slopes are fitted on the series high-passed (zero-phase,
+    2nd-order Butterworth, per segment) at ``highpass_hz``; 0 = plain least squares."""
+
+    segment: np.ndarray
+    rate_hz: float
+    highpass_hz: float = DEFAULT_HIGHPASS_HZ
+
+    def filter(self, x: np.ndarray) -> np.ndarray:
+        from scipy.signal import butter, sosfiltfilt
+
+        sos = butter(2, self.highpass_hz / (0.5 * self.rate_hz), btype="high", output="sos")
+        out = np.empty_like(x, dtype=float)
+        for s in np.unique(self.segment):
+            m = self.segment == s
+            out[m] = sosfiltfilt(sos, x[m], axis=0) if m.sum() > 30 else x[m] - x[m].mean(axis=0)
+        return out
+
+
+def _fit_band(X: np.ndarray, y: np.ndarray, band: TimeBand, max_lag: int):
+    """Slopes by least squares on the high-passed series (:class:`TimeBand`), the intercept
+    (column 0, all ones) from the unfiltered mean with the slopes fixed; covariance of the slopes
+    by the coloured-residual correction of the filtered regression, of the intercept from the
+    HAC variance of the mean residual plus the slopes' share."""
+    slopes = X[:, 1:]
+    Xf, yf = band.filter(slopes), band.filter(y)
+    th, *_ = np.linalg.lstsq(Xf, yf, rcond=None)
+    ef = yf - Xf @ th
+    _, cov_s, cov_ws, _ = _fit_ols_given(Xf, ef, th, max_lag)
+    e0 = y - slopes @ th
+    c0 = float(np.mean(e0))
+    e = e0 - c0
+    var_mean = hac_covariance(np.ones((len(e), 1)), e, max_lag)[0, 0]
+    xbar = slopes.mean(axis=0)
+    theta = np.concatenate([[c0], th])
+
+    def full(cs):
+        c = np.zeros((len(theta), len(theta)))
+        c[0, 0] = var_mean + float(xbar @ cs @ xbar)
+        c[1:, 1:] = cs
+        c[0, 1:] = c[1:, 0] = -cs @ xbar
+        return c
+
+    return theta, full(cov_s), full(cov_ws), e
+
+
+def _fit_ols_given(X: np.ndarray, e: np.ndarray, theta: np.ndarray, max_lag: int):
+    """Covariances of least-squares estimates ``theta`` with residuals ``e`` (see :func:`_fit_ols`)."""
+    dof = max(len(e) - X.shape[1], 1)
+    s2 = float(e @ e) / dof
+    XtX_inv = np.linalg.pinv(X.T @ X)
+    cov_white = s2 * XtX_inv
+    cov = coloured_residual_covariance(X, e, max_lag)
+    cov = cov + np.diag(np.maximum(np.diag(cov_white) - np.diag(cov), 0.0))
+    return theta, cov, cov_white, e
+
+
+def coloured_residual_covariance(X: np.ndarray, e: np.ndarray, max_lag: int) -> np.ndarray:
+    """Covariance of least-squares estimates with coloured residuals: the larger (per diagonal
+    element) of the Newey–West form (:func:`hac_covariance`) and Morelli & Klein's residual
+    autocorrelation correction (:func:`residual_autocorrelation_covariance`)."""
+    nw = hac_covariance(X, e, max_lag)
+    mk = residual_autocorrelation_covariance(X, e, max_lag)
+    return mk + np.diag(np.maximum(np.diag(nw) - np.diag(mk), 0.0))
+
+
+def residual_autocorrelation_covariance(X: np.ndarray, e: np.ndarray, max_lag: int) -> np.ndarray:
+    """Morelli & Klein's correction of equation-error covariances for coloured residuals:
+    (XᵀX)⁻¹ [Σ_i Σ_j x_i R̂_ee(i − j) x_jᵀ] (XᵀX)⁻¹, with R̂_ee(k) = (1/N) Σ_i e_i e_{i+k} the
+    residual autocorrelation, taken up to ``max_lag`` samples with Bartlett weights (so that the
+    middle matrix stays positive semi-definite)."""
+    n, p = X.shape
+    XtX_inv = np.linalg.pinv(X.T @ X)
+    L = int(max(0, min(max_lag, n - 1)))
+    nfft = 1 << int(math.ceil(math.log2(2 * n)))
+    Fe = np.fft.rfft(e, nfft)
+    ree = np.fft.irfft(np.abs(Fe) ** 2, nfft)[:L + 1] / n  # R̂_ee(0..L)
+    w = 1.0 - np.arange(L + 1) / (L + 1.0)
+    FX = np.fft.rfft(X, nfft, axis=0)
+    M = np.zeros((p, p))
+    for a in range(p):
+        for b in range(a, p):
+            c = np.fft.irfft(FX[:, a].conj() * FX[:, b], nfft)  # c[k] = Σ_i X_ia X_{i+k}b
+            pos, neg = c[:L + 1], c[::-1][:L]
+            s = w[0] * ree[0] * pos[0] + np.dot(w[1:] * ree[1:], pos[1:] + neg[:L])
+            M[a, b] = M[b, a] = s
+    return XtX_inv @ M @ XtX_inv
+
+
 def _fit_ols(X: np.ndarray, y: np.ndarray, max_lag: int):
     theta, *_ = np.linalg.lstsq(X, y, rcond=None)
     e = y - X @ theta
     dof = max(len(y) - X.shape[1], 1)
     s2 = float(e @ e) / dof
     cov_white = s2 * np.linalg.inv(X.T @ X)
-    cov = hac_covariance(X, e, max_lag)
+    cov = coloured_residual_covariance(X, e, max_lag)
     # never report less uncertainty than the white-noise formula
     cov = cov + np.diag(np.maximum(np.diag(cov_white) - np.diag(cov), 0.0))
     return theta, cov, cov_white, e
@@ -477,7 +666,8 @@ def _fit_ols(X: np.ndarray, y: np.ndarray, max_lag: int):
 
 def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs: dict[str, np.ndarray],
               base: Aircraft, *, exclude: dict[str, str] | None = None, max_lag: int = 200,
-              significance: float = 2.0, frequency: Spectra | None = None) -> GroupFit:
+              significance: float = 2.0, frequency: Spectra | None = None,
+              band: TimeBand | None = None) -> GroupFit:
     """Fit one group; regressors in ``exclude`` (name -> reason) are kept at the base value.
 
     ``frequency`` (a :class:`Spectra`) selects the frequency-domain estimate of the slopes at the
@@ -499,6 +689,8 @@ def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs:
         X = np.column_stack([regs[r] for r in free])
         if frequency is not None and free[0] == "1" and len(free) > 1:
             theta, cov, cov_white, e = _fit_frequency(X, y_adj, frequency, max_lag)
+        elif band is not None and band.highpass_hz > 0 and free[0] == "1" and len(free) > 1:
+            theta, cov, cov_white, e = _fit_band(X, y_adj, band, max_lag)
         else:
             theta, cov, cov_white, e = _fit_ols(X, y_adj, max_lag)
         std = np.sqrt(np.diag(cov))
@@ -535,7 +727,8 @@ def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs:
 
 
 def _propagate_lift_uncertainty(drag: GroupFit, lift: GroupFit, est_l: dict[str, float], drag_data,
-                                base: Aircraft, max_lag: int, frequency: Spectra | None) -> None:
+                                base: Aircraft, max_lag: int, frequency: Spectra | None,
+                                band: TimeBand | None = None) -> None:
     """Add to the drag covariance what the lift estimates it was built on contribute (in place).
 
     The drag data depend on the identified lift (α̂ and the polar term), in particular on C_L_0,
@@ -561,7 +754,7 @@ def _propagate_lift_uncertainty(drag: GroupFit, lift: GroupFit, est_l: dict[str,
                 est[r] += sgn * step[i]
             y, regs = drag_data(est)
             f = fit_group("C_D", tuple(p.regressor for p in drag.parameters), y, regs, base, exclude=fixed,
-                          max_lag=max_lag, significance=0.0, frequency=frequency)
+                          max_lag=max_lag, significance=0.0, frequency=frequency, band=band)
             thetas.append(np.array([q.estimate for q in f.parameters if q.identified]))
         if len(thetas[0]) != len(free_d) or len(thetas[1]) != len(free_d):
             continue
@@ -603,21 +796,21 @@ def drag_regressors(base: Aircraft) -> tuple[str, ...]:
 
 
 def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float = 2.0,
-                   significance: float = 2.0, domain: str = "auto",
-                   min_lines: int = 12) -> tuple[dict[str, GroupFit], MeasuredCoefficients, dict]:
+                   significance: float = 2.0, domain: str = "auto", min_lines: int = 12,
+                   highpass_hz: float = DEFAULT_HIGHPASS_HZ) -> tuple[dict[str, GroupFit], MeasuredCoefficients, dict]:
     """Fit every coefficient group (module docstring).
 
     ``domain``: "time" (OLS on all samples), "frequency" (slopes at the excited spectral lines of
     the inputs — insensitive to the broadband error that turbulence puts into α and β when only
-    the mean wind is known), or "auto" (frequency when at least ``min_lines`` lines are found).
+    the mean wind is known), or "auto" (:func:`choose_domain`: frequency only for a periodic
+    multisine).
     Returns (fits, measured coefficients, info with the domain and the lines used).
     """
     meas = measured_coefficients(data, base)
-    freqs = excited_frequencies(data) if domain in ("auto", "frequency") else np.zeros(0)
-    use_freq = domain == "frequency" or (domain == "auto" and len(freqs) >= min_lines)
-    if domain == "frequency" and len(freqs) == 0:
-        use_freq = False
-    per = detect_periodicity(data, freqs) if use_freq else None
+    choice = choose_domain(data, domain, min_lines=min_lines)
+    use_freq = choice.domain == "frequency"
+    per = choice.periodicity if use_freq else None
+    freqs = excited_frequencies(data) if use_freq else np.zeros(0)
     if per is not None:
         freqs = per.harmonics / per.period_s
     fq = Spectra(data, freqs, per) if use_freq else None
@@ -631,10 +824,15 @@ def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float
             h = np.intersect1d(h, per.harmonics)
             if len(h) >= 6:
                 group_fq[g] = Spectra(data, h * f0, dataclasses.replace(per, harmonics=h))
-    info = {"domain": "frequency" if use_freq else "time", "lines_hz": freqs.tolist() if use_freq else [],
+    info = {"domain": choice.domain, "domain_reason": choice.reason,
+            "periodic_fraction": round(choice.periodic_fraction, 4),
+            "lines_hz": freqs.tolist() if use_freq else [],
             "period_s": per.period_s if per is not None else None,
             "periods": fq.windows if per is not None else 0}
     max_lag = int(round(max_lag_s * data.rate_hz))
+    band = None if use_freq or highpass_hz <= 0 or highpass_hz >= 0.45 * data.rate_hz else \
+        TimeBand(data.segment, data.rate_hz, highpass_hz)
+    info["highpass_hz"] = band.highpass_hz if band is not None else 0.0
     no_rudder = {}
     if not (data.has_rudder_data and base.has_rudder):
         no_rudder = {"delta_r": "no rudder (absent in the base aircraft or not driven in the log)"}
@@ -643,7 +841,8 @@ def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float
     for group in ("C_L", "C_Y", "C_l", "C_m", "C_n"):
         fits[group] = fit_group(group, GROUP_REGRESSORS[group], meas.values[group], regs, base,
                                 exclude=no_rudder if "delta_r" in GROUP_REGRESSORS[group] else None,
-                                max_lag=max_lag, significance=significance, frequency=group_fq[group])
+                                max_lag=max_lag, significance=significance, frequency=group_fq[group],
+                                band=band)
     # drag: with the identified lift, the angle of attack is reconstructed from the measured lift,
     # α̂ = (C_L − C_L_q q̂ − C_L_δe δe − C_L_0) / C_L_α (the accelerometer sees the true, turbulent α
     # that the mean-wind α misses), and used to resolve C_X, C_Z into drag and for the α regressors
@@ -669,7 +868,7 @@ def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float
     est_l = {p.regressor: p.estimate for p in lift.parameters}
     y_d, regs_d = drag_data(est_l)
     fits["C_D"] = fit_group("C_D", drag_regressors(base), y_d, regs_d, base, max_lag=max_lag,
-                            significance=significance, frequency=group_fq["C_D"])
-    _propagate_lift_uncertainty(fits["C_D"], lift, est_l, drag_data, base, max_lag, group_fq["C_D"])
+                            significance=significance, frequency=group_fq["C_D"], band=band)
+    _propagate_lift_uncertainty(fits["C_D"], lift, est_l, drag_data, base, max_lag, group_fq["C_D"], band)
     fits = {g: fits[g] for g in GROUPS}
     return fits, meas, info

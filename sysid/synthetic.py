@@ -30,6 +30,7 @@ the layout ``fwctl sysid`` reads from sim MCAPs.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -43,7 +44,7 @@ from fwctl.model.rotation import R_to_euler, R_to_quat
 from fwctl.model.trim import trim
 from fwctl.sim.closed_loop import ClosedLoop, Scenario
 from fwctl.sim.environment import random_stream
-from fwctl.sim.excitation import Excitation, campaign_airspeeds, default_excitation
+from fwctl.sim.excitation import Doublet, Excitation, Maneuver3211, campaign_airspeeds, default_excitation
 from fwctl.sim.plant import Plant
 from fwctl.sim.sensors import SensorModel
 from fwctl.sim.stabilizer import AttitudeHoldStabilizer
@@ -155,6 +156,36 @@ def _sensor_rows(sensors: SensorModel, t_s: np.ndarray, x: np.ndarray, u: np.nda
         for f, v in m.items():
             rows[f][k] = v
     return rows
+
+
+def transient_excitation(aircraft: Aircraft, duration_s: float, *, amplitude_scale: float = 1.0,
+                         start_s: float = 3.0, spacing_s: float = 8.0, seed: int = 0) -> Excitation:
+    """A PX4-style identification sequence of transient manoeuvres, no multisine: 3-2-1-1 then
+    doublets on elevator (unit 0.4 s), aileron (0.5 s) and rudder (0.6 s, if present) in turn,
+    one every ``spacing_s`` seconds (± 25 %, drawn from ``seed``, as a pilot flies them) from
+    ``start_s``. Amplitudes as :func:`default_excitation
+    <fwctl.sim.excitation.default_excitation>`'s (scaled by the aircraft's control power)."""
+    a = aircraft.aero
+    de = min(max(math.radians(4.0) * abs(a.C_m_alpha) / max(abs(a.C_m_delta_e), 1e-6), math.radians(2.0)),
+             math.radians(6.0))
+    da = min(math.radians(3.5) * abs(a.C_l_p) / max(abs(a.C_l_delta_a), 1e-6), math.radians(8.0))
+    seq = [("delta_e", de, 0.4), ("delta_a", da, 0.5)]
+    if aircraft.has_rudder and a.C_n_delta_r != 0:
+        seq.append(("delta_r", min(math.radians(5.0) * abs(a.C_n_beta) / abs(a.C_n_delta_r), math.radians(10.0)),
+                    0.6))
+    parts: list[Excitation] = []
+    t, k = start_s, 0
+    rng = np.random.default_rng(seed)
+    while t + 1.25 * spacing_s <= duration_s:
+        c, amp, unit = seq[k % len(seq)]
+        amp *= amplitude_scale
+        parts.append(Maneuver3211(c, amp, t, unit) if (k // len(seq)) % 2 == 0 else Doublet(c, amp, t, 1.5 * unit))
+        t += spacing_s * rng.uniform(0.75, 1.25)
+        k += 1
+    out = parts[0]
+    for p in parts[1:]:
+        out = out + p
+    return out
 
 
 def fly_campaign(aircraft: Aircraft, *, duration_s: float = 300.0, airspeeds=None, n_airspeeds: int = 3,

@@ -25,6 +25,7 @@ def table_text(result) -> str:
                      f"{'yes' if r.identified else 'no: ' + r.reason}")
     lines.append("")
     lines.append("R²: " + ", ".join(f"{g} {f.r_squared:.3f}" for g, f in result.fits.items()))
+    lines.append(f"domain: {result.info.get('domain')} ({result.info.get('domain_reason', '')})")
     lines.append(f"data: {len(result.data)} samples at {result.data.rate_hz:.1f} Hz in "
                  f"{len(result.data.segments_s)} segment(s); method: {result.aircraft.provenance.method}")
     return "\n".join(lines)
@@ -45,8 +46,15 @@ def table_text(result) -> str:
 @click.option("--output-error", "output_error", is_flag=True, help="Refine the moment coefficients by output error.")
 @click.option("--imu-lever-arm", "lever", nargs=3, type=float, default=(0.0, 0.0, 0.0), show_default=True,
               metavar="X Y Z", help="Accelerometer position relative to the CG, body FRD, m.")
+@click.option("--domain", type=click.Choice(["auto", "time", "frequency"]), default="auto", show_default=True,
+              help="Estimator: time-domain equation error (transient manoeuvres) or frequency domain at the "
+                   "excitation's lines (periodic multisines); auto decides from the inputs' spectra and says why.")
+@click.option("--highpass", "highpass_hz", type=float, default=0.3, show_default=True, metavar="HZ",
+              help="Time domain: fit the slopes above this frequency (below it the turbulence the wind estimate "
+                   "misses biases them); 0 = plain least squares.")
 @format_option
-def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_error, lever, fmt) -> None:
+def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_error, lever, domain, highpass_hz,
+                  fmt) -> None:
     """Identify aerodynamic coefficients from LOG (PX4 .ulg, MAVLink .tlog, DataFlash .bin or a
     fwctl sim .mcap) and write a new aircraft TOML.
 
@@ -58,7 +66,8 @@ def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_erro
     base_ac = load_aircraft(base)
     try:
         result = identify(log, base_ac, SysidOptions(t_from_s=t_from, t_to_s=t_to, imu_lever_arm_m=tuple(lever),
-                                                     output_error=output_error, name=Path(output).stem))
+                                                     output_error=output_error, name=Path(output).stem,
+                                                     domain=domain, highpass_hz=highpass_hz))
     except FwctlError:
         raise
     except (ValueError, IndexError, KeyError, OverflowError, FloatingPointError, RuntimeError) as exc:
