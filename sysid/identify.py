@@ -17,6 +17,7 @@ from pathlib import Path
 from fwctl.aircraft import Aircraft, Provenance
 from sysid.data import IdentificationData, concatenate, load_identification_data
 from sysid.regression import GROUPS, GroupFit, MeasuredCoefficients, equation_error, excitation_report
+from sysid.verdict import Assessment, assessment, coefficient_verdict
 
 COARSE_RATE_HZ = 20.0
 
@@ -36,6 +37,10 @@ class SysidOptions:
     velocity_fusion_hz: float = 0.1
     significance: float = 2.0
     name: str | None = None
+    fixed: tuple[tuple[str, float], ...] = ()
+    """Coefficients held at a value, not estimated (``--fix C_Y_p=0``)."""
+    prior_scale: float = 0.5
+    """σ of the base values as priors, relative (at least :data:`sysid.regression.PRIOR_STD_FLOOR`)."""
 
 
 @dataclass
@@ -48,6 +53,10 @@ class TableRow:
     high_2sigma: float
     identified: bool
     reason: str
+    data_share: float = 1.0
+    verdict: str = ""
+    verdict_reason: str = ""
+    prior_contradicted: bool = False
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -64,6 +73,7 @@ class SysidResult:
     measured: MeasuredCoefficients
     excitation: dict
     info: dict = field(default_factory=dict)
+    assessment: Assessment | None = None
 
     def row(self, name: str) -> TableRow:
         for r in self.table:
@@ -78,7 +88,9 @@ class SysidResult:
                 "r_squared": {g: _finite(f.r_squared) for g, f in self.fits.items()},
                 "condition_number": {g: _finite(f.condition_number) for g, f in self.fits.items()},
                 "coefficients": [r.as_dict() for r in self.table], "excitation": self.excitation,
-                "warnings": list(self.warnings), **{k: v for k, v in self.info.items() if k != "lines_hz"}}
+                "warnings": list(self.warnings),
+                "trustworthy": self.assessment.trustworthy if self.assessment else None,
+                "verdict": self.assessment.headline if self.assessment else None, **{k: v for k, v in self.info.items() if k != "lines_hz"}}
 
 
 def _finite(v):
@@ -117,19 +129,27 @@ def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | 
                                                  fusion_hz=opt.velocity_fusion_hz)
                         for s in sources])
     fits, meas, info = equation_error(data, base_aircraft, significance=opt.significance, domain=opt.domain,
-                                       highpass_hz=opt.highpass_hz)
+                                       highpass_hz=opt.highpass_hz, fixed_values=_fixed(opt, base_aircraft),
+                                       prior_scale=opt.prior_scale)
     exc = excitation_report(data)
     warnings = list(data.warnings) + _coarseness_warnings(data, exc, base_aircraft)
     estimates: dict[str, float] = {}
     table: list[TableRow] = []
+    user_fixed = dict(opt.fixed)
     for g in GROUPS:
         for p in fits[g].parameters:
-            lo, hi = p.interval_2sigma if p.identified else (math.nan, math.nan)
-            table.append(TableRow(p.name, g, p.base, p.estimate, lo, hi, p.identified, p.reason))
-            if p.identified:
-                estimates[p.name] = p.estimate
-            else:
-                warnings.append(f"{p.name} not identified, kept from the base file ({p.base:g}): {p.reason}")
+            lo, hi = p.interval_2sigma if p.std > 0 else (math.nan, math.nan)
+            verdict, why = coefficient_verdict(in_fit=p.in_fit, std=p.std, data_share=p.data_share,
+                                               estimate=p.estimate, group_r2=fits[g].r_squared,
+                                               fixed_by_user=p.name in user_fixed)
+            table.append(TableRow(p.name, g, p.base, p.estimate, lo, hi, p.identified, p.reason, p.data_share,
+                                  verdict, why, p.prior_contradicted))
+            estimates[p.name] = p.estimate
+            if p.prior_contradicted:
+                warnings.append(f"{p.name}: the prior {p.base:g} is contradicted by the data "
+                                f"({p.data_estimate:.4g} ± {2 * p.data_std:.2g} (2σ) from the data alone)")
+            if not p.identified and p.name not in user_fixed:
+                warnings.append(f"{p.name} not determined by the data ({p.reason}); estimate {p.estimate:.4g}")
     if info["domain"] == "frequency" and info.get("periods"):
         how = (f"frequency-domain slopes at the excited input lines, bias-compensated over "
                f"{info['periods']} periods of {info['period_s']:g} s, jackknife standard errors")
@@ -151,7 +171,7 @@ def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | 
     if opt.output_error:
         from sysid.output_error import refine
 
-        free = [n for n in estimates if n.startswith(("C_l_", "C_m_", "C_n_"))]
+        free = [r.name for r in table if r.identified and r.name.startswith(("C_l_", "C_m_", "C_n_"))]
         oe = refine(data, base_aircraft.with_aero(**estimates), free)
         info["output_error"] = {"rms_before_rad_s": _finite(oe.rms_before), "rms_after_rad_s": _finite(oe.rms_after),
                                 "windows": oe.windows, "accepted": oe.accepted}
@@ -173,4 +193,18 @@ def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | 
     ac = dataclasses.replace(ac, provenance=prov, name=opt.name or f"{base_aircraft.name}_sysid",
                              description=f"{base_aircraft.description} — re-identified from {names}")
     return SysidResult(aircraft=ac, table=table, warnings=warnings, fits=fits, data=data, measured=meas,
-                       excitation=exc, info=info)
+                       excitation=exc, info=info,
+                       assessment=assessment(table, {g: f.r_squared for g, f in fits.items()}))
+
+
+def _fixed(opt: SysidOptions, base: Aircraft) -> dict[str, float]:
+    """The ``fixed`` option as a name -> value map; unknown names are refused."""
+    from fwctl.aircraft import AERO_COEFFICIENTS
+    from fwctl.errors import ConfigError
+
+    out = {}
+    for name, value in opt.fixed:
+        if name not in AERO_COEFFICIENTS:
+            raise ConfigError(f"--fix {name}: not an aerodynamic coefficient of the model")
+        out[name] = float(value)
+    return out

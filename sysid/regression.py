@@ -155,7 +155,13 @@ def measured_coefficients(data: IdentificationData, aircraft: Aircraft) -> Measu
 
 @dataclass
 class ParameterEstimate:
-    """One coefficient: base value, estimate (= base when not identified), σ (HAC), reason."""
+    """One coefficient: base (prior) value, estimate, σ, whether the data determine it, reason.
+
+    ``data_share`` is the data's share of the information on the estimate, 1 − (C_post P⁻¹)_ii
+    (1: the data alone, 0: the prior alone); ``identified`` means ``data_share`` ≥
+    :data:`DATA_SHARE_IDENTIFIED`. ``in_fit``: estimated (from data and prior) rather than fixed
+    (by the user, or for want of excitation: then estimate = prior). ``prior_contradicted``: the
+    data alone exclude the prior value at 2σ (``data_estimate`` ± 2 ``data_std``)."""
 
     name: str
     regressor: str
@@ -164,10 +170,47 @@ class ParameterEstimate:
     std: float
     identified: bool
     reason: str = ""
+    data_share: float = 1.0
+    in_fit: bool = True
+    prior_std: float = math.inf
+    data_estimate: float = math.nan
+    data_std: float = math.nan
+    prior_contradicted: bool = False
 
     @property
     def interval_2sigma(self) -> tuple[float, float]:
         return (self.estimate - 2 * self.std, self.estimate + 2 * self.std)
+
+
+DATA_SHARE_IDENTIFIED = 0.5
+DEFAULT_PRIOR_SCALE = 0.5
+"""Prior standard deviation of a coefficient: this fraction of its base value, at least
+:data:`PRIOR_STD_FLOOR` (the base file's coefficients are rough priors, not knowledge)."""
+PRIOR_STD_FLOOR = {"1": 0.02, "alpha": 0.3, "beta": 0.05, "p": 0.05, "q": 2.0, "r": 0.05, "delta_e": 0.05,
+                   "delta_a": 0.02, "delta_r": 0.02, "alpha2": 0.3, "beta2": 0.1, "delta_e2": 0.1}
+
+
+def prior_std(regressor: str, base_value: float, scale: float = DEFAULT_PRIOR_SCALE) -> float:
+    """σ of the prior pseudo-measurement of a coefficient (:data:`DEFAULT_PRIOR_SCALE`)."""
+    return max(scale * abs(base_value), PRIOR_STD_FLOOR[regressor])
+
+
+def fuse_with_prior(theta_d: np.ndarray, cov_d: np.ndarray, theta0: np.ndarray, sigma0: np.ndarray):
+    """The data estimate (θ_d, C_d) and independent Gaussian priors (θ₀, σ₀) combined as one
+    weighted least-squares problem with the priors as pseudo-measurements:
+    C = (C_d⁻¹ + P⁻¹)⁻¹, θ = C (C_d⁻¹ θ_d + P⁻¹ θ₀), P = diag σ₀². C_d may be singular (a
+    direction the data do not see: its information is 0, and the prior alone holds it).
+    Returns (θ, C, data share per parameter 1 − (C P⁻¹)_ii)."""
+    cd = 0.5 * (cov_d + cov_d.T)
+    lam, V = np.linalg.eigh(cd)
+    tiny = lam <= 1e-12 * max(float(lam.max()), 1e-300)
+    inv_lam = np.where(tiny, 0.0, 1.0 / np.where(tiny, 1.0, lam))
+    I_d = (V * inv_lam) @ V.T
+    Pinv = np.diag(1.0 / sigma0**2)
+    C = np.linalg.inv(I_d + Pinv)
+    theta = C @ (I_d @ theta_d + Pinv @ theta0)
+    share = 1.0 - np.diag(C @ Pinv)
+    return theta, 0.5 * (C + C.T), np.clip(share, 0.0, 1.0)
 
 
 @dataclass
@@ -324,7 +367,7 @@ class DomainChoice:
     lines: int = 0
 
 
-PERIODIC_FRACTION_MIN = 0.5
+PERIODIC_FRACTION_MIN = 0.75
 """``auto`` picks the frequency domain only when at least this share of a commanded surface's
 variance (each period's mean removed, so that slow trim changes do not count) repeats with the
 excitation's period."""
@@ -667,51 +710,76 @@ def _fit_ols(X: np.ndarray, y: np.ndarray, max_lag: int):
 def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs: dict[str, np.ndarray],
               base: Aircraft, *, exclude: dict[str, str] | None = None, max_lag: int = 200,
               significance: float = 2.0, frequency: Spectra | None = None,
-              band: TimeBand | None = None) -> GroupFit:
-    """Fit one group; regressors in ``exclude`` (name -> reason) are kept at the base value.
+              band: TimeBand | None = None, fixed_values: dict[str, float] | None = None,
+              prior_scale: float = DEFAULT_PRIOR_SCALE) -> GroupFit:
+    """Fit one group: the data estimate (frequency domain at the excited lines with ``frequency``,
+    band-limited time domain with ``band``, else least squares) fused with the base values as
+    prior pseudo-measurements (:func:`fuse_with_prior`, σ from :func:`prior_std`).
 
-    ``frequency`` (a :class:`Spectra`) selects the frequency-domain estimate of the slopes at the
-    excited lines (intercept from the time-domain mean); None: time-domain OLS.
+    Not estimated: regressors in ``exclude`` (name -> reason; kept at the base value),
+    ``fixed_values`` (coefficient name -> value, the user's ``--fix``) and regressors that do not
+    move (std below :data:`REGRESSOR_STD_FLOOR`: the prior alone, σ the prior's). ``significance``
+    only flags (in the reason) an estimate the data do not tell from zero.
     """
-    fixed: dict[str, str] = dict(exclude or {})
+    fixed_values = dict(fixed_values or {})
+    fixed: dict[str, tuple[float, float, str]] = {}  # regressor -> (value, std, reason)
     for r in regressor_names:
-        if r != "1" and r not in fixed and float(np.std(regs[r])) < REGRESSOR_STD_FLOOR[r]:
-            fixed[r] = (f"not excited: std of {r} {np.std(regs[r]):.3g} "
-                        f"{UNITS.get(r.rstrip('2'), '')} below {REGRESSOR_STD_FLOOR[r]:.3g}")
-    for _ in range(len(regressor_names) + 1):
-        free = [r for r in regressor_names if r not in fixed]
-        y_adj = y.copy()
-        for r in fixed:
-            y_adj -= getattr(base.aero, coefficient_name(group, r)) * regs[r]
-        if not free:
-            theta, cov, cov_white, e = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0)), y_adj
-            break
+        name = coefficient_name(group, r)
+        b = float(getattr(base.aero, name))
+        if name in fixed_values:
+            fixed[r] = (float(fixed_values[name]), 0.0, f"fixed at {fixed_values[name]:g} (--fix)")
+        elif exclude and r in exclude:
+            fixed[r] = (b, 0.0, exclude[r])
+        elif r != "1" and float(np.std(regs[r])) < REGRESSOR_STD_FLOOR[r]:
+            fixed[r] = (b, prior_std(r, b, prior_scale),
+                        f"not excited: std of {r} {np.std(regs[r]):.3g} {UNITS.get(r.rstrip('2'), '')} below "
+                        f"{REGRESSOR_STD_FLOOR[r]:.3g}: the prior alone")
+    free = [r for r in regressor_names if r not in fixed]
+    y_adj = y.copy()
+    for r, (v, _, _) in fixed.items():
+        y_adj -= v * regs[r]
+    theta_d = np.zeros(0)
+    cov_d = cov_white = np.zeros((0, 0))
+    theta = theta_d
+    cov = cov_d
+    share = np.zeros(0)
+    if free:
         X = np.column_stack([regs[r] for r in free])
         if frequency is not None and free[0] == "1" and len(free) > 1:
-            theta, cov, cov_white, e = _fit_frequency(X, y_adj, frequency, max_lag)
+            theta_d, cov_d, cov_white, _ = _fit_frequency(X, y_adj, frequency, max_lag)
         elif band is not None and band.highpass_hz > 0 and free[0] == "1" and len(free) > 1:
-            theta, cov, cov_white, e = _fit_band(X, y_adj, band, max_lag)
+            theta_d, cov_d, cov_white, _ = _fit_band(X, y_adj, band, max_lag)
         else:
-            theta, cov, cov_white, e = _fit_ols(X, y_adj, max_lag)
-        std = np.sqrt(np.diag(cov))
-        weak = [(abs(theta[i]) / std[i] if std[i] > 0 else math.inf, r) for i, r in enumerate(free)
-                if r != "1" and abs(theta[i]) < significance * std[i]]
-        if not weak:
-            break
-        _, worst = min(weak)
-        fixed[worst] = (f"not significant: estimate {theta[free.index(worst)]:.3g} ± "
-                        f"{2 * std[free.index(worst)]:.2g} (2σ) is not distinguishable from zero")
-    free = [r for r in regressor_names if r not in fixed]
-    std = np.sqrt(np.diag(cov)) if len(free) else np.zeros(0)
+            theta_d, cov_d, cov_white, _ = _fit_ols_pinv(X, y_adj, max_lag)
+        theta0 = np.array([float(getattr(base.aero, coefficient_name(group, r))) for r in free])
+        sigma0 = np.array([prior_std(r, t0, prior_scale) for r, t0 in zip(free, theta0)])
+        theta, cov, share = fuse_with_prior(theta_d, cov_d, theta0, sigma0)
+    e = y_adj - (np.column_stack([regs[r] for r in free]) @ theta if free else 0.0)
+    std = np.sqrt(np.maximum(np.diag(cov), 0.0)) if free else np.zeros(0)
+    std_d = np.sqrt(np.maximum(np.diag(cov_d), 0.0)) if free else np.zeros(0)
     params = []
     for r in regressor_names:
         name = coefficient_name(group, r)
         b = float(getattr(base.aero, name))
         if r in free:
             i = free.index(r)
-            params.append(ParameterEstimate(name, r, b, float(theta[i]), float(std[i]), True))
+            contradicted = bool(share[i] > 0.05 and abs(theta_d[i] - b) > 2 * std_d[i])
+            reason = ""
+            if share[i] < DATA_SHARE_IDENTIFIED:
+                reason = (f"prior-dominated: the data carry {100 * share[i]:.0f} % of the information "
+                          f"(data alone {theta_d[i]:.3g} ± {2 * std_d[i]:.2g} (2σ))")
+            elif significance > 0 and r != "1" and abs(theta[i]) < significance * std[i]:
+                reason = f"not distinguishable from zero: {theta[i]:.3g} ± {2 * std[i]:.2g} (2σ)"
+            params.append(ParameterEstimate(name, r, b, float(theta[i]), float(std[i]),
+                                            bool(share[i] >= DATA_SHARE_IDENTIFIED), reason,
+                                            data_share=float(share[i]), in_fit=True,
+                                            prior_std=prior_std(r, b, prior_scale),
+                                            data_estimate=float(theta_d[i]), data_std=float(std_d[i]),
+                                            prior_contradicted=contradicted))
         else:
-            params.append(ParameterEstimate(name, r, b, b, math.nan, False, fixed[r]))
+            v, sd, why = fixed[r]
+            params.append(ParameterEstimate(name, r, b, v, sd, False, why, data_share=0.0, in_fit=False,
+                                            prior_std=sd))
     fitted = y - e
     ss_tot = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(e @ e) / ss_tot if ss_tot > 0 else math.nan
@@ -726,9 +794,17 @@ def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs:
                     cov=cov, cov_white=cov_white)
 
 
+def _fit_ols_pinv(X: np.ndarray, y: np.ndarray, max_lag: int):
+    """Least squares that tolerates columns the data do not separate (minimum-norm solution, the
+    covariance's unseen directions left to the prior by :func:`fuse_with_prior`)."""
+    theta, *_ = np.linalg.lstsq(X, y, rcond=None)
+    e = y - X @ theta
+    return _fit_ols_given(X, e, theta, max_lag)
+
+
 def _propagate_lift_uncertainty(drag: GroupFit, lift: GroupFit, est_l: dict[str, float], drag_data,
                                 base: Aircraft, max_lag: int, frequency: Spectra | None,
-                                band: TimeBand | None = None) -> None:
+                                band: TimeBand | None = None, prior_scale: float = DEFAULT_PRIOR_SCALE) -> None:
     """Add to the drag covariance what the lift estimates it was built on contribute (in place).
 
     The drag data depend on the identified lift (α̂ and the polar term), in particular on C_L_0,
@@ -736,11 +812,11 @@ def _propagate_lift_uncertainty(drag: GroupFit, lift: GroupFit, est_l: dict[str,
     a constant moves drag into lift by C_L times that constant. Linear propagation: the drag is
     refitted (same free parameters) with the lift moved by ±1σ along each principal axis of its
     covariance, and the outer products of the central differences are added."""
-    free_l = [p.regressor for p in lift.parameters if p.identified]
-    free_d = [p for p in drag.parameters if p.identified]
+    free_l = [p.regressor for p in lift.parameters if p.in_fit]
+    free_d = [p for p in drag.parameters if p.in_fit]
     if not free_l or not free_d or lift.cov.shape[0] != len(free_l):
         return
-    fixed = {p.regressor: p.reason for p in drag.parameters if not p.identified}
+    fixed = {p.name: p.estimate for p in drag.parameters if not p.in_fit}
     lam, V = np.linalg.eigh(0.5 * (lift.cov + lift.cov.T))
     extra = np.zeros((len(free_d), len(free_d)))
     for j in range(len(lam)):
@@ -753,9 +829,9 @@ def _propagate_lift_uncertainty(drag: GroupFit, lift: GroupFit, est_l: dict[str,
             for i, r in enumerate(free_l):
                 est[r] += sgn * step[i]
             y, regs = drag_data(est)
-            f = fit_group("C_D", tuple(p.regressor for p in drag.parameters), y, regs, base, exclude=fixed,
-                          max_lag=max_lag, significance=0.0, frequency=frequency, band=band)
-            thetas.append(np.array([q.estimate for q in f.parameters if q.identified]))
+            f = fit_group("C_D", tuple(p.regressor for p in drag.parameters), y, regs, base, fixed_values=fixed,
+                          max_lag=max_lag, significance=0.0, frequency=frequency, band=band, prior_scale=prior_scale)
+            thetas.append(np.array([q.estimate for q in f.parameters if q.in_fit]))
         if len(thetas[0]) != len(free_d) or len(thetas[1]) != len(free_d):
             continue
         d = 0.5 * (thetas[0] - thetas[1])
@@ -765,7 +841,7 @@ def _propagate_lift_uncertainty(drag: GroupFit, lift: GroupFit, est_l: dict[str,
 
 def _add_covariance(fit: GroupFit, extra: np.ndarray) -> None:
     """Add ``extra`` (free parameters × free parameters) to a fit's covariance and standard errors."""
-    free = [p for p in fit.parameters if p.identified]
+    free = [p for p in fit.parameters if p.in_fit]
     if fit.cov.shape != extra.shape:
         return
     fit.cov = fit.cov + extra
@@ -797,7 +873,8 @@ def drag_regressors(base: Aircraft) -> tuple[str, ...]:
 
 def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float = 2.0,
                    significance: float = 2.0, domain: str = "auto", min_lines: int = 12,
-                   highpass_hz: float = DEFAULT_HIGHPASS_HZ) -> tuple[dict[str, GroupFit], MeasuredCoefficients, dict]:
+                   highpass_hz: float = DEFAULT_HIGHPASS_HZ, fixed_values: dict[str, float] | None = None,
+                   prior_scale: float = DEFAULT_PRIOR_SCALE) -> tuple[dict[str, GroupFit], MeasuredCoefficients, dict]:
     """Fit every coefficient group (module docstring).
 
     ``domain``: "time" (OLS on all samples), "frequency" (slopes at the excited spectral lines of
@@ -842,14 +919,14 @@ def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float
         fits[group] = fit_group(group, GROUP_REGRESSORS[group], meas.values[group], regs, base,
                                 exclude=no_rudder if "delta_r" in GROUP_REGRESSORS[group] else None,
                                 max_lag=max_lag, significance=significance, frequency=group_fq[group],
-                                band=band)
+                                band=band, fixed_values=fixed_values, prior_scale=prior_scale)
     # drag: with the identified lift, the angle of attack is reconstructed from the measured lift,
     # α̂ = (C_L − C_L_q q̂ − C_L_δe δe − C_L_0) / C_L_α (the accelerometer sees the true, turbulent α
     # that the mean-wind α misses), and used to resolve C_X, C_Z into drag and for the α regressors
     # of the drag; the polar's k C_L² uses the measured lift without the q̂ and δe terms
     lift = fits["C_L"]
     lift_alpha = next(p for p in lift.parameters if p.regressor == "alpha")
-    use_a_hat = lift_alpha.identified and lift_alpha.estimate > 0
+    use_a_hat = lift_alpha.identified and lift_alpha.estimate > 0 and lift_alpha.data_share > 0.9
     k_polar = (1.0 / (math.pi * base.aero.oswald_efficiency * base.geometry.aspect_ratio)
                if base.aero.oswald_efficiency > 0 else 0.0)
 
@@ -868,7 +945,9 @@ def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float
     est_l = {p.regressor: p.estimate for p in lift.parameters}
     y_d, regs_d = drag_data(est_l)
     fits["C_D"] = fit_group("C_D", drag_regressors(base), y_d, regs_d, base, max_lag=max_lag,
-                            significance=significance, frequency=group_fq["C_D"], band=band)
-    _propagate_lift_uncertainty(fits["C_D"], lift, est_l, drag_data, base, max_lag, group_fq["C_D"], band)
+                            significance=significance, frequency=group_fq["C_D"], band=band,
+                            fixed_values=fixed_values, prior_scale=prior_scale)
+    _propagate_lift_uncertainty(fits["C_D"], lift, est_l, drag_data, base, max_lag, group_fq["C_D"], band,
+                                prior_scale)
     fits = {g: fits[g] for g in GROUPS}
     return fits, meas, info

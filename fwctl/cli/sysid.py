@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import click
@@ -12,17 +13,38 @@ from fwctl.cli.common import emit, format_option, warn_user
 from fwctl.errors import FwctlError, LogError
 
 
+STRICT_EXIT_CODE = 3
+"""Exit code of ``--strict`` when the identification is not to be trusted."""
+
+
+def _parse_fix(values) -> tuple[tuple[str, float], ...]:
+    out = []
+    for v in values:
+        name, sep, num = v.partition("=")
+        try:
+            out.append((name.strip(), float(num)))
+        except ValueError:
+            raise click.BadParameter(f"{v!r}: expected NAME=VALUE, e.g. C_Y_p=0", param_hint="--fix") from None
+        if not sep:
+            raise click.BadParameter(f"{v!r}: expected NAME=VALUE, e.g. C_Y_p=0", param_hint="--fix")
+    return tuple(out)
+
+
 def _fmt(v: float) -> str:
     return "-" if not math.isfinite(v) else f"{v:.5g}"
 
 
 def table_text(result) -> str:
-    lines = [f"{'coefficient':<14} {'base':>10} {'estimate':>10} {'2σ interval':>25}  identified",
-             "-" * 74]
+    lines = [result.assessment.headline if result.assessment else "",
+             f"{'coefficient':<14} {'prior':>10} {'estimate':>10} {'2σ interval':>25} {'data':>5}  verdict",
+             "-" * 84]
     for r in result.table:
-        ci = f"[{_fmt(r.low_2sigma)}, {_fmt(r.high_2sigma)}]" if r.identified else "(kept from base)"
-        lines.append(f"{r.name:<14} {_fmt(r.base):>10} {_fmt(r.estimate):>10} {ci:>25}  "
-                     f"{'yes' if r.identified else 'no: ' + r.reason}")
+        ci = f"[{_fmt(r.low_2sigma)}, {_fmt(r.high_2sigma)}]" if math.isfinite(r.low_2sigma) else "(fixed)"
+        note = r.verdict + (f": {r.verdict_reason}" if r.verdict_reason else "")
+        if r.prior_contradicted:
+            note += "; prior contradicted by the data"
+        lines.append(f"{r.name:<14} {_fmt(r.base):>10} {_fmt(r.estimate):>10} {ci:>25} {100 * r.data_share:4.0f}%  "
+                     f"{note}")
     lines.append("")
     lines.append("R²: " + ", ".join(f"{g} {f.r_squared:.3f}" for g, f in result.fits.items()))
     lines.append(f"domain: {result.info.get('domain')} ({result.info.get('domain_reason', '')})")
@@ -52,9 +74,17 @@ def table_text(result) -> str:
 @click.option("--highpass", "highpass_hz", type=float, default=0.3, show_default=True, metavar="HZ",
               help="Time domain: fit the slopes above this frequency (below it the turbulence the wind estimate "
                    "misses biases them); 0 = plain least squares.")
+@click.option("--fix", "fix", multiple=True, metavar="NAME=VALUE",
+              help="Hold a coefficient at a value instead of estimating it (repeatable), e.g. --fix C_Y_p=0.")
+@click.option("--prior-scale", "prior_scale", type=float, default=0.5, show_default=True,
+              help="σ of the base file's coefficients as priors, relative to their values.")
+@click.option("--strict", is_flag=True,
+              help="An untrustworthy identification (a primary derivative not 'trust', or a group's R² below "
+                   "0.5) is an error: exit code 3, nothing written.")
 @format_option
-def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_error, lever, domain, highpass_hz,
-                  fmt) -> None:
+@click.pass_context
+def sysid_command(ctx, log, base, output, report, plot_dir, t_from, t_to, output_error, lever, domain, highpass_hz,
+                  fix, prior_scale, strict, fmt) -> None:
     """Identify aerodynamic coefficients from LOG (PX4 .ulg, MAVLink .tlog, DataFlash .bin or a
     fwctl sim .mcap) and write a new aircraft TOML.
 
@@ -64,14 +94,27 @@ def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_erro
     from sysid.identify import SysidOptions, identify
 
     base_ac = load_aircraft(base)
+    fixed = _parse_fix(fix)
+    caught: list[warnings.WarningMessage] = []
+
+    def show_caught() -> None:  # the readers' warnings, after the verdict
+        for w in caught:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
     try:
-        result = identify(log, base_ac, SysidOptions(t_from_s=t_from, t_to_s=t_to, imu_lever_arm_m=tuple(lever),
-                                                     output_error=output_error, name=Path(output).stem,
-                                                     domain=domain, highpass_hz=highpass_hz))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            result = identify(log, base_ac, SysidOptions(t_from_s=t_from, t_to_s=t_to, imu_lever_arm_m=tuple(lever),
+                                                         output_error=output_error, name=Path(output).stem,
+                                                         domain=domain, highpass_hz=highpass_hz, fixed=fixed,
+                                                         prior_scale=prior_scale))
     except FwctlError:
+        show_caught()
         raise
     except (ValueError, IndexError, KeyError, OverflowError, FloatingPointError, RuntimeError) as exc:
+        show_caught()
         raise LogError(f"cannot identify from this log ({type(exc).__name__}: {exc})", path=log) from None
+    _say_verdict(ctx, result, log, output, strict, show_caught)
     text = aircraft_to_toml(result.aircraft, header=f"Identified by fwctl sysid from {log}")
     out = Path(output)
     tmp = out.with_name(out.name + ".partial")
@@ -91,3 +134,18 @@ def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_erro
     summary = result.as_dict()
     summary["output"] = str(out)
     emit(summary, fmt, table_text(result) + f"\nwrote {out}")
+
+
+def _say_verdict(ctx, result, log, output, strict: bool, show_caught) -> None:
+    """The assessment first: an untrustworthy identification says so on the first line (a
+    warning), or under ``--strict`` is an error with exit code 3 and nothing written."""
+    a = result.assessment
+    if a is None or a.trustworthy:
+        show_caught()
+        return
+    if strict:
+        click.echo(f"fwctl: error: {log}: {a.headline} (--strict: {output} not written)", err=True)
+        show_caught()
+        ctx.exit(STRICT_EXIT_CODE)
+    warn_user(f"{log}: {a.headline}")
+    show_caught()

@@ -42,7 +42,7 @@ def test_auto_chooses_frequency_domain_for_a_periodic_multisine(synthetic_flight
     data = load_identification_data(flown.path, flown.aircraft)
     choice = choose_domain(data, "auto")
     assert choice.domain == "frequency", choice
-    assert choice.periodic_fraction >= 0.5
+    assert choice.periodic_fraction >= 0.75
     share, period = periodic_fraction(data)
     assert period == pytest.approx(30.0, abs=0.05)  # the default multisine's period
     assert "periodic multisine" in choice.reason
@@ -82,3 +82,83 @@ def test_band_limited_time_domain_reduces_the_turbulence_bias(transient_flight, 
     assert sum(b for _, b in err.values()) < sum(a for a, _ in err.values()), err
     # measured on this flight: C_l_p −65 % → −31 %, C_l_delta_a −59 % → −27 %, C_n_beta −90 % → −6 %
     assert all(err[n][1] < 0.6 * err[n][0] for n in ("C_l_p", "C_l_delta_a", "C_n_beta")), err
+
+
+def test_fuse_with_prior_is_the_weighted_pseudo_measurement():
+    from sysid.regression import fuse_with_prior
+
+    # scalar: the inverse-variance weighted mean, the data's share of the information
+    th, C, share = fuse_with_prior(np.array([1.0]), np.array([[0.25]]), np.array([3.0]), np.array([1.0]))
+    assert th[0] == pytest.approx((1.0 / 0.25 + 3.0) / (1 / 0.25 + 1)) and C[0, 0] == pytest.approx(0.2)
+    assert share[0] == pytest.approx(0.8)
+    # a direction the data do not see (singular covariance): the prior alone holds it
+    cov = np.array([[1e-4, 0.0], [0.0, 0.0]])
+    th, C, share = fuse_with_prior(np.array([2.0, 99.0]), cov, np.array([0.0, 5.0]), np.array([1.0, 0.5]))
+    assert th[1] == pytest.approx(5.0) and C[1, 1] == pytest.approx(0.25) and share[1] == pytest.approx(0.0)
+    assert share[0] > 0.999 and th[0] == pytest.approx(2.0, rel=1e-3)
+
+
+def test_fixed_terms_and_contradicted_priors(transient_flight):
+    """--fix holds a coefficient at the given value; a prior far from what the data say is flagged."""
+    ac, p = transient_flight
+    wrong = ac.with_aero(C_l_p=3.0 * ac.aero.C_l_p, C_Y_p=0.4)
+    res = identify(p, wrong, SysidOptions(fixed=(("C_Y_p", 0.0),)))
+    r = res.row("C_Y_p")
+    assert r.estimate == 0.0 and r.verdict == "fixed" and res.aircraft.aero.C_Y_p == 0.0
+    lp = res.row("C_l_p")
+    assert lp.prior_contradicted and lp.data_share > 0.9
+    assert any(w.startswith("C_l_p: the prior") and "contradicted" in w for w in res.warnings)
+    from fwctl.errors import ConfigError
+
+    with pytest.raises(ConfigError):
+        identify(p, wrong, SysidOptions(fixed=(("C_Q_x", 0.0),)))
+
+
+def test_verdicts_and_first_line_say_untrustworthy(transient_flight, perturbed_base, tmp_path):
+    """On 60 s of transient manoeuvres in light turbulence the small Aerosonde's longitudinal
+    derivatives are far off (see test_band_limited_*): the identification must say it is not to
+    be trusted — on the first line of its output, and by exit code 3 under --strict."""
+    from click.testing import CliRunner
+
+    from fwctl.aircraft import aircraft_to_toml
+    from fwctl.cli.main import cli
+
+    ac, p = transient_flight
+    res = identify(p, perturbed_base(ac))
+    assert not res.assessment.trustworthy
+    assert res.assessment.headline.startswith("sysid: UNTRUSTWORTHY")
+    verdicts = {r.name: r.verdict for r in res.table}
+    assert set(verdicts.values()) <= {"trust", "coarse", "prior-dominated", "fixed"}
+    # every primary more than 10 % off is not 'trust'
+    for name in ("C_L_alpha", "C_m_alpha", "C_m_q", "C_l_p", "C_n_beta", "C_Y_beta"):
+        t = getattr(ac.aero, name)
+        if abs(res.row(name).estimate - t) > 0.10 * abs(t):
+            assert verdicts[name] != "trust", (name, res.row(name))
+    base = tmp_path / "base.toml"
+    base.write_text(aircraft_to_toml(perturbed_base(ac)))
+    out = tmp_path / "o.toml"
+    r = CliRunner().invoke(cli, ["sysid", str(p), "--base", str(base), "-o", str(out)])
+    assert r.exit_code == 0
+    assert r.output.splitlines()[0].startswith(f"fwctl: warning: {p}: sysid: UNTRUSTWORTHY"), r.output[:300]
+    assert out.exists()
+    out2 = tmp_path / "o2.toml"
+    r = CliRunner().invoke(cli, ["sysid", str(p), "--base", str(base), "-o", str(out2), "--strict"])
+    assert r.exit_code == 3
+    assert r.output.splitlines()[0].startswith(f"fwctl: error: {p}: sysid: UNTRUSTWORTHY"), r.output[:300]
+    assert not out2.exists()
+
+
+def test_residual_autocorrelation_covariance_widens_for_coloured_residuals():
+    from sysid.regression import residual_autocorrelation_covariance
+
+    rng = np.random.default_rng(0)
+    n = 4000
+    x = np.convolve(rng.standard_normal(n), np.ones(50) / 50, "same")
+    X = np.column_stack([np.ones(n), x])
+    white = rng.standard_normal(n)
+    coloured = np.convolve(rng.standard_normal(n), np.ones(50) / np.sqrt(50), "same")
+    for e, lo, hi in ((white, 0.7, 1.4), (coloured, 10.0, 1e9)):
+        mk = residual_autocorrelation_covariance(X, e, 400)
+        plain = float(e @ e) / n * np.linalg.inv(X.T @ X)
+        ratio = mk[1, 1] / plain[1, 1]
+        assert lo < ratio < hi, ratio

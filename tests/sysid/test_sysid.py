@@ -125,15 +125,25 @@ def test_identified_aircraft_loads_and_trims(noisy_flight, tmp_path, perturbed_b
     assert tr.feasible and abs(math.degrees(tr.alpha)) < 10
 
 
-def test_unidentifiable_terms_are_kept_from_base(noisy_flight, perturbed_base):
+def test_undetermined_terms_are_estimated_with_their_prior_and_flagged(noisy_flight, perturbed_base):
+    """A term the data do not determine is estimated with its base value as a prior
+    pseudo-measurement: flagged (not identified, a reason, a warning), its estimate mostly the
+    prior's (nearer the prior than the data alone say), the data's share of its information below
+    one half."""
     ac, f, p = noisy_flight
     base = perturbed_base(ac)
     res = identify(p, base)
     kept = [r for r in res.table if not r.identified]
     assert kept, "some weak terms (e.g. C_L_q) must be flagged"
     for r in kept:
-        assert r.estimate == r.base == getattr(base.aero, r.name) and r.reason
-        assert getattr(res.aircraft.aero, r.name) == r.base
+        assert r.reason and r.data_share < 0.5 and r.verdict in ("prior-dominated", "fixed"), r
+        assert r.base == getattr(base.aero, r.name)
+        est = next(q for g in res.fits.values() for q in g.parameters if q.name == r.name)
+        if est.in_fit:
+            assert abs(r.estimate - r.base) < abs(est.data_estimate - r.base), (r, est)
+        else:
+            assert r.estimate == r.base
+        assert getattr(res.aircraft.aero, r.name) == pytest.approx(r.estimate)
         assert any(r.name in w for w in res.warnings)
 
 
