@@ -57,8 +57,10 @@ GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", 
 @click.option("--turbulence", "turbulence", multiple=True, type=click.Choice(TURBULENCE_LEVELS),
               help="Turbulence levels (repeat for an axis).  [default: none]")
 @click.option("--plant", "plants", multiple=True,
-              help="Plants (repeat): builtin, or perturbed:SCALE (coefficients scaled by a seeded factor in "
-                   "[1-SCALE, 1+SCALE]).  [default: builtin]")
+              help="Plants (repeat): builtin, perturbed:SCALE (coefficients scaled by a seeded factor in "
+                   "[1-SCALE, 1+SCALE]) or jsbsim:MODEL (a JSBSim aircraft).  [default: builtin]")
+@click.option("--plant-dt", type=float, default=None,
+              help="Plant integration step, s (default: 0.001 for the built-in plant, 1/120 for JSBSim).")
 @click.option("--controller", "controllers", multiple=True, type=click.Choice(CONTROLLERS),
               help="Controllers (repeat).  [default: nmpc]")
 @click.option("--duration", type=float, default=60.0, show_default=True, help="Flight time per case, s.")
@@ -71,8 +73,8 @@ GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", 
               help="The cluster's workers can write to OUTDIR (else each flight comes back to this machine).")
 @click.option("--outdir", "-o", default="sweep", show_default=True, help="Folder for the flights and sweep.json.")
 @format_option
-def sweep_command(plan_file, grid_file, aircraft, winds, samplings, directions, seeds, turbulence, plants, controllers,
-                  duration, config_file, workers, scheduler, shared_dir, outdir, fmt) -> int:
+def sweep_command(plan_file, grid_file, aircraft, winds, samplings, directions, seeds, turbulence, plants, plant_dt,
+                  controllers, duration, config_file, workers, scheduler, shared_dir, outdir, fmt) -> int:
     """Fly a grid of flights; rerun the same command to resume (finished cases are skipped).
 
     The seed's wind table is the default grid: every wind speed × sampling strategy × direction ×
@@ -97,7 +99,8 @@ def sweep_command(plan_file, grid_file, aircraft, winds, samplings, directions, 
 
         outcome = run_sweep(outdir, cases=cases, base=base, plan_file=plan_file,
                             aircraft=aircraft[0] if len(aircraft) == 1 else "aerosonde", config_file=config_file,
-                            jobs=workers, scheduler=scheduler, shared_dir=shared_dir, progress=progress)
+                            jobs=workers, scheduler=scheduler, shared_dir=shared_dir, plant_dt_s=plant_dt,
+                            progress=progress)
     index = outcome.index
     if outcome.flown == 0 and not outcome.failed:
         text = f"nothing to do: all {outcome.skipped} cases are already done ({index})"
