@@ -8,6 +8,9 @@
 - ``shipped_aircraft``: a test argument parametrised over every aircraft file shipped with fwctl.
 - ``synthetic_flight(name, duration_s, seed, amplitude_scale=None)``: an identification flight
   of ``sysid.synthetic.fly`` written as MCAP, flown once per session and arguments.
+- ``nmpc_flight``: a short NMPC flight of the built-in mission (8 s in 8 m/s wind, home
+  ``NMPC_FLIGHT_HOME``) written by ``fwctl.sim.runner.simulate``, flown once per session:
+  (aircraft, path of its flight.mcap).
 - ``perturbed_base(aircraft, factor=1.2)``: the base aircraft of identification tests, wrong in
   every aerodynamic coefficient.
 - ``default_plan``: the built-in mission (Aerosonde, 150 m circle at 22 m/s, 100 m up), planned
@@ -153,6 +156,21 @@ def synthetic_flight(tmp_path_factory):
         return cache[key]
 
     return make
+
+
+NMPC_FLIGHT_HOME = (46.5, 7.25, 600.0)
+
+
+@pytest.fixture(scope="session")
+def nmpc_flight(tmp_path_factory, default_plan):
+    """(aircraft, flight.mcap path) of an 8 s NMPC flight of the built-in mission (module docstring)."""
+    from fwctl.sim.closed_loop import Scenario
+    from fwctl.sim.runner import DEFAULT_WIND_NED, simulate
+
+    path = tmp_path_factory.mktemp("nmpc_flight") / "flight.mcap"
+    out = simulate(default_plan, Scenario(duration_s=8.0, wind_ned=DEFAULT_WIND_NED), path,
+                   home=NMPC_FLIGHT_HOME, command_line="fwctl sim --duration 8")
+    return default_plan.aircraft, out.path
 
 
 def _perturbed_base(aircraft: Aircraft, factor: float = 1.2) -> Aircraft:

@@ -17,6 +17,7 @@ from fwctl.errors import ConfigError
 from fwctl.io.flight_artifact import load_flight
 from fwctl.io.plan_artifact import read_plan
 from fwctl.io.px4_export import export_px4_ulog
+from fwctl.model.geodesy import DEFAULT_HOME
 from fwctl.plan.plan import Plan
 from fwctl.plan.planner import with_aircraft
 from fwctl.plan.sampling import SAMPLINGS
@@ -66,6 +67,9 @@ from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, def
                    "every surface and the throttle plus 3-2-1-1 pulses (for fwctl sysid).")
 @click.option("--excite-amplitude", type=float, default=1.0, show_default=True,
               help="Scale of the manoeuvre amplitudes.")
+@click.option("--home", default=None, metavar="LAT,LON,ALT",
+              help="Geodetic origin of the flight's NED frame: latitude and longitude in degrees, altitude in m AMSL "
+                   "(maps in Foxglove and PX4 tools). Default: PX4 SITL's home 47.397742,8.545594,488.")
 @click.option("--ulog", "ulog_file", type=click.Path(dir_okay=False), default=None,
               help="Also export the flight as a PX4 ULog.")
 @click.option("--output", "-o", "output", type=click.Path(dir_okay=False), default="flight.mcap", show_default=True,
@@ -73,7 +77,7 @@ from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, def
 @format_option
 def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence, gusts, sampling, progress_mode,
                 actuation, mode, config_file, u_ref, wind_estimate, state_estimate, perturb, initial_offset, seed,
-                labels, excite, excite_amplitude, ulog_file, output, fmt) -> None:
+                labels, excite, excite_amplitude, home, ulog_file, output, fmt) -> None:
     """Fly a plan in closed loop with the NMPC and write flight.mcap.
 
     With no options: the Aerosonde on a 150 m circle at 22 m/s in 8 m/s wind (towards east),
@@ -101,7 +105,7 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
     n_steps = int(round(duration / scn.control_period_s))
     with progress_bar(n_steps, "flying") as bar:
         out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, excitation=excitation,
-                       labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]))
+                       labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]), home=_parse_home(home))
     skip = min(10.0, duration / 3)
     metrics = compute_metrics(load_flight(out.path), skip_s=skip)
     result = {"output": str(out.path), "aircraft": plan.aircraft.name, "duration_s": out.stats.steps * scn.control_period_s,
@@ -137,6 +141,19 @@ def _plan_and_wind(plan_file: str | None, aircraft: str | None, wind: tuple[floa
     if aircraft is not None:
         plan = with_aircraft(plan, load_aircraft(aircraft))
     return plan, wind
+
+
+def _parse_home(text: str | None) -> tuple[float, float, float]:
+    """``--home LAT,LON,ALT`` (deg, deg, m AMSL), default DEFAULT_HOME; ConfigError otherwise."""
+    if text is None:
+        return DEFAULT_HOME
+    try:
+        lat, lon, alt = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--home wants LAT,LON,ALT (degrees, degrees, m AMSL), got {text!r}") from None
+    if not (math.isfinite(lat + lon + alt) and abs(lat) <= 90 and abs(lon) <= 180):
+        raise ConfigError(f"--home {text!r}: latitude must be within ±90 and longitude within ±180 degrees")
+    return lat, lon, alt
 
 
 def _parse_labels(items: tuple[str, ...]) -> dict[str, str]:

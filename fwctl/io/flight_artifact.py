@@ -14,7 +14,8 @@ Run metadata (``fwctl.run``) of a flight, as written and read here: ``aircraft``
 ``plant_aircraft`` (names), ``labels`` (JSON object), ``alpha_stall_rad`` (a number),
 ``input_lower`` / ``input_upper`` (JSON lists of 4 in the order
 :data:`fwctl.model.layout.INPUT`, null = unknown), ``scenario``, ``nmpc`` and ``plan``
-(JSON objects describing the run). The closing record ``fwctl.sim_summary`` holds the solver
+(JSON objects describing the run), ``home`` (JSON [lat_deg, lon_deg, alt_m]: the geodetic
+origin of the NED positions). The closing record ``fwctl.sim_summary`` holds the solver
 summary, one JSON value per key.
 """
 
@@ -34,6 +35,7 @@ from fwctl.io import foxglove as fx
 from fwctl.io import topics
 from fwctl.io.mcap import Artifact, ArtifactWriter, read_artifact, write_rows
 from fwctl.model.airdata import air_data_from_kinematics
+from fwctl.model.geodesy import DEFAULT_HOME
 from fwctl.model.layout import STATE, rotation_from_state
 from fwctl.model.rotation import R_to_euler, R_to_quat, quat_interp, quat_to_R
 from fwctl.score.flight import (
@@ -102,7 +104,9 @@ class FlightRun:
     ``aircraft``: the controller's model; ``plant_aircraft``: the simulated aircraft when it
     differs (else None); ``labels``: sweep parameters (str -> JSON value); ``scenario``,
     ``nmpc``, ``plan``: JSON-ready descriptions of the scenario, the NMPC set-up and the plan;
-    ``command_line``: replaces the one taken from ``sys.argv`` when given.
+    ``command_line``: replaces the one taken from ``sys.argv`` when given; ``home``: the
+    geodetic origin (lat_deg, lon_deg, altitude_m AMSL) of the NED positions (default
+    :data:`fwctl.model.geodesy.DEFAULT_HOME`).
     """
 
     aircraft: Aircraft
@@ -112,6 +116,7 @@ class FlightRun:
     plan: Mapping[str, Any]
     plant_aircraft: Aircraft | None = None
     command_line: str | None = None
+    home: tuple[float, float, float] = DEFAULT_HOME
 
     def metadata(self) -> dict[str, str]:
         """The run metadata (``fwctl.run``, str -> str) of the artifact (module docstring)."""
@@ -126,6 +131,7 @@ class FlightRun:
             "scenario": json.dumps(dict(self.scenario)),
             "nmpc": json.dumps(dict(self.nmpc)),
             "plan": json.dumps(dict(self.plan), default=float),
+            "home": json.dumps([float(v) for v in self.home]),
         }
         if self.command_line is not None:
             meta["command_line"] = self.command_line
@@ -413,6 +419,23 @@ def _json_field(run: Mapping[str, str], key: str, where: str) -> Any:
     except (TypeError, ValueError) as exc:
         raise ArtifactError(f"metadata {topics.METADATA_RUN}.{key} is not valid JSON ({exc})",
                             path=where) from exc
+
+
+def home_of(artifact: Artifact) -> tuple[float, float, float]:
+    """The geodetic home (lat_deg, lon_deg, altitude_m AMSL) of a flight artifact's NED
+    positions: run metadata ``home``, else (files written before it was recorded)
+    :data:`~fwctl.model.geodesy.DEFAULT_HOME`. ArtifactError when it is malformed."""
+    where = str(artifact.path)
+    run = artifact.metadata.get(topics.METADATA_RUN, {})
+    if "home" not in run:
+        return DEFAULT_HOME
+    value = _json_field(run, "home", where)
+    ok = isinstance(value, list) and len(value) == 3 and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+    if not ok or not (-90.0 <= value[0] <= 90.0 and -180.0 <= value[1] <= 180.0):
+        raise ArtifactError(f"metadata {topics.METADATA_RUN}.home must be [lat_deg, lon_deg, alt_m] "
+                            f"with |lat| <= 90 and |lon| <= 180", path=where)
+    return float(value[0]), float(value[1]), float(value[2])
 
 
 def _labels(run: Mapping[str, str], where: str) -> dict[str, str]:

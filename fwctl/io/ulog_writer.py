@@ -41,6 +41,14 @@ _ULOG_TYPES: dict[np.dtype, str] = {
     np.dtype(np.int64): "int64_t",
     np.dtype(np.uint64): "uint64_t",
     np.dtype(np.float32): "float",
+    np.dtype(np.float64): "double",
+}
+# .msg primitive type -> numpy dtype (typed formats, see write_ulog's ``formats``)
+_MSG_DTYPES: dict[str, np.dtype] = {
+    "bool": np.dtype(np.bool_), "int8": np.dtype(np.int8), "uint8": np.dtype(np.uint8),
+    "int16": np.dtype(np.int16), "uint16": np.dtype(np.uint16), "int32": np.dtype(np.int32),
+    "uint32": np.dtype(np.uint32), "int64": np.dtype(np.int64), "uint64": np.dtype(np.uint64),
+    "float32": np.dtype(np.float32), "float64": np.dtype(np.float64),
 }
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _ELEMENT_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
@@ -59,7 +67,37 @@ def _key_value(key: str, value: bytes) -> bytes:
     return struct.pack("<B", len(k)) + k + value
 
 
-def _fields_of(path: Path, topic: str, data: dict[str, np.ndarray]):
+def _file_mode() -> int:
+    """The mode a new regular file gets under the process umask (0644 with umask 022)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def _typed_fields(path: Path, topic: str, fields, spec):
+    """Order and cast the normalised ``fields`` of ``topic`` to the format ``spec``
+    ((msg type, name, array length or 0), ...; the leading timestamp excluded): every field of
+    the format must be given with its length, and nothing else."""
+    given = {name: (w, arr) for name, _, w, arr in fields}
+    wanted = [name for _, name, _ in spec]
+    missing = [n for n in wanted if n not in given]
+    extra = [n for n in given if n not in wanted]
+    if missing or extra:
+        raise LogError(f"topic {topic}: fields do not match its format"
+                       + (f"; missing {', '.join(missing)}" if missing else "")
+                       + (f"; unknown {', '.join(extra)}" if extra else ""), path=path)
+    out = []
+    for msg_type, name, count in spec:
+        w, arr = given[name]
+        if w != count and not (count == 1 and w == 0):
+            raise LogError(f"topic {topic}: field {name} has {w or 1} elements, its format "
+                           f"{count or 1}", path=path)
+        dtype = _MSG_DTYPES[msg_type]
+        out.append((name, dtype, count, arr.astype(dtype)))
+    return out
+
+
+def _fields_of(path: Path, topic: str, data: dict[str, np.ndarray], raw: bool = False):
     """Normalise one topic: returns (n, timestamps uint64, [(name, dtype, width, (n, width) array)]).
 
     Keys ``name[i]`` are grouped into one array field ``name``; a 2-D array under ``name`` becomes
@@ -121,6 +159,9 @@ def _fields_of(path: Path, topic: str, data: dict[str, np.ndarray]):
                                path=path)
         stacked = np.column_stack([cols[i] for i in idx])
         dtype = np.result_type(*[cols[i].dtype for i in idx])
+        if raw:
+            fields.append((base, dtype, len(idx) if -1 not in cols else 0, stacked))
+            continue
         if dtype.kind == "f" or dtype not in _ULOG_TYPES:
             dtype = np.dtype(np.float32)
         fields.append((base, dtype, len(idx) if -1 not in cols else 0, stacked.astype(dtype)))
@@ -128,21 +169,36 @@ def _fields_of(path: Path, topic: str, data: dict[str, np.ndarray]):
 
 
 def write_ulog(path: str | Path, topics: dict[str, dict[str, np.ndarray]], *,
-               params: dict[str, float] | None = None, info: dict[str, str] | None = None) -> None:
+               params: dict[str, float] | None = None, info: dict[str, str | int] | None = None,
+               formats: dict[str, tuple[tuple[str, str, int], ...]] | None = None) -> None:
     """Write a ULog file atomically (temporary file in the same folder, then rename).
 
     ``topics`` maps a uORB topic name to its fields: ``timestamp`` (µs, uint64) plus numeric
     arrays of the same length. Floating fields are stored as float32; integer and bool arrays keep
     their type (e.g. ``vehicle_status.vehicle_type`` as uint8). Array fields may be given as
     ``q[0]``..``q[3]`` or as an (n, k) array under ``q``. ``params`` become 'P' messages (ints as
-    int32_t, others as float), ``info`` 'I' messages (char strings). Each topic is logged with
-    multi id 0.
+    int32_t, others as float), ``info`` 'I' messages (strings as char arrays, integers as
+    int32_t). Each topic is logged with multi id 0.
+
+    ``formats`` gives a topic a typed format: ``topic -> ((msg type, field name, array length or
+    0), ...)`` with .msg primitive types (``float32``, ``float64``, ``uint8``, ``bool``, ...; the
+    leading ``uint64 timestamp`` left out). Such a topic must supply exactly those fields; they
+    are written in that order with those types. As PX4's logger does, each topic gets its own
+    'F' message named after the topic (``vehicle_local_position_groundtruth`` has its own copy
+    of the vehicle_local_position format). The file gets the mode of a new file under the umask
+    (0644 with umask 022).
     """
     out = Path(path)
     header_ts = 0
     prepared = []
+    format_text: dict[str, str] = {}
     for msg_id, (topic, data) in enumerate(topics.items()):
-        n, ts, fields = _fields_of(out, topic, data)
+        spec = (formats or {}).get(topic)
+        n, ts, fields = _fields_of(out, topic, data, raw=spec is not None)
+        if spec is not None:
+            fields = _typed_fields(out, topic, fields, tuple(spec))
+        format_text[topic] = "uint64_t timestamp;" + "".join(
+            f"{_ULOG_TYPES[dt]}{f'[{w}]' if w else ''} {fname};" for fname, dt, w, _ in fields)
         prepared.append((msg_id, topic, n, ts, fields))
     all_ts = [p[3] for p in prepared if p[2]]
     if all_ts:
@@ -151,6 +207,9 @@ def write_ulog(path: str | Path, topics: dict[str, dict[str, np.ndarray]], *,
     chunks = [ULOG_HEADER_MAGIC, bytes([ULOG_VERSION]), struct.pack("<Q", header_ts)]
     chunks.append(_message(b"B", bytes(16) + struct.pack("<3Q", 0, 0, 0)))
     for key, value in (info or {}).items():
+        if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
+            chunks.append(_message(b"I", _key_value(f"int32_t {key}", struct.pack("<i", int(value)))))
+            continue
         v = str(value).encode("utf-8")
         chunks.append(_message(b"I", _key_value(f"char[{len(v)}] {key}", v)))
     for key, value in (params or {}).items():
@@ -158,10 +217,8 @@ def write_ulog(path: str | Path, topics: dict[str, dict[str, np.ndarray]], *,
             chunks.append(_message(b"P", _key_value(f"float {key}", struct.pack("<f", float(value)))))
         else:
             chunks.append(_message(b"P", _key_value(f"int32_t {key}", struct.pack("<i", int(value)))))
-    for _, topic, _, _, fields in prepared:
-        desc = "uint64_t timestamp;" + "".join(
-            f"{_ULOG_TYPES[dt]}{f'[{w}]' if w else ''} {name};" for name, dt, w, _ in fields)
-        chunks.append(_message(b"F", f"{topic}:{desc}".encode("ascii")))
+    for name, desc in format_text.items():
+        chunks.append(_message(b"F", f"{name}:{desc}".encode("ascii")))
     for msg_id, topic, _, _, _ in prepared:
         chunks.append(_message(b"A", struct.pack("<BH", 0, msg_id) + topic.encode("ascii")))
 
@@ -201,6 +258,7 @@ def write_ulog(path: str | Path, topics: dict[str, dict[str, np.ndarray]], *,
             fh.write(b"".join(chunks))
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, _file_mode())  # mkstemp creates 0600
         os.replace(tmp, out)
     except BaseException:
         if os.path.exists(tmp):

@@ -15,6 +15,11 @@ import math
 
 import numpy as np
 
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)
+"""The home (lat_deg, lon_deg, altitude_m AMSL) of a simulated flight when none is given: PX4
+SITL's default home (``PX4_HOME_LAT``, ``PX4_HOME_LON``, ``PX4_HOME_ALT``, Zurich), so that fwctl's
+flights and PX4's simulated ones land on the same map."""
+
 WGS84_A = 6378137.0  # semi-major axis, m
 WGS84_F = 1.0 / 298.257223563  # flattening
 WGS84_E2 = WGS84_F * (2.0 - WGS84_F)  # first eccentricity squared

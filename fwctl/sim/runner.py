@@ -16,6 +16,7 @@ from fwctl.aircraft import Aircraft
 from fwctl.control.config import NMPCConfig
 from fwctl.control.nmpc import NMPC
 from fwctl.io.flight_artifact import FlightRecorder, FlightRun
+from fwctl.model.geodesy import DEFAULT_HOME
 from fwctl.plan.plan import Plan
 from fwctl.plan.planner import make_plan
 from fwctl.sim.closed_loop import Scenario, SimStats, run
@@ -61,14 +62,17 @@ def solver_summary(times_s: Sequence[float], iterations: Sequence[float]) -> dic
 def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config: NMPCConfig | None = None,
              plant_aircraft: Aircraft | None = None, excitation: Callable[[float], np.ndarray] | None = None,
              progress: Callable[[int, int], None] | None = None, labels: Mapping[str, object] | None = None,
-             command_line: str | None = None, controller: NMPC | None = None) -> SimOutcome:
+             command_line: str | None = None, controller: NMPC | None = None,
+             home: tuple[float, float, float] = DEFAULT_HOME) -> SimOutcome:
     """Fly ``plan`` under ``scenario`` with the NMPC and write the flight artifact ``output``
     (:mod:`fwctl.io.flight_artifact`).
 
     ``plant_aircraft``: the simulated aircraft when it differs from the plan's (the controller's
     model); ``excitation(t) -> (4,)``: manoeuvres added to the commands; ``progress(step,
     n_steps)``: called every step; ``labels``: stored with the flight (over the defaults
-    aircraft, sampling, actuation, wind_m_s, seed); ``controller``: an NMPC to reuse.
+    aircraft, sampling, actuation, wind_m_s, seed); ``controller``: an NMPC to reuse; ``home``:
+    the geodetic origin (lat_deg, lon_deg, altitude_m AMSL) of the flight's NED frame, recorded
+    in the artifact (maps, the ULog export).
     """
     cfg = nmpc_config or NMPCConfig()
     ac = plan.aircraft
@@ -80,7 +84,7 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
         aircraft=ac, plant_aircraft=plant_aircraft, labels=lab, scenario=scenario.as_dict(),
         nmpc={"horizon_steps": mpc.N, "horizon_s": cfg.horizon_s, "rk4_substeps": mpc.substeps,
               "mode": cfg.mode, "u_ref": cfg.u_ref, "weights": cfg.weights.__dict__},
-        plan=plan.summary(), command_line=command_line)
+        plan=plan.summary(), command_line=command_line, home=tuple(float(v) for v in home))
     recorder = FlightRecorder(output, flight_run, plan.sample(), horizon_every=scenario.horizon_every,
                               pose_every=scenario.pose_every)
     try:
