@@ -6,6 +6,9 @@ INPUT, COMMAND, WIND, SOLVER, SENSORS every control step; ``/aircraft/pose`` eve
 steps; the NMPC prediction as a LINE_STRIP on ``/nmpc/horizon`` every ``horizon_every`` steps;
 the flown path (decimated, 1 Hz) on ``/aircraft/path``; the planned path once on
 ``/reference/path`` and its dense reference rows on ``/plan/reference``; fallbacks on ``/log``.
+For Foxglove's Map panel, the aircraft's geodetic position (the NED position about the run's
+``home``) on ``/aircraft/fix`` every ``pose_every`` steps and the planned path as a GeoJSON line on
+``/reference/geojson``.
 
 :func:`flight_from_artifact` / :func:`load_flight` read such a file back into a
 :class:`~fwctl.score.flight.Flight` (resampling rules in :mod:`fwctl.score.flight`).
@@ -35,7 +38,7 @@ from fwctl.io import foxglove as fx
 from fwctl.io import topics
 from fwctl.io.mcap import Artifact, ArtifactWriter, read_artifact, write_rows
 from fwctl.model.airdata import air_data_from_kinematics
-from fwctl.model.geodesy import DEFAULT_HOME
+from fwctl.model.geodesy import DEFAULT_HOME, ned_to_geodetic
 from fwctl.model.layout import STATE, rotation_from_state
 from fwctl.model.rotation import R_to_euler, R_to_quat, quat_interp, quat_to_R
 from fwctl.score.flight import (
@@ -157,6 +160,7 @@ class FlightRecorder:
         self.horizon_every = max(1, horizon_every)
         self.pose_every = max(1, pose_every)
         self.path_every_s = path_every_s
+        self.home = tuple(float(v) for v in run.home)
         self._k = 0
         self._path: list[tuple[np.ndarray, np.ndarray]] = []
         self._next_path_t = 0.0
@@ -178,7 +182,9 @@ class FlightRecorder:
 
     def _write_plan(self, plan_table: Mapping[str, np.ndarray]) -> None:
         """The world→ned transform, the planned path (positions and attitudes, at most ~2000
-        poses) and the plan's reference rows."""
+        poses; and as a GeoJSON line about the home for the Map panel) and the plan's reference
+        rows. The rows keep their plan time in ``t_s`` but are logged at flight time 0 (when the
+        flight knew them), so that a plan longer than the flight does not stretch the timeline."""
         w = self.w
         w.write_message(topics.TF, "foxglove.FrameTransform", fx.frame_transform_world_ned(0.0), 0.0)
         pts = np.column_stack([plan_table[f] for f in topics.POSITION_FIELDS])
@@ -186,8 +192,14 @@ class FlightRecorder:
         step = max(1, len(pts) // 2000)
         w.write_message(topics.REFERENCE_PATH, "foxglove.PosesInFrame",
                         fx.poses_in_frame(0.0, pts[::step], qs[::step]), 0.0)
+        good = pts[::step][np.all(np.isfinite(pts[::step]), axis=1)]
+        if len(good) >= 2:
+            lat, lon, alt = ned_to_geodetic(good, self.home)
+            w.write_message(topics.REFERENCE_GEOJSON, "foxglove.GeoJSON",
+                            fx.geojson_line(lat, lon, alt, {"name": "reference path"}), 0.0)
         write_rows(w, topics.PLAN_REFERENCE, topics.REFERENCE_SCHEMA, topics.REFERENCE_FIELDS,
-                   plan_table["t_s"], np.column_stack([plan_table[f] for f in topics.REFERENCE_FIELDS]))
+                   plan_table["t_s"], np.column_stack([plan_table[f] for f in topics.REFERENCE_FIELDS]),
+                   log_time_s=0.0)
 
     def log(self, t: float, text: str, level: str = "WARNING") -> None:
         """A text event at flight time ``t`` (s) on ``/log``."""
@@ -239,6 +251,10 @@ class FlightRecorder:
         w = self.w
         if self._k % self.pose_every == 0:
             w.write_message(topics.AIRCRAFT_POSE, "foxglove.PoseInFrame", fx.pose_in_frame(t, p, q), t)
+            if np.all(np.isfinite(p)):
+                lat, lon, alt = ned_to_geodetic(p, self.home)
+                w.write_message(topics.LOCATION, "foxglove.LocationFix",
+                                fx.location_fix(t, float(lat), float(lon), float(alt)), t)
         if self._k % self.horizon_every == 0:
             pts = predicted_states[:, 0:3]
             if np.all(np.isfinite(pts)):

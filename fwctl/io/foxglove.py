@@ -16,6 +16,7 @@ Timestamps are flight time ``t_s`` (s, >= 0) written as ``{"sec", "nsec"}``.
 from __future__ import annotations
 
 import copy
+import json
 import math
 from collections.abc import Iterable, Mapping
 from typing import Any
@@ -310,6 +311,9 @@ def _build_schemas() -> dict[str, dict[str, Any]]:
                 "`position_covariance_type` must be set to indicate the type of covariance.",
                 POSITION_COVARIANCE_TYPES),
         })
+    schemas["foxglove.GeoJSON"] = _obj(
+        "foxglove.GeoJSON", "GeoJSON data for annotating maps",
+        {"geojson": {"type": "string", "description": "GeoJSON data encoded as a UTF-8 string"}})
     schemas["foxglove.Log"] = _obj(
         "foxglove.Log", "A log message",
         {
@@ -538,6 +542,22 @@ def location_fix(t_s: float, lat_deg: float, lon_deg: float, alt_m: float,
         "position_covariance": [0.0] * 9,
         "position_covariance_type": POSITION_COVARIANCE_TYPES["UNKNOWN"],
     }
+
+
+def geojson_line(lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike | None = None,
+                 properties: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """foxglove.GeoJSON holding one LineString Feature through the points (degrees; altitude in m
+    as the third coordinate when given). GeoJSON orders coordinates longitude first."""
+
+    lat = np.asarray(lat_deg, dtype=float).reshape(-1)
+    lon = np.asarray(lon_deg, dtype=float).reshape(-1)
+    if lat.shape != lon.shape or lat.size < 2:
+        raise ValueError("a GeoJSON line needs at least two points of equal-length latitude and longitude")
+    cols = [lon, lat] if alt_m is None else [lon, lat, np.asarray(alt_m, dtype=float).reshape(-1)]
+    coords = np.round(np.column_stack(cols), 8).tolist()
+    feature = {"type": "Feature", "properties": dict(properties or {}),
+               "geometry": {"type": "LineString", "coordinates": coords}}
+    return {"geojson": json.dumps({"type": "FeatureCollection", "features": [feature]}, allow_nan=False)}
 
 
 def log_message(t_s: float, level: int | str, text: str, name: str = "fwctl") -> dict[str, Any]:

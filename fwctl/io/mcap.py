@@ -305,7 +305,7 @@ class ArtifactWriter:
         _GUARD.acquire()
         try:
             self._writer = Writer(self._file, chunk_size=int(chunk_size),
-                                  compression=CompressionType.ZSTD)
+                                  compression=CompressionType.ZSTD, enable_data_crcs=True)
             self._writer.start(profile="", library=LIBRARY)
             self._writer.add_metadata(topics.METADATA_RUN, run)
         except BaseException:
@@ -392,9 +392,11 @@ class ArtifactWriter:
     # -- writing --
 
     def write_row(self, topic: str, schema_name: str, fields: tuple[str, ...],
-                  values: Sequence[float] | np.ndarray, t_s: float) -> None:
+                  values: Sequence[float] | np.ndarray, t_s: float, *,
+                  log_time_s: float | None = None) -> None:
         """Write one flat ``fwctl.*`` row: ``values[i]`` is field ``fields[i]`` (units in the
-        field names), at flight time ``t_s`` (s, >= 0). Non-finite values are stored as null."""
+        field names), with ``t_s`` (s, >= 0) as its time field and as its log time unless
+        ``log_time_s`` (s) says when it was written. Non-finite values are stored as null."""
         self._check_open()
         row = self._rows.get(topic)
         if row is None or row[4] != schema_name or (
@@ -408,7 +410,7 @@ class ArtifactWriter:
         if len(vals) + 1 != len(keys):
             raise ValueError(f"{topic}: {len(vals)} values for {len(keys) - 1} fields")
         t = float(t_s)
-        log_time = _log_time(t)
+        log_time = _log_time(t if log_time_s is None else float(log_time_s))
         if math.isfinite(sum(vals)):
             # Fast path: all values finite, so "%.17g" (exact for float64) is valid JSON.
             text = template % (t, *vals)
@@ -817,12 +819,13 @@ def _describe_damage(exc: BaseException) -> str:
 
 
 def write_rows(writer: ArtifactWriter, topic: str, schema_name: str, fields: tuple[str, ...],
-               t_s: Iterable[float], values: np.ndarray) -> None:
-    """Write ``values[k]`` (one row per sample, columns = ``fields``) at times ``t_s[k]`` (s)."""
+               t_s: Iterable[float], values: np.ndarray, *, log_time_s: float | None = None) -> None:
+    """Write ``values[k]`` (one row per sample, columns = ``fields``) with times ``t_s[k]`` (s),
+    logged at those times or all at ``log_time_s`` (s) when given."""
     array = np.asarray(values, dtype=float)
     times = np.asarray(list(t_s) if not isinstance(t_s, np.ndarray) else t_s, dtype=float)
     if array.ndim != 2 or array.shape != (times.size, len(fields)):
         raise ValueError(f"{topic}: values must have shape ({times.size}, {len(fields)}), "
                          f"got {array.shape}")
     for t, row in zip(times.tolist(), array.tolist()):
-        writer.write_row(topic, schema_name, fields, row, t)
+        writer.write_row(topic, schema_name, fields, row, t, log_time_s=log_time_s)

@@ -18,6 +18,8 @@ REFERENCE_PATH = "/reference/path"  # foxglove.PosesInFrame, whole planned path,
 FLOWN_PATH = "/aircraft/path"  # foxglove.PosesInFrame, flown path so far (decimated)
 HORIZON = "/nmpc/horizon"  # foxglove.SceneUpdate, NMPC prediction as a LINE_STRIP
 LOG = "/log"  # foxglove.Log
+LOCATION = "/aircraft/fix"  # foxglove.LocationFix: the aircraft on the Map panel (its track)
+REFERENCE_GEOJSON = "/reference/geojson"  # foxglove.GeoJSON: the planned path on the Map panel
 
 # --- field groups shared by several flat schemas -------------------------------------------------
 POSITION_FIELDS = ("north_m", "east_m", "down_m")  # NED position relative to home, m

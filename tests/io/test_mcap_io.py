@@ -207,6 +207,7 @@ def _builder_messages():
         "foxglove.PosesInFrame": fx.poses_in_frame(0.0, pts, quats),
         "foxglove.SceneUpdate": fx.line_strip_scene(2.5, "horizon", pts, (0.1, 0.8, 0.2, 1.0)),
         "foxglove.LocationFix": fx.location_fix(3.0, 47.397742, 8.545594, 488.0),
+        "foxglove.GeoJSON": fx.geojson_line([47.0, 47.001], [8.0, 8.001], [500.0, 510.0]),
         "foxglove.Log": fx.log_message(4.0, "warning", "solver fell back"),
     }
 
@@ -261,7 +262,7 @@ def test_every_registered_schema_follows_foxglove_rules(tmp_path):
             w.write_row(topic, schema, fields, np.zeros(len(fields)), 0.0)
         w.write_message(topics.PLAN_GEOMETRY, "fwctl.PlanGeometry", geometry, 0.0)
     art = read_artifact(path)
-    assert len(art.schemas) == 6 + 6 + 1
+    assert len(art.schemas) == len(fx.FOXGLOVE_SCHEMA_NAMES) + 6 + 1
     for name, schema in art.schemas.items():
         assert _foxglove_problems(schema) == [], name
         assert fx.foxglove_schema_problems(schema) == [], name
