@@ -524,13 +524,17 @@ def _correct(t, R, gyro, f, v, bad, g: float, rate: float, *, long_enough: bool,
 
 
 def is_sim_mcap(path: str | Path) -> bool:
+    """An fwctl MCAP (a ROS 2 bag is an MCAP too, but a flight log read by read_log)."""
     from fwctl.io.mcap import MCAP_MAGIC
+    from fwctl.io.ros2bag import is_ros2_bag
 
     try:
         with open(path, "rb") as fh:
-            return fh.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+            if fh.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+                return False
     except OSError:
         return False
+    return not is_ros2_bag(path)
 
 
 def load_identification_data(source, aircraft: Aircraft, **options) -> IdentificationData:

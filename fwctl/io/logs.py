@@ -1,5 +1,5 @@
-"""Open a flight log of any supported format: PX4 ULog, MAVLink telemetry (.tlog) or ArduPilot
-DataFlash (.bin) → one :class:`~fwctl.io.log_types.FlightLog`, shared by ``fwctl score`` and
+"""Open a flight log of any supported format: PX4 ULog, a ROS 2 bag of PX4 topics (.mcap),
+MAVLink telemetry (.tlog) or ArduPilot DataFlash (.bin) → one :class:`~fwctl.io.log_types.FlightLog`, shared by ``fwctl score`` and
 ``fwctl sysid``.
 
 This module only tells the formats apart (by content, not extension) and hands the file to its
@@ -14,6 +14,7 @@ from fwctl.errors import LogError
 from fwctl.io.dataflash import read_dataflash
 from fwctl.io.log_types import FlightLog
 from fwctl.io.mavlink import read_tlog
+from fwctl.io.ros2bag import is_ros2_bag, read_ros2_bag
 from fwctl.io.ulog import read_ulog
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
@@ -30,6 +31,8 @@ def sniff_format(path: Path) -> str:
         raise LogError("file is empty", path=path)
     if head.startswith(ULOG_MAGIC):
         return "ulog"
+    if is_ros2_bag(path):
+        return "ros2"
     if head.startswith(DATAFLASH_MAGIC) and len(head) >= 3 and head[2] == 0x80:
         return "dataflash"  # 0xA3 0x95 then the FMT message id (128)
     # tlog: each MAVLink frame is preceded by a big-endian uint64 unix time in µs.
@@ -40,11 +43,11 @@ def sniff_format(path: Path) -> str:
                 return "tlog"
     if head.startswith(DATAFLASH_MAGIC):
         return "dataflash"
-    raise LogError("unknown log format (not ULog, MAVLink .tlog or DataFlash .bin)", path=path)
+    raise LogError("unknown log format (not ULog, ROS 2 bag, MAVLink .tlog or DataFlash .bin)", path=path)
 
 
 def read_log(path: str | Path) -> FlightLog:
-    """Read a PX4 ULog, MAVLink .tlog or ArduPilot DataFlash .bin into a :class:`FlightLog`.
+    """Read a PX4 ULog, ROS 2 bag, MAVLink .tlog or ArduPilot DataFlash .bin into a :class:`FlightLog`.
 
     The format is detected from the content. Missing, empty, foreign or unreadable files raise
     :class:`LogError` naming the file; partly bad logs return what is readable, with warnings.
@@ -55,7 +58,7 @@ def read_log(path: str | Path) -> FlightLog:
     if not p.is_file():
         raise LogError("not a regular file", path=p)
     fmt = sniff_format(p)
-    readers = {"ulog": read_ulog, "tlog": read_tlog, "dataflash": read_dataflash}
+    readers = {"ulog": read_ulog, "ros2": read_ros2_bag, "tlog": read_tlog, "dataflash": read_dataflash}
     log = readers[fmt](p)
     if not log.series:
         detail = f" ({log.warnings[0]})" if log.warnings else ""

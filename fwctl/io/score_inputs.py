@@ -42,6 +42,7 @@ from fwctl.io.flight_artifact import flight_from_artifact
 from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS, Origin, flight_from_log
 from fwctl.io.log_types import FlightLog
 from fwctl.io.logs import read_log
+from fwctl.io.ros2bag import is_ros2_bag
 from fwctl.io.mcap import MCAP_MAGIC, Artifact, read_artifact
 from fwctl.io.sweep_index import SweepEntry, read_sweep_index
 from fwctl.model.geodesy import surface_distance_m
@@ -65,7 +66,7 @@ _NON_FLIGHT_KINDS = {"plan": "a plan artifact (give it with --plan next to a rea
 # --- detection and warnings ---------------------------------------------------------------------
 
 def input_kind(path: str | Path) -> str:
-    """``"sim"`` for an MCAP file, ``"sweep"`` for a JSON file, ``"log"`` for anything else
+    """``"sim"`` for an fwctl MCAP file, ``"sweep"`` for a JSON file, ``"log"`` for anything else
     (the log reader then recognises or refuses it). Raises ConfigError for a missing path."""
     p = Path(path)
     if not p.exists():
@@ -78,7 +79,7 @@ def input_kind(path: str | Path) -> str:
     except OSError as exc:
         raise ConfigError(f"cannot open: {exc.strerror or exc}", path=p) from exc
     if head.startswith(MCAP_MAGIC):
-        return INPUT_SIM
+        return INPUT_LOG if is_ros2_bag(p) else INPUT_SIM
     if head.lstrip(b" \t\r\n\xef\xbb\xbf").startswith(b"{"):
         return INPUT_SWEEP
     return INPUT_LOG

@@ -159,8 +159,18 @@ def read_ulog(path: Path) -> FlightLog:
     datasets = {(d.name, d.multi_id): d for d in ulog.data_list if len(d.data.get("timestamp", ()))}
     params = {k: float(v) for k, v in ulog.initial_parameters.items()
               if isinstance(v, (int, float, np.integer, np.floating))}
+    return px4_flight_log(path, "ulog", datasets, params, int(ulog.start_timestamp), warn)
+
+
+def px4_flight_log(path: Path, fmt: str, datasets: dict, params: dict[str, float], start_us: int,
+                   warn: WarningSink) -> FlightLog:
+    """The FlightLog of PX4 topics through the ULog alias table, shared by the ULog reader and
+    the ROS 2 bag reader (PX4's uXRCE-DDS topics carry the same messages). ``datasets``:
+    (topic, instance) -> an object whose ``data`` maps field names (arrays as ``name[i]``) to
+    arrays, ``timestamp`` in µs since boot; ``start_us``: the log's start (0 or later than the
+    first sample: the first sample is used). ``fmt`` is the FlightLog's format label."""
     first = [int(d.data["timestamp"][0]) for d in datasets.values()]
-    t0_us = int(ulog.start_timestamp)
+    t0_us = int(start_us)
     if first and (t0_us <= 0 or t0_us > min(first)):
         t0_us = min(first)
 
@@ -188,7 +198,7 @@ def read_ulog(path: Path) -> FlightLog:
 
     series = collect_series("ulog", vehicle, ctx, table_of)
 
-    log = FlightLog(path=str(path), format="ulog", vehicle_type=vehicle, series=series,
+    log = FlightLog(path=str(path), format=fmt, vehicle_type=vehicle, series=series,
                     params=params, origin=origin, warnings=warn.messages)
     t_end = log.duration_s
     if vehicle == "fixed_wing":
