@@ -16,6 +16,7 @@ from fwctl.control.sampling import PROGRESS_MODES
 from fwctl.errors import ConfigError
 from fwctl.io.flight_artifact import load_flight
 from fwctl.io.plan_artifact import read_plan
+from fwctl.io.live import DEFAULT_LIVE_PORT, FoxgloveLive
 from fwctl.io.px4_export import export_px4_ulog
 from fwctl.model.geodesy import DEFAULT_HOME
 from fwctl.plan.plan import Plan
@@ -70,6 +71,11 @@ from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, def
 @click.option("--home", default=None, metavar="LAT,LON,ALT",
               help="Geodetic origin of the flight's NED frame: latitude and longitude in degrees, altitude in m AMSL "
                    "(maps in Foxglove and PX4 tools). Default: PX4 SITL's home 47.397742,8.545594,488.")
+@click.option("--live", is_flag=True, default=False,
+              help="Stream the run to the Foxglove app while it flies (WebSocket, the same topics as the file; "
+                   "needs pip install 'fwctl[live]'). In Foxglove: Open connection, ws://localhost:PORT.")
+@click.option("--live-port", type=int, default=DEFAULT_LIVE_PORT, show_default=True,
+              help="Port of the --live WebSocket server (0: any free port, printed on stderr).")
 @click.option("--ulog", "ulog_file", type=click.Path(dir_okay=False), default=None,
               help="Also export the flight as a PX4 ULog.")
 @click.option("--output", "-o", "output", type=click.Path(dir_okay=False), default="flight.mcap", show_default=True,
@@ -77,7 +83,7 @@ from fwctl.sim.runner import DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, def
 @format_option
 def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence, gusts, sampling, progress_mode,
                 actuation, mode, config_file, u_ref, wind_estimate, state_estimate, perturb, initial_offset, seed,
-                labels, excite, excite_amplitude, home, ulog_file, output, fmt) -> None:
+                labels, excite, excite_amplitude, home, live, live_port, ulog_file, output, fmt) -> None:
     """Fly a plan in closed loop with the NMPC and write flight.mcap.
 
     With no options: the Aerosonde on a 150 m circle at 22 m/s in 8 m/s wind (towards east),
@@ -103,9 +109,18 @@ def sim_command(plan_file, aircraft, plant_aircraft, duration, wind, turbulence,
         excitation = default_excitation(plan.aircraft, duration, amplitude_scale=excite_amplitude)
         lab.setdefault("excitation", "multisine")
     n_steps = int(round(duration / scn.control_period_s))
-    with progress_bar(n_steps, "flying") as bar:
-        out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, excitation=excitation,
-                       labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]), home=_parse_home(home))
+    home_geo = _parse_home(home)
+    view = FoxgloveLive(live_port) if live else None
+    if view is not None:
+        click.echo(f"fwctl: live view on ws://localhost:{view.port} (Foxglove: Open connection)", err=True)
+    try:
+        with progress_bar(n_steps, "flying") as bar:
+            out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar,
+                           excitation=excitation, labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]),
+                           home=home_geo, live=view)
+    finally:
+        if view is not None:
+            view.close()
     skip = min(10.0, duration / 3)
     metrics = compute_metrics(load_flight(out.path), skip_s=skip)
     result = {"output": str(out.path), "aircraft": plan.aircraft.name, "duration_s": out.stats.steps * scn.control_period_s,

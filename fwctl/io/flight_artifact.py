@@ -150,12 +150,14 @@ class FlightRecorder:
     :meth:`record` once per control step, :meth:`log` for events, :meth:`write_summary` and
     :meth:`close` (or :meth:`abort`: no file). ``horizon_every`` / ``pose_every``: write the NMPC
     prediction / the aircraft pose every that many steps; ``path_every_s``: spacing (s) of the
-    flown-path poses.
+    flown-path poses; ``live``: a live view (:class:`fwctl.io.live.FoxgloveLive`) that gets
+    every message too.
     """
 
     def __init__(self, path: str | Path, run: FlightRun, plan_table: Mapping[str, np.ndarray], *,
-                 horizon_every: int = 10, pose_every: int = 5, path_every_s: float = 1.0):
-        self.w = ArtifactWriter(str(path), kind="sim", metadata=run.metadata())
+                 horizon_every: int = 10, pose_every: int = 5, path_every_s: float = 1.0,
+                 live: Any = None):
+        self.w = ArtifactWriter(str(path), kind="sim", metadata=run.metadata(), live=live)
         self.rho = run.aircraft.environment.rho_kg_m3
         self.horizon_every = max(1, horizon_every)
         self.pose_every = max(1, pose_every)

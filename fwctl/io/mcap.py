@@ -271,6 +271,9 @@ class ArtifactWriter:
         ``command_line`` entry replaces the one taken from ``sys.argv``.
     chunk_size:
         Uncompressed chunk size in bytes before a chunk is compressed (ZSTD) and written.
+    live:
+        A live view (:class:`fwctl.io.live.FoxgloveLive`) that receives every schema, channel
+        and message as it is written.
 
     Use as a context manager: leaving the block normally or through KeyboardInterrupt closes the
     file (a valid MCAP of what was written); any other exception aborts (no file) and propagates.
@@ -278,7 +281,7 @@ class ArtifactWriter:
 
     def __init__(self, path: str | os.PathLike[str], *, kind: str,
                  metadata: Mapping[str, str] | None = None,
-                 chunk_size: int = DEFAULT_CHUNK_SIZE):
+                 chunk_size: int = DEFAULT_CHUNK_SIZE, live: Any = None):
         if not isinstance(kind, str) or not kind:
             raise ValueError("kind must be a non-empty string such as 'plan', 'sim' or 'sysid'")
         self.path = Path(path)
@@ -306,6 +309,10 @@ class ArtifactWriter:
         try:
             self._writer = Writer(self._file, chunk_size=int(chunk_size),
                                   compression=CompressionType.ZSTD, enable_data_crcs=True)
+            if live is not None:  # a live view (fwctl.io.live) gets every record too
+                from fwctl.io.live import TeeWriter
+
+                self._writer = TeeWriter(self._writer, live)
             self._writer.start(profile="", library=LIBRARY)
             self._writer.add_metadata(topics.METADATA_RUN, run)
         except BaseException:

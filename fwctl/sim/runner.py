@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -63,7 +64,7 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
              plant_aircraft: Aircraft | None = None, excitation: Callable[[float], np.ndarray] | None = None,
              progress: Callable[[int, int], None] | None = None, labels: Mapping[str, object] | None = None,
              command_line: str | None = None, controller: NMPC | None = None,
-             home: tuple[float, float, float] = DEFAULT_HOME) -> SimOutcome:
+             home: tuple[float, float, float] = DEFAULT_HOME, live: Any = None) -> SimOutcome:
     """Fly ``plan`` under ``scenario`` with the NMPC and write the flight artifact ``output``
     (:mod:`fwctl.io.flight_artifact`).
 
@@ -72,7 +73,9 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
     n_steps)``: called every step; ``labels``: stored with the flight (over the defaults
     aircraft, sampling, actuation, wind_m_s, seed); ``controller``: an NMPC to reuse; ``home``:
     the geodetic origin (lat_deg, lon_deg, altitude_m AMSL) of the flight's NED frame, recorded
-    in the artifact (maps, the ULog export).
+    in the artifact (maps, the ULog export); ``live``: a live view
+    (:class:`fwctl.io.live.FoxgloveLive`) that receives every message of the artifact as it is
+    written.
     """
     cfg = nmpc_config or NMPCConfig()
     ac = plan.aircraft
@@ -86,7 +89,7 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
               "mode": cfg.mode, "u_ref": cfg.u_ref, "weights": cfg.weights.__dict__},
         plan=plan.summary(), command_line=command_line, home=tuple(float(v) for v in home))
     recorder = FlightRecorder(output, flight_run, plan.sample(), horizon_every=scenario.horizon_every,
-                              pose_every=scenario.pose_every)
+                              pose_every=scenario.pose_every, live=live)
     try:
         stats = run(plan, scenario, nmpc_config=cfg, plant_aircraft=plant_aircraft, controller=mpc,
                     recorder=recorder, progress=progress, excitation=excitation)
