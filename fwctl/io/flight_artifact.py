@@ -6,6 +6,9 @@ INPUT, COMMAND, WIND, SOLVER, SENSORS every control step; ``/aircraft/pose`` eve
 steps; the NMPC prediction as a LINE_STRIP on ``/nmpc/horizon`` every ``horizon_every`` steps;
 the flown path (decimated, 1 Hz) on ``/aircraft/path``; the planned path once on
 ``/reference/path`` and its dense reference rows on ``/plan/reference``; fallbacks on ``/log``.
+For Foxglove's Map panel, the aircraft's geodetic position (the NED position about the run's
+``home``) on ``/aircraft/fix`` every ``pose_every`` steps and the planned path as a GeoJSON line on
+``/reference/geojson``.
 
 :func:`flight_from_artifact` / :func:`load_flight` read such a file back into a
 :class:`~fwctl.score.flight.Flight` (resampling rules in :mod:`fwctl.score.flight`).
@@ -14,7 +17,8 @@ Run metadata (``fwctl.run``) of a flight, as written and read here: ``aircraft``
 ``plant_aircraft`` (names), ``labels`` (JSON object), ``alpha_stall_rad`` (a number),
 ``input_lower`` / ``input_upper`` (JSON lists of 4 in the order
 :data:`fwctl.model.layout.INPUT`, null = unknown), ``scenario``, ``nmpc`` and ``plan``
-(JSON objects describing the run), and ``plant`` (a JSON object: kind, name, step, version of a
+(JSON objects describing the run), ``home`` (JSON [lat_deg, lon_deg, alt_m]: the geodetic
+origin of the NED positions), and ``plant`` (a JSON object: kind, name, step, version of a
 plant other than the built-in one, e.g. JSBSim; absent for the built-in plant). The closing record
 ``fwctl.sim_summary`` holds the solver summary, one JSON value per key.
 """
@@ -35,6 +39,7 @@ from fwctl.io import foxglove as fx
 from fwctl.io import topics
 from fwctl.io.mcap import Artifact, ArtifactWriter, read_artifact, write_rows
 from fwctl.model.airdata import air_data_from_kinematics
+from fwctl.model.geodesy import DEFAULT_HOME, ned_to_geodetic
 from fwctl.model.layout import STATE, rotation_from_state
 from fwctl.model.rotation import R_to_euler, R_to_quat, quat_interp, quat_to_R
 from fwctl.score.flight import (
@@ -112,7 +117,9 @@ class FlightRun:
     differs (else None); ``labels``: sweep parameters (str -> JSON value); ``scenario``,
     ``nmpc``, ``plan``: JSON-ready descriptions of the scenario, the NMPC set-up and the plan;
     ``command_line``: replaces the one taken from ``sys.argv`` when given; ``plant``: a JSON-ready
-    description of a plant other than the built-in one (its ``name`` becomes ``plant_aircraft``).
+    description of a plant other than the built-in one (its ``name`` becomes ``plant_aircraft``);
+    ``home``: the geodetic origin (lat_deg, lon_deg, altitude_m AMSL) of the NED positions
+    (default :data:`fwctl.model.geodesy.DEFAULT_HOME`).
     """
 
     aircraft: Aircraft
@@ -123,6 +130,7 @@ class FlightRun:
     plant_aircraft: Aircraft | None = None
     command_line: str | None = None
     plant: Mapping[str, Any] | None = None
+    home: tuple[float, float, float] = DEFAULT_HOME
 
     def metadata(self) -> dict[str, str]:
         """The run metadata (``fwctl.run``, str -> str) of the artifact (module docstring)."""
@@ -137,6 +145,7 @@ class FlightRun:
             "scenario": json.dumps(dict(self.scenario)),
             "nmpc": json.dumps(dict(self.nmpc)),
             "plan": json.dumps(dict(self.plan), default=float),
+            "home": json.dumps([float(v) for v in self.home]),
         }
         if self.command_line is not None:
             meta["command_line"] = self.command_line
@@ -155,16 +164,19 @@ class FlightRecorder:
     :meth:`record` once per control step, :meth:`log` for events, :meth:`write_summary` and
     :meth:`close` (or :meth:`abort`: no file). ``horizon_every`` / ``pose_every``: write the NMPC
     prediction / the aircraft pose every that many steps; ``path_every_s``: spacing (s) of the
-    flown-path poses.
+    flown-path poses; ``live``: a live view (:class:`fwctl.io.live.FoxgloveLive`) that gets
+    every message too.
     """
 
     def __init__(self, path: str | Path, run: FlightRun, plan_table: Mapping[str, np.ndarray], *,
-                 horizon_every: int = 10, pose_every: int = 5, path_every_s: float = 1.0):
-        self.w = ArtifactWriter(str(path), kind="sim", metadata=run.metadata())
+                 horizon_every: int = 10, pose_every: int = 5, path_every_s: float = 1.0,
+                 live: Any = None):
+        self.w = ArtifactWriter(str(path), kind="sim", metadata=run.metadata(), live=live)
         self.rho = run.aircraft.environment.rho_kg_m3
         self.horizon_every = max(1, horizon_every)
         self.pose_every = max(1, pose_every)
         self.path_every_s = path_every_s
+        self.home = tuple(float(v) for v in run.home)
         self._k = 0
         self._path: list[tuple[np.ndarray, np.ndarray]] = []
         self._next_path_t = 0.0
@@ -186,7 +198,9 @@ class FlightRecorder:
 
     def _write_plan(self, plan_table: Mapping[str, np.ndarray]) -> None:
         """The world→ned transform, the planned path (positions and attitudes, at most ~2000
-        poses) and the plan's reference rows."""
+        poses; and as a GeoJSON line about the home for the Map panel) and the plan's reference
+        rows. The rows keep their plan time in ``t_s`` but are logged at flight time 0 (when the
+        flight knew them), so that a plan longer than the flight does not stretch the timeline."""
         w = self.w
         w.write_message(topics.TF, "foxglove.FrameTransform", fx.frame_transform_world_ned(0.0), 0.0)
         pts = np.column_stack([plan_table[f] for f in topics.POSITION_FIELDS])
@@ -194,8 +208,14 @@ class FlightRecorder:
         step = max(1, len(pts) // 2000)
         w.write_message(topics.REFERENCE_PATH, "foxglove.PosesInFrame",
                         fx.poses_in_frame(0.0, pts[::step], qs[::step]), 0.0)
+        good = pts[::step][np.all(np.isfinite(pts[::step]), axis=1)]
+        if len(good) >= 2:
+            lat, lon, alt = ned_to_geodetic(good, self.home)
+            w.write_message(topics.REFERENCE_GEOJSON, "foxglove.GeoJSON",
+                            fx.geojson_line(lat, lon, alt, {"name": "reference path"}), 0.0)
         write_rows(w, topics.PLAN_REFERENCE, topics.REFERENCE_SCHEMA, topics.REFERENCE_FIELDS,
-                   plan_table["t_s"], np.column_stack([plan_table[f] for f in topics.REFERENCE_FIELDS]))
+                   plan_table["t_s"], np.column_stack([plan_table[f] for f in topics.REFERENCE_FIELDS]),
+                   log_time_s=0.0)
 
     def log(self, t: float, text: str, level: str = "WARNING") -> None:
         """A text event at flight time ``t`` (s) on ``/log``."""
@@ -242,7 +262,7 @@ class FlightRecorder:
             aux_model = getattr(sensors, "aux", None)
             if aux_model is not None:
                 if self._k == 0:
-                    self.add_metadata(topics.METADATA_SENSORS, aux_model.setup())
+                    self.add_metadata(topics.METADATA_SENSORS, aux_model.setup(home=self.home))
                 aux, fix = aux_model.measure(t, {"p_ned": p, "v_ned": v, "q_wxyz": q, "rho": self.rho,
                                                  "airspeed_meas": m["airspeed_m_s"]})
                 w.write_row(topics.SENSORS_AUX, topics.SENSORS_AUX_SCHEMA, topics.SENSORS_AUX_FIELDS,
@@ -258,6 +278,10 @@ class FlightRecorder:
         w = self.w
         if self._k % self.pose_every == 0:
             w.write_message(topics.AIRCRAFT_POSE, "foxglove.PoseInFrame", fx.pose_in_frame(t, p, q), t)
+            if np.all(np.isfinite(p)):
+                lat, lon, alt = ned_to_geodetic(p, self.home)
+                w.write_message(topics.LOCATION, "foxglove.LocationFix",
+                                fx.location_fix(t, float(lat), float(lon), float(alt)), t)
         if self._k % self.horizon_every == 0:
             pts = predicted_states[:, 0:3]
             if np.all(np.isfinite(pts)):
@@ -443,6 +467,23 @@ def _json_field(run: Mapping[str, str], key: str, where: str) -> Any:
     except (TypeError, ValueError) as exc:
         raise ArtifactError(f"metadata {topics.METADATA_RUN}.{key} is not valid JSON ({exc})",
                             path=where) from exc
+
+
+def home_of(artifact: Artifact) -> tuple[float, float, float]:
+    """The geodetic home (lat_deg, lon_deg, altitude_m AMSL) of a flight artifact's NED
+    positions: run metadata ``home``, else (files written before it was recorded)
+    :data:`~fwctl.model.geodesy.DEFAULT_HOME`. ArtifactError when it is malformed."""
+    where = str(artifact.path)
+    run = artifact.metadata.get(topics.METADATA_RUN, {})
+    if "home" not in run:
+        return DEFAULT_HOME
+    value = _json_field(run, "home", where)
+    ok = isinstance(value, list) and len(value) == 3 and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+    if not ok or not (-90.0 <= value[0] <= 90.0 and -180.0 <= value[1] <= 180.0):
+        raise ArtifactError(f"metadata {topics.METADATA_RUN}.home must be [lat_deg, lon_deg, alt_m] "
+                            f"with |lat| <= 90 and |lon| <= 180", path=where)
+    return float(value[0]), float(value[1]), float(value[2])
 
 
 def _labels(run: Mapping[str, str], where: str) -> dict[str, str]:

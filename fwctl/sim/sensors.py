@@ -43,7 +43,7 @@ import numpy as np
 
 from fwctl.errors import ConfigError
 from fwctl.io.topics import SENSORS_FIELDS
-from fwctl.model.geodesy import ned_to_geodetic
+from fwctl.model.geodesy import DEFAULT_HOME, ned_to_geodetic
 from fwctl.model.rotation import quat_multiply, quat_times_rotvec, quat_to_R, rotvec_to_quat, rotvec_to_R
 from fwctl.sim.environment import as_generator
 
@@ -253,10 +253,6 @@ class StateEstimate:
 
 # --- air data, magnetometer and GNSS -----------------------------------------------------------
 
-DEFAULT_HOME = (47.397742, 8.545594, 488.0)
-"""Geodetic origin (lat °, lon °, alt m AMSL) of a simulated flight's NED frame: PX4 SITL's default
-home (Zurich), which the ULog/tlog GNSS and global positions are given about."""
-
 ISA_T0_K, ISA_P0_PA, ISA_LAPSE_K_M, R_AIR, G0 = 288.15, 101325.0, 0.0065, 287.05287, 9.80665
 EARTH_FIELD_NED_GAUSS = (0.2152, 0.0113, 0.4244)
 """Earth's field at the default home (WMM2020 at 47.4° N 8.5° E: 48 µT, inclination 63°,
@@ -342,8 +338,12 @@ class AuxiliarySensors:
         self._h_ref: float | None = None
         self._h_rho = 0.0
 
-    def setup(self) -> dict:
-        """The set-up the flight record keeps (home, rates, latency)."""
+    def setup(self, home=None) -> dict:
+        """The set-up the flight record keeps (home, rates, latency); ``home`` (lat_deg, lon_deg,
+        alt_m AMSL), when given, becomes the origin the GNSS fixes are given about (the flight's
+        home, :class:`fwctl.io.flight_artifact.FlightRun`)."""
+        if home is not None:
+            self.home = tuple(float(x) for x in home)
         return {"home_lat_deg": self.home[0], "home_lon_deg": self.home[1], "home_alt_m": self.home[2],
                 "gnss_rate_hz": 1.0 / self.gnss_period_s, "gnss_latency_s": self.gnss_latency_s}
 
