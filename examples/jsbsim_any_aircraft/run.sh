@@ -25,11 +25,13 @@ read -r CRUISE RADIUS STALL WIND < <("$PYTHON" "$HERE/circle.py" "$OUT/plane.tom
 fwctl plan --aircraft "$OUT/plane.toml" --shape circle --radius "$RADIUS" --airspeed "$CRUISE" \
     --altitude 300 -o "$OUT/plan.mcap"
 
-# 3. Fly it on JSBSim.
+# 3. Fly it on JSBSim, from a home at sea level: the 300 m of the plan is then the altitude the
+#    file was converted at (its air density; from-jsbsim --altitude converts elsewhere).
+HOME_LLA="47.397742,8.545594,0"
 for case in calm wind; do
     if [[ "$case" == calm ]]; then W="0,0,0"; else W="0,$WIND,0"; fi
     fwctl sim --plan "$OUT/plan.mcap" --aircraft "$OUT/plane.toml" --plant "jsbsim:$MODEL" --wind "$W" \
-        --sampling wind-triangle --duration "$DURATION" --ulog "$OUT/flight_$case.ulg" -o "$OUT/flight_$case.mcap"
+        --home "$HOME_LLA" --sampling wind-triangle --duration "$DURATION" --ulog "$OUT/flight_$case.ulg" -o "$OUT/flight_$case.mcap"
 done
 
 # 4. Score side by side, then the thresholds (exit code 3 when one fails).

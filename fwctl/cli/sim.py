@@ -16,8 +16,10 @@ from fwctl.control.sampling import PROGRESS_MODES
 from fwctl.errors import ConfigError
 from fwctl.io.flight_artifact import load_flight
 from fwctl.io.plan_artifact import read_plan
+from fwctl.io.live import DEFAULT_LIVE_PORT, FoxgloveLive
 from fwctl.io.px4_export import export_px4_ulog
 from fwctl.io.tlog_export import export_tlog
+from fwctl.model.geodesy import DEFAULT_HOME
 from fwctl.plan.plan import Plan
 from fwctl.plan.planner import with_aircraft
 from fwctl.plan.sampling import SAMPLINGS
@@ -77,6 +79,14 @@ from fwctl.sim.runner import (CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, S
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of turbulence, noise and perturbation.")
 @click.option("--label", "labels", multiple=True, metavar="KEY=VALUE", help="Label stored with the flight (sweeps).")
 @excitation_options
+@click.option("--home", default=None, metavar="LAT,LON,ALT",
+              help="Geodetic origin of the flight's NED frame: latitude and longitude in degrees, altitude in m AMSL "
+                   "(maps in Foxglove and PX4 tools). Default: PX4 SITL's home 47.397742,8.545594,488.")
+@click.option("--live", is_flag=True, default=False,
+              help="Stream the run to the Foxglove app while it flies (WebSocket, the same topics as the file; "
+                   "needs pip install 'fwctl[live]'). In Foxglove: Open connection, ws://localhost:PORT.")
+@click.option("--live-port", type=int, default=DEFAULT_LIVE_PORT, show_default=True,
+              help="Port of the --live WebSocket server (0: any free port, printed on stderr).")
 @click.option("--ulog", "ulog_file", type=click.Path(dir_okay=False), default=None,
               help="Also export the flight as a PX4 ULog.")
 @click.option("--tlog", "tlog_file", type=click.Path(dir_okay=False), default=None,
@@ -85,9 +95,9 @@ from fwctl.sim.runner import (CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, S
               help="Output MCAP file.")
 @format_option
 def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, duration, wind, turbulence, gusts,
-                sampling, progress_mode, actuation, controller_kind, px4_params_file, mode, config_file, u_ref, wind_estimate, state_estimate, perturb,
-                initial_offset, seed, labels, excite, excite_amplitude, excite_airspeeds, ulog_file, tlog_file, output,
-                fmt) -> None:
+                sampling, progress_mode, actuation, controller_kind, px4_params_file, mode, config_file, u_ref,
+                wind_estimate, state_estimate, perturb, initial_offset, seed, labels, excite, excite_amplitude,
+                excite_airspeeds, home, live, live_port, ulog_file, tlog_file, output, fmt) -> None:
     """Fly a plan in closed loop with the NMPC and write flight.mcap.
 
     With no options: the Aerosonde on a 150 m circle at 22 m/s in 8 m/s wind (towards east),
@@ -113,7 +123,8 @@ def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, durat
                    gusts=tuple(Gust(g[0], g[1], tuple(g[2:])) for g in gusts), wind_estimate=wind_estimate,
                    state_estimate=state_estimate, sampling=sampling, progress=progress_mode, actuation=actuation,
                    initial_offset_ned=tuple(initial_offset), seed=seed)
-    plant = plant_from_spec(plant_spec, scn)
+    home_geo = _parse_home(home)
+    plant = plant_from_spec(plant_spec, scn, home_lla=home_geo)
     truth = load_aircraft(plant_aircraft) if plant_aircraft else None
     if perturb > 0:
         truth = perturbed_aircraft(truth or plan.aircraft, scale=perturb, seed=seed)
@@ -124,10 +135,18 @@ def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, durat
     px4 = (load_px4_params(fitted_params(plan.aircraft), config_file=config_file, params_file=px4_params_file)
            if controller_kind == "px4" else None)
     n_steps = int(round(duration / scn.control_period_s))
-    with progress_bar(n_steps, "flying") as bar:
-        out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, program=program,
-                       labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]), plant=plant,
-                       controller_kind=controller_kind, px4_params=px4)
+    view = FoxgloveLive(live_port) if live else None
+    if view is not None:
+        click.echo(f"fwctl: live view on ws://localhost:{view.port} (Foxglove: Open connection)", err=True)
+    try:
+        with progress_bar(n_steps, "flying") as bar:
+            out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, program=program,
+                           labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]), plant=plant,
+                           home=home_geo, live=view, controller_kind=controller_kind,
+                           px4_params=px4)
+    finally:
+        if view is not None:
+            view.close()
     skip = min(10.0, out.stats.steps * scn.control_period_s / 3)  # of what was flown (an interrupt may cut it)
     metrics = compute_metrics(load_flight(out.path), skip_s=skip)
     result = {"output": str(out.path), "aircraft": plan.aircraft.name,
@@ -173,6 +192,19 @@ def _plan_and_wind(plan_file: str | None, aircraft: str | None, wind: tuple[floa
     if aircraft is not None:
         plan = with_aircraft(plan, load_aircraft(aircraft))
     return plan, wind
+
+
+def _parse_home(text: str | None) -> tuple[float, float, float]:
+    """``--home LAT,LON,ALT`` (deg, deg, m AMSL), default DEFAULT_HOME; ConfigError otherwise."""
+    if text is None:
+        return DEFAULT_HOME
+    try:
+        lat, lon, alt = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--home wants LAT,LON,ALT (degrees, degrees, m AMSL), got {text!r}") from None
+    if not (math.isfinite(lat + lon + alt) and abs(lat) <= 90 and abs(lon) <= 180):
+        raise ConfigError(f"--home {text!r}: latitude must be within ±90 and longitude within ±180 degrees")
+    return lat, lon, alt
 
 
 def _parse_labels(items: tuple[str, ...]) -> dict[str, str]:

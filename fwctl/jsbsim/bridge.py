@@ -31,16 +31,13 @@ from fwctl.errors import AircraftFileError
 from fwctl.jsbsim.fcs import measure_actuator_map
 from fwctl.jsbsim.fdm import FT_M, LBF_N, SLUG_KG, open_fdm
 from fwctl.jsbsim.model_files import JSBSimModel
-from fwctl.model.geodesy import geodetic_to_ned, ned_to_geodetic
+from fwctl.model.geodesy import DEFAULT_HOME, geodetic_to_ned, ned_to_geodetic
 from fwctl.aircraft import JSBSIM_COMMANDS
 from fwctl.model.layout import STATE, make_state, rotation_from_state
 from fwctl.model.rotation import R_to_euler, euler_to_R
 
 DEFAULT_DT_S = 1.0 / 120.0
 """JSBSim's own default integration step (s)."""
-DEFAULT_HOME_LLA = (47.3977, 8.5456, 0.0)
-"""Home point (lat °, lon °, altitude AMSL m) when none is given: PX4 SITL's default home (Zurich),
-at sea level so that fwctl's altitudes are altitudes above mean sea level."""
 
 _SETTLE_S = 0.6  # FCS lags of JSBSim aircraft settle in well under 0.5 s
 
@@ -51,7 +48,7 @@ class JSBSimBridge:
     :meth:`set_inputs`, :meth:`set_wind` and :meth:`run` fly it and :meth:`state` reads it."""
 
     def __init__(self, model: JSBSimModel, *, dt_s: float = DEFAULT_DT_S,
-                 home_lla: tuple[float, float, float] = DEFAULT_HOME_LLA):
+                 home_lla: tuple[float, float, float] = DEFAULT_HOME):
         self.model = model
         self.dt_s = float(dt_s)
         self.home_lla = tuple(float(v) for v in home_lla)

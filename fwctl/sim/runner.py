@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -19,6 +20,7 @@ from fwctl.control.nmpc import NMPC
 from fwctl.control.px4.gains import fitted_params
 from fwctl.control.px4.params import Px4Params
 from fwctl.io.flight_artifact import EXCITATION, FlightRecorder, FlightRun
+from fwctl.model.geodesy import DEFAULT_HOME
 from fwctl.plan.plan import Plan
 from fwctl.plan.planner import make_plan
 from fwctl.sim.closed_loop import Scenario, SimStats, run
@@ -115,7 +117,8 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
              progress: Callable[[int, int], None] | None = None, labels: Mapping[str, object] | None = None,
              command_line: str | None = None, controller: NMPC | None = None,
              plant: PlantBlock | None = None, program: ExcitationProgram | None = None,
-             controller_kind: str = "nmpc", px4_params: Px4Params | None = None) -> SimOutcome:
+             controller_kind: str = "nmpc", px4_params: Px4Params | None = None,
+             home: tuple[float, float, float] = DEFAULT_HOME, live: Any = None) -> SimOutcome:
     """Fly ``plan`` under ``scenario`` with the NMPC (``controller_kind`` "nmpc") or the PX4-style
     baseline ("px4", with ``px4_params``, default: PX4's defaults fitted to the plan's aircraft,
     :func:`fwctl.control.px4.gains.fitted_params`) and write the flight artifact ``output``
@@ -132,7 +135,10 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
     ``program``: an identification program (:func:`fwctl.sim.excitation.identification_program`,
     instead of ``excitation``) whose manoeuvre windows and airspeed segments the flight records
     (metadata :data:`fwctl.io.flight_artifact.EXCITATION` and INFO lines on ``/log``) and whose
-    airspeed schedule it flies.
+    airspeed schedule it flies; ``home``: the geodetic origin (lat_deg, lon_deg, altitude_m AMSL)
+    of the flight's NED frame, recorded in the artifact (maps, the ULog export); ``live``: a live
+    view (:class:`fwctl.io.live.FoxgloveLive`) that receives every message of the artifact as it
+    is written.
     """
     if controller_kind not in CONTROLLERS:
         raise ConfigError(f"unknown controller {controller_kind!r} (known: {', '.join(CONTROLLERS)})")
@@ -165,9 +171,10 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
         aircraft=ac, plant_aircraft=plant_aircraft, labels=lab, scenario=scenario.as_dict(),
         nmpc={"horizon_steps": mpc.N, "horizon_s": cfg.horizon_s, "rk4_substeps": mpc.substeps,
               "mode": cfg.mode, "u_ref": cfg.u_ref, "weights": cfg.weights.__dict__},
-        plan=plan.summary(), command_line=command_line, plant=plant_desc)
+        plan=plan.summary(), command_line=command_line, plant=plant_desc,
+        home=tuple(float(v) for v in home))
     recorder = FlightRecorder(output, flight_run, plan.sample(), horizon_every=scenario.horizon_every,
-                              pose_every=scenario.pose_every)
+                              pose_every=scenario.pose_every, live=live)
     try:
         if program is not None:
             recorder.add_metadata(EXCITATION, {"windows": [w.as_dict() for w in program.windows],

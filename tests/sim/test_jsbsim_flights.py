@@ -21,6 +21,7 @@ from fwctl.sim.jsbsim_plant import JSBSimPlant
 from fwctl.sim.runner import simulate
 
 MODEL, PLANT = "c172p", "jsbsim:c172p"
+HOME = (47.397742, 8.545594, 0.0)  # at sea level: the plans' 300 m is the files' conversion altitude
 WINDS = {"calm": (0.0, None, 3.0), "wind30": (0.3, None, 3.0), "wind30_dryden": (0.3, "moderate", 6.0)}
 
 
@@ -34,7 +35,8 @@ def fly_case(tmp_path, aircraft, plant_spec, shape, wind_fraction, turbulence, *
     plan = make_plan(aircraft, shape=shape, airspeed_m_s=V, altitude_m=300.0, shape_options=opts)
     scn = Scenario(duration_s=duration_s, wind_ned=(0.0, wind_fraction * V, 0.0), turbulence=turbulence,
                    sampling="wind-triangle", plant_dt_s=1.0 / 120.0, seed=seed)
-    out = simulate(plan, scn, tmp_path / f"{shape}.mcap", plant=JSBSimPlant(plant_spec, dt_s=scn.plant_dt_s))
+    out = simulate(plan, scn, tmp_path / f"{shape}.mcap", home=HOME,
+                   plant=JSBSimPlant(plant_spec, dt_s=scn.plant_dt_s, home_lla=HOME))
     m = compute_metrics(load_flight(out.path), skip_s=10.0)
     return out, {k: v.value for k, v in m.items()}
 
