@@ -367,6 +367,13 @@ class JSBSimActuatorMap:
         """(n, 4) JSBSim commands in :data:`JSBSIM_COMMANDS` order (throttle clipped to [0, 1],
         surfaces to [−1, 1]) from internal inputs (n, 4) δt, δe, δa, δr (rad)."""
         u = np.asarray(inputs, dtype=float).reshape(-1, 4)
+        if len(u) == 1:  # one command (a simulator's every step): the same map in scalar arithmetic
+            row = [min(max(float(u[0, 0]), 0.0), 1.0)]
+            for k, (sign, plus, minus) in enumerate(self._sides(), start=1):
+                p = sign * float(u[0, k])
+                c = (p / plus if plus else 0.0) if p * plus >= 0 else (-p / minus if minus else 0.0)
+                row.append(min(max(c, -1.0), 1.0))
+            return np.array([row])
         out = np.zeros_like(u)
         out[:, 0] = np.clip(u[:, 0], 0.0, 1.0)
         for k, (sign, plus, minus) in enumerate(self._sides(), start=1):

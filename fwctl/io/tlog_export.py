@@ -44,6 +44,7 @@ import numpy as np
 from fwctl.aircraft import Aircraft
 from fwctl.errors import ArtifactError
 from fwctl.io import topics
+from fwctl.io.flight_artifact import home_of
 from fwctl.io.log_types import RHO0_KG_M3
 from fwctl.io.mcap import read_artifact
 from fwctl.io.px4_outputs import pwm_from_controls, px4_output_params
@@ -58,7 +59,6 @@ MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MAV_MODE_FLAG_SAFETY_ARMED = 1, 128
 PX4_CUSTOM_MAIN_MODE_OFFBOARD = 6
 MAV_STATE_ACTIVE = 4
 MAV_SEVERITY_INFO = 6
-DEFAULT_HOME = (47.397742, 8.545594, 488.0)  # PX4 SITL's home, when the flight records none
 HIGHRES_ALL_FIELDS = 0x1FFF  # acc, gyro, mag, abs/diff pressure, pressure altitude, temperature
 _INT_PARAM = 6  # MAV_PARAM_TYPE_INT32
 _REAL_PARAM = 9  # MAV_PARAM_TYPE_REAL32
@@ -96,9 +96,7 @@ def export_tlog(mcap_path: str | Path, aircraft: Aircraft, out_path: str | Path,
         raise ArtifactError("flight has no samples to export", path=mcap_path)
     aux = art.table(topics.SENSORS_AUX) if art.has(topics.SENSORS_AUX) else None
     gnss = art.table(topics.GNSS) if art.has(topics.GNSS) else None
-    setup = art.metadata.get(topics.METADATA_SENSORS, {})
-    home = tuple(float(setup.get(k, d)) for k, d in
-                 zip(("home_lat_deg", "home_lon_deg", "home_alt_m"), DEFAULT_HOME))
+    home = home_of(art)
     q = np.column_stack([s[f] for f in ("qw", "qx", "qy", "qz")])
     gyro = np.column_stack([s[f] for f in ("gyro_x_rad_s", "gyro_y_rad_s", "gyro_z_rad_s")])
     acc = np.column_stack([s[f] for f in ("accel_x_m_s2", "accel_y_m_s2", "accel_z_m_s2")])

@@ -15,6 +15,11 @@ import math
 
 import numpy as np
 
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)
+"""The home (lat_deg, lon_deg, altitude_m AMSL) of a simulated flight when none is given: PX4
+SITL's default home (``PX4_HOME_LAT``, ``PX4_HOME_LON``, ``PX4_HOME_ALT``, Zurich), so that fwctl's
+flights and PX4's simulated ones land on the same map."""
+
 WGS84_A = 6378137.0  # semi-major axis, m
 WGS84_F = 1.0 / 298.257223563  # flattening
 WGS84_E2 = WGS84_F * (2.0 - WGS84_F)  # first eccentricity squared
@@ -50,12 +55,32 @@ def radii_of_curvature(lat_rad: float) -> tuple[float, float]:
 def geodetic_to_ned(lat_deg, lon_deg, altitude_m, origin) -> np.ndarray:
     """NED (m) of geodetic points (deg, deg, m AMSL) relative to ``origin`` (lat_deg, lon_deg,
     altitude_m); shape broadcast(inputs) + (3,). See the module docstring for the frame."""
+    if np.ndim(lat_deg) == 0 and np.ndim(lon_deg) == 0 and np.ndim(altitude_m) == 0:
+        return _geodetic_to_ned_one(float(lat_deg), float(lon_deg), float(altitude_m), origin)
     lat = np.radians(np.asarray(lat_deg, dtype=float))
     lon = np.radians(np.asarray(lon_deg, dtype=float))
     alt = np.asarray(altitude_m, dtype=float)
     lat, lon, alt = np.broadcast_arrays(lat, lon, alt)
     ne = _ne_tangent(lat, lon, origin)
     return np.concatenate([ne, -(alt - float(origin[2]))[..., None]], axis=-1)
+
+
+def _geodetic_to_ned_one(lat_deg: float, lon_deg: float, altitude_m: float, origin) -> np.ndarray:
+    """:func:`geodetic_to_ned` of one point in scalar arithmetic (the same formulas; what a
+    simulator stepping one state at a time wants)."""
+    lat0, lon0, h0 = math.radians(origin[0]), math.radians(origin[1]), float(origin[2])
+    lat, lon = math.radians(lat_deg), math.radians(lon_deg)
+
+    def ecef(la, lo):
+        s = math.sin(la)
+        n = WGS84_A / math.sqrt(1.0 - WGS84_E2 * s * s)
+        return ((n + h0) * math.cos(la) * math.cos(lo), (n + h0) * math.cos(la) * math.sin(lo),
+                (n * (1.0 - WGS84_E2) + h0) * s)
+
+    p, o = ecef(lat, lon), ecef(lat0, lon0)
+    d0, d1, d2 = p[0] - o[0], p[1] - o[1], p[2] - o[2]
+    sl, cl, so, co = math.sin(lat0), math.cos(lat0), math.sin(lon0), math.cos(lon0)
+    return np.array([-sl * co * d0 - sl * so * d1 + cl * d2, -so * d0 + co * d1, -(altitude_m - h0)])
 
 
 def ned_to_geodetic(ned, origin) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
