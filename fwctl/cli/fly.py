@@ -20,7 +20,7 @@ from fwctl.io.flight_artifact import load_flight
 from fwctl.io.plan_artifact import read_plan
 from fwctl.link.fly import FlyConfig, OffboardFlight
 from fwctl.link.protocol import LinkImpairment, MavLink, parse_signing_key
-from fwctl.link.sitl import SitlConfig, SitlVehicle
+from fwctl.link.sitl import HOME_LAT_LON_ALT, SitlConfig, SitlVehicle
 from fwctl.plan.planner import with_aircraft
 from fwctl.score.metrics import compute_metrics
 from fwctl.sim.jsbsim_plant import default_plant_dt_s, plant_from_spec
@@ -157,7 +157,8 @@ def _fly_text(out, cfg: FlyConfig, metrics, skip_s: float) -> str:
               help="MAVLink connection for the vehicle: udpin:127.0.0.1:14540 (fwctl fly --connect "
                    "udpout:127.0.0.1:14540), or udpout:127.0.0.1:14540 like PX4 SITL (fly --connect "
                    "udpin:0.0.0.0:14540).")
-@aircraft_option(default=None, help_extra=" The simulated aircraft (default: the plan's).")
+@aircraft_option(default=None, help_extra=" The simulated aircraft (default: the plan's); with --plan the plan "
+                 "is re-inverted for it, without, the built-in mission is its own.")
 @click.option("--plan", "plan_file", type=click.Path(dir_okay=False), default=None,
               help="plan.mcap: the vehicle starts trimmed at its start (default: the built-in mission).")
 @wind_option("--wind", help_extra=" Default 0.")
@@ -186,11 +187,11 @@ def sitl_command(url, aircraft, plan_file, wind, plant, latency_ms, jitter_ms, l
     while body-rate setpoints stream, the offboard-loss failsafe to Hold, heartbeats with PX4's
     custom modes, SET_MESSAGE_INTERVAL. Events go to stderr; the summary to stdout at the end.
     """
-    plan = _plan(plan_file, None)
-    ac = load_aircraft(aircraft) if aircraft else plan.aircraft
+    plan = _plan(plan_file, aircraft)
+    ac = plan.aircraft
     cfg = SitlConfig(wind_ned=tuple(wind), offboard_loss_s=offboard_loss, blackout=_pair(blackout),
                      plant_dt_s=min(default_plant_dt_s(plant), 0.01))
-    plant_block = plant_from_spec(plant, cfg)
+    plant_block = plant_from_spec(plant, cfg, home_lla=HOME_LAT_LON_ALT)
     key = parse_signing_key(signing_key) if signing_key else None
     imp = LinkImpairment(latency_s=latency_ms * 1e-3, jitter_s=jitter_ms * 1e-3, loss=loss, seed=seed)
     link = MavLink(url, system=cfg.system_id, component=cfg.component_id, signing_key=key, impairment=imp)

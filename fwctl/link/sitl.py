@@ -33,6 +33,7 @@ from fwctl.aircraft import Aircraft
 from fwctl.errors import ConfigError
 from fwctl.link import protocol as proto
 from fwctl.link.hold import HoldController, Orbit, orbit_through
+from fwctl.model.geodesy import DEFAULT_HOME
 from fwctl.model.layout import INPUT, STATE, rotation_from_state
 from fwctl.model.rotation import R_to_euler, R_to_quat
 from fwctl.model.trim import trim
@@ -46,8 +47,8 @@ DEFAULT_RATES_HZ = {"HEARTBEAT": 1.0, "SYS_STATUS": 1.0, "EXTENDED_SYS_STATE": 1
                     "GPS_GLOBAL_ORIGIN": 0.2, "ATTITUDE_QUATERNION": 50.0, "LOCAL_POSITION_NED": 30.0,
                     "VFR_HUD": 10.0, "WIND_COV": 5.0, "HIGHRES_IMU": 50.0}
 
-#: Where the plan's NED origin lies (reported in HOME_POSITION and GPS_GLOBAL_ORIGIN): Zurich.
-HOME_LAT_LON_ALT = (47.3977419, 8.5455938, 488.0)
+#: Where the plan's NED origin lies (reported in HOME_POSITION and GPS_GLOBAL_ORIGIN): fwctl's default home.
+HOME_LAT_LON_ALT = DEFAULT_HOME
 
 
 @dataclass(frozen=True)
