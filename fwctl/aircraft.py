@@ -5,8 +5,11 @@ aerodynamic coefficients (Beard & McLain build-up), propulsion model, actuator l
 envelope and the sign/scale map between the internal surface deflections and the PX4 and
 ArduPilot actuator conventions. Every key carries its unit in its name (``mass_kg``,
 ``max_deg``); aerodynamic derivatives are per radian with non-dimensional rates
-(p̂ = b p / 2V_a, q̂ = c q / 2V_a, r̂ = b r / 2V_a). Coefficients that a file omits are zero;
-keys the schema does not know are errors (a misspelt coefficient must not silently become 0).
+(p̂ = b p / 2V_a, q̂ = c q / 2V_a, r̂ = b r / 2V_a). Every key the model uses must be stated (a
+term that is zero is written ``= 0.0``): a missing key is an error, as is a key the schema does not
+know (a misspelt or deleted coefficient must not silently become 0). Only the keys of
+:data:`_OPTIONAL_KEYS` may be left out. Numbers outside the plausible range of a fixed-wing UAV or
+light aircraft, and inconsistent limits, are refused naming the file and the key.
 
 Internal deflection signs follow Beard & McLain: +δe trailing edge down (nose-down moment,
 C_mδe < 0), +δa gives a positive (right-wing-down) rolling moment when C_lδa > 0, +δr gives a
@@ -78,6 +81,9 @@ class MassProperties:
     Jy_kg_m2: float
     Jz_kg_m2: float
     Jxz_kg_m2: float = 0.0
+    accept_nonphysical_inertia: str = ""
+    """Why an inertia whose principal moments violate the rigid-body triangle inequality is kept
+    (e.g. published as is); empty: such an inertia is refused."""
 
     @property
     def inertia(self) -> np.ndarray:
@@ -109,48 +115,49 @@ class Environment:
 
 @dataclass(frozen=True)
 class Aero:
-    """Aerodynamic coefficients (per rad; rates non-dimensional). Omitted terms are zero.
+    """Aerodynamic coefficients (per rad; rates non-dimensional). Every one must be stated (a term
+    the aircraft lacks is written 0.0).
 
     Drag: C_D = C_D_0 + C_D_alpha α + C_D_alpha2 α² + C_D_beta β + C_D_beta2 β² + C_D_q q̂
     + C_D_delta_e δe + C_D_delta_e2 δe² + k (C_L_0 + C_L_alpha α)², with k = 1/(π e AR) when
     ``oswald_efficiency`` > 0 (the polar) and 0 otherwise.
     """
 
-    C_L_0: float = 0.0
-    C_L_alpha: float = 0.0
-    C_L_q: float = 0.0
-    C_L_delta_e: float = 0.0
-    C_D_0: float = 0.0
-    C_D_alpha: float = 0.0
-    C_D_alpha2: float = 0.0
-    C_D_beta: float = 0.0
-    C_D_beta2: float = 0.0
-    C_D_q: float = 0.0
-    C_D_delta_e: float = 0.0
-    C_D_delta_e2: float = 0.0
-    oswald_efficiency: float = 0.0
-    C_m_0: float = 0.0
-    C_m_alpha: float = 0.0
-    C_m_q: float = 0.0
-    C_m_delta_e: float = 0.0
-    C_Y_0: float = 0.0
-    C_Y_beta: float = 0.0
-    C_Y_p: float = 0.0
-    C_Y_r: float = 0.0
-    C_Y_delta_a: float = 0.0
-    C_Y_delta_r: float = 0.0
-    C_l_0: float = 0.0
-    C_l_beta: float = 0.0
-    C_l_p: float = 0.0
-    C_l_r: float = 0.0
-    C_l_delta_a: float = 0.0
-    C_l_delta_r: float = 0.0
-    C_n_0: float = 0.0
-    C_n_beta: float = 0.0
-    C_n_p: float = 0.0
-    C_n_r: float = 0.0
-    C_n_delta_a: float = 0.0
-    C_n_delta_r: float = 0.0
+    C_L_0: float
+    C_L_alpha: float
+    C_L_q: float
+    C_L_delta_e: float
+    C_D_0: float
+    C_D_alpha: float
+    C_D_alpha2: float
+    C_D_beta: float
+    C_D_beta2: float
+    C_D_q: float
+    C_D_delta_e: float
+    C_D_delta_e2: float
+    oswald_efficiency: float
+    C_m_0: float
+    C_m_alpha: float
+    C_m_q: float
+    C_m_delta_e: float
+    C_Y_0: float
+    C_Y_beta: float
+    C_Y_p: float
+    C_Y_r: float
+    C_Y_delta_a: float
+    C_Y_delta_r: float
+    C_l_0: float
+    C_l_beta: float
+    C_l_p: float
+    C_l_r: float
+    C_l_delta_a: float
+    C_l_delta_r: float
+    C_n_0: float
+    C_n_beta: float
+    C_n_p: float
+    C_n_r: float
+    C_n_delta_a: float
+    C_n_delta_r: float
 
 
 @dataclass(frozen=True)
@@ -436,7 +443,53 @@ _SECTIONS: dict[str, type] = {
     "envelope": Envelope,
     "actuator_map": ActuatorMaps,
 }
-_REQUIRED_SECTIONS = ("provenance", "mass", "geometry", "aero", "propulsion", "envelope")
+_REQUIRED_SECTIONS = ("provenance", "mass", "geometry", "environment", "aero", "stall", "propulsion",
+                      "actuators", "envelope", "actuator_map")
+
+PROPULSION_MODELS: dict[str, tuple[str, ...]] = {
+    "linear": ("max_thrust_N",),
+    "beard_mclain": ("prop_diameter_m", "KV_V_s_rad", "KQ_N_m_A", "resistance_ohm", "no_load_current_A",
+                     "max_voltage_V", "C_Q2", "C_Q1", "C_Q0", "C_T2", "C_T1", "C_T0", "torque_on_roll"),
+}
+"""The keys of ``[propulsion]`` each ``model`` uses: all of them must be stated, and keys of another
+model are refused (they would be silently ignored). A new propulsion model adds its entry here."""
+
+_MAP_OPTIONAL = ("aileron_channel", "elevator_channel", "rudder_channel", "throttle_channel", "pwm_trim_us",
+                 "pwm_range_us", "pwm_throttle_min_us", "pwm_throttle_max_us")
+_OPTIONAL_KEYS: dict[str, tuple[str, ...]] = {
+    # what the numbers are not: notes and identification metadata
+    "provenance": ("notes", "url", "method", "base_aircraft", "source_log", "segments_s", "r_squared"),
+    # empty: a non-physical inertia is refused
+    "mass": ("accept_nonphysical_inertia",),
+    # channel 0: not known (a log's SERVOn_FUNCTION parameters are then needed); PWM: the RC standard
+    "actuator_map.px4": _MAP_OPTIONAL,
+    "actuator_map.ardupilot": _MAP_OPTIONAL,
+}
+"""Keys an aircraft file may leave out, per table, where leaving them out has a documented meaning
+(the dataclass default). Every other key must be stated: a coefficient the model uses is written
+``= 0.0`` when the term is zero. ``[stall]`` ``blend_rate`` / ``alpha0_rad`` may be left out when
+``enabled = false``; ``[propulsion]`` follows :data:`PROPULSION_MODELS`."""
+
+
+def _optional_keys(where: str, table: dict, fail) -> set[str]:
+    optional = set(_OPTIONAL_KEYS.get(where, ()))
+    if where == "stall" and table.get("enabled") is False:
+        optional |= {"blend_rate", "alpha0_rad"}
+    if where == "propulsion":
+        model = table.get("model")
+        if model is None:
+            fail("missing key 'propulsion.model'")
+        if model not in PROPULSION_MODELS:
+            fail(f"'propulsion.model' must be one of {', '.join(repr(m) for m in PROPULSION_MODELS)}, got {model!r}")
+        used = set(PROPULSION_MODELS[model]) | {"model"}
+        for key in table:
+            if key not in used and key in {f.name for f in fields(Propulsion)}:
+                fail(f"'propulsion.{key}' is not a key of model = {model!r} (its keys: "
+                     f"{', '.join(PROPULSION_MODELS[model])})")
+        optional |= {f.name for f in fields(Propulsion)} - used
+    return optional
+
+
 _TOP_KEYS = {"schema_version", "name", "description"} | set(_SECTIONS)
 
 
@@ -575,12 +628,13 @@ def _build(cls: type, table: dict, where: str, fail):
     for key in table:
         if key not in known:
             fail(f"unknown key '{where}.{key}'")
+    optional = _optional_keys(where, table, fail)
     kwargs = {}
     for name, f in known.items():
         key = f"{where}.{name}"
         if name not in table:
-            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                fail(f"missing key '{key}'")
+            if name not in optional:
+                fail(f"missing table [{key}]" if dataclasses.is_dataclass(hints[name]) else f"missing key '{key}'")
             continue
         kwargs[name] = _convert(hints[name], table[name], key, fail)
     return cls(**kwargs)
@@ -621,22 +675,59 @@ def _convert(tp, value, key: str, fail):
     raise TypeError(f"unsupported field type {tp} for {key}")  # programming error
 
 
+# Plausible ranges of a fixed-wing UAV or light aircraft (up to the 5700 kg of a light aeroplane,
+# CS-23 / FAR 23 normal category): a number outside is a typing or unit error, not an aircraft.
+MASS_RANGE_KG = (0.01, 5700.0)
+SPAN_RANGE_M = (0.05, 40.0)
+ASPECT_RATIO_RANGE = (0.5, 40.0)
+RHO_RANGE_KG_M3 = (0.01, 1.6)
+GRAVITY_RANGE_M_S2 = (9.7, 9.9)
+AERO_COEFFICIENT_MAX = 1000.0
+THRUST_TO_WEIGHT_MAX = 10.0
+AIRSPEED_MAX_M_S = 150.0
+TIME_CONSTANT_MAX_S = 5.0
+
+
 def _check_physics(ac: Aircraft, fail) -> None:
+    def in_range(key: str, value: float, lo: float, hi: float, what: str = "") -> None:
+        if not (lo <= value <= hi):
+            fail(f"'{key}' = {value:g} is implausible{what}: it must lie in [{lo:g}, {hi:g}]")
+
     m = ac.mass
     if m.mass_kg <= 0:
         fail(f"'mass.mass_kg' must be positive, got {m.mass_kg}")
-    eig = np.linalg.eigvalsh(m.inertia)
-    if eig.min() <= 0:
-        fail(f"inertia is not positive definite (eigenvalues {np.round(eig, 6).tolist()} kg m²; "
-             "check mass.Jx/Jy/Jz/Jxz_kg_m2)")
-    # The rigid-body triangle inequality of the principal moments is not enforced: published
-    # data sets (the X8's) violate it and are still the best numbers there are.
+    in_range("mass.mass_kg", m.mass_kg, *MASS_RANGE_KG, " for a fixed-wing UAV or light aircraft")
+    for k in ("Jx_kg_m2", "Jy_kg_m2", "Jz_kg_m2"):
+        if getattr(m, k) <= 0:
+            fail(f"'mass.{k}' must be positive, got {getattr(m, k)}")
     g = ac.geometry
     for k in ("wing_area_m2", "span_m", "chord_m"):
         if getattr(g, k) <= 0:
             fail(f"'geometry.{k}' must be positive, got {getattr(g, k)}")
+    in_range("geometry.span_m", g.span_m, *SPAN_RANGE_M)
+    in_range("geometry.wing_area_m2", g.wing_area_m2, g.span_m**2 / ASPECT_RATIO_RANGE[1],
+             g.span_m**2 / ASPECT_RATIO_RANGE[0], f" for span_m = {g.span_m:g} (aspect ratio "
+             f"{ASPECT_RATIO_RANGE[0]:g} to {ASPECT_RATIO_RANGE[1]:g})")
+    in_range("geometry.chord_m", g.chord_m, g.wing_area_m2 / g.span_m / 4, 4 * g.wing_area_m2 / g.span_m,
+             " (within a factor 4 of wing_area_m2 / span_m)")
+    for k in ("Jx_kg_m2", "Jy_kg_m2", "Jz_kg_m2"):
+        # radius of gyration sqrt(J/m) at most the span
+        in_range(f"mass.{k}", getattr(m, k), 0.0, m.mass_kg * g.span_m**2,
+                 f" for mass_kg = {m.mass_kg:g} and span_m = {g.span_m:g} (radius of gyration above the span)")
+    if m.Jx_kg_m2 * m.Jz_kg_m2 <= m.Jxz_kg_m2**2:
+        fail(f"inertia is not positive definite: mass.Jx_kg_m2 * Jz_kg_m2 ({m.Jx_kg_m2 * m.Jz_kg_m2:.6g}) must "
+             f"exceed Jxz_kg_m2^2 ({m.Jxz_kg_m2**2:.6g})")
+    principal = np.sort(np.linalg.eigvalsh(m.inertia))
+    if principal[2] > (principal[0] + principal[1]) * (1 + 1e-9) and not m.accept_nonphysical_inertia.strip():
+        fail(f"inertia is not a rigid body's: its principal moments {np.round(principal, 4).tolist()} kg m^2 "
+             "violate the triangle inequality (the largest exceeds the sum of the others); fix "
+             "mass.Jx/Jy/Jz/Jxz_kg_m2, or say why they are kept in 'mass.accept_nonphysical_inertia'")
     if ac.environment.rho_kg_m3 <= 0:
         fail("'environment.rho_kg_m3' must be positive")
+    in_range("environment.rho_kg_m3", ac.environment.rho_kg_m3, *RHO_RANGE_KG_M3)
+    in_range("environment.gravity_m_s2", ac.environment.gravity_m_s2, *GRAVITY_RANGE_M_S2)
+    for k in AERO_COEFFICIENTS:
+        in_range(f"aero.{k}", getattr(ac.aero, k), -AERO_COEFFICIENT_MAX, AERO_COEFFICIENT_MAX)
     a = ac.actuators
     if not (a.throttle_min < a.throttle_max):
         fail(f"limits out of order: actuators.throttle_min ({a.throttle_min}) >= throttle_max ({a.throttle_max})")
@@ -647,35 +738,83 @@ def _check_physics(ac: Aircraft, fail) -> None:
             fail(f"'actuators.{k}' must lie in [0, 90], got {getattr(a, k)}")
     if a.elevator_max_deg == 0 or a.aileron_max_deg == 0:
         fail("actuators: elevator and aileron (or elevon) deflections are required (max_deg > 0)")
+    for k in ("surface_rate_max_deg_s", "throttle_rate_max_per_s", "surface_time_constant_s",
+              "throttle_time_constant_s"):
+        if getattr(a, k) <= 0:
+            fail(f"'actuators.{k}' must be positive, got {getattr(a, k)}")
+    for k in ("surface_time_constant_s", "throttle_time_constant_s"):
+        in_range(f"actuators.{k}", getattr(a, k), 0.0, TIME_CONSTANT_MAX_S)
     env = ac.envelope
     if not (0 < env.airspeed_min_m_s < env.airspeed_max_m_s):
         fail(f"limits out of order: envelope.airspeed_min_m_s ({env.airspeed_min_m_s}) must be positive and "
              f"below airspeed_max_m_s ({env.airspeed_max_m_s})")
-    if env.cruise_airspeed_m_s and not (env.airspeed_min_m_s <= env.cruise_airspeed_m_s <= env.airspeed_max_m_s):
-        fail("envelope.cruise_airspeed_m_s must lie within [airspeed_min_m_s, airspeed_max_m_s]")
+    in_range("envelope.airspeed_max_m_s", env.airspeed_max_m_s, 0.0, AIRSPEED_MAX_M_S)
+    if not (env.airspeed_min_m_s <= env.cruise_airspeed_m_s <= env.airspeed_max_m_s):
+        fail(f"'envelope.cruise_airspeed_m_s' ({env.cruise_airspeed_m_s}) must lie within [airspeed_min_m_s, "
+             f"airspeed_max_m_s] ([{env.airspeed_min_m_s}, {env.airspeed_max_m_s}])")
     if not (0 < env.alpha_stall_deg < 45):
         fail(f"'envelope.alpha_stall_deg' must lie in (0, 45), got {env.alpha_stall_deg}")
     if not (0 < env.bank_max_deg < 90):
         fail(f"'envelope.bank_max_deg' must lie in (0, 90), got {env.bank_max_deg}")
     if env.load_factor_max <= 1:
         fail(f"'envelope.load_factor_max' must exceed 1, got {env.load_factor_max}")
+    in_range("envelope.load_factor_max", env.load_factor_max, 1.0, 15.0)
+    if env.load_factor_max * math.cos(math.radians(env.bank_max_deg)) < 1 - 1e-9:
+        fail(f"'envelope.load_factor_max' ({env.load_factor_max}) is below the load factor of a level turn at "
+             f"bank_max_deg ({1 / math.cos(math.radians(env.bank_max_deg)):.3f})")
     for k in ("climb_rate_max_m_s", "sink_rate_max_m_s", "body_rate_max_rad_s"):
         if getattr(env, k) <= 0:
             fail(f"'envelope.{k}' must be positive")
+    for k in ("climb_rate_max_m_s", "sink_rate_max_m_s"):
+        if getattr(env, k) >= env.airspeed_max_m_s:
+            fail(f"'envelope.{k}' ({getattr(env, k)}) must be below airspeed_max_m_s ({env.airspeed_max_m_s})")
+    in_range("envelope.body_rate_max_rad_s", env.body_rate_max_rad_s, 0.0, 50.0)
     p = ac.propulsion
+    if p.model not in PROPULSION_MODELS:
+        fail(f"'propulsion.model' must be one of {', '.join(repr(k) for k in PROPULSION_MODELS)}, got {p.model!r}")
+    weight_n = m.mass_kg * ac.environment.gravity_m_s2
     if p.model == "linear":
         if p.max_thrust_N <= 0:
             fail("'propulsion.max_thrust_N' must be positive for model = \"linear\"")
+        in_range("propulsion.max_thrust_N", p.max_thrust_N, 0.0, THRUST_TO_WEIGHT_MAX * weight_n,
+                 f" (thrust-to-weight at most {THRUST_TO_WEIGHT_MAX:g})")
     elif p.model == "beard_mclain":
         for k in ("prop_diameter_m", "KV_V_s_rad", "KQ_N_m_A", "resistance_ohm", "max_voltage_V"):
             if getattr(p, k) <= 0:
                 fail(f"'propulsion.{k}' must be positive for model = \"beard_mclain\"")
-    else:
-        fail(f"'propulsion.model' must be \"linear\" or \"beard_mclain\", got {p.model!r}")
+        if p.no_load_current_A < 0:
+            fail("'propulsion.no_load_current_A' must not be negative")
+        in_range("propulsion.prop_diameter_m", p.prop_diameter_m, 0.0, g.span_m)
     if ac.stall.enabled and (ac.stall.blend_rate <= 0 or ac.stall.alpha0_rad <= 0):
         fail("stall.blend_rate and stall.alpha0_rad must be positive")
+    if ac.stall.enabled:
+        in_range("stall.alpha0_rad", ac.stall.alpha0_rad, 0.0, math.pi / 2)
     if ac.aero.oswald_efficiency < 0 or ac.aero.oswald_efficiency > 1.5:
         fail("'aero.oswald_efficiency' must lie in [0, 1.5] (0 = no polar term)")
+    surfaces = {"aileron": a.aileron_max_deg, "elevator": a.elevator_max_deg, "rudder": a.rudder_max_deg}
+    for conv in ("px4", "ardupilot"):
+        amap = getattr(ac.actuator_map, conv)
+        for surface, max_deg in surfaces.items():
+            sign = getattr(amap, f"{surface}_sign")
+            key = f"actuator_map.{conv}.{surface}_sign"
+            if max_deg > 0 and sign not in (-1.0, 1.0):
+                fail(f"'{key}' must be 1 or -1 for a surface the aircraft has (actuators.{surface}_max_deg = "
+                     f"{max_deg:g}), got {sign:g}")
+            if max_deg == 0 and sign not in (-1.0, 0.0, 1.0):
+                fail(f"'{key}' must be 0, 1 or -1, got {sign:g}")
+        seen: dict[int, str] = {}
+        for role in ("aileron", "elevator", "rudder", "throttle"):
+            ch = getattr(amap, f"{role}_channel")
+            key = f"actuator_map.{conv}.{role}_channel"
+            if not (0 <= ch <= 32):
+                fail(f"'{key}' must lie in [1, 32] (0: not known), got {ch}")
+            if ch and ch in seen:
+                fail(f"'{key}' = {ch} is also {seen[ch]}_channel: each output needs its own servo channel")
+            if ch:
+                seen[ch] = role
+        if not (amap.pwm_range_us > 0 and amap.pwm_throttle_min_us < amap.pwm_throttle_max_us):
+            fail(f"actuator_map.{conv}: pwm_range_us must be positive and pwm_throttle_min_us below "
+                 "pwm_throttle_max_us")
 
 
 # --------------------------------------------------------------------------------------------
@@ -704,6 +843,8 @@ def aircraft_to_toml(ac: Aircraft, *, header: str = "") -> str:
     def emit(table_name: str, obj) -> None:
         scalars, subtables = [], []
         for f in fields(obj):
+            if isinstance(obj, Propulsion) and f.name != "model" and f.name not in PROPULSION_MODELS[obj.model]:
+                continue  # another model's key: refused by the loader
             v = getattr(obj, f.name)
             if dataclasses.is_dataclass(v):
                 subtables.append((f"{table_name}.{f.name}", v))

@@ -117,3 +117,156 @@ def test_scaled_copy_changes_coefficients_and_mass():
     assert sc.aero.C_m_alpha == pytest.approx(1.2 * ac.aero.C_m_alpha)
     assert sc.aero.C_L_alpha == ac.aero.C_L_alpha
     assert sc.mass.mass_kg == pytest.approx(9.9)
+
+
+def _required_keys(data: dict) -> list[tuple[str, str]]:
+    """(table, key) of every key of a shipped file that the loader must require."""
+    from fwctl.aircraft import _OPTIONAL_KEYS
+
+    out = []
+    for sec, table in data.items():
+        if not isinstance(table, dict):
+            continue
+        for sub, sub_table in ([(f"{sec}.{k}", v) for k, v in table.items()] if sec == "actuator_map"
+                               else [(sec, table)]):
+            out += [(sub, k) for k in sub_table if k not in _OPTIONAL_KEYS.get(sub, ())
+                    and not (sub == "stall" and not sub_table["enabled"] and k != "enabled")]
+    return out
+
+
+@pytest.mark.parametrize("name", ["aerosonde", "aerosonde_simple", "x8"])
+def test_every_missing_key_is_an_error(tmp_path, name):
+    """Deleting any key the model uses (C_m_alpha, C_L_alpha, C_T0..2, elevator_max_deg, ...) is an
+    error naming the file and the key; it used to be taken as 0 (or a 30 deg default)."""
+    data = tomllib.loads((AIRCRAFT_DIR / f"{name}.toml").read_text())
+    required = _required_keys(data)
+    names = {k for _, k in required}
+    assert {"C_m_alpha", "C_L_alpha", "elevator_max_deg", "Jxz_kg_m2", "rho_kg_m3",
+            "cruise_airspeed_m_s", "aileron_sign", "model"} <= names
+    if name == "aerosonde":
+        assert {"C_T0", "C_T1", "C_T2", "torque_on_roll"} <= names
+    for sec, key in required:
+        d = tomllib.loads((AIRCRAFT_DIR / f"{name}.toml").read_text())
+        table = d
+        for part in sec.split("."):
+            table = table[part]
+        del table[key]
+        p = _write(tmp_path, d)
+        with pytest.raises(AircraftFileError) as err:
+            load_aircraft(p)
+        assert str(err.value) == f"{p}: missing key '{sec}.{key}'"
+
+
+@pytest.mark.parametrize("table", ["environment", "stall", "actuators", "actuator_map"])
+def test_missing_tables_are_errors(tmp_path, table):
+    d = _base()
+    d.pop(table)
+    with pytest.raises(AircraftFileError, match=rf"missing table \[{table}\]"):
+        load_aircraft(_write(tmp_path, d))
+    d = _base()
+    d["actuator_map"].pop("ardupilot")
+    with pytest.raises(AircraftFileError, match=r"missing table \[actuator_map.ardupilot\]"):
+        load_aircraft(_write(tmp_path, d))
+
+
+def test_optional_keys_are_only_those_with_a_documented_meaning(tmp_path):
+    # a disabled stall blend needs no blend parameters; ArduPilot channels may be unknown (0)
+    d = tomllib.loads((AIRCRAFT_DIR / "aerosonde_simple.toml").read_text())
+    del d["stall"]["blend_rate"], d["stall"]["alpha0_rad"]
+    del d["actuator_map"]["ardupilot"]["rudder_channel"]
+    ac = load_aircraft(_write(tmp_path, d))
+    assert ac.actuator_map.ardupilot.rudder_channel == 0
+    d["stall"]["enabled"] = True
+    with pytest.raises(AircraftFileError, match="missing key 'stall.blend_rate'"):
+        load_aircraft(_write(tmp_path, d))
+
+
+def test_propulsion_keys_follow_the_model(tmp_path):
+    # another model's key would be silently ignored: refused
+    d = tomllib.loads((AIRCRAFT_DIR / "aerosonde_simple.toml").read_text())
+    d["propulsion"]["C_T0"] = 0.09
+    with pytest.raises(AircraftFileError, match="'propulsion.C_T0' is not a key of model = 'linear'"):
+        load_aircraft(_write(tmp_path, d))
+    d = _base()
+    d["propulsion"]["max_thrust_N"] = 20.0
+    with pytest.raises(AircraftFileError, match="'propulsion.max_thrust_N' is not a key of model = 'beard_mclain'"):
+        load_aircraft(_write(tmp_path, d))
+    d = _base()
+    del d["propulsion"]["model"]
+    with pytest.raises(AircraftFileError, match="missing key 'propulsion.model'"):
+        load_aircraft(_write(tmp_path, d))
+    # what the loader writes back states exactly the model's keys
+    text = aircraft_to_toml(load_aircraft("aerosonde_simple"))
+    assert "max_thrust_N" in text and "C_T0" not in text
+
+
+@pytest.mark.parametrize("mutate, needle", [
+    (lambda d: d["actuator_map"]["px4"].__setitem__("aileron_sign", 0.0), "'actuator_map.px4.aileron_sign' must be 1 or -1"),
+    (lambda d: d["actuator_map"]["ardupilot"].__setitem__("elevator_sign", 0.5),
+     "'actuator_map.ardupilot.elevator_sign' must be 1 or -1"),
+    (lambda d: d["actuator_map"]["ardupilot"].__setitem__("rudder_channel", 1),
+     "'actuator_map.ardupilot.rudder_channel' = 1 is also aileron_channel"),
+    (lambda d: d["actuator_map"]["ardupilot"].__setitem__("throttle_channel", -3),
+     "'actuator_map.ardupilot.throttle_channel' must lie in [1, 32]"),
+    # Jx + Jy < Jz with Jxz = 0: the triangle inequality
+    (lambda d: d["mass"].update(Jx_kg_m2=0.5, Jy_kg_m2=0.5, Jxz_kg_m2=0.0, Jz_kg_m2=1.2), "triangle inequality"),
+    (lambda d: d["mass"].update(Jx_kg_m2=1.0, Jz_kg_m2=1.0, Jxz_kg_m2=1.0),
+     "mass.Jx_kg_m2 * Jz_kg_m2 (1) must exceed Jxz_kg_m2^2 (1)"),
+    (lambda d: d["mass"].__setitem__("Jy_kg_m2", -1.0), "'mass.Jy_kg_m2' must be positive"),
+    (lambda d: d["actuators"].__setitem__("surface_time_constant_s", -0.02),
+     "'actuators.surface_time_constant_s' must be positive"),
+    (lambda d: d["actuators"].__setitem__("throttle_time_constant_s", 0.0),
+     "'actuators.throttle_time_constant_s' must be positive"),
+    (lambda d: d["actuators"].__setitem__("surface_rate_max_deg_s", 0.0), "'actuators.surface_rate_max_deg_s'"),
+    (lambda d: d["mass"].__setitem__("mass_kg", 1e300), "'mass.mass_kg' = 1e+300 is implausible"),
+    (lambda d: d["mass"].__setitem__("Jy_kg_m2", 1e6), "'mass.Jy_kg_m2' = 1e+06 is implausible"),
+    (lambda d: d["geometry"].__setitem__("span_m", 1e4), "'geometry.span_m' = 10000 is implausible"),
+    (lambda d: d["geometry"].__setitem__("chord_m", 19.0), "'geometry.chord_m' = 19 is implausible"),
+    (lambda d: d["environment"].__setitem__("rho_kg_m3", 12.0), "'environment.rho_kg_m3' = 12 is implausible"),
+    (lambda d: d["environment"].__setitem__("gravity_m_s2", 98.1), "'environment.gravity_m_s2'"),
+    (lambda d: d["aero"].__setitem__("C_m_q", -3.8e5), "'aero.C_m_q' = -380000 is implausible"),
+    (lambda d: d["envelope"].__setitem__("airspeed_min_m_s", 30.0), "limits out of order"),
+    (lambda d: d["envelope"].__setitem__("cruise_airspeed_m_s", 40.0), "'envelope.cruise_airspeed_m_s' (40.0)"),
+    (lambda d: d["envelope"].__setitem__("cruise_airspeed_m_s", 0.0), "'envelope.cruise_airspeed_m_s' (0.0)"),
+    (lambda d: d["envelope"].__setitem__("airspeed_max_m_s", 1e5), "'envelope.airspeed_max_m_s'"),
+    (lambda d: d["envelope"].__setitem__("load_factor_max", 1.2), "below the load factor of a level turn"),
+    (lambda d: d["envelope"].__setitem__("climb_rate_max_m_s", 35.0), "'envelope.climb_rate_max_m_s' (35.0)"),
+    (lambda d: d["propulsion"].__setitem__("prop_diameter_m", 50.0), "'propulsion.prop_diameter_m' = 50"),
+])
+def test_implausible_aircraft_are_refused(tmp_path, mutate, needle):
+    d = _base()
+    mutate(d)
+    p = _write(tmp_path, d)
+    with pytest.raises(AircraftFileError) as err:
+        load_aircraft(p)
+    msg = str(err.value)
+    assert needle in msg and msg.startswith(f"{p}: ") and "\n" not in msg
+
+
+def test_a_stated_reason_keeps_a_published_nonphysical_inertia(tmp_path):
+    d = tomllib.loads((AIRCRAFT_DIR / "x8.toml").read_text())
+    assert load_aircraft("x8").mass.accept_nonphysical_inertia
+    del d["mass"]["accept_nonphysical_inertia"]
+    with pytest.raises(AircraftFileError, match="triangle inequality"):
+        load_aircraft(_write(tmp_path, d))
+
+
+def test_a_light_aircraft_loads(tmp_path):
+    """A Cessna 172 (about 1100 kg, 11 m span) is a plausible aircraft; the ranges are not UAV-only."""
+    d = tomllib.loads((AIRCRAFT_DIR / "aerosonde_simple.toml").read_text())
+    d["mass"].update(mass_kg=1111.0, Jx_kg_m2=1285.0, Jy_kg_m2=1825.0, Jz_kg_m2=2667.0, Jxz_kg_m2=0.0)
+    d["geometry"].update(wing_area_m2=16.2, span_m=11.0, chord_m=1.49)
+    d["propulsion"]["max_thrust_N"] = 3000.0
+    d["envelope"].update(airspeed_min_m_s=25.0, airspeed_max_m_s=82.0, cruise_airspeed_m_s=55.0)
+    assert load_aircraft(_write(tmp_path, d)).mass.mass_kg == 1111.0
+
+
+def test_cli_refuses_a_deleted_coefficient(tmp_path, fwctl_cli, one_error_line):
+    """`aircraft show` and `aircraft trim` used to accept a file without C_m_alpha (trim: "feasible yes")."""
+    d = _base()
+    del d["aero"]["C_m_alpha"]
+    p = _write(tmp_path, d)
+    for cmd in ("show", "trim"):
+        code, _, err = fwctl_cli("aircraft", cmd, "--aircraft", p)
+        assert code == 2
+        one_error_line(err, str(p), "missing key 'aero.C_m_alpha'")
