@@ -16,6 +16,7 @@ import numpy as np
 
 from fwctl.errors import ArtifactError, SolverError
 from fwctl.plan.bernstein import BernsteinBasis
+from fwctl.plan.budget import MAX_PATH_SAMPLES, sample_count
 
 MAX_ORDER = 4  # highest derivative a path evaluates (snap); the flatness inversion needs it
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
@@ -270,7 +271,7 @@ class BernsteinPath:
         from scipy.interpolate import CubicHermiteSpline
 
         L = self.length_m
-        n = max(4, int(math.ceil(L / spacing_m)))
+        n = max(4, sample_count(L, spacing_m, "arc-length table", MAX_PATH_SAMPLES))
         s = np.union1d(np.linspace(0.0, L, n + 1), np.clip(self.joint_s, 0.0, L))
 
         def exact(sq):
@@ -383,7 +384,7 @@ class BernsteinPath:
         """Evenly spaced ``(s, p)`` along the whole path (s in m, p NED m); ends included."""
         if not spacing_m > 0:
             raise ValueError("sample spacing must be positive")
-        n = max(2, int(math.ceil(self.length_m / spacing_m)) + 1)
+        n = max(2, sample_count(self.length_m, spacing_m, "path samples", MAX_PATH_SAMPLES) + 1)
         s = np.linspace(0.0, self.length_m, n)
         return s, self.position(s)
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from fwctl.aircraft import Aircraft
 from fwctl.errors import ConfigError
+from fwctl.plan.budget import sample_count
 from fwctl.plan.dense import invert_dense
 from fwctl.plan.feasibility import FeasibilityReport
 from fwctl.plan.flatness import FlatInversion, ReferenceSample
@@ -81,7 +82,7 @@ class Plan:
         if not ds > 0:
             raise ConfigError("sample spacing must be positive")
         L = self.length_m
-        n = max(3, int(math.ceil(L / ds)))
+        n = max(3, sample_count(L, ds, "reference"))
         return np.linspace(0.0, L, n, endpoint=False) if self.closed else np.linspace(0.0, L, n + 1)
 
     @property

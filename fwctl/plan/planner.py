@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike
 from fwctl.aircraft import Aircraft
 from fwctl.errors import ConfigError
 from fwctl.plan.assess import assess
+from fwctl.plan.budget import sample_count
 from fwctl.plan.path import BernsteinPath
 from fwctl.plan.plan import DEFAULT_SPACING_M, Plan
 from fwctl.plan.qp import plan_geometry
@@ -74,6 +75,7 @@ def make_plan(aircraft: Aircraft, *, shape: str | None = None, waypoints: ArrayL
     else:
         geom = path
         source = {"kind": "path"}
+    sample_count(geom.length_m, spacing_m, "the plan's reference")  # before any per-sample work
     plan = Plan(geom, aircraft, V, wind_ned_m_s=wind_ned_m_s, source=source, spacing_m=spacing_m, jit=jit)
     report = assess(plan, wind_max_m_s, wind_directions, 0)
     if wp is not None and replan and not report.feasible:

@@ -17,6 +17,7 @@ import scipy.linalg
 from fwctl.errors import ConfigError, SolverError
 from fwctl.plan.bernstein import BernsteinBasis
 from fwctl.plan.corridor import Corridor, solve_corridor
+from fwctl.plan.budget import check_segments
 from fwctl.plan.path import BernsteinPath
 
 
@@ -99,6 +100,7 @@ def _checked_waypoints(waypoints, closed: bool) -> np.ndarray:
     if n_wp < (3 if closed else 2):
         raise ConfigError(f"a {'closed' if closed else 'open'} path needs at least "
                           f"{3 if closed else 2} distinct waypoints, got {n_wp}")
+    check_segments(n_wp if closed else n_wp - 1, f"a path through {n_wp} waypoints")
     return wp
 
 

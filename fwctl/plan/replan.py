@@ -13,6 +13,7 @@ import numpy as np
 from fwctl.aircraft import Aircraft
 from fwctl.errors import ConfigError, SolverError
 from fwctl.plan.assess import assess
+from fwctl.plan.budget import MAX_PATH_SAMPLES, sample_count
 from fwctl.plan.feasibility import FeasibilityReport, total_excess
 from fwctl.plan.path import BernsteinPath
 from fwctl.plan.plan import Plan
@@ -21,7 +22,7 @@ from fwctl.plan.qp import plan_geometry
 
 def _curvature_ratio(path: BernsteinPath, aircraft: Aircraft, ground_speed: float) -> float:
     """max κ V_g² / (g tan φ_max) along the path (geometry only; > 1 needs more than the bank limit)."""
-    s = np.linspace(0.0, path.length_m, max(50, int(path.length_m / 2.0)))
+    s = np.linspace(0.0, path.length_m, max(50, sample_count(path.length_m, 2.0, "curvature scan", MAX_PATH_SAMPLES)))
     g = aircraft.environment.gravity_m_s2
     return float(np.max(path.curvature(s)) * ground_speed**2
                  / (g * math.tan(math.radians(min(aircraft.envelope.bank_max_deg, 89.0)))))

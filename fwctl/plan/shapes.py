@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from fwctl.errors import ConfigError
+from fwctl.plan.budget import check_segments
 from fwctl.plan.path import BernsteinPath
 from fwctl.plan.qp import plan_geometry
 
@@ -81,6 +82,12 @@ def _sample_chain(prims, spacing_m: float) -> np.ndarray:
     """Points every ~spacing along a chain of ('line', p0, p1) / ('arc', c, r, θ0, θ1)
     primitives in local (along, across) coordinates; each primitive's end point is left out
     (it is the next one's start). θ is measured from +along towards +across."""
+    def arc_length(prim) -> float:
+        if prim[0] == "line":
+            return float(np.linalg.norm(np.asarray(prim[2], float) - np.asarray(prim[1], float)))
+        return abs(prim[4] - prim[3]) * prim[2]
+
+    check_segments(sum(arc_length(p) / spacing_m + 2 for p in prims), "this pattern")
     out = []
     for prim in prims:
         if prim[0] == "line":
@@ -152,7 +159,8 @@ def spiral(radius_m: float, turns: float, *, climb_per_turn_m: float | None = No
         climb_per_turn_m = 2 * np.pi * radius_m * ratio / math.sqrt(1 - ratio * ratio)
     if not np.isfinite(climb_per_turn_m):
         raise ConfigError("climb per turn must be finite")
-    n_seg = max(2, int(math.ceil(turns * segments_per_turn)))
+    n_seg = max(2, check_segments(math.ceil(turns * segments_per_turn) if turns < 1e12 else math.inf,
+                                  f"a spiral of {turns:g} turns"))
     sign = 1.0 if clockwise else -1.0
     a = climb_per_turn_m / (2 * np.pi)
     rate = math.hypot(radius_m, a)  # ds/dφ
@@ -219,6 +227,7 @@ def lawnmower(width_m: float, spacing_m: float, legs: int, turn_radius_m: float,
     n_q = max(2, int(math.ceil(0.5 * np.pi * r / ds)))
     gap = spacing_m - 2 * r
     n_gap = int(math.ceil(gap / ds)) if gap > 1e-9 else 0
+    check_segments(legs * (width_m / ds + 1) + (legs - 1) * (2 * n_q + gap / ds + 1), f"a lawnmower of {legs} legs")
     for leg in range(int(legs)):
         y = side * leg * spacing_m
         forward = leg % 2 == 0
