@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from fwctl.plan.dense import invert_dense
-from fwctl.plan.feasibility import FeasibilityReport, WindCase, check_feasibility
+from fwctl.plan.feasibility import FeasibilityReport, WindCase, check_feasibility, curvature_with_cusps
 from fwctl.plan.flatness import ReferenceSample
 from fwctl.plan.plan import Plan
 from fwctl.plan.sampling import check_progress_wind
@@ -20,7 +20,7 @@ def _wind_cases(plan: Plan, s: np.ndarray, nominal: ReferenceSample, wind_max: f
                 directions: int) -> list[WindCase]:
     """The nominal case, and with ``wind_max`` > 0 (m/s) that wind from ``directions``
     horizontal directions, re-inverted with wind-triangle sampling on the grid s (m)."""
-    curv = plan.path.curvature(s)
+    curv = curvature_with_cusps(s, nominal.p, plan.path.curvature(s), closed=plan.closed)
     cases = [WindCase(plan.wind_ned_m_s, nominal, np.linalg.norm(nominal.v, axis=1), curv)]
     if wind_max > 0:
         check_progress_wind(wind_max, plan.airspeed_m_s, what="wind max")

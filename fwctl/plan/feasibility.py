@@ -144,6 +144,34 @@ def _checks(aircraft: Aircraft, case: WindCase) -> list[tuple[str, str, np.ndarr
     return out
 
 
+def curvature_with_cusps(s: np.ndarray, position: np.ndarray, curvature: np.ndarray, *,
+                         closed: bool = False) -> np.ndarray:
+    """The path curvature (1/m) at the samples, raised where the path turns between samples by far
+    more than its analytic curvature explains: a cusp (the path stops and reverses, e.g. waypoints
+    out and back along one line, where dp/dσ = 0 and the analytic curvature is 0 on both sides)
+    is a turn of radius zero, which a grid of the analytic curvature never sees. There the turn
+    angle between consecutive chords over the chord length is used (π / Δs for a reversal)."""
+    s = np.asarray(s, dtype=float)
+    p = np.asarray(position, dtype=float)
+    kappa = np.asarray(curvature, dtype=float).copy()
+    if s.size < 3:
+        return kappa
+    chords = np.diff(np.vstack([p, p[:1]]) if closed else p, axis=0)
+    lengths = np.linalg.norm(chords, axis=1)
+    nxt = np.roll(chords, -1, axis=0) if closed else chords[1:]
+    prev = chords if closed else chords[:-1]
+    n_prev, n_next = (lengths, np.roll(lengths, -1)) if closed else (lengths[:-1], lengths[1:])
+    valid = (n_prev > 0) & (n_next > 0)
+    cos = np.einsum("ij,ij->i", prev, nxt) / np.where(valid, n_prev * n_next, 1.0)
+    angle = np.where(valid, np.arccos(np.clip(cos, -1.0, 1.0)), 0.0)  # turn at the sample between
+    span = 0.5 * (n_prev + n_next)
+    idx = (np.arange(angle.size) + 1) % s.size  # the sample each turn angle sits at
+    explained = span * np.maximum(kappa[idx], kappa[idx - 1])
+    cusp = (angle > 0.2) & (angle > 2.0 * explained + 0.05)
+    kappa[idx[cusp]] = np.maximum(kappa[idx[cusp]], angle[cusp] / np.maximum(span[cusp], 1e-9))
+    return kappa
+
+
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     idx = np.flatnonzero(mask)
     if idx.size == 0:

@@ -134,3 +134,32 @@ def test_report_round_trip(aerosonde):
     rep = plan.feasibility
     back = FeasibilityReport.from_dict(rep.to_dict())
     assert back == rep
+
+
+def test_a_180_degree_reversal_is_infeasible_where_it_turns():
+    """(0,0,-100) -> (500,0,-100) -> (0,0,-100): the QP's path runs out and back along one line with
+    a cusp (dp/dσ = 0) at the middle waypoint, where the analytic curvature is 0 on both sides;
+    it was reported feasible with max bank 0.00 deg. The turn of radius zero is a violation there."""
+    from fwctl.aircraft import load_aircraft
+    from fwctl.plan.planner import make_plan
+
+    plan = make_plan(load_aircraft("aerosonde"), waypoints=[(0, 0, -100), (500, 0, -100), (0, 0, -100)])
+    rep = plan.feasibility
+    assert not rep.feasible
+    (v,) = [v for v in rep.violations if v.quantity == "curvature_ratio"]
+    assert v.s_m == pytest.approx(500.0, abs=2.0) and v.position_ned_m[0] == pytest.approx(500.0, abs=2.0)
+    assert v.worst_value > 10
+
+
+def test_cusp_curvature_leaves_smooth_paths_alone():
+    from fwctl.plan.feasibility import curvature_with_cusps
+    from fwctl.plan.shapes import circle
+
+    for closed_path, s in ((circle(150.0), np.linspace(0, 2 * np.pi * 150, 472, endpoint=False)),):
+        k = closed_path.curvature(s)
+        assert np.array_equal(curvature_with_cusps(s, closed_path.position(s), k, closed=True), k)
+    # an open polyline that reverses between two samples: pi over the chord length
+    s = np.arange(6.0)
+    p = np.column_stack([[0, 1, 2, 1.5, 0.5, -0.5], np.zeros(6), np.zeros(6)])
+    k = curvature_with_cusps(s, p, np.zeros(6))
+    assert k[2] == pytest.approx(np.pi / 0.75) and k[0] == k[1] == k[3] == k[5] == 0.0
