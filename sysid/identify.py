@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fwctl.aircraft import Aircraft, Provenance
+from sysid.checks import DECISIVE, R2_MIN, aircraft_problems, coefficient_problem
 from sysid.data import IdentificationData, concatenate, load_identification_data
 from sysid.regression import GROUPS, GroupFit, MeasuredCoefficients, equation_error, excitation_report
 
@@ -63,6 +64,9 @@ class SysidResult:
     measured: MeasuredCoefficients
     excitation: dict
     info: dict = field(default_factory=dict)
+    problems: list[str] = field(default_factory=list)
+    """Why the identified aircraft is not physical (:func:`sysid.checks.aircraft_problems`); empty
+    when it trims and its fast modes are stable."""
 
     def row(self, name: str) -> TableRow:
         for r in self.table:
@@ -77,7 +81,7 @@ class SysidResult:
                 "r_squared": {g: _finite(f.r_squared) for g, f in self.fits.items()},
                 "condition_number": {g: _finite(f.condition_number) for g, f in self.fits.items()},
                 "coefficients": [r.as_dict() for r in self.table], "excitation": self.excitation,
-                "warnings": list(self.warnings), **{k: v for k, v in self.info.items() if k != "lines_hz"}}
+                "warnings": list(self.warnings), "problems": list(self.problems), **{k: v for k, v in self.info.items() if k != "lines_hz"}}
 
 
 def _finite(v):
@@ -118,6 +122,7 @@ def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | 
     fits, meas, info = equation_error(data, base_aircraft, significance=opt.significance, domain=opt.domain)
     exc = excitation_report(data)
     warnings = list(data.warnings) + _coarseness_warnings(data, exc, base_aircraft)
+    problems = _refuse_unphysical(fits)
     estimates: dict[str, float] = {}
     table: list[TableRow] = []
     for g in GROUPS:
@@ -154,6 +159,11 @@ def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | 
         if oe.accepted:
             for r in table:
                 if r.name in free:
+                    problem = coefficient_problem(r.name, oe.coefficients[r.name], r.base)
+                    if problem:  # the equation-error estimate stays
+                        warnings.append(f"{r.name}: the output-error value {oe.coefficients[r.name]:g} is refused "
+                                        f"({problem})")
+                        continue
                     r.estimate = oe.coefficients[r.name]
                     estimates[r.name] = r.estimate
             method += "; output-error refinement of the moment coefficients (body-rate replay)"
@@ -168,4 +178,28 @@ def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | 
     ac = dataclasses.replace(ac, provenance=prov, name=opt.name or f"{base_aircraft.name}_sysid",
                              description=f"{base_aircraft.description} — re-identified from {names}")
     return SysidResult(aircraft=ac, table=table, warnings=warnings, fits=fits, data=data, measured=meas,
-                       excitation=exc, info=info)
+                       excitation=exc, info=info, problems=problems + aircraft_problems(ac))
+
+
+def _refuse_unphysical(fits: dict[str, GroupFit]) -> list[str]:
+    """Coefficients a fit may not claim are not identified (kept from the base, with the reason):
+    every one of a group whose fit is worse than a constant (R² < R2_MIN), and any whose sign or
+    magnitude is not physical (:func:`sysid.checks.coefficient_problem`). Returns the failed fits:
+    data the model does not describe at all (a problem of the identification as a whole)."""
+    failed = []
+    for g, fit in fits.items():
+        bad_fit = not (math.isfinite(fit.r_squared) and fit.r_squared >= R2_MIN)
+        if bad_fit:
+            failed.append(f"the {g} fit is worse than a constant (R² {fit.r_squared:.3g}): the data do not "
+                          f"follow the model (an unexcited axis, or corrupted or misaligned data)")
+        for p in fit.parameters:
+            if not p.identified:
+                continue
+            problem = (f"the {g} fit explains nothing (R² {fit.r_squared:.3g} < {R2_MIN:g})" if bad_fit
+                       else coefficient_problem(p.name, p.estimate, p.base))
+            if problem and not bad_fit and p.name in DECISIVE and "sign" in problem and abs(p.estimate) > 2 * p.std:
+                failed.append(f"{p.name} = {p.estimate:.4g} ± {2 * p.std:.2g} (2σ): {problem}")
+            if problem:
+                p.identified, p.reason = False, f"refused: {p.estimate:.4g} fails the physical checks: {problem}"
+                p.estimate = p.base
+    return failed

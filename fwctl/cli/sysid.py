@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import click
@@ -10,6 +11,10 @@ import click
 from fwctl.aircraft import aircraft_to_toml, load_aircraft
 from fwctl.cli.common import emit, format_option, warn_user
 from fwctl.errors import FwctlError, LogError
+
+
+STRICT_EXIT_CODE = 3
+"""Exit code of ``--strict`` when the identified aircraft fails the physical checks."""
 
 
 def _fmt(v: float) -> str:
@@ -45,8 +50,13 @@ def table_text(result) -> str:
 @click.option("--output-error", "output_error", is_flag=True, help="Refine the moment coefficients by output error.")
 @click.option("--imu-lever-arm", "lever", nargs=3, type=float, default=(0.0, 0.0, 0.0), show_default=True,
               metavar="X Y Z", help="Accelerometer position relative to the CG, body FRD, m.")
+@click.option("--strict", is_flag=True,
+              help="An identified aircraft that fails the physical checks (a fit worse than a constant, no level "
+                   "trim at cruise, an unstable short period, roll or Dutch roll) is an error: exit code 3, "
+                   "nothing written.")
 @format_option
-def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_error, lever, fmt) -> None:
+@click.pass_context
+def sysid_command(ctx, log, base, output, report, plot_dir, t_from, t_to, output_error, lever, strict, fmt) -> None:
     """Identify aerodynamic coefficients from LOG (PX4 .ulg, MAVLink .tlog, DataFlash .bin or a
     fwctl sim .mcap) and write a new aircraft TOML.
 
@@ -56,13 +66,31 @@ def sysid_command(log, base, output, report, plot_dir, t_from, t_to, output_erro
     from sysid.identify import SysidOptions, identify
 
     base_ac = load_aircraft(base)
+    caught: list[warnings.WarningMessage] = []
+
+    def show_caught() -> None:  # the identification's own warnings, after the verdict
+        for w in caught:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
     try:
-        result = identify(log, base_ac, SysidOptions(t_from_s=t_from, t_to_s=t_to, imu_lever_arm_m=tuple(lever),
-                                                     output_error=output_error, name=Path(output).stem))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            result = identify(log, base_ac, SysidOptions(t_from_s=t_from, t_to_s=t_to, imu_lever_arm_m=tuple(lever),
+                                                         output_error=output_error, name=Path(output).stem))
     except FwctlError:
+        show_caught()
         raise
     except (ValueError, IndexError, KeyError, OverflowError, FloatingPointError, RuntimeError) as exc:
+        show_caught()
         raise LogError(f"cannot identify from this log ({type(exc).__name__}: {exc})", path=log) from None
+    if result.problems:
+        verdict = "the identified aircraft fails the physical checks: " + "; ".join(result.problems)
+        if strict:
+            click.echo(f"fwctl: error: {log}: {verdict} (--strict: {output} not written)", err=True)
+            show_caught()
+            ctx.exit(STRICT_EXIT_CODE)
+        warn_user(f"{output}: {verdict} (written anyway; --strict refuses it)")
+    show_caught()
     text = aircraft_to_toml(result.aircraft, header=f"Identified by fwctl sysid from {log}")
     out = Path(output)
     tmp = out.with_name(out.name + ".partial")

@@ -71,3 +71,40 @@ def test_cli_refuses_the_committed_multicopter_log(tmp_path, fixture_log):
     assert r.exit_code == 2
     assert r.output == f"fwctl: error: {p}: {MULTICOPTER_REFUSED}\n"
     assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def reversed_elevator_mcap(synthetic_flight, tmp_path_factory):
+    """The good flight with the elevator recorded reversed (a mis-wired servo channel): the C_m fit
+    then claims C_m_delta_e > 0, a control that pitches the wrong way."""
+    import dataclasses
+
+    flown = synthetic_flight("advanced_plane", 45.0, seed=2, amplitude_scale=2.0).flight
+    u = flown.u.copy()
+    u[:, 1] = -u[:, 1]
+    sensors = dict(flown.sensors, delta_e_rad=-flown.sensors["delta_e_rad"])
+    p = tmp_path_factory.mktemp("bad") / "reversed_elevator.mcap"
+    dataclasses.replace(flown, u=u, sensors=sensors).write_mcap(p)
+    return p
+
+
+def test_strict_refuses_an_unphysical_identification(reversed_elevator_mcap, wrong_base, tmp_path, fwctl_cli,
+                                                     one_error_line):
+    """It used to write an aircraft with exit 0 whatever the fit claimed (C_D0 < 0, C_mq > 0, ...)."""
+    out = tmp_path / "y.toml"
+    code, _, err = fwctl_cli("sysid", reversed_elevator_mcap, "--base", wrong_base, "-o", out, "--strict")
+    assert code == 3 and not out.exists()
+    one_error_line(err, str(reversed_elevator_mcap), "fails the physical checks", "C_m_delta_e")
+    code, text, err = fwctl_cli("sysid", reversed_elevator_mcap, "--base", wrong_base, "-o", out, "--format", "json")
+    assert code == 0 and out.exists()
+    assert err.splitlines()[0].startswith(f"fwctl: warning: {out}: the identified aircraft fails the physical checks")
+    row = {c["name"]: c for c in json.loads(text[text.index("{"):])["coefficients"]}["C_m_delta_e"]
+    assert not row["identified"] and "refused" in row["reason"]
+    assert load_aircraft(out).aero.C_m_delta_e == load_aircraft(wrong_base).aero.C_m_delta_e  # kept from the base
+
+
+def test_strict_passes_a_good_flight(sim_mcap, wrong_base, tmp_path, fwctl_cli):
+    out = tmp_path / "good.toml"
+    code, _, err = fwctl_cli("sysid", sim_mcap, "--base", wrong_base, "-o", out, "--strict")
+    assert code == 0 and out.exists(), err
+    assert "physical checks" not in err
