@@ -946,6 +946,8 @@ def aircraft_to_toml(ac: Aircraft, *, header: str = "") -> str:
         for f in fields(obj):
             if isinstance(obj, Propulsion) and f.name != "model" and f.name not in PROPULSION_MODELS[obj.model]:
                 continue  # another model's key: refused by the loader
+            if isinstance(obj, MassProperties) and f.name == "accept_nonphysical_inertia" and not obj.accept_nonphysical_inertia:
+                continue  # no reason given: the inertia is physical
             v = getattr(obj, f.name)
             if dataclasses.is_dataclass(v):
                 subtables.append((f"{table_name}.{f.name}", v))
