@@ -14,7 +14,8 @@ from fwctl.errors import FwctlError, LogError
 
 
 STRICT_EXIT_CODE = 3
-"""Exit code of ``--strict`` when the identification is not to be trusted."""
+"""Exit code of ``--strict`` when the identification is not to be trusted or the identified
+aircraft fails the physical checks."""
 
 
 def _parse_fix(values) -> tuple[tuple[str, float], ...]:
@@ -80,7 +81,9 @@ def table_text(result) -> str:
               help="σ of the base file's coefficients as priors, relative to their values.")
 @click.option("--strict", is_flag=True,
               help="An untrustworthy identification (a primary derivative not 'trust', or a group's R² below "
-                   "0.5) is an error: exit code 3, nothing written.")
+                   "0.5) or an identified aircraft that fails the physical checks (a fit worse than a constant, "
+                   "a wrong sign, no level trim at cruise, an unstable short period, roll or Dutch roll) is an "
+                   "error: exit code 3, nothing written.")
 @format_option
 @click.pass_context
 def sysid_command(ctx, log, base, output, report, plot_dir, t_from, t_to, output_error, lever, domain, highpass_hz,
@@ -137,15 +140,23 @@ def sysid_command(ctx, log, base, output, report, plot_dir, t_from, t_to, output
 
 
 def _say_verdict(ctx, result, log, output, strict: bool, show_caught) -> None:
-    """The assessment first: an untrustworthy identification says so on the first line (a
-    warning), or under ``--strict`` is an error with exit code 3 and nothing written."""
+    """The assessment first: an untrustworthy identification, or an identified aircraft that fails
+    the physical checks, says so on the first line (a warning), or under ``--strict`` is an error
+    with exit code 3 and nothing written."""
     a = result.assessment
-    if a is None or a.trustworthy:
+    reasons = []  # (the file it is about, what is wrong)
+    if result.problems:
+        reasons.append((output, "the identified aircraft fails the physical checks: " + "; ".join(result.problems)))
+    if a is not None and not a.trustworthy:
+        reasons.append((log, a.headline))
+    if not reasons:
         show_caught()
         return
     if strict:
-        click.echo(f"fwctl: error: {log}: {a.headline} (--strict: {output} not written)", err=True)
+        click.echo(f"fwctl: error: {log}: {'; '.join(r for _, r in reasons)} (--strict: {output} not written)",
+                   err=True)
         show_caught()
         ctx.exit(STRICT_EXIT_CODE)
-    warn_user(f"{log}: {a.headline}")
+    for about, reason in reasons:
+        warn_user(f"{about}: {reason} (written anyway; --strict refuses it)")
     show_caught()
