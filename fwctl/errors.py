@@ -58,3 +58,7 @@ class FwctlWarning(_FileMessage, UserWarning):
 class OutputError(FwctlError):
     """An output cannot be written where it was asked for (its folder is missing, is a file or
     is not writable, or the output path is a folder)."""
+
+
+class LinkError(FwctlError):
+    """A MAVLink connection cannot be opened, or the vehicle on it does not answer as needed."""

@@ -155,7 +155,13 @@ def measured_coefficients(data: IdentificationData, aircraft: Aircraft) -> Measu
 
 @dataclass
 class ParameterEstimate:
-    """One coefficient: base value, estimate (= base when not identified), σ (HAC), reason."""
+    """One coefficient: base (prior) value, estimate, σ, whether the data determine it, reason.
+
+    ``data_share`` is the data's share of the information on the estimate, 1 − (C_post P⁻¹)_ii
+    (1: the data alone, 0: the prior alone); ``identified`` means ``data_share`` ≥
+    :data:`DATA_SHARE_IDENTIFIED`. ``in_fit``: estimated (from data and prior) rather than fixed
+    (by the user, or for want of excitation: then estimate = prior). ``prior_contradicted``: the
+    data alone exclude the prior value at 2σ (``data_estimate`` ± 2 ``data_std``)."""
 
     name: str
     regressor: str
@@ -164,10 +170,47 @@ class ParameterEstimate:
     std: float
     identified: bool
     reason: str = ""
+    data_share: float = 1.0
+    in_fit: bool = True
+    prior_std: float = math.inf
+    data_estimate: float = math.nan
+    data_std: float = math.nan
+    prior_contradicted: bool = False
 
     @property
     def interval_2sigma(self) -> tuple[float, float]:
         return (self.estimate - 2 * self.std, self.estimate + 2 * self.std)
+
+
+DATA_SHARE_IDENTIFIED = 0.5
+DEFAULT_PRIOR_SCALE = 0.5
+"""Prior standard deviation of a coefficient: this fraction of its base value, at least
+:data:`PRIOR_STD_FLOOR` (the base file's coefficients are rough priors, not knowledge)."""
+PRIOR_STD_FLOOR = {"1": 0.02, "alpha": 0.3, "beta": 0.05, "p": 0.05, "q": 2.0, "r": 0.05, "delta_e": 0.05,
+                   "delta_a": 0.02, "delta_r": 0.02, "alpha2": 0.3, "beta2": 0.1, "delta_e2": 0.1}
+
+
+def prior_std(regressor: str, base_value: float, scale: float = DEFAULT_PRIOR_SCALE) -> float:
+    """σ of the prior pseudo-measurement of a coefficient (:data:`DEFAULT_PRIOR_SCALE`)."""
+    return max(scale * abs(base_value), PRIOR_STD_FLOOR[regressor])
+
+
+def fuse_with_prior(theta_d: np.ndarray, cov_d: np.ndarray, theta0: np.ndarray, sigma0: np.ndarray):
+    """The data estimate (θ_d, C_d) and independent Gaussian priors (θ₀, σ₀) combined as one
+    weighted least-squares problem with the priors as pseudo-measurements:
+    C = (C_d⁻¹ + P⁻¹)⁻¹, θ = C (C_d⁻¹ θ_d + P⁻¹ θ₀), P = diag σ₀². C_d may be singular (a
+    direction the data do not see: its information is 0, and the prior alone holds it).
+    Returns (θ, C, data share per parameter 1 − (C P⁻¹)_ii)."""
+    cd = 0.5 * (cov_d + cov_d.T)
+    lam, V = np.linalg.eigh(cd)
+    tiny = lam <= 1e-12 * max(float(lam.max()), 1e-300)
+    inv_lam = np.where(tiny, 0.0, 1.0 / np.where(tiny, 1.0, lam))
+    I_d = (V * inv_lam) @ V.T
+    Pinv = np.diag(1.0 / sigma0**2)
+    C = np.linalg.inv(I_d + Pinv)
+    theta = C @ (I_d @ theta_d + Pinv @ theta0)
+    share = 1.0 - np.diag(C @ Pinv)
+    return theta, 0.5 * (C + C.T), np.clip(share, 0.0, 1.0)
 
 
 @dataclass
@@ -309,6 +352,96 @@ def detect_periodicity(data: IdentificationData, freqs_hz: np.ndarray, *, min_pe
             return Periodicity(period_s=float(period), harmonics=np.unique(bins[on] // g),
                                samples=int(round(m)))
     return None
+
+
+@dataclass(frozen=True)
+class DomainChoice:
+    """Which estimator runs (``domain``: "time" or "frequency") and why (``reason``, one sentence
+    for the user); ``periodicity`` the repeated excitation found (None: none), ``periodic_fraction``
+    the largest share of a commanded surface's variance that repeats with that period."""
+
+    domain: str
+    reason: str
+    periodicity: Periodicity | None = None
+    periodic_fraction: float = 0.0
+    lines: int = 0
+
+
+PERIODIC_FRACTION_MIN = 0.75
+"""``auto`` picks the frequency domain only when at least this share of a commanded surface's
+variance (each period's mean removed, so that slow trim changes do not count) repeats with the
+excitation's period."""
+SURFACE_CHANNELS = (1, 2, 3)  # δe, δa, δr columns of IdentificationData.inputs
+
+
+def periodic_fraction(data: IdentificationData, channels=SURFACE_CHANNELS, *, min_period_s: float = 5.0,
+                      highpass_hz: float = 0.1) -> tuple[float, float]:
+    """(share, period_s): the largest, over the surface ``channels`` and over lags from
+    ``min_period_s`` to half the longest segment, normalised autocorrelation of a commanded
+    surface high-passed at ``highpass_hz`` (slow trim and speed changes are no excitation) —
+    the share of its variance that repeats with that lag (about 1 for a repeated multisine, small
+    for doublets and 3-2-1-1 flown at irregular times). (0, nan) when no segment is long enough."""
+    from scipy.signal import butter, sosfiltfilt
+
+    counts = np.bincount(data.segment)
+    seg = int(np.argmax(counts))
+    m = data.segment == seg
+    n = int(m.sum())
+    k0 = int(math.ceil(min_period_s * data.rate_hz))
+    if n < 2 * k0 + 2:
+        return 0.0, math.nan
+    sos = butter(2, highpass_hz / (0.5 * data.rate_hz), btype="high", output="sos")
+    best, lag = 0.0, math.nan
+    nfft = 1 << int(math.ceil(math.log2(2 * n)))
+    for j in channels:
+        x = sosfiltfilt(sos, data.inputs[m, j])
+        if float(np.std(x)) < REGRESSOR_STD_FLOOR["delta_e"] * 0.5:
+            continue
+        F = np.fft.rfft(x, nfft)
+        r = np.fft.irfft(np.abs(F) ** 2, nfft)[: n // 2 + 1]
+        overlap = n - np.arange(len(r))
+        r = r / overlap
+        rho = r[k0:] / r[0]
+        i = int(np.argmax(rho))
+        if rho[i] > best:
+            best, lag = float(rho[i]), (k0 + i) / data.rate_hz
+    return min(best, 1.0), lag
+
+
+def choose_domain(data: IdentificationData, requested: str = "auto", *, min_lines: int = 12) -> DomainChoice:
+    """The estimator for these data: ``requested`` "time" or "frequency" as asked (frequency falls
+    back on time when the inputs carry no spectral lines at all); "auto" the frequency domain
+    only for a periodic excitation — a commanded surface whose variance repeats by at least
+    :data:`PERIODIC_FRACTION_MIN` at some period (:func:`periodic_fraction`) and inputs with at
+    least ``min_lines`` spectral lines — and the time domain for transient manoeuvres (doublets,
+    3-2-1-1, steps, free flight), whose spectra are continuous: their prominent bins at slow trim
+    and speed changes are no lines. The periodicity used by the bias-compensated estimator (4 or
+    more whole periods) is :func:`detect_periodicity`'s."""
+    if requested not in ("auto", "time", "frequency"):
+        raise ValueError(f"domain must be auto, time or frequency, not {requested!r}")
+    if requested == "time":
+        return DomainChoice("time", "time domain as requested (--domain time)")
+    freqs = excited_frequencies(data)
+    per = detect_periodicity(data, freqs) if len(freqs) else None
+    frac, lag = periodic_fraction(data)
+    if requested == "frequency":
+        if not len(freqs):
+            return DomainChoice("time", "frequency domain requested, but the inputs carry no spectral lines: "
+                                "time domain instead")
+        return DomainChoice("frequency", f"frequency domain as requested (--domain frequency), {len(freqs)} lines",
+                            per, frac, len(freqs))
+    if frac < PERIODIC_FRACTION_MIN:
+        return DomainChoice("time", f"no periodic excitation (at most {100 * frac:.0f} % of a surface command "
+                            f"repeats; the spectra's {len(freqs)} prominent bins are transient manoeuvres and "
+                            "trim changes, not multisine lines): time domain", None, frac, len(freqs))
+    if len(freqs) < min_lines:
+        return DomainChoice("time", f"the surface commands repeat every {lag:.3g} s ({100 * frac:.0f} %), but "
+                            f"carry only {len(freqs)} spectral lines (< {min_lines}): time domain",
+                            None, frac, len(freqs))
+    return DomainChoice("frequency", f"periodic multisine: {100 * frac:.0f} % of a surface command repeats every "
+                        f"{lag:.3g} s, {len(freqs)} lines"
+                        + (f", {len(per.harmonics)} harmonics over whole periods" if per is not None else "")
+                        + ": frequency domain", per, frac, len(freqs))
 
 
 class Spectra:
@@ -463,13 +596,112 @@ def _fit_frequency(X_t, y_t, spectra: Spectra, max_lag):
     return theta, cov, cov.copy(), e
 
 
+DEFAULT_HIGHPASS_HZ = 0.3
+"""Lower band edge of the time-domain slopes (Hz): transient manoeuvres (doublets, 3-2-1-1) put
+their power above it; turbulence, which the mean-wind estimate leaves in α and β and which the
+aircraft responds to (so that the regressor error correlates with the regressor and biases the
+slopes toward zero), has most of its power below it. Measured on turbulent c172p flights of
+doublets and 3-2-1-1 (docs/sysid.md): C_l_p −21 % → −2 %, C_Y_beta +43 % → +3 %, C_L_alpha
+−56 % → −26 %; in still air the slopes move by < 2 %."""
+
+
+@dataclass(frozen=True)
+class TimeBand:
+    """Band-limited time domain: the slopes are fitted on the series high-passed (zero-phase,
+    2nd-order Butterworth, per segment) at ``highpass_hz``; 0 = plain least squares."""
+
+    segment: np.ndarray
+    rate_hz: float
+    highpass_hz: float = DEFAULT_HIGHPASS_HZ
+
+    def filter(self, x: np.ndarray) -> np.ndarray:
+        from scipy.signal import butter, sosfiltfilt
+
+        sos = butter(2, self.highpass_hz / (0.5 * self.rate_hz), btype="high", output="sos")
+        out = np.empty_like(x, dtype=float)
+        for s in np.unique(self.segment):
+            m = self.segment == s
+            out[m] = sosfiltfilt(sos, x[m], axis=0) if m.sum() > 30 else x[m] - x[m].mean(axis=0)
+        return out
+
+
+def _fit_band(X: np.ndarray, y: np.ndarray, band: TimeBand, max_lag: int):
+    """Slopes by least squares on the high-passed series (:class:`TimeBand`), the intercept
+    (column 0, all ones) from the unfiltered mean with the slopes fixed; covariance of the slopes
+    by the coloured-residual correction of the filtered regression, of the intercept from the
+    HAC variance of the mean residual plus the slopes' share."""
+    slopes = X[:, 1:]
+    Xf, yf = band.filter(slopes), band.filter(y)
+    th, *_ = np.linalg.lstsq(Xf, yf, rcond=None)
+    ef = yf - Xf @ th
+    _, cov_s, cov_ws, _ = _fit_ols_given(Xf, ef, th, max_lag)
+    e0 = y - slopes @ th
+    c0 = float(np.mean(e0))
+    e = e0 - c0
+    var_mean = hac_covariance(np.ones((len(e), 1)), e, max_lag)[0, 0]
+    xbar = slopes.mean(axis=0)
+    theta = np.concatenate([[c0], th])
+
+    def full(cs):
+        c = np.zeros((len(theta), len(theta)))
+        c[0, 0] = var_mean + float(xbar @ cs @ xbar)
+        c[1:, 1:] = cs
+        c[0, 1:] = c[1:, 0] = -cs @ xbar
+        return c
+
+    return theta, full(cov_s), full(cov_ws), e
+
+
+def _fit_ols_given(X: np.ndarray, e: np.ndarray, theta: np.ndarray, max_lag: int):
+    """Covariances of least-squares estimates ``theta`` with residuals ``e`` (see :func:`_fit_ols`)."""
+    dof = max(len(e) - X.shape[1], 1)
+    s2 = float(e @ e) / dof
+    XtX_inv = np.linalg.pinv(X.T @ X)
+    cov_white = s2 * XtX_inv
+    cov = coloured_residual_covariance(X, e, max_lag)
+    cov = cov + np.diag(np.maximum(np.diag(cov_white) - np.diag(cov), 0.0))
+    return theta, cov, cov_white, e
+
+
+def coloured_residual_covariance(X: np.ndarray, e: np.ndarray, max_lag: int) -> np.ndarray:
+    """Covariance of least-squares estimates with coloured residuals: the larger (per diagonal
+    element) of the Newey–West form (:func:`hac_covariance`) and Morelli & Klein's residual
+    autocorrelation correction (:func:`residual_autocorrelation_covariance`)."""
+    nw = hac_covariance(X, e, max_lag)
+    mk = residual_autocorrelation_covariance(X, e, max_lag)
+    return mk + np.diag(np.maximum(np.diag(nw) - np.diag(mk), 0.0))
+
+
+def residual_autocorrelation_covariance(X: np.ndarray, e: np.ndarray, max_lag: int) -> np.ndarray:
+    """Morelli & Klein's correction of equation-error covariances for coloured residuals:
+    (XᵀX)⁻¹ [Σ_i Σ_j x_i R̂_ee(i − j) x_jᵀ] (XᵀX)⁻¹, with R̂_ee(k) = (1/N) Σ_i e_i e_{i+k} the
+    residual autocorrelation, taken up to ``max_lag`` samples with Bartlett weights (so that the
+    middle matrix stays positive semi-definite)."""
+    n, p = X.shape
+    XtX_inv = np.linalg.pinv(X.T @ X)
+    L = int(max(0, min(max_lag, n - 1)))
+    nfft = 1 << int(math.ceil(math.log2(2 * n)))
+    Fe = np.fft.rfft(e, nfft)
+    ree = np.fft.irfft(np.abs(Fe) ** 2, nfft)[:L + 1] / n  # R̂_ee(0..L)
+    w = 1.0 - np.arange(L + 1) / (L + 1.0)
+    FX = np.fft.rfft(X, nfft, axis=0)
+    M = np.zeros((p, p))
+    for a in range(p):
+        for b in range(a, p):
+            c = np.fft.irfft(FX[:, a].conj() * FX[:, b], nfft)  # c[k] = Σ_i X_ia X_{i+k}b
+            pos, neg = c[:L + 1], c[::-1][:L]
+            s = w[0] * ree[0] * pos[0] + np.dot(w[1:] * ree[1:], pos[1:] + neg[:L])
+            M[a, b] = M[b, a] = s
+    return XtX_inv @ M @ XtX_inv
+
+
 def _fit_ols(X: np.ndarray, y: np.ndarray, max_lag: int):
     theta, *_ = np.linalg.lstsq(X, y, rcond=None)
     e = y - X @ theta
     dof = max(len(y) - X.shape[1], 1)
     s2 = float(e @ e) / dof
     cov_white = s2 * np.linalg.inv(X.T @ X)
-    cov = hac_covariance(X, e, max_lag)
+    cov = coloured_residual_covariance(X, e, max_lag)
     # never report less uncertainty than the white-noise formula
     cov = cov + np.diag(np.maximum(np.diag(cov_white) - np.diag(cov), 0.0))
     return theta, cov, cov_white, e
@@ -477,49 +709,77 @@ def _fit_ols(X: np.ndarray, y: np.ndarray, max_lag: int):
 
 def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs: dict[str, np.ndarray],
               base: Aircraft, *, exclude: dict[str, str] | None = None, max_lag: int = 200,
-              significance: float = 2.0, frequency: Spectra | None = None) -> GroupFit:
-    """Fit one group; regressors in ``exclude`` (name -> reason) are kept at the base value.
+              significance: float = 2.0, frequency: Spectra | None = None,
+              band: TimeBand | None = None, fixed_values: dict[str, float] | None = None,
+              prior_scale: float = DEFAULT_PRIOR_SCALE) -> GroupFit:
+    """Fit one group: the data estimate (frequency domain at the excited lines with ``frequency``,
+    band-limited time domain with ``band``, else least squares) fused with the base values as
+    prior pseudo-measurements (:func:`fuse_with_prior`, σ from :func:`prior_std`).
 
-    ``frequency`` (a :class:`Spectra`) selects the frequency-domain estimate of the slopes at the
-    excited lines (intercept from the time-domain mean); None: time-domain OLS.
+    Not estimated: regressors in ``exclude`` (name -> reason; kept at the base value),
+    ``fixed_values`` (coefficient name -> value, the user's ``--fix``) and regressors that do not
+    move (std below :data:`REGRESSOR_STD_FLOOR`: the prior alone, σ the prior's). ``significance``
+    only flags (in the reason) an estimate the data do not tell from zero.
     """
-    fixed: dict[str, str] = dict(exclude or {})
+    fixed_values = dict(fixed_values or {})
+    fixed: dict[str, tuple[float, float, str]] = {}  # regressor -> (value, std, reason)
     for r in regressor_names:
-        if r != "1" and r not in fixed and float(np.std(regs[r])) < REGRESSOR_STD_FLOOR[r]:
-            fixed[r] = (f"not excited: std of {r} {np.std(regs[r]):.3g} "
-                        f"{UNITS.get(r.rstrip('2'), '')} below {REGRESSOR_STD_FLOOR[r]:.3g}")
-    for _ in range(len(regressor_names) + 1):
-        free = [r for r in regressor_names if r not in fixed]
-        y_adj = y.copy()
-        for r in fixed:
-            y_adj -= getattr(base.aero, coefficient_name(group, r)) * regs[r]
-        if not free:
-            theta, cov, cov_white, e = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0)), y_adj
-            break
+        name = coefficient_name(group, r)
+        b = float(getattr(base.aero, name))
+        if name in fixed_values:
+            fixed[r] = (float(fixed_values[name]), 0.0, f"fixed at {fixed_values[name]:g} (--fix)")
+        elif exclude and r in exclude:
+            fixed[r] = (b, 0.0, exclude[r])
+        elif r != "1" and float(np.std(regs[r])) < REGRESSOR_STD_FLOOR[r]:
+            fixed[r] = (b, prior_std(r, b, prior_scale),
+                        f"not excited: std of {r} {np.std(regs[r]):.3g} {UNITS.get(r.rstrip('2'), '')} below "
+                        f"{REGRESSOR_STD_FLOOR[r]:.3g}: the prior alone")
+    free = [r for r in regressor_names if r not in fixed]
+    y_adj = y.copy()
+    for r, (v, _, _) in fixed.items():
+        y_adj -= v * regs[r]
+    theta_d = np.zeros(0)
+    cov_d = cov_white = np.zeros((0, 0))
+    theta = theta_d
+    cov = cov_d
+    share = np.zeros(0)
+    if free:
         X = np.column_stack([regs[r] for r in free])
         if frequency is not None and free[0] == "1" and len(free) > 1:
-            theta, cov, cov_white, e = _fit_frequency(X, y_adj, frequency, max_lag)
+            theta_d, cov_d, cov_white, _ = _fit_frequency(X, y_adj, frequency, max_lag)
+        elif band is not None and band.highpass_hz > 0 and free[0] == "1" and len(free) > 1:
+            theta_d, cov_d, cov_white, _ = _fit_band(X, y_adj, band, max_lag)
         else:
-            theta, cov, cov_white, e = _fit_ols(X, y_adj, max_lag)
-        std = np.sqrt(np.diag(cov))
-        weak = [(abs(theta[i]) / std[i] if std[i] > 0 else math.inf, r) for i, r in enumerate(free)
-                if r != "1" and abs(theta[i]) < significance * std[i]]
-        if not weak:
-            break
-        _, worst = min(weak)
-        fixed[worst] = (f"not significant: estimate {theta[free.index(worst)]:.3g} ± "
-                        f"{2 * std[free.index(worst)]:.2g} (2σ) is not distinguishable from zero")
-    free = [r for r in regressor_names if r not in fixed]
-    std = np.sqrt(np.diag(cov)) if len(free) else np.zeros(0)
+            theta_d, cov_d, cov_white, _ = _fit_ols_pinv(X, y_adj, max_lag)
+        theta0 = np.array([float(getattr(base.aero, coefficient_name(group, r))) for r in free])
+        sigma0 = np.array([prior_std(r, t0, prior_scale) for r, t0 in zip(free, theta0)])
+        theta, cov, share = fuse_with_prior(theta_d, cov_d, theta0, sigma0)
+    e = y_adj - (np.column_stack([regs[r] for r in free]) @ theta if free else 0.0)
+    std = np.sqrt(np.maximum(np.diag(cov), 0.0)) if free else np.zeros(0)
+    std_d = np.sqrt(np.maximum(np.diag(cov_d), 0.0)) if free else np.zeros(0)
     params = []
     for r in regressor_names:
         name = coefficient_name(group, r)
         b = float(getattr(base.aero, name))
         if r in free:
             i = free.index(r)
-            params.append(ParameterEstimate(name, r, b, float(theta[i]), float(std[i]), True))
+            contradicted = bool(share[i] > 0.05 and abs(theta_d[i] - b) > 2 * std_d[i])
+            reason = ""
+            if share[i] < DATA_SHARE_IDENTIFIED:
+                reason = (f"prior-dominated: the data carry {100 * share[i]:.0f} % of the information "
+                          f"(data alone {theta_d[i]:.3g} ± {2 * std_d[i]:.2g} (2σ))")
+            elif significance > 0 and r != "1" and abs(theta[i]) < significance * std[i]:
+                reason = f"not distinguishable from zero: {theta[i]:.3g} ± {2 * std[i]:.2g} (2σ)"
+            params.append(ParameterEstimate(name, r, b, float(theta[i]), float(std[i]),
+                                            bool(share[i] >= DATA_SHARE_IDENTIFIED), reason,
+                                            data_share=float(share[i]), in_fit=True,
+                                            prior_std=prior_std(r, b, prior_scale),
+                                            data_estimate=float(theta_d[i]), data_std=float(std_d[i]),
+                                            prior_contradicted=contradicted))
         else:
-            params.append(ParameterEstimate(name, r, b, b, math.nan, False, fixed[r]))
+            v, sd, why = fixed[r]
+            params.append(ParameterEstimate(name, r, b, v, sd, False, why, data_share=0.0, in_fit=False,
+                                            prior_std=sd))
     fitted = y - e
     ss_tot = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(e @ e) / ss_tot if ss_tot > 0 else math.nan
@@ -534,8 +794,17 @@ def fit_group(group: str, regressor_names: tuple[str, ...], y: np.ndarray, regs:
                     cov=cov, cov_white=cov_white)
 
 
+def _fit_ols_pinv(X: np.ndarray, y: np.ndarray, max_lag: int):
+    """Least squares that tolerates columns the data do not separate (minimum-norm solution, the
+    covariance's unseen directions left to the prior by :func:`fuse_with_prior`)."""
+    theta, *_ = np.linalg.lstsq(X, y, rcond=None)
+    e = y - X @ theta
+    return _fit_ols_given(X, e, theta, max_lag)
+
+
 def _propagate_lift_uncertainty(drag: GroupFit, lift: GroupFit, est_l: dict[str, float], drag_data,
-                                base: Aircraft, max_lag: int, frequency: Spectra | None) -> None:
+                                base: Aircraft, max_lag: int, frequency: Spectra | None,
+                                band: TimeBand | None = None, prior_scale: float = DEFAULT_PRIOR_SCALE) -> None:
     """Add to the drag covariance what the lift estimates it was built on contribute (in place).
 
     The drag data depend on the identified lift (α̂ and the polar term), in particular on C_L_0,
@@ -543,11 +812,11 @@ def _propagate_lift_uncertainty(drag: GroupFit, lift: GroupFit, est_l: dict[str,
     a constant moves drag into lift by C_L times that constant. Linear propagation: the drag is
     refitted (same free parameters) with the lift moved by ±1σ along each principal axis of its
     covariance, and the outer products of the central differences are added."""
-    free_l = [p.regressor for p in lift.parameters if p.identified]
-    free_d = [p for p in drag.parameters if p.identified]
+    free_l = [p.regressor for p in lift.parameters if p.in_fit]
+    free_d = [p for p in drag.parameters if p.in_fit]
     if not free_l or not free_d or lift.cov.shape[0] != len(free_l):
         return
-    fixed = {p.regressor: p.reason for p in drag.parameters if not p.identified}
+    fixed = {p.name: p.estimate for p in drag.parameters if not p.in_fit}
     lam, V = np.linalg.eigh(0.5 * (lift.cov + lift.cov.T))
     extra = np.zeros((len(free_d), len(free_d)))
     for j in range(len(lam)):
@@ -560,9 +829,9 @@ def _propagate_lift_uncertainty(drag: GroupFit, lift: GroupFit, est_l: dict[str,
             for i, r in enumerate(free_l):
                 est[r] += sgn * step[i]
             y, regs = drag_data(est)
-            f = fit_group("C_D", tuple(p.regressor for p in drag.parameters), y, regs, base, exclude=fixed,
-                          max_lag=max_lag, significance=0.0, frequency=frequency)
-            thetas.append(np.array([q.estimate for q in f.parameters if q.identified]))
+            f = fit_group("C_D", tuple(p.regressor for p in drag.parameters), y, regs, base, fixed_values=fixed,
+                          max_lag=max_lag, significance=0.0, frequency=frequency, band=band, prior_scale=prior_scale)
+            thetas.append(np.array([q.estimate for q in f.parameters if q.in_fit]))
         if len(thetas[0]) != len(free_d) or len(thetas[1]) != len(free_d):
             continue
         d = 0.5 * (thetas[0] - thetas[1])
@@ -572,7 +841,7 @@ def _propagate_lift_uncertainty(drag: GroupFit, lift: GroupFit, est_l: dict[str,
 
 def _add_covariance(fit: GroupFit, extra: np.ndarray) -> None:
     """Add ``extra`` (free parameters × free parameters) to a fit's covariance and standard errors."""
-    free = [p for p in fit.parameters if p.identified]
+    free = [p for p in fit.parameters if p.in_fit]
     if fit.cov.shape != extra.shape:
         return
     fit.cov = fit.cov + extra
@@ -603,21 +872,22 @@ def drag_regressors(base: Aircraft) -> tuple[str, ...]:
 
 
 def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float = 2.0,
-                   significance: float = 2.0, domain: str = "auto",
-                   min_lines: int = 12) -> tuple[dict[str, GroupFit], MeasuredCoefficients, dict]:
+                   significance: float = 2.0, domain: str = "auto", min_lines: int = 12,
+                   highpass_hz: float = DEFAULT_HIGHPASS_HZ, fixed_values: dict[str, float] | None = None,
+                   prior_scale: float = DEFAULT_PRIOR_SCALE) -> tuple[dict[str, GroupFit], MeasuredCoefficients, dict]:
     """Fit every coefficient group (module docstring).
 
     ``domain``: "time" (OLS on all samples), "frequency" (slopes at the excited spectral lines of
     the inputs — insensitive to the broadband error that turbulence puts into α and β when only
-    the mean wind is known), or "auto" (frequency when at least ``min_lines`` lines are found).
+    the mean wind is known), or "auto" (:func:`choose_domain`: frequency only for a periodic
+    multisine).
     Returns (fits, measured coefficients, info with the domain and the lines used).
     """
     meas = measured_coefficients(data, base)
-    freqs = excited_frequencies(data) if domain in ("auto", "frequency") else np.zeros(0)
-    use_freq = domain == "frequency" or (domain == "auto" and len(freqs) >= min_lines)
-    if domain == "frequency" and len(freqs) == 0:
-        use_freq = False
-    per = detect_periodicity(data, freqs) if use_freq else None
+    choice = choose_domain(data, domain, min_lines=min_lines)
+    use_freq = choice.domain == "frequency"
+    per = choice.periodicity if use_freq else None
+    freqs = excited_frequencies(data) if use_freq else np.zeros(0)
     if per is not None:
         freqs = per.harmonics / per.period_s
     fq = Spectra(data, freqs, per) if use_freq else None
@@ -631,10 +901,15 @@ def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float
             h = np.intersect1d(h, per.harmonics)
             if len(h) >= 6:
                 group_fq[g] = Spectra(data, h * f0, dataclasses.replace(per, harmonics=h))
-    info = {"domain": "frequency" if use_freq else "time", "lines_hz": freqs.tolist() if use_freq else [],
+    info = {"domain": choice.domain, "domain_reason": choice.reason,
+            "periodic_fraction": round(choice.periodic_fraction, 4),
+            "lines_hz": freqs.tolist() if use_freq else [],
             "period_s": per.period_s if per is not None else None,
             "periods": fq.windows if per is not None else 0}
     max_lag = int(round(max_lag_s * data.rate_hz))
+    band = None if use_freq or highpass_hz <= 0 or highpass_hz >= 0.45 * data.rate_hz else \
+        TimeBand(data.segment, data.rate_hz, highpass_hz)
+    info["highpass_hz"] = band.highpass_hz if band is not None else 0.0
     no_rudder = {}
     if not (data.has_rudder_data and base.has_rudder):
         no_rudder = {"delta_r": "no rudder (absent in the base aircraft or not driven in the log)"}
@@ -643,14 +918,15 @@ def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float
     for group in ("C_L", "C_Y", "C_l", "C_m", "C_n"):
         fits[group] = fit_group(group, GROUP_REGRESSORS[group], meas.values[group], regs, base,
                                 exclude=no_rudder if "delta_r" in GROUP_REGRESSORS[group] else None,
-                                max_lag=max_lag, significance=significance, frequency=group_fq[group])
+                                max_lag=max_lag, significance=significance, frequency=group_fq[group],
+                                band=band, fixed_values=fixed_values, prior_scale=prior_scale)
     # drag: with the identified lift, the angle of attack is reconstructed from the measured lift,
     # α̂ = (C_L − C_L_q q̂ − C_L_δe δe − C_L_0) / C_L_α (the accelerometer sees the true, turbulent α
     # that the mean-wind α misses), and used to resolve C_X, C_Z into drag and for the α regressors
     # of the drag; the polar's k C_L² uses the measured lift without the q̂ and δe terms
     lift = fits["C_L"]
     lift_alpha = next(p for p in lift.parameters if p.regressor == "alpha")
-    use_a_hat = lift_alpha.identified and lift_alpha.estimate > 0
+    use_a_hat = lift_alpha.identified and lift_alpha.estimate > 0 and lift_alpha.data_share > 0.9
     k_polar = (1.0 / (math.pi * base.aero.oswald_efficiency * base.geometry.aspect_ratio)
                if base.aero.oswald_efficiency > 0 else 0.0)
 
@@ -669,7 +945,9 @@ def equation_error(data: IdentificationData, base: Aircraft, *, max_lag_s: float
     est_l = {p.regressor: p.estimate for p in lift.parameters}
     y_d, regs_d = drag_data(est_l)
     fits["C_D"] = fit_group("C_D", drag_regressors(base), y_d, regs_d, base, max_lag=max_lag,
-                            significance=significance, frequency=group_fq["C_D"])
-    _propagate_lift_uncertainty(fits["C_D"], lift, est_l, drag_data, base, max_lag, group_fq["C_D"])
+                            significance=significance, frequency=group_fq["C_D"], band=band,
+                            fixed_values=fixed_values, prior_scale=prior_scale)
+    _propagate_lift_uncertainty(fits["C_D"], lift, est_l, drag_data, base, max_lag, group_fq["C_D"], band,
+                                prior_scale)
     fits = {g: fits[g] for g in GROUPS}
     return fits, meas, info

@@ -17,8 +17,10 @@ from fwctl.control.sampling import PROGRESS_MODES
 from fwctl.errors import ConfigError
 from fwctl.io.flight_artifact import load_flight
 from fwctl.io.plan_artifact import read_plan
+from fwctl.io.live import DEFAULT_LIVE_PORT, FoxgloveLive
 from fwctl.io.px4_export import export_px4_ulog
 from fwctl.io.tlog_export import export_tlog
+from fwctl.model.geodesy import DEFAULT_HOME
 from fwctl.plan.plan import Plan
 from fwctl.plan.planner import with_aircraft
 from fwctl.plan.sampling import SAMPLINGS
@@ -26,7 +28,9 @@ from fwctl.score.metrics import Metric, compute_metrics
 from fwctl.sim.closed_loop import Gust, Scenario
 from fwctl.sim.jsbsim_plant import default_plant_dt_s, is_jsbsim_spec, plant_from_spec
 from fwctl.sim.plant import perturbed_aircraft
-from fwctl.sim.runner import (DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, default_plan, excitation_program,
+from fwctl.control.px4.gains import fitted_params
+from fwctl.control.px4.params import load_px4_params
+from fwctl.sim.runner import (CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, default_plan, excitation_program,
                               identification_plan, simulate, uses_identification_plan)
 
 
@@ -55,6 +59,11 @@ from fwctl.sim.runner import (DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, de
               help="How the reference advances: integrate the progress speed, or project the aircraft on the path.")
 @click.option("--actuation", type=click.Choice(["surfaces", "rates"]), default="surfaces", show_default=True,
               help="Apply the NMPC's surfaces directly, or its body rates + thrust through a PX4-like rate loop.")
+@click.option("--controller", "controller_kind", type=click.Choice(CONTROLLERS), default="nmpc", show_default=True,
+              help="The NMPC, or the PX4-style baseline (NPFG, TECS, attitude and rate loops; docs/px4_baseline.md).")
+@click.option("--px4-params", "px4_params_file", type=click.Path(dir_okay=False), default=None,
+              help="QGroundControl .params file overriding the PX4-style baseline's parameters (after the "
+                   "[px4] table of --config).")
 @click.option("--mode", type=click.Choice(["sqp", "rti"]), default=None,
               help="NMPC solve: SQP to convergence (default) or real-time iteration.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None,
@@ -71,6 +80,14 @@ from fwctl.sim.runner import (DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, de
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of turbulence, noise and perturbation.")
 @click.option("--label", "labels", multiple=True, metavar="KEY=VALUE", help="Label stored with the flight (sweeps).")
 @excitation_options
+@click.option("--home", default=None, metavar="LAT,LON,ALT",
+              help="Geodetic origin of the flight's NED frame: latitude and longitude in degrees, altitude in m AMSL "
+                   "(maps in Foxglove and PX4 tools). Default: PX4 SITL's home 47.397742,8.545594,488.")
+@click.option("--live", is_flag=True, default=False,
+              help="Stream the run to the Foxglove app while it flies (WebSocket, the same topics as the file; "
+                   "needs pip install 'fwctl[live]'). In Foxglove: Open connection, ws://localhost:PORT.")
+@click.option("--live-port", type=int, default=DEFAULT_LIVE_PORT, show_default=True,
+              help="Port of the --live WebSocket server (0: any free port, printed on stderr).")
 @click.option("--ulog", "ulog_file", type=click.Path(dir_okay=False), default=None,
               help="Also export the flight as a PX4 ULog.")
 @click.option("--tlog", "tlog_file", type=click.Path(dir_okay=False), default=None,
@@ -79,9 +96,9 @@ from fwctl.sim.runner import (DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, de
               help="Output MCAP file.")
 @format_option
 def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, duration, wind, turbulence, gusts,
-                sampling, progress_mode, actuation, mode, config_file, u_ref, wind_estimate, state_estimate, perturb,
-                initial_offset, seed, labels, excite, excite_amplitude, excite_airspeeds, ulog_file, tlog_file, output,
-                fmt) -> None:
+                sampling, progress_mode, actuation, controller_kind, px4_params_file, mode, config_file, u_ref,
+                wind_estimate, state_estimate, perturb, initial_offset, seed, labels, excite, excite_amplitude,
+                excite_airspeeds, home, live, live_port, ulog_file, tlog_file, output, fmt) -> None:
     """Fly a plan in closed loop with the NMPC and write flight.mcap.
 
     With no options: the Aerosonde on a 150 m circle at 22 m/s in 8 m/s wind (towards east),
@@ -109,7 +126,8 @@ def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, durat
                    gusts=tuple(Gust(g[0], g[1], tuple(g[2:])) for g in gusts), wind_estimate=wind_estimate,
                    state_estimate=state_estimate, sampling=sampling, progress=progress_mode, actuation=actuation,
                    initial_offset_ned=tuple(initial_offset), seed=seed)
-    plant = plant_from_spec(plant_spec, scn)
+    home_geo = _parse_home(home)
+    plant = plant_from_spec(plant_spec, scn, home_lla=home_geo)
     truth = load_aircraft(plant_aircraft) if plant_aircraft else None
     if perturb > 0:
         truth = perturbed_aircraft(truth or plan.aircraft, scale=perturb, seed=seed)
@@ -117,10 +135,21 @@ def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, durat
         lab.setdefault("excitation", excite)
         if excite_airspeeds:
             lab.setdefault("excite_airspeeds_m_s", ",".join(f"{v:g}" for v in excite_airspeeds))
+    px4 = (load_px4_params(fitted_params(plan.aircraft), config_file=config_file, params_file=px4_params_file)
+           if controller_kind == "px4" else None)
     n_steps = int(round(duration / scn.control_period_s))
-    with progress_bar(n_steps, "flying") as bar:
-        out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, program=program,
-                       labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]), plant=plant)
+    view = FoxgloveLive(live_port) if live else None
+    if view is not None:
+        click.echo(f"fwctl: live view on ws://localhost:{view.port} (Foxglove: Open connection)", err=True)
+    try:
+        with progress_bar(n_steps, "flying") as bar:
+            out = simulate(plan, scn, output, nmpc_config=cfg, plant_aircraft=truth, progress=bar, program=program,
+                           labels=lab, command_line=shlex.join(["fwctl"] + sys.argv[1:]), plant=plant,
+                           home=home_geo, live=view, controller_kind=controller_kind,
+                           px4_params=px4)
+    finally:
+        if view is not None:
+            view.close()
     skip = min(10.0, out.stats.steps * scn.control_period_s / 3)  # of what was flown (an interrupt may cut it)
     metrics = compute_metrics(load_flight(out.path), skip_s=skip)
     result = {"output": str(out.path), "aircraft": plan.aircraft.name,
@@ -137,8 +166,9 @@ def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, durat
     if program is not None:
         result["excitation"] = {"windows": len(program.windows), "segments": [list(x) for x in program.segments]}
     written = " and ".join(str(f) for f in (ulog_file, tlog_file) if f) or None
+    result["controller"] = controller_kind
     emit(result, fmt, _summary_text(out, plan.aircraft.name, scn, wind, metrics, skip, written,
-                                    plant.model.spec if plant is not None else None))
+                                    plant.model.spec if plant is not None else None, controller_kind))
     if out.stats.interrupted:
         raise click.exceptions.Exit(130)
 
@@ -168,6 +198,19 @@ def _plan_and_wind(plan_file: str | None, aircraft: str | None, wind: tuple[floa
     return plan, wind
 
 
+def _parse_home(text: str | None) -> tuple[float, float, float]:
+    """``--home LAT,LON,ALT`` (deg, deg, m AMSL), default DEFAULT_HOME; ConfigError otherwise."""
+    if text is None:
+        return DEFAULT_HOME
+    try:
+        lat, lon, alt = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--home wants LAT,LON,ALT (degrees, degrees, m AMSL), got {text!r}") from None
+    if not (math.isfinite(lat + lon + alt) and abs(lat) <= 90 and abs(lon) <= 180):
+        raise ConfigError(f"--home {text!r}: latitude must be within ±90 and longitude within ±180 degrees")
+    return lat, lon, alt
+
+
 def _parse_labels(items: tuple[str, ...]) -> dict[str, str]:
     """``--label KEY=VALUE`` options as a dict; ConfigError for an item without ``=``."""
     lab = {}
@@ -181,7 +224,7 @@ def _parse_labels(items: tuple[str, ...]) -> dict[str, str]:
 
 def _summary_text(out: SimOutcome, aircraft_name: str, scn: Scenario, wind: tuple[float, float, float],
                   metrics: dict[str, Metric], skip_s: float, ulog_file: str | None,
-                  plant: str | None = None) -> str:
+                  plant: str | None = None, controller: str = "nmpc") -> str:
     """The human-readable summary of a flight in ``wind`` (NED towards, m/s): tracking metrics
     after ``skip_s`` and NMPC timing."""
 
@@ -190,15 +233,18 @@ def _summary_text(out: SimOutcome, aircraft_name: str, scn: Scenario, wind: tupl
         return "n/a" if m is None or not math.isfinite(m.value) else f"{m.value:.{d}f}{unit}"
 
     s = out.solver
+    how = "the PX4-style baseline" if controller == "px4" else f"{scn.sampling} sampling"
+    solver_line = ("  PX4-style: NPFG + TECS + attitude and rate loops, no solver" if controller == "px4" else
+        f"  NMPC  median {s.get('solve_time_median_ms', math.nan):.3f} ms   p99 {s.get('solve_time_p99_ms', math.nan):.3f} ms"
+        f"   SQP iterations {s.get('sqp_iterations_mean', math.nan):.2f}   fallbacks {out.stats.fallbacks}"
+        + (f"   not converged in {out.stats.not_converged} steps (iteration limit)" if out.stats.not_converged else ""))
     return "\n".join([
         f"flew {out.stats.steps * scn.control_period_s:.1f} s of {aircraft_name}"
-        + (f" on the {plant} plant" if plant else "") + f": {scn.sampling} sampling, "
+        + (f" on the {plant} plant" if plant else "") + f": {how}, "
         f"wind {tuple(wind)} m/s" + (" (INTERRUPTED)" if out.stats.interrupted else ""),
         f"  position RMSE  {g('position_rmse_m', ' m')}   cross-track RMSE {g('cross_track_rmse_m', ' m')}"
         f"   (after the first {skip_s:.3g} s)",
         f"  airspeed error mean {g('airspeed_error_mean_m_s', ' m/s')}   max alpha {g('alpha_max_deg', ' deg')}",
-        f"  NMPC  median {s.get('solve_time_median_ms', math.nan):.3f} ms   p99 {s.get('solve_time_p99_ms', math.nan):.3f} ms"
-        f"   SQP iterations {s.get('sqp_iterations_mean', math.nan):.2f}   fallbacks {out.stats.fallbacks}"
-        + (f"   not converged in {out.stats.not_converged} steps (iteration limit)" if out.stats.not_converged else ""),
+        solver_line,
         f"  wrote {out.path}" + (f" and {ulog_file}" if ulog_file else ""),
     ])

@@ -79,6 +79,14 @@ def body_to_wind_expr(alpha, beta):
 
 def euler_to_R(roll, pitch, yaw) -> np.ndarray:
     """R = Rz(yaw) Ry(pitch) Rx(roll), (..., 3, 3) from angles in rad."""
+    if np.ndim(roll) == 0 and np.ndim(pitch) == 0 and np.ndim(yaw) == 0 and not _is_symbolic(roll):
+        # one rotation (a simulator's every step): the same product in scalar arithmetic
+        cr, sr = math.cos(roll), math.sin(roll)
+        cp, sp = math.cos(pitch), math.sin(pitch)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                         [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                         [-sp, cp * sr, cp * cr]])
     return rz(yaw) @ ry(pitch) @ rx(roll)
 
 

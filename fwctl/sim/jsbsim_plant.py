@@ -80,16 +80,18 @@ def default_plant_dt_s(spec: str | None) -> float:
     return DEFAULT_DT_S if is_jsbsim_spec(spec) else 0.001
 
 
-def plant_from_spec(spec: str | None, scenario) -> JSBSimPlant | None:
+def plant_from_spec(spec: str | None, scenario, *, home_lla: tuple[float, float, float] | None = None
+                    ) -> JSBSimPlant | None:
     """The plant block a ``--plant`` specification names for ``scenario`` (its ``plant_dt_s`` is
     JSBSim's step): None or ``builtin`` for the built-in plant (None), ``jsbsim:MODEL`` for
-    JSBSim. ConfigError for anything else; AircraftFileError (one line) for a model that cannot
-    be found or loaded."""
+    JSBSim, about ``home_lla`` (the flight's home; default :data:`fwctl.model.geodesy.DEFAULT_HOME`).
+    ConfigError for anything else; AircraftFileError (one line) for a model that cannot be found
+    or loaded."""
     if not is_jsbsim_spec(spec):
         return None
     if not spec.startswith(PLANT_PREFIX):
         raise ConfigError(f"--plant wants builtin or {PLANT_PREFIX}MODEL (e.g. {PLANT_PREFIX}c172p), got {spec!r}")
-    return JSBSimPlant(spec, dt_s=scenario.plant_dt_s)
+    return JSBSimPlant(spec, dt_s=scenario.plant_dt_s, home_lla=home_lla)
 
 
 class JSBSimPlant:

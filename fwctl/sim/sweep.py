@@ -47,7 +47,9 @@ from fwctl.sim.sweep_executors import LostTask, dask_executor, local_executor
 
 BUILTIN_PLANT = "builtin"
 PERTURBED_PREFIX = "perturbed:"
-CONTROLLERS = ("nmpc",)
+CONTROLLERS = ("nmpc", "px4")
+"""The NMPC (one case per sampling strategy) and the PX4-style baseline (:mod:`fwctl.sim.px4`; it
+samples no reference, so it is one case per wind, direction and seed, with sampling "px4")."""
 TURBULENCE_LEVELS = ("none", "light", "moderate")
 
 
@@ -99,7 +101,7 @@ class SweepCase:
             parts.append(Path(self.aircraft).stem)
         if self.plant != BUILTIN_PLANT:
             parts.append(self.plant.replace(":", "-").replace("/", "-"))
-        if self.controller != "nmpc":
+        if self.controller not in ("nmpc", self.sampling):
             parts.append(self.controller)
         return "_".join(parts)
 
@@ -186,10 +188,12 @@ class SweepGrid:
     def cases(self) -> list[SweepCase]:
         dirs = [360.0 * k / self.directions for k in range(self.directions)]
         aircraft = self.aircraft or (None,)
-        return [SweepCase(float(w), d, s, int(seed), turbulence=t, aircraft=a, plant=p, controller=c)
+        return [SweepCase(float(w), d, s if c == "nmpc" else c, int(seed), turbulence=t, aircraft=a, plant=p,
+                          controller=c)
                 for a, p, c, t, w, s, d, seed in itertools.product(
                     aircraft, self.plants, self.controllers, self.turbulence, self.winds_m_s, self.samplings, dirs,
-                    self.seeds)]
+                    self.seeds)
+                if c == "nmpc" or s == self.samplings[0]]  # the baseline samples nothing: once per wind
 
 
 def sweep_cases(winds, samplings, directions: int, seeds) -> list[SweepCase]:
@@ -293,13 +297,23 @@ def fly_case(job: SweepJob) -> CaseResult:
             if case.plant.startswith(PERTURBED_PREFIX):
                 plant_aircraft = perturbed_aircraft(ac, scale=float(case.plant[len(PERTURBED_PREFIX):]),
                                                     seed=case.seed)
+            out = Path(job.shared_path) if job.shared_path else Path(tmp) / f"{case.name}.mcap"
+            if case.controller == "px4":
+                from fwctl.control.px4.gains import fitted_params
+                from fwctl.control.px4.params import load_px4_params
+
+                px4 = load_px4_params(fitted_params(ac), config_file=tmp / "nmpc.toml" if job.config_text else None)
+                res = simulate(plan, scn, out, plant_aircraft=plant_aircraft, labels=case.labels(),
+                               controller_kind="px4", px4_params=px4)
+                data = out.read_bytes()
+                return CaseResult(case, None if job.shared_path else data, _digest(data), 0, None, worker, False,
+                                  time.perf_counter() - t0)
             key = (ac.param_vector().tobytes(), ac.name, _digest(job.config_text), scn.control_period_s)
             mpc = _WORKER_CONTROLLERS.get(key)
             if mpc is None:
                 mpc = _WORKER_CONTROLLERS[key] = NMPC(ac, cfg, control_period_s=scn.control_period_s)
                 built = True
             mpc.reset()  # a reset controller solves as a new one: results independent of case order
-            out = Path(job.shared_path) if job.shared_path else Path(tmp) / f"{case.name}.mcap"
             res = simulate(plan, scn, out, nmpc_config=cfg, plant_aircraft=plant_aircraft, controller=mpc,
                            labels=case.labels(), plant=plant)
             data = out.read_bytes()
