@@ -587,10 +587,12 @@ def _optional_keys(where: str, table: dict, fail) -> set[str]:
         if model not in PROPULSION_MODELS:
             fail(f"'propulsion.model' must be one of {', '.join(repr(m) for m in PROPULSION_MODELS)}, got {model!r}")
         used = set(PROPULSION_MODELS[model]) | {"model"}
-        for key in table:
-            if key not in used and key in {f.name for f in fields(Propulsion)}:
+        for key, value in table.items():
+            # another model's key would be silently ignored: an error, unless it is zero (files
+            # and artifacts written by earlier fwctl versions list every model's keys, unused ones 0)
+            if key not in used and key in {f.name for f in fields(Propulsion)} and value not in (0, 0.0, False):
                 fail(f"'propulsion.{key}' is not a key of model = {model!r} (its keys: "
-                     f"{', '.join(PROPULSION_MODELS[model])})")
+                     f"{', '.join(PROPULSION_MODELS[model])}; another model's keys may only be 0)")
         optional |= {f.name for f in fields(Propulsion)} - used
     return optional
 

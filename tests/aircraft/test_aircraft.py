@@ -191,6 +191,11 @@ def test_propulsion_keys_follow_the_model(tmp_path):
     d["propulsion"]["max_thrust_N"] = 20.0
     with pytest.raises(AircraftFileError, match="'propulsion.max_thrust_N' is not a key of model = 'beard_mclain'"):
         load_aircraft(_write(tmp_path, d))
+    # ... but zeros of another model's keys are what files and plan artifacts written by earlier
+    # fwctl versions hold (every model's keys, unused ones 0): they still load
+    d = _base()
+    d["propulsion"].update(max_thrust_N=0.0, T_t1v0_N=0.0)
+    assert load_aircraft(_write(tmp_path, d)).propulsion.model == "beard_mclain"
     d = _base()
     del d["propulsion"]["model"]
     with pytest.raises(AircraftFileError, match="missing key 'propulsion.model'"):
