@@ -28,12 +28,9 @@ a warning; :func:`read_sweep_record` gives every entry as stored (what a resumed
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
-import os
 import re
-import tempfile
 import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -42,6 +39,7 @@ from typing import Any
 
 from fwctl.errors import ConfigError, FwctlWarning
 from fwctl.score.flight import label_text
+from fwctl.io.atomic import write_atomically
 
 SWEEP_KIND = "fwctl.sweep"
 SWEEP_VERSION = 2
@@ -191,14 +189,5 @@ def write_sweep_index(path: str | Path, entries: Iterable[SweepEntry | Mapping[s
         raise ConfigError("a sweep index needs at least one flight", path=p)
     doc = {"kind": SWEEP_KIND, "version": SWEEP_VERSION, "flights": flights}
     text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".partial", dir=p.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, p)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    write_atomically(p, text)
     return p

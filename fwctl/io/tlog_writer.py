@@ -10,12 +10,11 @@ failed export leaves no partial file.
 
 from __future__ import annotations
 
-import os
 import struct
-import tempfile
 from pathlib import Path
 
 from fwctl.errors import LogError
+from fwctl.io.atomic import write_atomically
 
 
 class TlogWriter:
@@ -49,17 +48,4 @@ class TlogWriter:
             frame = msg.pack(mav)
             mav.seq = (mav.seq + 1) % 256
             chunks.append(struct.pack(">Q", t) + frame)
-        out = self.path
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(b"".join(chunks))
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, out)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return out
+        return write_atomically(self.path, b"".join(chunks))

@@ -16,15 +16,14 @@ Data messages of all topics are interleaved in timestamp order, as a logger woul
 
 from __future__ import annotations
 
-import os
 import re
 import struct
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from fwctl.errors import LogError
+from fwctl.io.atomic import write_atomically
 
 ULOG_HEADER_MAGIC = b"ULog\x01\x12\x35"
 ULOG_VERSION = 1
@@ -65,13 +64,6 @@ def _key_value(key: str, value: bytes) -> bytes:
     if len(k) > 255:
         raise ValueError(f"ULog key too long: {key!r}")
     return struct.pack("<B", len(k)) + k + value
-
-
-def _file_mode() -> int:
-    """The mode a new regular file gets under the process umask (0644 with umask 022)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
 
 
 def _typed_fields(path: Path, topic: str, fields, spec):
@@ -267,16 +259,4 @@ def write_ulog(path: str | Path, topics: dict[str, dict[str, np.ndarray]], *,
             data.insert(int(j), msg)
     chunks.extend(data)
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(b"".join(chunks))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, _file_mode())  # mkstemp creates 0600
-        os.replace(tmp, out)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    write_atomically(out, b"".join(chunks))

@@ -175,7 +175,7 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
         home=tuple(float(v) for v in home))
     recorder = FlightRecorder(output, flight_run, plan.sample(), horizon_every=scenario.horizon_every,
                               pose_every=scenario.pose_every, live=live)
-    try:
+    def fly() -> SimStats:
         if program is not None:
             recorder.add_metadata(EXCITATION, {"windows": [w.as_dict() for w in program.windows],
                                                "segments": [list(seg) for seg in program.segments]})
@@ -183,13 +183,28 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
                 recorder.log(t0, f"excite: segment trim airspeed {v:g} m/s from {t0:.2f} s", level="INFO")
             for w in program.windows:
                 recorder.log(w.start_s, w.text(), level="INFO")
-        stats = run(plan, scenario, nmpc_config=cfg, plant_aircraft=plant_aircraft, controller=mpc,
-                    recorder=recorder, progress=progress, excitation=excitation, plant=plant,
-                    airspeed_schedule=schedule)
-        if stats.interrupted and recorder.steps == 0:
-            raise KeyboardInterrupt  # nothing flown: nothing to keep
+        return run(plan, scenario, nmpc_config=cfg, plant_aircraft=plant_aircraft, controller=mpc,
+                   recorder=recorder, progress=progress, excitation=excitation, plant=plant,
+                   airspeed_schedule=schedule)
+
+    def summarize(stats: SimStats) -> dict:
         summary = solver_summary(stats.solve_times_s, stats.sqp_iterations)
         summary.update(fallbacks=stats.fallbacks, not_converged=stats.not_converged, interrupted=stats.interrupted)
+        return summary
+
+    path, stats, summary = _fly_recorded(recorder, fly, summarize)
+    return SimOutcome(path=path, stats=stats, build_info=mpc.build_info, solver=summary)
+
+
+def _fly_recorded(recorder: FlightRecorder, fly: Callable[[], SimStats], summarize: Callable[[SimStats], dict]):
+    """Fly (``fly()``) into ``recorder`` and close it: (path, statistics, summary). The summary
+    record is written after the flight; an interrupt keeps what was flown (nothing when no step
+    was), any other failure writes nothing."""
+    try:
+        stats = fly()
+        if stats.interrupted and recorder.steps == 0:
+            raise KeyboardInterrupt  # nothing flown: nothing to keep
+        summary = summarize(stats)
         recorder.write_summary(summary)
     except KeyboardInterrupt:
         recorder.close_interrupted()
@@ -197,8 +212,7 @@ def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config:
     except BaseException:
         recorder.abort()
         raise
-    path = recorder.close()
-    return SimOutcome(path=path, stats=stats, build_info=mpc.build_info, solver=summary)
+    return recorder.close(), stats, summary
 
 
 def _simulate_px4(plan: Plan, scenario: Scenario, output: str | Path, *, plant_aircraft, excitation, progress,
@@ -217,18 +231,7 @@ def _simulate_px4(plan: Plan, scenario: Scenario, output: str | Path, *, plant_a
                            controller={"name": "px4", "params": params.as_dict()})
     recorder = FlightRecorder(output, flight_run, plan.sample(), horizon_every=scenario.horizon_every,
                               pose_every=scenario.pose_every)
-    try:
-        stats = run_px4(plan, scenario, params, plant_aircraft=plant_aircraft, recorder=recorder, progress=progress,
-                        excitation=excitation, plant=plant)
-        if stats.interrupted and recorder.steps == 0:
-            raise KeyboardInterrupt  # nothing flown: nothing to keep
-        summary = {"steps": stats.steps, "interrupted": stats.interrupted}
-        recorder.write_summary(summary)
-    except KeyboardInterrupt:
-        recorder.close_interrupted()
-        raise
-    except BaseException:
-        recorder.abort()
-        raise
-    path = recorder.close()
+    path, stats, summary = _fly_recorded(recorder, lambda: run_px4(
+        plan, scenario, params, plant_aircraft=plant_aircraft, recorder=recorder, progress=progress,
+        excitation=excitation, plant=plant), lambda st: {"steps": st.steps, "interrupted": st.interrupted})
     return SimOutcome(path=path, stats=stats, build_info={"controller": "px4"}, solver=summary)

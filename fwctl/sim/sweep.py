@@ -39,7 +39,8 @@ from pathlib import Path
 from fwctl import __version__
 from fwctl.errors import ConfigError, FwctlError
 from fwctl.jsbsim.model_files import PLANT_PREFIX, resolve_model
-from fwctl.io.sweep_index import SweepEntry, read_sweep_record, write_sweep_index
+from fwctl.io.atomic import write_atomically
+from fwctl.io.sweep_index import read_sweep_record, write_sweep_index
 from fwctl.sim.closed_loop import Scenario
 from fwctl.sim.environment import wind_from_speed_direction
 from fwctl.sim.jsbsim_plant import default_plant_dt_s, plant_from_spec
@@ -458,7 +459,7 @@ def run_sweep(outdir: str | Path, *, cases: Sequence[SweepCase], base: Scenario,
                        "key": key}
                 if result.error is None:
                     if result.mcap is not None:
-                        _write_atomically(path, result.mcap)
+                        write_atomically(path, result.mcap)
                     rec.update(path=str(path), sha256=result.sha256)
                     state.done += 1
                 else:
@@ -474,17 +475,6 @@ def run_sweep(outdir: str | Path, *, cases: Sequence[SweepCase], base: Scenario,
     else:
         _write_index(index_path, order, records)
     return SweepOutcome(index_path, state.done, state.skipped, failed, tuple(sorted(workers)), built)
-
-
-def _write_atomically(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _done_cases(index_path: Path, out: Path) -> dict[str, dict]:
