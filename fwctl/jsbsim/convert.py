@@ -412,7 +412,7 @@ def _convert(fdm, model: JSBSimModel, airspeed, altitude_m, latitude_deg, name, 
         + (f"FCS {dyn_where}" if dyn_where else
            f"the FCS has no surface lag or rate limit (JSBSim moves surfaces at once); fwctl defaults "
            f"{DEFAULT_SURFACE_TAU_S} s and {DEFAULT_SURFACE_RATE_DEG_S:g} deg/s")
-        + f"; throttle time constant = JSBSim's thrust response to a +0.1 throttle step at trim (63 %).")
+        + "; throttle time constant = JSBSim's thrust response to a +0.1 throttle step at trim (63 %).")
     provenance = Provenance(
         source=f"JSBSim aircraft {model.spec} (file {_shown_path(model)}), JSBSim {version}, converted by fwctl "
                "aircraft from-jsbsim",

@@ -308,7 +308,7 @@ class OffboardFlight:
         return outcome
 
     def _fly(self, recorder: FlyRecorder) -> FlyOutcome:
-        cfg, tel, clock, m = self.cfg, self.tel, self.clock, self.m
+        cfg, tel, clock = self.cfg, self.tel, self.clock
         T = cfg.control_period_s
         stats = SimStats()
         rows = {f: [] for f in ("state_age_s", "solve_time_s", "send_time_s", "state_to_setpoint_s", "missed_deadline")}

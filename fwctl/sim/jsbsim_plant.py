@@ -45,7 +45,7 @@ from fwctl.jsbsim.bridge import DEFAULT_DT_S, JSBSimBridge
 from fwctl.jsbsim.model_files import PLANT_PREFIX, JSBSimModel, resolve_model
 from fwctl.jsbsim.trim import trim_jsbsim
 from fwctl.model.geodesy import ned_to_geodetic
-from fwctl.model.layout import INPUT, NU, STATE, rotation_from_state
+from fwctl.model.layout import STATE, rotation_from_state
 from fwctl.model.rotation import R_to_euler
 from fwctl.sim.plant import Measurements
 
@@ -110,7 +110,6 @@ class JSBSimPlant:
         self._steps = 0  # JSBSim steps flown since place()
         self._t_s = 0.0  # loop time flown since place()
         self._wind = np.zeros(3)  # the wind of JSBSim's last step (NED m/s)
-        self._lower, self._upper = np.full(NU, -np.inf), np.full(NU, np.inf)
 
     # --- the plant block ---------------------------------------------------------------------------
     def place(self, x0: np.ndarray, u0: np.ndarray, wind_ned: np.ndarray) -> np.ndarray:
