@@ -9,6 +9,7 @@ import click
 
 from fwctl.aircraft import aircraft_files, aircraft_search_path, load_aircraft
 from fwctl.cli.common import aircraft_option, emit, format_option
+from fwctl.io.atomic import write_atomically
 from fwctl.model.trim import modes, trim
 
 
@@ -152,9 +153,7 @@ def from_jsbsim_command(model: str, output: str, airspeed, altitude, name, fmt) 
     out = Path(output)
     conv = convert(model, airspeed_m_s=airspeed, altitude_m=DEFAULT_ALTITUDE_M if altitude is None else altitude,
                    name=name or out.stem)
-    tmp = out.with_name(out.name + ".partial")
-    tmp.write_text(conv.toml, encoding="utf-8")
-    tmp.replace(out)
+    write_atomically(out, conv.toml)  # a temporary name of its own: concurrent runs never share it
     ac, tr = conv.aircraft, conv.trim
     fw = trim(ac, ac.envelope.cruise_airspeed_m_s)
     rep = dict(conv.report, output=str(out),

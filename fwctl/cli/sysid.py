@@ -11,6 +11,7 @@ import click
 from fwctl.aircraft import aircraft_to_toml, load_aircraft
 from fwctl.cli.common import check_output_dir, check_output_file, emit, format_option, warn_user, warnings_about
 from fwctl.errors import FwctlError, LogError
+from fwctl.io.atomic import write_atomically
 
 
 STRICT_EXIT_CODE = 3
@@ -124,9 +125,7 @@ def sysid_command(ctx, log, base, output, report, plot_dir, t_from, t_to, output
     _say_verdict(ctx, result, log, output, strict, show_caught)
     text = aircraft_to_toml(result.aircraft, header=f"Identified by fwctl sysid from {log}")
     out = Path(output)
-    tmp = out.with_name(out.name + ".partial")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(out)
+    write_atomically(out, text)  # a temporary name of its own: concurrent runs never share it
     if report:
         from fwctl.io.sysid_report import write_sysid_report
         from sysid.report import report_data

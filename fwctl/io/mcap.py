@@ -17,6 +17,7 @@ after the MCAP summary and footer are written, so a file at ``path`` is always c
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
 import operator
@@ -300,11 +301,7 @@ class ArtifactWriter:
         self._rows: dict[str, _Row] = {}
         self._attachment_names: set[str] = set()
         self._state = "open"
-        try:
-            self._file: BinaryIO = open(self.partial_path, "wb")
-        except OSError as exc:
-            raise ArtifactError(f"cannot create artifact: {exc.strerror or exc}",
-                                path=self.path) from exc
+        self._file: BinaryIO = _open_partial(self.partial_path, self.path)
         _GUARD.acquire()
         try:
             self._writer = Writer(self._file, chunk_size=int(chunk_size),
@@ -515,8 +512,9 @@ class ArtifactWriter:
         _GUARD.depth += 1
         try:
             self._writer.finish()
+            self._file.flush()
+            os.replace(self.partial_path, self.path)  # still locked: no other run can take it first
             self._file.close()
-            os.replace(self.partial_path, self.path)
             self._state = "closed"
         except BaseException:
             self._discard()
@@ -546,6 +544,34 @@ class ArtifactWriter:
                 pass
             if was_open:
                 _GUARD.release()
+
+
+def _open_partial(partial: Path, path: Path) -> BinaryIO:
+    """``partial`` (the file being written for ``path``) opened empty for writing and locked by
+    this process (``flock``) until it is renamed onto ``path``. A second run writing the same
+    output at the same time gets ArtifactError (one line) instead of writing into the first one's
+    file and renaming it away from under it; the ``.partial`` of a killed run holds no lock and is
+    overwritten."""
+    for _ in range(10):
+        try:
+            fd = os.open(partial, os.O_WRONLY | os.O_CREAT, 0o666)
+        except OSError as exc:
+            raise ArtifactError(f"cannot create artifact: {exc.strerror or exc}", path=path) from exc
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise ArtifactError(f"another run is writing this file now (it holds {partial.name}); "
+                                "give each run its own output", path=path) from None
+        try:  # the run that held the lock may have renamed the file onto ``path`` meanwhile
+            current = os.stat(partial).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            current = False
+        if current:
+            os.ftruncate(fd, 0)
+            return os.fdopen(fd, "wb")
+        os.close(fd)
+    raise ArtifactError(f"cannot take {partial.name}: other runs keep replacing it", path=path)
 
 
 def _log_time(t: float) -> int:
