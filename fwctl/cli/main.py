@@ -12,47 +12,18 @@ import signal
 import sys
 import threading
 
-import click
-
-from fwctl import __version__
-from fwctl.cli.aircraft import aircraft_group
-from fwctl.cli.common import FwctlGroup, usage_error_line
-from fwctl.cli.fly import fly_command, sitl_command
-from fwctl.cli.plan import plan_command
-from fwctl.cli.score import score_command
-from fwctl.cli.sim import sim_command
-from fwctl.cli.sweep import sweep_command
-from fwctl.cli.sysid import sysid_command
+# The commands (and everything they import: numpy, casadi, click...) are imported by main(), after
+# the signal handlers are in place, so that Ctrl-C or SIGTERM while fwctl is still starting ends it
+# with one line and exit code 130 instead of a traceback of the import that was interrupted.
 
 
-@click.group(cls=FwctlGroup, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(__version__, prog_name="fwctl")
-def cli() -> None:
-    """Fixed-wing UAV autonomy from the command line.
+def __getattr__(name: str):
+    """``fwctl.cli.main.cli``: the click group (:mod:`fwctl.cli.commands`), imported on first use."""
+    if name == "cli":
+        from fwctl.cli.commands import cli
 
-    \b
-    fwctl sysid   fit aerodynamic coefficients from a flight log -> aircraft TOML
-    fwctl plan    flatness-based reference trajectory            -> plan.mcap
-    fwctl sim     NMPC closed loop in wind                       -> flight.mcap
-    fwctl score   metrics, comparison tables and plots of flights
-    fwctl sweep   fly a grid of winds x sampling strategies        -> sweep.json
-    fwctl fly     the NMPC flies a PX4 vehicle over MAVLink          -> flight.mcap
-    fwctl sitl    a MAVLink test vehicle (not an autopilot) for fly
-    fwctl aircraft show|trim|modes   inspect an aircraft file
-
-    Frames: NED inertial, FRD body; SI units; wind is the velocity of the air mass
-    ("towards", NED).
-    """
-
-
-cli.add_command(aircraft_group)
-cli.add_command(plan_command)
-cli.add_command(sim_command)
-cli.add_command(score_command)
-cli.add_command(sysid_command)
-cli.add_command(sweep_command)
-cli.add_command(fly_command)
-cli.add_command(sitl_command)
+        return cli
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _terminate_as_interrupt(signum: int, frame) -> None:
@@ -71,6 +42,19 @@ def main(argv: list[str] | None = None) -> int:
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     try:
+        return _run(argv)
+    except KeyboardInterrupt:  # while the commands were still being imported
+        sys.stderr.write("fwctl: interrupted\n")
+        return 130
+
+
+def _run(argv: list[str] | None) -> int:
+    import click
+
+    from fwctl.cli.commands import cli
+    from fwctl.cli.common import usage_error_line
+
+    try:
         rv = cli.main(args=argv, prog_name="fwctl", standalone_mode=False)
     except click.exceptions.Exit as exc:
         return exc.exit_code
@@ -86,7 +70,6 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # click may raise it for --help in some versions
         return int(exc.code or 0)
     return rv if isinstance(rv, int) else 0
-
 
 if __name__ == "__main__":
     sys.exit(main())
