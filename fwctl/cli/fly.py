@@ -12,7 +12,7 @@ import sys
 import click
 
 from fwctl.aircraft import load_aircraft
-from fwctl.cli.common import aircraft_option, emit, format_option, wind_option
+from fwctl.cli.common import aircraft_option, check_output_file, emit, format_option, wind_option
 from fwctl.control.config import load_config
 from fwctl.control.nmpc import NMPC
 from fwctl.errors import ConfigError
@@ -96,6 +96,7 @@ def fly_command(url, plan_file, aircraft, duration, takeover, max_deviation, sta
     stale state, a departure from the plan's corridor or repeated solver fallbacks. The vehicle must
     already be flying: fwctl never arms or takes off.
     """
+    check_output_file(output, "--output")  # before connecting: not after the vehicle answered
     if not rate_hz > 0:
         raise ConfigError("--rate must be positive")
     cfg_nmpc = load_config(config_file)
@@ -187,6 +188,8 @@ def sitl_command(url, aircraft, plan_file, wind, plant, latency_ms, jitter_ms, l
     while body-rate setpoints stream, the offboard-loss failsafe to Hold, heartbeats with PX4's
     custom modes, SET_MESSAGE_INTERVAL. Events go to stderr; the summary to stdout at the end.
     """
+    if duration is not None and not (duration > 0 and math.isfinite(duration)):
+        raise ConfigError(f"--duration must be a positive number of seconds, got {duration:g}")
     plan = _plan(plan_file, aircraft)
     ac = plan.aircraft
     cfg = SitlConfig(wind_ned=tuple(wind), offboard_loss_s=offboard_loss, blackout=_pair(blackout),

@@ -81,6 +81,8 @@ class FlyConfig:
             raise ConfigError(f"duration must be positive, got {self.duration_s}")
         if not self.control_period_s > 0:
             raise ConfigError("the control period must be positive")
+        if not self.connect_timeout_s > 0:  # also NaN
+            raise ConfigError(f"connect timeout must be positive, got {self.connect_timeout_s:g} s")
         if not self.max_deviation_m > 0 or not self.stale_state_s > 0 or self.max_fallbacks < 1:
             raise ConfigError("max deviation, stale-state time and fallback count must be positive")
         if self.frame not in FRAMES:

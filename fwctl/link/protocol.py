@@ -113,8 +113,9 @@ class LinkImpairment:
     seed: int = 0
 
     def __post_init__(self):
-        if self.latency_s < 0 or self.jitter_s < 0:
-            raise ConfigError("link latency and jitter must be ≥ 0")
+        if not (self.latency_s >= 0 and self.jitter_s >= 0) or not math.isfinite(self.latency_s + self.jitter_s):
+            raise ConfigError(f"link latency and jitter must be finite and ≥ 0, got {self.latency_s:g} s and "
+                              f"{self.jitter_s:g} s")
         if not 0.0 <= self.loss < 1.0:
             raise ConfigError(f"packet loss must be in [0, 1), got {self.loss}")
 

@@ -72,9 +72,10 @@ class SitlConfig:
     def __post_init__(self):
         if self.control_period_s <= 0 or not 0 < self.plant_dt_s <= self.control_period_s:
             raise ConfigError("need 0 < plant step <= control period")
-        if self.offboard_loss_s <= 0:
-            raise ConfigError("offboard-loss time must be positive")
-        if self.blackout is not None and (self.blackout[0] < 0 or self.blackout[1] <= 0):
+        if not self.offboard_loss_s > 0:  # also NaN
+            raise ConfigError(f"offboard-loss time must be positive, got {self.offboard_loss_s:g}")
+        if self.blackout is not None and not (self.blackout[0] >= 0 and self.blackout[1] > 0
+                                              and math.isfinite(self.blackout[0] + self.blackout[1])):
             raise ConfigError("blackout wants START,DURATION with START >= 0 and DURATION > 0")
 
 
