@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from fwctl.errors import ArtifactError, SolverError
+from fwctl.errors import ArtifactError, ConfigError, SolverError
 from fwctl.plan.bernstein import BernsteinBasis
 from fwctl.plan.budget import MAX_PATH_SAMPLES, sample_count
 
@@ -77,11 +77,12 @@ class BernsteinPath:
             off = np.asarray(off, dtype=float).reshape(3)
             s_j = float(s_j)
             if not (np.isfinite(s_j) and np.all(np.isfinite(off))):
-                raise ValueError("jump positions and offsets must be finite")
+                raise ConfigError(f"jump positions and offsets must be finite, got s = {s_j:g} m, offset "
+                                  f"{tuple(float(v) for v in off)} m")
             if self.closed:
                 s_j = s_j % self.length_m
             elif not 0.0 <= s_j <= self.length_m:
-                raise ValueError(f"jump at s={s_j} m is outside the path [0, {self.length_m}] m")
+                raise ConfigError(f"jump at s = {s_j:g} m is outside the path [0, {self.length_m:g}] m")
             jl.append((s_j, off))
         jl.sort(key=lambda x: x[0])
         self._jumps = tuple(jl)

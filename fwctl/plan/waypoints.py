@@ -266,10 +266,14 @@ def read_waypoints(path, *, closed: bool | None = None, origin=None) -> Waypoint
     if not p.is_file():
         raise ConfigError("waypoint file not found", path=p)
     ext = p.suffix.lower()
-    if ext == ".toml":
-        return _read_toml(p, closed)
-    if ext == ".csv":
-        return _read_csv(p, False if closed is None else closed, origin)
-    if ext == ".plan":
-        return _read_qgc(p, False if closed is None else closed)
+    try:
+        if ext == ".toml":
+            return _read_toml(p, closed)
+        if ext == ".csv":
+            return _read_csv(p, False if closed is None else closed, origin)
+        if ext == ".plan":
+            return _read_qgc(p, False if closed is None else closed)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"not a text file: byte {exc.start} is not UTF-8 (expected a {ext} waypoint file)",
+                          path=p) from None
     raise ConfigError(f"unknown waypoint file type {ext!r} (use .toml, .csv or .plan)", path=p)

@@ -91,8 +91,9 @@ class Scenario:
     def __post_init__(self):
         if not (self.duration_s > 0 and math.isfinite(self.duration_s)):
             raise ConfigError(f"duration must be positive, got {self.duration_s}")
-        if self.control_period_s <= 0 or self.plant_dt_s <= 0 or self.plant_dt_s > self.control_period_s:
-            raise ConfigError("need 0 < plant step <= control period")
+        if not (self.control_period_s > 0 and 0 < self.plant_dt_s <= self.control_period_s):  # also NaN
+            raise ConfigError(f"need 0 < plant step <= control period, got a plant step of {self.plant_dt_s:g} s "
+                              f"and a control period of {self.control_period_s:g} s")
         if self.duration_s < MIN_CONTROL_PERIODS * self.control_period_s - 1e-9:
             raise ConfigError(f"duration {self.duration_s:g} s is shorter than {MIN_CONTROL_PERIODS} control periods "
                               f"({MIN_CONTROL_PERIODS * self.control_period_s:g} s): too short a flight to record "

@@ -400,6 +400,9 @@ def plan_jobs(cases: Sequence[SweepCase], *, base: Scenario, plan_file: str | No
             plan_bytes = Path(plan_file).read_bytes()
         except OSError as exc:
             raise ConfigError(f"cannot read plan ({exc.strerror or exc})", path=plan_file) from None
+        from fwctl.io.plan_artifact import read_plan
+
+        read_plan(plan_file)  # a bad plan fails here, naming the user's file, not in every worker's copy
     files: dict[str, tuple[str, str]] = {}
     jobs = []
     for c in cases:
@@ -428,9 +431,9 @@ def run_sweep(outdir: str | Path, *, cases: Sequence[SweepCase], base: Scenario,
     out = Path(outdir)
     if out.exists() and not out.is_dir():
         raise ConfigError("sweep output exists and is not a folder", path=out)
-    out.mkdir(parents=True, exist_ok=True)
     all_jobs = plan_jobs(cases, base=base, plan_file=plan_file, aircraft=aircraft, config_file=config_file,
                          plant_dt_s=plant_dt_s, outdir=out if (shared_dir or scheduler is None) else None)
+    out.mkdir(parents=True, exist_ok=True)  # after every input was checked: a refused sweep creates nothing
     index_path = out / "sweep.json"
     done = _done_cases(index_path, out)
     order = [case_key(j) for j in all_jobs]
