@@ -116,6 +116,10 @@ class SweepCase:
         return lab
 
 
+MAX_SWEEP_CASES = 100_000
+"""The most cases a grid may have (the case list is built in memory: a grid of 10⁹ directions
+used gigabytes before failing)."""
+
 _GRID_KEYS = {"winds_m_s", "samplings", "directions", "seeds", "turbulence", "aircraft", "plants", "controllers"}
 
 
@@ -139,6 +143,12 @@ class SweepGrid:
 
         if self.directions < 1:
             raise ConfigError("need at least one wind direction")
+        n = math.prod(len(getattr(self, axis)) for axis in ("winds_m_s", "samplings", "seeds", "turbulence",
+                                                            "plants", "controllers")) * self.directions
+        n *= max(1, len(self.aircraft))
+        if n > MAX_SWEEP_CASES:
+            raise ConfigError(f"the grid has {n:.3g} cases ({self.directions} wind directions x the other axes), "
+                              f"more than the {MAX_SWEEP_CASES} a sweep can list: make it smaller")
         for axis in ("winds_m_s", "samplings", "seeds", "turbulence", "plants", "controllers"):
             if not getattr(self, axis):
                 raise ConfigError(f"sweep axis {axis} is empty")

@@ -52,3 +52,11 @@ def test_a_sweep_with_an_unknown_aircraft_creates_no_folder(tmp_path, fwctl_cli,
     assert code == 2
     one_error_line(err, "nosuchplane")
     assert not outdir.exists()
+
+
+def test_a_sweep_of_a_billion_directions_is_refused_at_once(tmp_path, fwctl_cli, one_error_line):
+    code, _, err = fwctl_cli("sweep", "--directions", "1000000000", "--winds", "4", "--sampling", "time",
+                             "--duration", "1", "-o", tmp_path / "sw")
+    assert code == 2  # before: the case list grew to gigabytes of memory
+    one_error_line(err, "1e+09 cases", "wind directions")
+    assert not (tmp_path / "sw").exists()
