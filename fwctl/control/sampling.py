@@ -30,6 +30,7 @@ from fwctl.model.layout import INPUT, STATE, Layout, rotation_from_state, rotati
 from fwctl.model.rotation import R_to_quat
 from fwctl.model.trim import trim
 from fwctl.plan.columns import reference_columns
+from fwctl.plan.dense import invert_dense
 from fwctl.plan.plan import Plan
 from fwctl.plan.sampling import check_progress_wind, check_sampling, sampling_speed
 
@@ -52,13 +53,15 @@ class SampledHorizon:
 
 
 class NominalTable:
-    """The plan's converged still-air reference as cubic splines in s (the plan's dense inversion),
-    for the strategies whose attitude and inputs do not depend on the current wind (``time``,
-    ``wind-aware``): evaluating it is cheap and exactly consistent from step to step. Positions
-    come from the path itself (so injected jumps stay sharp); R is re-orthonormalised."""
+    """The plan's converged reference as cubic splines in s (a dense inversion of the whole path):
+    by default the still-air one (``plan.dense()``), for the strategies whose attitude and inputs
+    do not depend on the current wind (``time``, ``wind-aware``); :meth:`for_wind` tabulates the
+    ``wind-triangle`` reference of one constant wind. Evaluating it is cheap and exactly
+    consistent from step to step. Positions come from the path itself (so injected jumps stay
+    sharp); R is re-orthonormalised."""
 
-    def __init__(self, plan: Plan):
-        s, ref = plan.dense()
+    def __init__(self, plan: Plan, dense: tuple[np.ndarray, object] | None = None):
+        s, ref = plan.dense() if dense is None else dense
         self.path = plan.path
         self.L = plan.length_m
         self.closed = plan.closed
@@ -74,6 +77,17 @@ class NominalTable:
             self._spline = CubicSpline(s, table, axis=0)
         self._s_max = s[-1]
         self.sigma_fn = plan.sigma_fn  # fast σ(s) for the path positions
+
+    @classmethod
+    def for_wind(cls, plan: Plan, wind_ned: np.ndarray) -> NominalTable | None:
+        """The ``wind-triangle`` reference of ``plan`` in the constant wind ``wind_ned`` (NED
+        m/s) as a table, or None where the dense inversion does not converge."""
+        s = plan.grid()
+        ref, _ = invert_dense(plan.inversion, plan.path, s, airspeed_m_s=plan.airspeed_m_s,
+                              wind=np.asarray(wind_ned, dtype=float), sampling="wind-triangle", periodic=plan.closed)
+        if not np.all(ref.converged) or not np.all(np.isfinite(ref.x)):
+            return None
+        return cls(plan, (s, ref))
 
     def evaluate(self, s_nodes: np.ndarray, p: np.ndarray | None = None) -> dict:
         """Reference at s_nodes; ``p`` (n,3) are the path positions there if already known."""
@@ -122,6 +136,11 @@ class ReferenceSampler:
         self._jumps = sorted(float(j[0]) for j in getattr(plan.path, "jumps", ()))
         self._table = NominalTable(plan) if strategy in ("time", "wind-aware") and not np.any(plan.wind_ned_m_s) \
             else None
+        # wind-triangle in a wind that holds still (a constant wind, its truth estimate): the
+        # reference of that wind tabulated once (NominalTable.for_wind), used while the sampling
+        # wind stays bitwise the same; any other wind is inverted node by node each step
+        self._wind_table: tuple[tuple[float, ...], NominalTable | None] | None = None
+        self._wind_prev: tuple[float, ...] | None = None
         self._trim_u = None
         if u_ref == "trim":
             self._trim_u = trim(plan.aircraft, self.V).u
@@ -158,6 +177,20 @@ class ReferenceSampler:
         self._s_guess = s
         return s, float(v[0])
 
+    def _steady_wind_table(self, wind: np.ndarray) -> NominalTable | None:
+        """For ``wind-triangle``: the table of ``wind`` once the same wind has been sampled on two
+        steps in a row (None before, for other strategies, or where it cannot be tabulated)."""
+        if self.strategy != "wind-triangle":
+            return None
+        key = tuple(float(c) for c in wind)
+        steady = key == self._wind_prev
+        self._wind_prev = key
+        if not steady:
+            return None
+        if self._wind_table is None or self._wind_table[0] != key:
+            self._wind_table = (key, NominalTable.for_wind(self.plan, wind))
+        return self._wind_table[1]
+
     def horizon(self, t_s: float, x_est: np.ndarray, wind_est: np.ndarray, *, advance_s: float) -> SampledHorizon:
         """The reference for the step at time t_s; afterwards s advances by ``advance_s`` seconds."""
         wind = np.asarray(wind_est, dtype=float)
@@ -166,10 +199,12 @@ class ReferenceSampler:
         s0 = self.s
         sampling_wind = wind if self.strategy != "time" else np.zeros(3)
         s_nodes, v_s = self._nodes(s0, sampling_wind)
-        if self._table is not None:
-            p, t = self.plan.path.eval_s(s_nodes, 1, sigma_fn=self._table.sigma_fn)
+        table = self._table if self._table is not None else self._steady_wind_table(sampling_wind)
+        if table is not None:
+            p, t = self.plan.path.eval_s(s_nodes, 1, sigma_fn=table.sigma_fn)
             self._t_guess = t
-            ref = self._table.evaluate(s_nodes, p)
+            ref = table.evaluate(s_nodes, p)
+            self._guess = None  # a stale inversion is no warm start after a stretch on a table
             if self.strategy == "wind-aware":  # the paper: only the reference velocity changes
                 v = self._progress_speed(s_nodes, sampling_wind, t)[:, None] * t
                 ref["x"][:, STATE.slice("v")] = v
