@@ -36,8 +36,10 @@ import hashlib
 import json
 import math
 import os
+import pty
 import random
 import re
+import select
 import shutil
 import signal
 import socket
@@ -59,7 +61,7 @@ WARNING_PREFIX = "fwctl: warning:"
 INTERRUPTED_LINE = "fwctl: interrupted"
 TRACEBACK_MARKERS = ("Traceback (most recent call last)", "Error: ", "Exception: ")
 SIGNAL_FLIGHT_S = 30.0
-CASES_PER_CATEGORY = {"damaged-file": 85, "toml-edit": 50, "absurd-option": 55, "usage": 28, "signal": 12,
+CASES_PER_CATEGORY = {"damaged-file": 75, "toml-edit": 45, "absurd-option": 50, "usage": 28, "signal": 18,
                       "existing-output": 14, "concurrent": 7}
 """The default run: a seeded sample of this many cases of each category (about 15 minutes on
 two cores); ``--all`` runs every case the generators make."""
@@ -101,7 +103,7 @@ class Case:
     files: dict[str, bytes] = field(default_factory=dict)
     must_refuse: bool = False
     timeout_s: float = DEFAULT_TIMEOUT_S
-    signal: tuple[str, float] | None = None
+    signal: tuple[str, float | str] | None = None
     concurrent: int = 1
     env: dict[str, str] = field(default_factory=dict)
 
@@ -740,27 +742,27 @@ def usage_cases() -> list[Case]:
 
 
 def signal_cases() -> list[Case]:
-    """SIGINT and SIGTERM at several times of ``fwctl sim --duration 30``: the output is a valid
-    flight of what was flown, or absent (and an existing file untouched) when nothing flew."""
+    """SIGINT and SIGTERM during ``fwctl sim --duration 30``: while it starts (0.3 s and 2 s after
+    the process started) and at 10 %, 50 % and 80 % of the flight (read from its progress bar,
+    stderr on a terminal); also over an existing good flight, with ``--ulog``, and into a sweep.
+    The output must be a valid flight of what was flown, or absent (an existing file untouched)
+    when nothing flew."""
     cases: list[Case] = []
+    sim = ["sim", "--duration", f"{SIGNAL_FLIGHT_S:g}", "-o", "out.mcap"]
     for sig in ("SIGINT", "SIGTERM"):
-        for at in (0.3, 2.0, 6.0, 12.0):
-            cases.append(Case(id=f"signal-sim-{sig}-{at:g}s", category="signal",
-                              argv=["sim", "--duration", f"{SIGNAL_FLIGHT_S:g}", "-o", "out.mcap"],
-                              outputs={"out.mcap": "flight"}, signal=(sig, at), timeout_s=120.0))
-        # over an existing good flight: replaced by a valid flight, or untouched
-        for at in (2.0, 9.0):
-            cases.append(Case(id=f"signal-sim-{sig}-{at:g}s-over-good-file", category="signal",
-                              argv=["sim", "--duration", f"{SIGNAL_FLIGHT_S:g}", "-o", "out.mcap"],
+        for at in (0.3, 2.0, "10%", "50%", "80%"):
+            cases.append(Case(id=f"signal-sim-{sig}-at-{at}", category="signal", argv=list(sim),
+                              outputs={"out.mcap": "flight"}, signal=(sig, at), timeout_s=150.0))
+        for at in (2.0, "50%"):  # over an existing good flight: replaced by a valid flight, or untouched
+            cases.append(Case(id=f"signal-sim-{sig}-at-{at}-over-good-file", category="signal", argv=list(sim),
                               outputs={"out.mcap": "flight"}, guard={"out.mcap": Path("flight")},
-                              signal=(sig, at), timeout_s=120.0))
-        cases.append(Case(id=f"signal-sim-{sig}-ulog-6s", category="signal",
-                          argv=["sim", "--duration", f"{SIGNAL_FLIGHT_S:g}", "-o", "out.mcap", "--ulog", "out.ulg"],
-                          outputs={"out.mcap": "flight", "out.ulg": "ulog"}, signal=(sig, 6.0), timeout_s=120.0))
-        cases.append(Case(id=f"signal-sweep-{sig}-8s", category="signal",
+                              signal=(sig, at), timeout_s=150.0))
+        cases.append(Case(id=f"signal-sim-{sig}-ulog-at-50%", category="signal", argv=[*sim, "--ulog", "out.ulg"],
+                          outputs={"out.mcap": "flight", "out.ulg": "ulog"}, signal=(sig, "50%"), timeout_s=150.0))
+        cases.append(Case(id=f"signal-sweep-{sig}-at-12s", category="signal",
                           argv=["sweep", "--duration", "20", "--winds", "4", "--sampling", "time", "--directions", "2",
                                 "--jobs", "1", "-o", "sw"],
-                          outputs={"sw": "sweep"}, signal=(sig, 8.0), timeout_s=150.0))
+                          outputs={"sw": "sweep"}, signal=(sig, 12.0), timeout_s=150.0))
     return cases
 
 
@@ -866,7 +868,7 @@ def all_cases(inputs: dict[str, Path], seed: int, caps: dict[str, int] | None = 
         cases = [c for c in cases if id(c) in kept]
     seen: dict[str, int] = {}
     for c in cases:  # ids are folder names: unique and plain
-        c.id = re.sub(r"[^A-Za-z0-9_.=,+-]+", "_", c.id)
+        c.id = re.sub(r"[^A-Za-z0-9_.=,+%-]+", "_", c.id)
         if c.id in seen:
             seen[c.id] += 1
             c.id = f"{c.id}-{seen[c.id]}"
@@ -1004,6 +1006,62 @@ def launch(case: Case, folder: Path, argv: list[str]) -> subprocess.Popen:
                             text=True, env=child_env(case.env), start_new_session=True)
 
 
+def without_progress_bar(text: str) -> str:
+    """A terminal's stderr without the progress bar (``\\r``-redrawn ``flying [###...]  42%``)."""
+    lines = []
+    for line in text.replace("\r\n", "\n").split("\n"):
+        for part in line.split("\r"):
+            part = part.replace("\x1b[K", "")
+            if part.strip() and not re.match(r"^\w+ \[[#.]+\]", part):
+                lines.append(part)
+    return "".join(ln + "\n" for ln in lines)
+
+
+def run_signalled_at_progress(case: Case, folder: Path, argv: list[str], start: float):
+    """Run ``case`` with stderr on a terminal (so that fwctl draws its progress bar), send the
+    signal when the bar reaches the case's percentage; returns (exit code, stdout, stderr without
+    the bar, timed out)."""
+    name, at = case.signal
+    target = float(at.rstrip("%"))
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([FWCTL, *argv], cwd=folder, stdout=subprocess.PIPE, stderr=slave, text=True,
+                            env=child_env(case.env), start_new_session=True)
+    os.close(slave)
+    raw, sent, timed_out = b"", False, False
+    deadline = start + case.timeout_s
+    try:
+        while True:
+            if time.monotonic() > deadline:
+                timed_out = True
+                kill_group(proc)
+                break
+            ready, _, _ = select.select([master], [], [], 0.2)
+            if ready:
+                try:
+                    chunk = os.read(master, 65536)
+                except OSError:  # the child closed its terminal
+                    chunk = b""
+                if not chunk:
+                    break
+                raw += chunk
+                if not sent:
+                    found = re.findall(rb"(\d+)%", raw[-4096:])
+                    if found and int(found[-1]) >= target and proc.poll() is None:
+                        proc.send_signal(getattr(signal, name))
+                        sent = True
+            elif proc.poll() is not None:
+                break
+        try:
+            out, _ = proc.communicate(timeout=max(1.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            timed_out = True
+            kill_group(proc)
+            out, _ = proc.communicate()
+    finally:
+        os.close(master)
+    return proc.returncode, out, without_progress_bar(raw.decode("utf-8", errors="replace")), timed_out
+
+
 def kill_group(proc: subprocess.Popen) -> None:
     try:
         os.killpg(proc.pid, signal.SIGKILL)
@@ -1017,10 +1075,15 @@ def run_case(case: Case, root: Path, inputs: dict[str, Path]) -> Result:
     argv = [a.replace("{port}", str(free_udp_port())) for a in case.argv]
     before = {name: digest(folder / name) for name in case.guard}
     start = time.monotonic()
-    procs = [launch(case, folder, argv) for _ in range(case.concurrent)]
     timed_out = False
     outs: list[tuple[int | None, str, str]] = []
-    if case.signal is not None:
+    if case.signal is not None and isinstance(case.signal[1], str):  # at a percentage of the flight
+        code, out, err, timed_out = run_signalled_at_progress(case, folder, argv, start)
+        outs.append((code, out, err))
+        procs = []
+    else:
+        procs = [launch(case, folder, argv) for _ in range(case.concurrent)]
+    if case.signal is not None and procs:
         name, at = case.signal
         deadline = start + at
         while time.monotonic() < deadline and procs[0].poll() is None:
@@ -1035,7 +1098,7 @@ def run_case(case: Case, root: Path, inputs: dict[str, Path]) -> Result:
             kill_group(proc)
             out, err = proc.communicate()
         outs.append((proc.returncode, out, err))
-        k = len(outs)
+    for k, (_, out, err) in enumerate(outs, start=1):
         (folder / f".stdout{k}.txt").write_text(out, encoding="utf-8")
         (folder / f".stderr{k}.txt").write_text(err, encoding="utf-8")
     seconds = time.monotonic() - start
