@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import sys
 import warnings
@@ -170,6 +171,27 @@ def wind_option(name: str = "--wind", help_extra: str = ""):
              "as PX4 reports it, not the meteorological 'from')." + help_extra)
 
 
+class FiniteFloat(click.ParamType):
+    """A finite number (NaN and ±inf refused, naming the option), at least ``min`` when given:
+    for options where a non-finite value would otherwise be silently ignored or spread NaN."""
+
+    name = "float"
+
+    def __init__(self, min: float | None = None):
+        self.min = min
+
+    def convert(self, value, param, ctx):
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number", param, ctx)
+        if not math.isfinite(v):
+            self.fail(f"must be a finite number, got {value!r}", param, ctx)
+        if self.min is not None and v < self.min:
+            self.fail(f"must be at least {self.min:g}, got {value!r}", param, ctx)
+        return v
+
+
 class FloatList(click.ParamType):
     """Numbers written "a,b,c" (commas or spaces): ``--excite-airspeeds 18,22,28``."""
 
@@ -194,7 +216,7 @@ def excitation_options(f):
     f = click.option("--excite-airspeeds", "excite_airspeeds", type=FloatList(), default=None,
                      help="Fly the manoeuvres at each of these trim airspeeds (m/s) in turn, in one flight: one "
                           "segment per airspeed, recorded in the flight (/log, metadata fwctl.excitation).")(f)
-    f = click.option("--excite-amplitude", type=float, default=1.0, show_default=True,
+    f = click.option("--excite-amplitude", type=FiniteFloat(min=0.0), default=1.0, show_default=True,
                      help="Scale of the manoeuvre amplitudes (sized from the aircraft's control power).")(f)
     f = click.option("--excite", default="none", show_default=True, metavar="NAME[+NAME...]",
                      help="Identification manoeuvres added to the controller's commands: none, doublet, 3211, "

@@ -7,7 +7,7 @@ import math
 import click
 
 from fwctl.aircraft import load_aircraft
-from fwctl.cli.common import aircraft_option, check_output_file, emit, format_option, output_option, wind_option
+from fwctl.cli.common import FiniteFloat, aircraft_option, check_output_file, emit, format_option, output_option, wind_option
 from fwctl.errors import InfeasibleError
 from fwctl.io.plan_artifact import write_plan
 from fwctl.plan.planner import make_plan
@@ -41,7 +41,7 @@ def _fmt(x, unit="", digits=2):
               help="Spiral climb rate, m/s (+ up, - descending).")
 @click.option("--legs", type=int, default=4, show_default=True, help="Lawnmower legs.")
 @click.option("--spacing", type=float, default=None, help="Lawnmower leg spacing, m (default 2 radius).")
-@click.option("--heading", "heading_deg", type=float, default=0.0, show_default=True,
+@click.option("--heading", "heading_deg", type=FiniteFloat(), default=0.0, show_default=True,
               help="Heading of the pattern's long axis, deg from north towards east.")
 @click.option("--counter-clockwise", "ccw", is_flag=True, help="Fly the pattern counter-clockwise (left turns).")
 @click.option("--wind-max", type=float, default=0.0, show_default=True,

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import click
 
-from fwctl.cli.common import check_output_dir, warn_user
+from fwctl.cli.common import FiniteFloat, check_output_dir, warn_user
 from fwctl.errors import ConfigError
 from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS
 from fwctl.io.score_inputs import resolve_inputs
@@ -59,7 +59,7 @@ def _threshold_options(fn):
               help="Score up to this flight time (s).")
 @click.option("--skip", "skip_s", type=float, default=0.0, show_default=True, metavar="S",
               help="Drop this many seconds after the window start (initial transient).")
-@click.option("--stall-margin-deg", type=float, default=3.0, show_default=True,
+@click.option("--stall-margin-deg", type=FiniteFloat(min=0.0), default=3.0, show_default=True,
               help="Alpha counts as near stall within this margin of alpha_stall (deg).")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="text", show_default=True,
               help="Output on stdout. csv/markdown: the flight table, then (with a pivot) a blank "

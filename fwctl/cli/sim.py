@@ -10,7 +10,7 @@ import sys
 import click
 
 from fwctl.aircraft import load_aircraft
-from fwctl.cli.common import (aircraft_option, check_output_file, emit, excitation_options, format_option,
+from fwctl.cli.common import (FiniteFloat, aircraft_option, check_output_file, emit, excitation_options, format_option,
                               progress_bar, warnings_about, wind_option)
 from fwctl.control.config import NMPCConfig, load_config
 from fwctl.control.sampling import PROGRESS_MODES
@@ -73,7 +73,7 @@ from fwctl.sim.runner import (CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, S
 @click.option("--wind-estimate", default="truth", show_default=True,
               help="Wind estimate fed to the NMPC, e.g. truth, horizontal, lagged(2), noisy(0.5), horizontal+lagged(2).")
 @click.option("--state-estimate", type=click.Choice(["truth", "noisy"]), default="truth", show_default=True)
-@click.option("--perturb", type=float, default=0.0, show_default=True,
+@click.option("--perturb", type=FiniteFloat(min=0.0), default=0.0, show_default=True,
               help="Perturbed plant: scale the main coefficients by random factors in [1-p, 1+p].")
 @click.option("--initial-offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), show_default=True, metavar="N E D",
               help="Initial position offset from the reference, m (NED).")

@@ -66,7 +66,7 @@ GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", 
                    "(one case per wind, its pivot column px4).  [default: nmpc]")
 @click.option("--duration", type=float, default=60.0, show_default=True, help="Flight time per case, s.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None, help="NMPC config TOML.")
-@click.option("--workers", "--jobs", "workers", type=int, default=None,
+@click.option("--workers", "--jobs", "workers", type=click.IntRange(min=1), default=None,
               help="Local worker processes (default: the number of cores).")
 @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
               help="Run the cases on this Dask scheduler's cluster instead of locally (pip install 'fwctl[cluster]').")

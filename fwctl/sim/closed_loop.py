@@ -59,6 +59,10 @@ MIN_CONTROL_PERIODS = 10
 """The shortest flight a scenario may ask for, in control periods (0.1 s at 100 Hz): checked before
 anything is flown or written, so a too-short run never replaces an existing flight file."""
 
+MAX_PLANT_STEPS_PER_PERIOD = 1000
+"""The most plant steps in one control period (a plant step of 1e-5 s at 100 Hz): the built-in
+plant builds one function of every step of a period, so a step of 1e-12 s ran out of memory."""
+
 MAX_INITIAL_OFFSET_M = 1000.0
 """The largest initial position offset from the reference (m, norm): a start disturbance, which
 the NMPC's horizon can close. Farther away the reference and the aircraft have nothing in common
@@ -94,6 +98,9 @@ class Scenario:
         if not (self.control_period_s > 0 and 0 < self.plant_dt_s <= self.control_period_s):  # also NaN
             raise ConfigError(f"need 0 < plant step <= control period, got a plant step of {self.plant_dt_s:g} s "
                               f"and a control period of {self.control_period_s:g} s")
+        if self.control_period_s / self.plant_dt_s > MAX_PLANT_STEPS_PER_PERIOD:
+            raise ConfigError(f"a plant step of {self.plant_dt_s:g} s is more than {MAX_PLANT_STEPS_PER_PERIOD} steps "
+                              f"per control period ({self.control_period_s:g} s)")
         if self.duration_s < MIN_CONTROL_PERIODS * self.control_period_s - 1e-9:
             raise ConfigError(f"duration {self.duration_s:g} s is shorter than {MIN_CONTROL_PERIODS} control periods "
                               f"({MIN_CONTROL_PERIODS * self.control_period_s:g} s): too short a flight to record "

@@ -60,3 +60,27 @@ def test_a_sweep_of_a_billion_directions_is_refused_at_once(tmp_path, fwctl_cli,
     assert code == 2  # before: the case list grew to gigabytes of memory
     one_error_line(err, "1e+09 cases", "wind directions")
     assert not (tmp_path / "sw").exists()
+
+
+@pytest.mark.parametrize("args, fragments", [
+    # each of these was accepted with exit 0: the value ignored (a perturbation below 0 or NaN flew
+    # the unperturbed plant, --jobs -2 one worker) or spread as NaN (a NaN stall margin, amplitude)
+    (["plan", "--shape", "circle", "--heading", "inf"], ["'--heading'", "finite"]),
+    (["sim", "--duration", "1", "--perturb", "nan"], ["'--perturb'", "finite"]),
+    (["sim", "--duration", "1", "--perturb", "-1"], ["'--perturb'", "at least 0"]),
+    (["sim", "--duration", "1", "--excite", "doublet", "--excite-amplitude", "nan"], ["'--excite-amplitude'"]),
+    (["score", "x.mcap", "--stall-margin-deg", "nan"], ["'--stall-margin-deg'", "finite"]),
+    (["sweep", "--jobs", "-2", "--duration", "1"], ["'--jobs'", "-2"]),
+], ids=["heading-inf", "perturb-nan", "perturb-negative", "excite-amplitude-nan", "stall-margin-nan", "jobs-negative"])
+def test_non_finite_or_negative_option_values_are_refused(tmp_path, fwctl_cli, one_error_line, args, fragments):
+    code, out, err = fwctl_cli(*args, "-o" if args[0] != "score" else "--plot", tmp_path / "out")
+    assert code == 2 and out == ""
+    one_error_line(err, *fragments)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_plant_step_too_small_to_build_is_refused(tmp_path, fwctl_cli, one_error_line):
+    code, _, err = fwctl_cli("sim", "--duration", "1", "--plant-dt", "1e-12", "-o", tmp_path / "f.mcap")
+    assert code == 2  # a std::bad_alloc traceback before: one function of 1e10 plant steps
+    one_error_line(err, "plant step of 1e-12 s", "1000 steps per control period")
+    assert not (tmp_path / "f.mcap").exists()
