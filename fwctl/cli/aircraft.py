@@ -8,7 +8,7 @@ import math
 import click
 
 from fwctl.aircraft import aircraft_files, aircraft_search_path, load_aircraft
-from fwctl.cli.common import aircraft_option, emit, format_option
+from fwctl.cli.common import FiniteFloat, aircraft_option, emit, format_option
 from fwctl.io.atomic import write_atomically
 from fwctl.model.trim import modes, trim
 
@@ -65,11 +65,11 @@ def show_command(aircraft: str, fmt: str) -> None:
 
 
 def _trim_options(fn):
-    fn = click.option("--airspeed", type=float, default=None,
+    fn = click.option("--airspeed", type=FiniteFloat(), default=None,
                       help="Airspeed, m/s (default: the file's cruise airspeed).")(fn)
     fn = click.option("--radius", type=float, default=None,
                       help="Turn radius in the air mass, m (+ right turn); omit for straight flight.")(fn)
-    fn = click.option("--climb-rate", type=float, default=0.0, show_default=True,
+    fn = click.option("--climb-rate", type=FiniteFloat(), default=0.0, show_default=True,
                       help="Climb rate, m/s (+ up, - descent).")(fn)
     return fn
 
@@ -108,7 +108,7 @@ def trim_command(aircraft: str, airspeed, radius, climb_rate, fmt) -> None:
 
 @aircraft_group.command("modes")
 @aircraft_option()
-@click.option("--airspeed", type=float, default=None, help="Airspeed, m/s (default: cruise).")
+@click.option("--airspeed", type=FiniteFloat(), default=None, help="Airspeed, m/s (default: cruise).")
 @format_option
 def modes_command(aircraft: str, airspeed, fmt) -> None:
     """Classical linear modes about straight level trim (minimal coordinates)."""
@@ -136,7 +136,7 @@ def modes_command(aircraft: str, airspeed, fmt) -> None:
 @click.argument("model")
 @click.option("--output", "-o", "output", type=click.Path(dir_okay=False), required=True,
               help="The aircraft TOML to write (written atomically; an existing file is replaced, as fwctl sysid does).")
-@click.option("--airspeed", type=float, default=None,
+@click.option("--airspeed", type=FiniteFloat(), default=None,
               help="Conversion airspeed, m/s (default: level flight at JSBSim trim throttle 0.7).")
 @click.option("--altitude", type=float, default=None, help="Conversion altitude above sea level, m (default 300).")
 @click.option("--name", default=None, help="Aircraft name in the file (default: the file's stem).")

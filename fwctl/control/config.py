@@ -97,6 +97,10 @@ def substeps_for(rate_max_1_s: float, dt_s: float, *, lam_h_max: float = 2.5, mi
     return max(minimum, int(math.ceil(rate_max_1_s * dt_s / lam_h_max)))
 
 
+MAX_HORIZON_STEPS = 200
+"""The longest horizon a config may ask for (the NMPC's problem grows with it; 10 is the default)."""
+
+
 def load_config(path: str | Path | None = None) -> NMPCConfig:
     """Defaults, overridden by a TOML file (top-level options and a ``[weights]`` table; a
     ``[px4]`` table belongs to the PX4-style baseline and is read by
@@ -139,8 +143,16 @@ def load_config(path: str | Path | None = None) -> NMPCConfig:
         raise ConfigError(f"'hessian' must be one of {', '.join(map(repr, HESSIANS))}, got {cfg.hessian!r}", path=p)
     if cfg.u_ref not in ("reference", "trim"):
         raise ConfigError(f"'u_ref' must be \"reference\" or \"trim\", got {cfg.u_ref!r}", path=p)
-    if not (isinstance(cfg.horizon_steps, int) and cfg.horizon_steps >= 2):
-        raise ConfigError("'horizon_steps' must be an integer ≥ 2", path=p)
+    if not (isinstance(cfg.horizon_steps, int) and 2 <= cfg.horizon_steps <= MAX_HORIZON_STEPS):
+        raise ConfigError(f"'horizon_steps' must be an integer from 2 to {MAX_HORIZON_STEPS}", path=p)
+    for key in ("max_sqp_iterations", "qp_max_iterations"):
+        value = getattr(cfg, key)
+        if not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
+            raise ConfigError(f"'{key}' must be a positive integer, got {value!r}", path=p)
+    for key in ("horizon_s", "tol_primal", "tol_stationarity"):
+        value = getattr(cfg, key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"'{key}' must be a positive number, got {value!r}", path=p)
     if not (cfg.rk4_substeps == "auto" or (isinstance(cfg.rk4_substeps, int) and cfg.rk4_substeps >= 1)):
         raise ConfigError("'rk4_substeps' must be \"auto\" or a positive integer", path=p)
     return cfg

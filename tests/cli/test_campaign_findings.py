@@ -84,3 +84,27 @@ def test_a_plant_step_too_small_to_build_is_refused(tmp_path, fwctl_cli, one_err
     assert code == 2  # a std::bad_alloc traceback before: one function of 1e10 plant steps
     one_error_line(err, "plant step of 1e-12 s", "1000 steps per control period")
     assert not (tmp_path / "f.mcap").exists()
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("max_sqp_iterations = 0\n", "'max_sqp_iterations' must be a positive integer"),  # flew with 0 iterations
+    ("horizon_steps = 100000000\n", "'horizon_steps' must be an integer from 2 to"),  # grew without bound
+    ("horizon_s = nan\n", "'horizon_s' must be a positive number"),
+    ("tol_primal = -1.0\n", "'tol_primal' must be a positive number"),
+], ids=["iterations-zero", "horizon-huge", "horizon-nan", "tolerance-negative"])
+def test_an_nmpc_config_with_absurd_options_is_refused(tmp_path, fwctl_cli, one_error_line, text, fragment):
+    config = tmp_path / "nmpc.toml"
+    config.write_text(text, encoding="utf-8")
+    code, _, err = fwctl_cli("sim", "--config", config, "--duration", "1", "-o", tmp_path / "f.mcap")
+    assert code == 2
+    one_error_line(err, str(config), fragment)
+    assert not (tmp_path / "f.mcap").exists()
+
+
+@pytest.mark.parametrize("args", [["aircraft", "modes", "--airspeed", "nan"],
+                                  ["aircraft", "trim", "--climb-rate", "nan"],
+                                  ["aircraft", "trim", "--airspeed", "inf"]])
+def test_trim_and_modes_refuse_a_non_finite_flight_condition(fwctl_cli, one_error_line, args):
+    code, _, err = fwctl_cli(*args)
+    assert code == 2  # 'trim did not converge ... at nan m/s' before: the option unnamed
+    one_error_line(err, f"'{args[2]}'", "finite")
