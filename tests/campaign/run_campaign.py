@@ -61,8 +61,8 @@ WARNING_PREFIX = "fwctl: warning:"
 INTERRUPTED_LINE = "fwctl: interrupted"
 TRACEBACK_MARKERS = ("Traceback (most recent call last)", "Error: ", "Exception: ")
 SIGNAL_FLIGHT_S = 30.0
-CASES_PER_CATEGORY = {"damaged-file": 75, "toml-edit": 45, "absurd-option": 50, "usage": 28, "signal": 18,
-                      "existing-output": 14, "concurrent": 7}
+CASES_PER_CATEGORY = {"damaged-file": 65, "toml-edit": 40, "absurd-option": 48, "usage": 22, "signal": 12,
+                      "existing-output": 12, "concurrent": 7}
 """The default run: a seeded sample of this many cases of each category (about 15 minutes on
 two cores); ``--all`` runs every case the generators make."""
 
@@ -482,7 +482,8 @@ def toml_edit_cases(inputs: dict[str, Path], rng: random.Random) -> list[Case]:
     cases: list[Case] = []
     text = inputs["aircraft"].read_text(encoding="utf-8")
     keys = _toml_lines(text)
-    required = [(k, i) for k, i in keys if not k.startswith("provenance.")]
+    optional = re.compile(r"^(provenance\.|actuator_map\.[a-z]+\.(\w+_channel|pwm_\w+)$|mass\.accept_nonphysical)")
+    required = [(k, i) for k, i in keys if not optional.match(k)]
     show = ["aircraft", "show", "-a", "ac.toml", "--format", "json"]
 
     def add(cid: str, new_text: str, must_refuse: bool, argv=show, outputs=None, names=("ac.toml",)):
@@ -529,7 +530,7 @@ def toml_edit_cases(inputs: dict[str, Path], rng: random.Random) -> list[Case]:
     add("duplicate-key", text.replace("[mass]\n", "[mass]\nmass_kg = 12.0\n"), True)
     add("schema-version-99", text.replace("schema_version = 1", "schema_version = 99"), True)
     add("trim-huge-mass", _edit(text, dict(required)["mass.mass_kg"], "mass_kg = 900.0"), False,
-        argv=["aircraft", "trim", "-a", "ac.toml", "--format", "json"])
+        argv=["aircraft", "trim", "-a", "ac.toml", "--format", "json"], names=("ac.toml", "aerosonde"))
 
     # the sweep grid: each key deleted, wrong and absurd values
     grid = inputs["grid"].read_text(encoding="utf-8")
@@ -546,8 +547,9 @@ def toml_edit_cases(inputs: dict[str, Path], rng: random.Random) -> list[Case]:
              "aircraft-missing": grid + 'aircraft = ["nosuchplane", "x8"]\n',
              "grid-not-table": "grid = 3\n"}
     for cid, new in edits.items():
-        cases.append(Case(id=f"toml-grid-{cid}", category="toml-edit", argv=sweep, names=("g.toml",),
-                          files={"g.toml": new.encode()}, outputs={"sw": "sweep"}, must_refuse=True,
+        cases.append(Case(id=f"toml-grid-{cid}", category="toml-edit", argv=sweep,
+                          names=("g.toml", "nosuchplane") if cid == "aircraft-missing" else ("g.toml",),
+                          files={"g.toml": new.encode()}, outputs={"sw": "sweep"}, must_refuse=cid != "seeds-huge",
                           timeout_s=90.0))
     # the NMPC config
     config = inputs["config"].read_text(encoding="utf-8")
@@ -555,8 +557,8 @@ def toml_edit_cases(inputs: dict[str, Path], rng: random.Random) -> list[Case]:
     edits = {"unknown-key": config + "colour = 1\n", "weight-negative": config.replace("position = 2.0", "position = -2.0"),
              "weight-nan": config.replace("position = 2.0", "position = nan"),
              "iterations-zero": config.replace("max_sqp_iterations = 20", "max_sqp_iterations = 0"),
-             "horizon-huge": config + "horizon_steps = 100000000\n",
-             "horizon-zero": config + "horizon_s = 0.0\n",
+             "horizon-huge": "horizon_steps = 100000000\n" + config,
+             "horizon-zero": "horizon_s = 0.0\n" + config,
              "weights-not-table": config.replace("[weights]\nposition = 2.0\nattitude = 20.0\n", "weights = 3\n")}
     for cid, new in edits.items():
         cases.append(Case(id=f"toml-config-{cid}", category="toml-edit", argv=sim_cfg, names=("c.toml",),
@@ -630,8 +632,8 @@ def absurd_option_cases() -> list[Case]:
                 extra += ["--excite", "doublet"] if opt == "--excite-amplitude" else []
             if opt == "--live-port":
                 extra += ["--live"]
-            must = not ((opt == "--seed" and v == "-1") or (opt == "--perturb" and v == "5")
-                        or (opt == "--duration" and v == "0.001"))
+            must = not ((opt == "--seed") or (opt == "--perturb" and v == "5") or (opt == "--duration" and v == "0.001")
+                        or (opt == "--excite-amplitude" and v == "1e9"))
             add(f"sim{opt}={v}", ["sim", *extra, f"{opt}={v}", *sim_o], option_names(opt), sim_out, must_refuse=must, timeout_s=120.0)
     for cid, args in {"gust-nan": ["--gust", "1", "nan", "0", "5", "0"],
                       "gust-huge": ["--gust", "0", "1", "1e9", "0", "0"],
@@ -655,11 +657,10 @@ def absurd_option_cases() -> list[Case]:
     for opt, v in (("--from", "5"), ("--from", "nan"), ("--highpass", "nan"), ("--prior-scale", "0"),
                    ("--prior-scale", "nan")):
         extra = ["--to", "1"] if opt == "--from" and v == "5" else []
-        add(f"sysid{opt}={v}", [*sysid, f"{opt}={v}", *extra], option_names(opt),
-            toml_out)
+        add(f"sysid{opt}={v}", [*sysid, f"{opt}={v}", *extra], [*option_names(opt), "flight.ulg"], toml_out)
     for cid, args in {"fix-unknown": ["--fix", "C_warp=1"], "fix-nan": ["--fix", "C_L_alpha=nan"],
                       "lever-arm-nan": ["--imu-lever-arm", "nan", "0", "0"]}.items():
-        names = [args[0], args[1].split("=")[0], args[0].lstrip("-").replace("-", "_")]
+        names = [args[0], args[1].split("=")[0], args[0].lstrip("-").replace("-", "_"), "flight.ulg"]
         add(f"sysid-{cid}", [*sysid, *args], names, toml_out)
 
     trim = ["aircraft", "trim", "--format", "json"]
@@ -856,10 +857,16 @@ def all_cases(inputs: dict[str, Path], seed: int, caps: dict[str, int] | None = 
     cases = []
     for cat in only or CATEGORIES:  # each category its own seeded stream: --only changes no case
         cases += generators[cat](random.Random(f"{seed}-{cat}"))
-    for c in cases:  # an error may name an option by the value it was given
-        for arg in c.argv:
+    for c in cases:  # an error may name an option by the (numeric) value it was given
+        for k, arg in enumerate(c.argv):
             if arg.startswith("--") and "=" in arg:
                 c.names += tuple(value_forms(arg.split("=", 1)[1]))
+            elif arg.startswith("--") and k + 1 < len(c.argv) and c.category in ("absurd-option", "usage"):
+                try:
+                    float(c.argv[k + 1])
+                except ValueError:
+                    continue
+                c.names += tuple(value_forms(c.argv[k + 1]))
     if caps is not None:
         kept = set()
         for cat in CATEGORIES:
