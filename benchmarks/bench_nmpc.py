@@ -10,10 +10,12 @@ sub-steps, Q = diag(2 I3, I3, 20 I9, I3), R = diag(10, 20, 20, 20), Q_N = 5 Q, p
 
 Reports median / p99 / max step time, SQP iterations, success rate, the build times (first build
 into an empty cache, then cached), and — when the acados environment is given (or
-$ACADOS_PYTHON is set) — the anchor's numbers from the same run on the same machine, the
-distance between the two closed loops' positions after 5 s (must be ≤ 0.05 m) and the largest
-position and input differences over the whole first 5 s (``closed_loop_agreement``, asserted by
-tests/control/test_nmpc_acados.py).
+$ACADOS_PYTHON is set) — the anchor's numbers for both acados variants (partial and full
+condensing) from the same run on the same machine, the ratios to the faster variant (targets:
+median <= 0.8, p99 <= 0.5), and the closed-loop agreement over the first 5 s
+(``closed_loop_agreement``, also asserted by tests/control/test_nmpc_acados.py). Exits 1 when
+fwctl and either acados variant disagree: largest position difference > 0.05 m or largest
+applied-input difference > 1e-3. Both solvers use the same convergence measure (:data:`CONVERGENCE`).
 """
 
 from __future__ import annotations
@@ -69,9 +71,21 @@ def fwctl_closed_loop(duration: float = 20.0) -> dict:
             "success_pct": 100.0 * float(np.mean(ok)), "positions": xs, "inputs": us}
 
 
-def acados_closed_loop(python: str, duration: float, anchor: Path = ANCHOR) -> dict | None:
-    """The anchor's acados closed loop (copied to a scratch folder, run by ``python``), or None
-    with the reason on stderr."""
+ACADOS_VARIANTS = ("acados_pcond", "acados_fcond")
+"""The anchor's two acados configurations: partial condensing + HPIPM, full condensing + HPIPM."""
+
+CONVERGENCE = ("both solvers stop when the primal residual (dynamics gaps, bounds) <= 1e-6 and the "
+               "stationarity, the inf-norm of the Lagrangian's gradient with the QP's multipliers, <= 1e-4 "
+               "(fwctl: NMPCConfig tol_primal / tol_stationarity; acados: nlp_solver_tol_eq/ineq and "
+               "nlp_solver_tol_stat)")
+
+MAX_POSITION_DIFFERENCE_M = 0.05
+MAX_INPUT_DIFFERENCE = 1e-3
+
+
+def acados_closed_loop(python: str, duration: float, anchor: Path = ANCHOR, variant: str = "acados_pcond") -> dict | None:
+    """The anchor's acados closed loop (copied to a scratch folder, run by ``python``) with
+    ``variant`` (:data:`ACADOS_VARIANTS`), or None with the reason on stderr."""
     if not anchor.is_dir():
         print(f"acados anchor not found at {anchor}", file=sys.stderr)
         return None
@@ -79,7 +93,7 @@ def acados_closed_loop(python: str, duration: float, anchor: Path = ANCHOR) -> d
         scratch = Path(tmp) / "nmpc_bench"
         shutil.copytree(anchor, scratch)
         env = dict(os.environ, PYTHONPATH=str(scratch))
-        proc = subprocess.run([python, str(HERE / "acados_driver.py"), "acados_pcond", str(duration)],
+        proc = subprocess.run([python, str(HERE / "acados_driver.py"), variant, str(duration)],
                               cwd=scratch, env=env, capture_output=True, text=True)
         if proc.returncode != 0:
             print("acados run failed:\n" + proc.stderr[-2000:], file=sys.stderr)
@@ -99,7 +113,7 @@ def closed_loop_agreement(a: dict, b: dict, until_s: float = 5.0, dt_s: float = 
     return float(np.linalg.norm(pa - pb, axis=1).max()), np.abs(ua - ub).max(axis=0)
 
 
-def main() -> None:
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=3, help="closed loops (fresh controller each, cached build)")
     ap.add_argument("--duration", type=float, default=20.0)
@@ -109,6 +123,7 @@ def main() -> None:
     from _machine import describe_machine
 
     print("machine:", json.dumps(describe_machine()))
+    print("convergence:", CONVERGENCE)
     first_build = None
     if not a.skip_first_build:
         with tempfile.TemporaryDirectory() as tmp:
@@ -120,15 +135,16 @@ def main() -> None:
             first_build = float(out.stdout.strip().splitlines()[-1])
     runs = [fwctl_closed_loop(a.duration) for _ in range(a.repeat)]
     rows = [("fwctl", r) for r in runs]
-    acados = []
+    acados: dict[str, list[dict]] = {}
     if a.acados_python:
-        for _ in range(a.repeat):
-            r = acados_closed_loop(a.acados_python, a.duration)
-            if r is not None:
-                acados.append(r)
-                rows.append(("acados_pcond", r))
-    print(f"\nfirst build (empty cache): {first_build:.1f} s" if first_build is not None else "")
-    print(f"cached build: {runs[-1]['build_s']:.2f} s")
+        for variant in ACADOS_VARIANTS:
+            for _ in range(a.repeat):
+                r = acados_closed_loop(a.acados_python, a.duration, variant=variant)
+                if r is not None:
+                    acados.setdefault(variant, []).append(r)
+                    rows.append((variant, r))
+    print(f"\nfirst build (empty cache): {first_build:.1f} s (target <= 15 s)" if first_build is not None else "")
+    print(f"cached build: {runs[-1]['build_s']:.3f} s (target <= 0.1 s)")
     print("\n| solver | run | median ms | p99 ms | max ms | SQP it. mean | success % | build s |")
     print("|---|---|---|---|---|---|---|---|")
     for k, (name, r) in enumerate(rows):
@@ -136,19 +152,37 @@ def main() -> None:
               f"{r['iters_mean']:.2f} | {r['success_pct']:.1f} | {r['build_s']:.2f} |")
     med = float(np.median([r["median_ms"] for r in runs]))
     p99 = float(np.median([r["p99_ms"] for r in runs]))
-    print(f"\nfwctl (median over runs): median {med:.3f} ms (target <= 1.0), p99 {p99:.3f} ms (target <= 8)")
-    if acados:
-        i5 = int(round(5.0 / 0.01)) - 1
-        d = np.linalg.norm(np.array(runs[0]["positions"][i5]) - np.array(acados[0]["positions"][i5]))
-        am = float(np.median([r["median_ms"] for r in acados]))
-        ap99 = float(np.median([r["p99_ms"] for r in acados]))
-        print(f"acados (median over runs): median {am:.3f} ms, p99 {ap99:.3f} ms; ratio fwctl/acados median {med / am:.2f}, "
-              f"p99 {p99 / ap99:.2f}")
-        print(f"position after 5 s: fwctl vs acados differ by {d:.4f} m (must be <= 0.05 m)")
-        d_max, du_max = closed_loop_agreement(runs[0], acados[0])
-        print(f"first 5 s: max position difference {d_max:.4f} m, max input difference "
-              + ", ".join(f"{v:.2e}" for v in du_max) + " (delta_t, delta_e, delta_a, delta_r)")
+    print(f"\nfwctl (median over runs): median {med:.3f} ms, p99 {p99:.3f} ms")
+    if not a.acados_python:
+        print("no acados environment (--acados-python or $ACADOS_PYTHON): no comparison, no agreement check")
+        return 0
+    if set(acados) != set(ACADOS_VARIANTS):
+        print(f"acados variants missing: {sorted(set(ACADOS_VARIANTS) - set(acados))}", file=sys.stderr)
+        return 1
+    summary = {v: (float(np.median([r["median_ms"] for r in rs])), float(np.median([r["p99_ms"] for r in rs])))
+               for v, rs in acados.items()}
+    for v, (am, ap99) in summary.items():
+        print(f"{v} (median over runs): median {am:.3f} ms, p99 {ap99:.3f} ms; fwctl/{v}: median "
+              f"{med / am:.2f}, p99 {p99 / ap99:.2f}")
+    best_med = min(m for m, _ in summary.values())
+    best_p99 = min(p for _, p in summary.values())
+    ok_med, ok_p99 = med <= 0.8 * best_med, p99 <= 0.5 * best_p99
+    print(f"against the faster acados variant: median ratio {med / best_med:.2f} (target <= 0.8: "
+          f"{'met' if ok_med else 'NOT met'}), p99 ratio {p99 / best_p99:.2f} (target <= 0.5: "
+          f"{'met' if ok_p99 else 'NOT met'})")
+    agree = True
+    for v, rs in acados.items():
+        d_max, du_max = closed_loop_agreement(runs[0], rs[0])
+        good = d_max <= MAX_POSITION_DIFFERENCE_M and float(du_max.max()) <= MAX_INPUT_DIFFERENCE
+        agree &= good
+        print(f"fwctl vs {v}, first 5 s: max position difference {d_max:.4f} m (<= {MAX_POSITION_DIFFERENCE_M}), "
+              "max input difference " + ", ".join(f"{x:.2e}" for x in du_max)
+              + f" (delta_t, delta_e, delta_a, delta_r; <= {MAX_INPUT_DIFFERENCE:g}): {'agree' if good else 'DISAGREE'}")
+    if not agree:
+        print("fwctl and acados disagree on the anchor problem", file=sys.stderr)
+        return 1
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
