@@ -83,12 +83,17 @@ def _command_line() -> str:
               help="Give up when no vehicle heartbeat arrives within this, s.")
 @click.option("--busy-wait/--no-busy-wait", default=True, show_default=True,
               help="Spin between control periods (a real-time loop keeps its core; costs one core) or sleep.")
+@click.option("--latency-compensation/--no-latency-compensation", default=FlyConfig.latency_compensation,
+              show_default=True,
+              help="Solve from the vehicle's state predicted over the link's dead time (state age + TIMESYNC "
+                   "round trip + solve time) against the reference that far ahead.")
 @signing_option
 @click.option("--output", "-o", "output", type=click.Path(dir_okay=False), default="flight.mcap", show_default=True,
               help="Output MCAP file (opens in fwctl score and Foxglove like a sim flight).")
 @format_option
 def fly_command(url, plan_file, aircraft, duration, takeover, max_deviation, stale_state, max_fallbacks, frame,
-                rate_hz, sampling, mode, config_file, connect_timeout, busy_wait, signing_key, output, fmt) -> None:
+                rate_hz, sampling, mode, config_file, connect_timeout, busy_wait, latency_compensation, signing_key,
+                output, fmt) -> None:
     """Fly a plan with the NMPC on a PX4 vehicle over MAVLink, in real time.
 
     Sends body-rate + thrust setpoints (SET_ATTITUDE_TARGET) in OFFBOARD at the control rate and
@@ -105,7 +110,7 @@ def fly_command(url, plan_file, aircraft, duration, takeover, max_deviation, sta
     cfg = FlyConfig(duration_s=duration, control_period_s=1.0 / rate_hz, takeover=takeover,
                     max_deviation_m=max_deviation, stale_state_s=stale_state, max_fallbacks=max_fallbacks,
                     frame=frame, sampling=sampling, busy_wait=busy_wait,
-                    connect_timeout_s=connect_timeout)
+                    connect_timeout_s=connect_timeout, latency_compensation=latency_compensation)
     key = parse_signing_key(signing_key) if signing_key else None
     mpc = NMPC(plan.aircraft, cfg_nmpc, control_period_s=cfg.control_period_s)  # built before connecting
     link = MavLink(url, system=FLY_SYSTEM_ID, component=FLY_COMPONENT_ID, signing_key=key)

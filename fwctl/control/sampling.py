@@ -49,7 +49,7 @@ class SampledHorizon:
     horizon: Horizon
     s_nodes: np.ndarray
     progress_speed_m_s: float
-    reference: dict  # REFERENCE_FIELDS columns at the nodes (node 0 is "now")
+    reference: dict  # REFERENCE_FIELDS columns at the nodes (row 0 is "now"; with ahead_s, one row more)
 
 
 class NominalTable:
@@ -191,18 +191,28 @@ class ReferenceSampler:
             self._wind_table = (key, NominalTable.for_wind(self.plan, wind))
         return self._wind_table[1]
 
-    def horizon(self, t_s: float, x_est: np.ndarray, wind_est: np.ndarray, *, advance_s: float) -> SampledHorizon:
-        """The reference for the step at time t_s; afterwards s advances by ``advance_s`` seconds."""
+    def horizon(self, t_s: float, x_est: np.ndarray, wind_est: np.ndarray, *, advance_s: float,
+                ahead_s: float = 0.0) -> SampledHorizon:
+        """The reference for the step at time t_s; afterwards s advances by ``advance_s`` seconds.
+
+        ``ahead_s`` > 0 (s): the horizon starts that far ahead of the target's arc length now
+        (for a state predicted over a link's dead time); the reference's first row stays the
+        target's now (what a flight record compares the measured state with), the horizon is
+        the rows after it."""
         wind = np.asarray(wind_est, dtype=float)
         if self.progress == "project":
             self.s = float(self.plan.path.project(x_est[0:3], self.s))
         s0 = self.s
         sampling_wind = wind if self.strategy != "time" else np.zeros(3)
         s_nodes, v_s = self._nodes(s0, sampling_wind)
+        now_row = 0
+        if ahead_s > 0.0:
+            s_nodes = np.concatenate(([s0], s_nodes + v_s * ahead_s))
+            now_row = 1
         table = self._table if self._table is not None else self._steady_wind_table(sampling_wind)
         if table is not None:
             p, t = self.plan.path.eval_s(s_nodes, 1, sigma_fn=table.sigma_fn)
-            self._t_guess = t
+            self._t_guess = t[now_row:]
             ref = table.evaluate(s_nodes, p)
             self._guess = None  # a stale inversion is no warm start after a stretch on a table
             if self.strategy == "wind-aware":  # the paper: only the reference velocity changes
@@ -213,14 +223,14 @@ class ReferenceSampler:
             ref = self.plan.reference_at(s_nodes, sampling_wind if self.strategy != "time" else self.plan.wind_ned_m_s,
                                          sampling=self.strategy, guess=self._guess)
             self._guess = ref.get("sample")
-            v = ref["x"][:, STATE.slice("v")]
+            v = ref["x"][now_row:, STATE.slice("v")]
             self._t_guess = v / np.linalg.norm(v, axis=1, keepdims=True)  # ground velocity is along the path
         # the airspeed to track is the planned one (the paper's metric), whatever the sampling
         ref["airspeed_m_s"] = np.full(len(s_nodes), self.V)
-        u = ref["u"][: self.N].copy() if self._trim_u is None else np.tile(self._trim_u, (self.N, 1))
+        u = ref["u"][now_row:now_row + self.N].copy() if self._trim_u is None else np.tile(self._trim_u, (self.N, 1))
         jumped = any(self._s_prev < j <= s0 for j in self._jumps)
         self._s_prev = s0
         if self.progress == "integrate":
             self.s = s0 + v_s * advance_s
-        hz = Horizon(np.ascontiguousarray(ref["x"]), u, discontinuity=jumped)
-        return SampledHorizon(hz, s_nodes, v_s, ref)
+        hz = Horizon(np.ascontiguousarray(ref["x"][now_row:]), u, discontinuity=jumped)
+        return SampledHorizon(hz, s_nodes[now_row:], v_s, ref)

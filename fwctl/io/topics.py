@@ -77,6 +77,8 @@ REALTIME_FIELDS = (
     "missed_deadline",  # 1 when the setpoint left after the period's end (or not at all)
     "streaming",  # 1 when setpoints were sent this period (0: shadow mode or handed back)
     "offboard",  # 1 when the vehicle's last heartbeat said OFFBOARD
+    "round_trip_s",  # the link's round trip by MAVLink TIMESYNC (median of the latest; NaN before one)
+    "prediction_s",  # how far ahead the measured state was predicted before the solve (0: not)
 )
 
 # Noisy sensor view of the flight (what a real log would hold); sysid reads this.

@@ -4,11 +4,21 @@ The loop, once per control period T (default 10 ms, the paper's 100 Hz)::
 
     messages → telemetry              the vehicle's state as PX4 streams it (fwctl.link.telemetry)
     x̂, ŵ = telemetry.state(), .wind() in the plan's frame; stale (> 0.2 s) → hand back
-    cmd = controller.step(t, x̂, ŵ)    the NMPC with its reference sampling (fwctl.sim.tracking)
+    x̂⁺ = predict(x̂, d)                the state carried over the link's dead time d (below)
+    cmd = controller.step(t, x̂, ŵ)    the NMPC with its reference sampling (fwctl.sim.tracking),
+                                      solved from x̂⁺ against the reference d ahead
     ω_sp, T_sp = lead rate setpoint, thrust of the optimal solution
     link ← SET_ATTITUDE_TARGET         body rates + thrust, attitude ignored (streaming only)
     recorder ← the period's rows       the topics of a fwctl sim flight + the deadline accounting
     checks                             corridor (--max-deviation), solver fallbacks in a row, mode
+
+Latency compensation (``latency_compensation``, on by default): a setpoint acts on the vehicle
+one dead time d after the state it was computed from was measured: d = the state's age here +
+the link's round trip (MAVLink ``TIMESYNC``, which PX4 answers; requested every
+:data:`TIMESYNC_EVERY_S`) + the expected solve time. The NMPC solves from the measured state
+carried d forward by the dynamics core (RK4) under the last command, against the reference d
+ahead, so the dead time does not eat into its stability margin; the flight record keeps the
+measured state and the reference of now.
 
 PX4's offboard rules: setpoints stream (``prestream_s``) before ``MAV_CMD_DO_SET_MODE`` asks for
 OFFBOARD, and keep streaming; handing back stops the stream and asks for the mode the vehicle was
@@ -36,7 +46,7 @@ from fwctl.io.fly_artifact import FlyRecorder
 from fwctl.link import protocol as proto
 from fwctl.link.telemetry import FRAMES, VehicleTelemetry
 from fwctl.model.airdata import air_data_from_kinematics
-from fwctl.model.layout import INPUT, STATE, rotation_from_state
+from fwctl.model.layout import INPUT, STATE, orthonormalize, rotation_from_state
 from fwctl.sim.closed_loop import SimStats
 from fwctl.sim.plant import Measurements
 from fwctl.sim.runner import solver_summary
@@ -45,6 +55,15 @@ from fwctl.sim.tracking import TrackingController
 #: Telemetry fwctl fly asks for, Hz (None: the control rate).
 REQUESTED_RATES_HZ = {"ATTITUDE_QUATERNION": None, "LOCAL_POSITION_NED": None, "VFR_HUD": 20.0,
                       "WIND_COV": 10.0, "HIGHRES_IMU": 50.0, "HOME_POSITION": 1.0}
+
+#: How often (s) fwctl fly measures the link's round trip with a TIMESYNC request.
+TIMESYNC_EVERY_S = 0.5
+
+#: The longest dead time (s) a state is predicted over (a staler state ends the flight anyway).
+MAX_PREDICTION_S = 0.2
+
+#: RK4 sub-steps of the dead-time prediction (≤ 12.5 ms each at 50 ms).
+PREDICTION_SUBSTEPS = 4
 
 #: The corridor check (distance to the plan) runs every this many periods.
 CORRIDOR_EVERY = 10
@@ -75,6 +94,7 @@ class FlyConfig:
     horizon_every: int = 10
     pose_every: int = 5
     busy_wait: bool = True  # spin between periods instead of sleeping (see _wait_until)
+    latency_compensation: bool = True  # predict the state over the link's dead time (module docstring)
 
     def __post_init__(self):
         if self.duration_s is not None and not self.duration_s > 0:
@@ -149,6 +169,35 @@ def _wait_until(due: float, spin_s: float) -> None:
         pass
 
 
+class StatePredictor:
+    """The measured state carried over a dead time: :meth:`predict` integrates the dynamics core
+    (RK4, :data:`PREDICTION_SUBSTEPS` sub-steps) for ``d`` s under a held input and wind, with R
+    re-orthonormalised (the named state layout; NED m, m/s; body FRD rad/s)."""
+
+    def __init__(self, aircraft):
+        from fwctl.codegen import compiled_direct
+        from fwctl.model.dynamics import rk4_function
+
+        self._f = compiled_direct(rk4_function(PREDICTION_SUBSTEPS))[0]  # compiled once, cached
+        self._f.set("params", aircraft.param_vector())
+        self._x_next = self._f.output("x_next")
+
+    def predict(self, x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray, d_s: float) -> np.ndarray:
+        """``x`` after ``d_s`` s (clamped to [0, MAX_PREDICTION_S]) under input ``u`` (the input
+        layout) in the wind ``wind_ned`` (NED m/s); ``x`` itself when d_s is 0."""
+        d = min(max(float(d_s), 0.0), MAX_PREDICTION_S)
+        if d == 0.0:
+            return x
+        f = self._f
+        f.set("x", x)
+        f.set("u", u)
+        f.set("wind", wind_ned)
+        f.set("h", d)
+        f.evaluate()
+        xn = self._x_next[:, 0].copy()
+        return orthonormalize(xn) if np.all(np.isfinite(xn)) else x
+
+
 class _Clock:
     def __init__(self):
         self.t0 = time.monotonic()
@@ -200,6 +249,7 @@ class OffboardFlight:
         self.on_event = on_event
         self.m = proto.mavlink_module()
         self.clock = _Clock()
+        self.predictor = StatePredictor(plan.aircraft)  # built before connecting, like the NMPC
 
     # --- helpers ----------------------------------------------------------------------------------
     def _event(self, text: str) -> None:
@@ -218,6 +268,10 @@ class OffboardFlight:
             self.clock.boot_ms(), self.sys, self.comp, proto.rate_setpoint_type_mask(), [1.0, 0.0, 0.0, 0.0],
             float(omega_sp[0]), float(omega_sp[1]), float(omega_sp[2]), float(np.clip(thrust, 0.0, 1.0))))
 
+    def _send_timesync(self) -> None:
+        """A TIMESYNC request stamped with our clock (ns); the reply gives the round trip."""
+        self.link.send(self.link.mav.timesync_encode(0, time.monotonic_ns()))
+
     def _poll(self) -> None:
         now = self.clock.now()
         for msg in self.link.poll():
@@ -230,8 +284,12 @@ class OffboardFlight:
 
     def _wait_state(self, timeout_s: float = 5.0) -> None:
         end = self.clock.now() + timeout_s
+        next_sync = -math.inf
         while self.clock.now() < end:
             _heartbeat(self.link)
+            if self.clock.now() >= next_sync:
+                self._send_timesync()
+                next_sync = self.clock.now() + 0.1
             self._poll()
             if self.tel.complete and self.tel.mode is not None and self.tel.age_s(self.clock.now()) < 0.5:
                 return
@@ -319,6 +377,9 @@ class OffboardFlight:
         last_request = -math.inf
         fallbacks_in_row = 0
         s_proj = self.controller.sampler.s
+        predictor = self.predictor
+        u_last = None
+        next_sync = 0.0
         ended_by, message = "duration", ""
         decided_at = None
         start = clock.now()
@@ -356,11 +417,22 @@ class OffboardFlight:
                     streaming = False
                     break
                 x_hat, w_hat = tel.state(), tel.wind()
+                if t >= next_sync:
+                    self._send_timesync()
+                    next_sync = t + TIMESYNC_EVERY_S
+                rtt = tel.round_trip_s
+                x_solve, ahead = None, 0.0
+                if cfg.latency_compensation and u_last is not None:
+                    recent = [v for v in rows["solve_time_s"][-20:] if math.isfinite(v)]
+                    ahead = min(age + (rtt if math.isfinite(rtt) else 0.0) + (float(np.median(recent)) if recent
+                                                                               else 0.0), MAX_PREDICTION_S)
+                    x_solve = predictor.predict(x_hat, u_last, w_hat, ahead)
                 # the reference advances by the time to the next period, plus any periods skipped
                 self.controller.control_period_s = T * (k - k_last)
                 k_last = k
-                cmd = self.controller.step(t, x_hat, w_hat)
+                cmd = self.controller.step(t, x_hat, w_hat, predicted=x_solve, ahead_s=ahead)
                 res = cmd.result
+                u_last = res.u
                 omega_sp = self.controller.lead_rate_setpoint(res)
                 thrust = float(res.u[INPUT.index("delta_t")])
                 sent = math.nan
@@ -375,7 +447,7 @@ class OffboardFlight:
                     "state_age_s": age, "lateness_s": wake - due, "solve_time_s": res.solve_time_s,
                     "send_time_s": send_time, "state_to_setpoint_s": sent - tel.newest_rx,
                     "missed_deadline": float(missed), "streaming": float(streaming),
-                    "offboard": float(mode == proto.OFFBOARD)})
+                    "offboard": float(mode == proto.OFFBOARD), "round_trip_s": rtt, "prediction_s": ahead})
                 for f, v in (("state_age_s", age), ("solve_time_s", res.solve_time_s), ("send_time_s", send_time),
                              ("state_to_setpoint_s", sent - tel.newest_rx), ("missed_deadline", float(missed))):
                     rows[f].append(v)
@@ -424,6 +496,9 @@ class OffboardFlight:
         if handback["mode"]:
             message = f"{message}; {handback['text']}" if message else handback["text"]
         summary = realtime_summary(rows, T)
+        if tel.round_trips:
+            summary["round_trip_median_ms"] = 1e3 * tel.round_trip_s
+        summary["latency_compensation"] = cfg.latency_compensation
         solver = solver_summary(stats.solve_times_s, stats.sqp_iterations)
         solver.update(fallbacks=stats.fallbacks, not_converged=stats.not_converged,
                       interrupted=ended_by == "interrupted")

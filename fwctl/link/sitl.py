@@ -16,7 +16,9 @@ signal, its rates are used only in OFFBOARD; ``MAV_CMD_DO_SET_MODE`` to OFFBOARD
 while that signal is fresher than the offboard-loss time (PX4's ``COM_OF_LOSS_T``, default 1 s);
 in OFFBOARD, a signal older than that is the offboard-loss failsafe, which switches to Hold
 (AUTO.LOITER about the current position: PX4's ``COM_OBL_RC_ACT`` = 5). Heartbeats carry PX4's
-custom modes; ``MAV_CMD_SET_MESSAGE_INTERVAL`` sets the telemetry rates. The vehicle starts
+custom modes; ``MAV_CMD_SET_MESSAGE_INTERVAL`` sets the telemetry rates; a ``TIMESYNC`` request
+(``tc1`` = 0) is answered with the vehicle's clock in ``tc1`` and the request's ``ts1``, as PX4's
+timesync does. The vehicle starts
 airborne and trimmed at the plan's start, in Hold on an orbit tangent to the plan there.
 """
 
@@ -194,6 +196,8 @@ class SitlVehicle:
             if msg.target_system not in (0, self.cfg.system_id):
                 return
             self._command(msg)
+        elif kind == "TIMESYNC" and msg.tc1 == 0:  # a request: answer with our clock, as PX4 does
+            self.link.send(self.mav.timesync_encode(time.monotonic_ns(), msg.ts1))
 
     def _command(self, msg) -> None:
         m = self.m

@@ -8,7 +8,9 @@ Per message (each stamped with the local monotonic time it arrived):
 * ``HOME_POSITION``: home in that local frame (``frame="home"`` puts the plan's origin there);
 * ``VFR_HUD``: airspeed and throttle; ``WIND_COV``: the vehicle's wind estimate (NED, towards);
 * ``HIGHRES_IMU``: specific force (body FRD); ``HEARTBEAT``: the vehicle's mode;
-* ``COMMAND_ACK`` and ``STATUSTEXT``: kept for the flight record.
+* ``COMMAND_ACK`` and ``STATUSTEXT``: kept for the flight record;
+* ``TIMESYNC`` replies (``tc1`` ≠ 0) to the requests ``fwctl fly`` stamps with its own clock in
+  ``ts1`` (ns): the link's round trip, as PX4's timesync measures it (:attr:`round_trip_s`).
 
 :meth:`VehicleTelemetry.state` gives the named state (:data:`fwctl.model.layout.STATE`) in the
 plan's frame and :meth:`age_s` how old the older of attitude and position is.
@@ -26,6 +28,9 @@ from fwctl.model.layout import make_state
 from fwctl.model.rotation import quat_to_R
 
 FRAMES = ("home", "local")
+
+#: TIMESYNC round trips the median is taken over.
+ROUND_TRIPS_KEPT = 9
 
 
 @dataclass
@@ -50,6 +55,7 @@ class VehicleTelemetry:
     heartbeat_rx: float = -math.inf
     acks: list = field(default_factory=list)
     texts: list = field(default_factory=list)
+    round_trips: list = field(default_factory=list)  # s, the latest TIMESYNC round trips
 
     def update(self, msg, rx_s: float) -> None:
         """Take in one message received at monotonic time ``rx_s``."""
@@ -87,6 +93,15 @@ class VehicleTelemetry:
             self.acks.append((rx_s, int(msg.command), int(msg.result)))
         elif kind == "STATUSTEXT":
             self.texts.append((rx_s, msg.text))
+        elif kind == "TIMESYNC" and msg.tc1 != 0:  # a reply to our request stamped ts1 (ns, our clock)
+            rtt = rx_s - msg.ts1 * 1e-9
+            if 0.0 <= rtt < 5.0:
+                self.round_trips = (self.round_trips + [rtt])[-ROUND_TRIPS_KEPT:]
+
+    @property
+    def round_trip_s(self) -> float:
+        """The link's round trip (s): the median of the latest TIMESYNC round trips (NaN before one)."""
+        return float(np.median(self.round_trips)) if self.round_trips else math.nan
 
     @property
     def complete(self) -> bool:

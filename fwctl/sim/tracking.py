@@ -89,10 +89,14 @@ class TrackingController:
         self._omega = STATE.slice("omega")
         self._i_thrust = INPUT.index("delta_t")
 
-    def step(self, t_s: float, x_hat: np.ndarray, wind_est: np.ndarray) -> Command:
+    def step(self, t_s: float, x_hat: np.ndarray, wind_est: np.ndarray, *, predicted: np.ndarray | None = None,
+             ahead_s: float = 0.0) -> Command:
+        """One period from the estimate ``x_hat``; ``predicted``: that state carried ``ahead_s``
+        (s) forward (over a link's dead time), which the NMPC then solves from, against the
+        reference that far ahead (:meth:`ReferenceSampler.horizon`)."""
         mpc = self.nmpc
-        sampled = self.sampler.horizon(t_s, x_hat, wind_est, advance_s=self.control_period_s)
-        res = mpc.step(x_hat, sampled.horizon, wind_est)
+        sampled = self.sampler.horizon(t_s, x_hat, wind_est, advance_s=self.control_period_s, ahead_s=ahead_s)
+        res = mpc.step(x_hat if predicted is None else predicted, sampled.horizon, wind_est)
         u_cmd = res.u.copy()
         om = self._omega
         if self.rate_loop is not None:
