@@ -2,6 +2,7 @@
 
 Steps: :func:`sysid.data.load_identification_data` (segments, alignment, biases, air data),
 :func:`sysid.regression.equation_error` (measured coefficients, least squares, identifiability),
+:func:`sysid.residuals.residual_report` (what each group's residual says the model lacks),
 optionally :func:`sysid.output_error.refine`, then a new :class:`fwctl.aircraft.Aircraft` made
 with ``with_aero`` from the identified coefficients (the others kept from the base file) and a
 provenance naming the log, the segments, R² per group and the method.
@@ -18,6 +19,7 @@ from fwctl.aircraft import Aircraft, Provenance
 from sysid.checks import DECISIVE, R2_MIN, aircraft_problems, coefficient_problem
 from sysid.data import IdentificationData, concatenate, load_identification_data
 from sysid.regression import GROUPS, GroupFit, MeasuredCoefficients, equation_error, excitation_report
+from sysid.residuals import residual_report
 from sysid.verdict import Assessment, assessment, coefficient_verdict
 
 COARSE_RATE_HZ = 20.0
@@ -139,6 +141,10 @@ def identify(log_path_or_data, base_aircraft: Aircraft, options: SysidOptions | 
     exc = excitation_report(data)
     warnings = list(data.warnings) + _coarseness_warnings(data, exc, base_aircraft)
     problems = _refuse_unphysical(fits)
+    # the residuals in the band the slopes were fitted in (the frequency domain: above the default high-pass)
+    residuals = residual_report(fits, data, meas.regressors, info.get("highpass_hz") or opt.highpass_hz)
+    info["residuals"] = {g: r.as_dict() for g, r in residuals.items()}
+    warnings += [w for w in (r.warning() for r in residuals.values()) if w]
     estimates: dict[str, float] = {}
     table: list[TableRow] = []
     user_fixed = dict(opt.fixed)

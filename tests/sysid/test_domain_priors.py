@@ -162,3 +162,41 @@ def test_residual_autocorrelation_covariance_widens_for_coloured_residuals():
         plain = float(e @ e) / n * np.linalg.inv(X.T @ X)
         ratio = mk[1, 1] / plain[1, 1]
         assert lo < ratio < hi, ratio
+
+
+def test_residual_check_names_the_term_a_model_lacks(transient_flight):
+    """The residual check on the flight's own samples: a residual made of an unmodelled throttle
+    term (+ white noise) is flagged as throttle structure in that group only; a white residual is
+    not flagged and has a one-sample correlation time; a negligible residual is never flagged."""
+    from types import SimpleNamespace
+
+    from sysid.residuals import residual_report
+
+    ac, p = transient_flight
+    data = load_identification_data(p, ac)
+    rng = np.random.default_rng(3)
+    n = len(data)
+    measured = rng.standard_normal(n)  # unit variance: the residuals below are 5-10 % of it
+    throttle = data.inputs[:, 0] - data.inputs[:, 0].mean()
+    thr = 0.2 * throttle / throttle.std() + 0.1 * rng.standard_normal(n)
+    fits = {"C_m": SimpleNamespace(residual=thr, measured=measured),
+            "C_l": SimpleNamespace(residual=0.3 * rng.standard_normal(n), measured=measured),
+            "C_n": SimpleNamespace(residual=0.01 * throttle / throttle.std(), measured=measured)}
+    rep = residual_report(fits, data, {})
+    assert rep["C_m"].flags[0] == "throttle" and rep["C_m"].shares["throttle"] > 0.6
+    assert "propulsive" in rep["C_m"].warning() and rep["C_m"].warning().startswith("C_m:")
+    assert rep["C_l"].flags == () and rep["C_l"].warning() is None
+    assert rep["C_l"].correlation_time_s == pytest.approx(1.0 / data.rate_hz)
+    assert rep["C_n"].flags == ()  # all throttle, but 0.01 % of the measured variance
+
+
+def test_residual_check_raises_no_false_alarm_on_a_model_with_the_right_structure(transient_flight):
+    """fwctl's own aircraft flown by fwctl's own model in light turbulence: every group's
+    structure is the fitted one, so the check reports every group and flags none (the gusts' α
+    and β errors correlate with α̇ and α·β, but below the flagging share)."""
+    ac, p = transient_flight
+    res = identify(p, ac, SysidOptions(domain="time"))
+    rep = res.info["residuals"]
+    assert set(rep) == {"C_L", "C_D", "C_Y", "C_l", "C_m", "C_n"}
+    assert all(r["flags"] == [] for r in rep.values()), {g: (r["unexplained_share"], r["shares"]) for g, r in rep.items()}
+    assert not any("the model is too simple" in w for w in res.warnings)
