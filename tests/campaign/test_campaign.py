@@ -25,7 +25,7 @@ def _campaign_module():
 
 def test_the_sitl_argument_errors_of_the_campaign_hold_no_defect(tmp_path, fwctl_env):
     proc = subprocess.run([sys.executable, str(SCRIPT), "--out", str(tmp_path), "--only", "usage",
-                           "--match", "usage-sitl", "--limit", "8", "--jobs", "2"],
+                           "--all", "--match", "usage-sitl", "--limit", "8", "--jobs", "2"],
                           capture_output=True, text=True, env=fwctl_env, timeout=170)
     doc = json.loads((tmp_path / "campaign.json").read_text(encoding="utf-8"))
     cases = doc["cases"]

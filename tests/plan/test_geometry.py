@@ -238,7 +238,7 @@ def test_with_jumps_offsets_positions_only(open20):
         np.testing.assert_array_equal(jmp[k], base[k])
     assert jumped.length_m == path.length_m
     assert [j[0] for j in jumped.jumps] == [300.0, 600.0]
-    with pytest.raises(ValueError):
+    with pytest.raises(ConfigError, match="outside the path"):  # one line for `fwctl plan --jump`
         path.with_jumps([(path.length_m + 1.0, off1)])
 
 
