@@ -31,9 +31,7 @@ from fwctl.model.rotation import R_to_quat
 from fwctl.model.trim import trim
 from fwctl.plan.columns import reference_columns
 from fwctl.plan.plan import Plan
-from fwctl.plan.sampling import check_progress_wind, check_sampling, sampling_speed
-
-PROGRESS_MODES = ("integrate", "project")
+from fwctl.plan.sampling import PROGRESS_MODES, check_progress_wind, check_sampling, sampling_speed
 
 _STATE_ELEMENTS = dict(STATE.blocks)
 # columns of the nominal table: velocity, rotation and body rates (state layout), the inputs,

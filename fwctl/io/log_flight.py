@@ -14,6 +14,7 @@ import numpy as np
 
 from fwctl.errors import ArtifactError, ConfigError, LogError
 from fwctl.io import topics
+from fwctl.io.choices import ALIGN_NEAREST, ALIGN_SETPOINTS, ALIGN_TIME, ALIGNMENTS  # noqa: F401
 from fwctl.io.flight_artifact import path_from_reference_rows
 from fwctl.io.log_types import CANONICAL_FIELDS, FlightLog
 from fwctl.io.mcap import Artifact
@@ -22,14 +23,6 @@ from fwctl.model.geodesy import geodetic_to_ned
 from fwctl.model.layout import INPUT
 from fwctl.model.rotation import quat_interp, quat_to_R
 from fwctl.score.flight import Flight, arc_length, interp_hold, interp_linear
-
-ALIGN_TIME = "time"
-ALIGN_NEAREST = "nearest-path-point"
-ALIGN_SETPOINTS = "log-setpoints"
-ALIGNMENTS = (ALIGN_TIME, ALIGN_NEAREST)
-"""Ways of pairing a real log with a plan: by time since the start of fixed-wing flight, or each
-sample with the nearest plan point. (Without a plan the label ``alignment`` is
-:data:`ALIGN_SETPOINTS`.)"""
 
 _INPUT_FIELDS = dict(zip(INPUT.element_names, topics.INPUT_FIELDS, strict=True))
 """Flight input name -> the field that holds it in fwctl's convention (as in fwctl.Input)."""

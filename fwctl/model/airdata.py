@@ -13,7 +13,6 @@ its body(FRD) components (u_r, v_r, w_r) = Rᵀ v_a with R body-to-NED, and
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 
 V_A_MIN = 1.0  # m/s, lower clip of the airspeed used in the aerodynamics
@@ -21,6 +20,8 @@ V_A_MIN = 1.0  # m/s, lower clip of the airspeed used in the aerodynamics
 
 def air_data_expr(R, v, wind):
     """(V_a clipped at :data:`V_A_MIN`, α, β, v_a body) from R (3x3 SX), v and wind (NED)."""
+    import casadi as ca  # here, not at the top: reading and scoring flights need only the NumPy form
+
     va_b = ca.mtimes(R.T, v - wind)
     ur, vr, wr = va_b[0], va_b[1], va_b[2]
     va_raw = ca.sqrt(ur**2 + vr**2 + wr**2)

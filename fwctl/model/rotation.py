@@ -14,20 +14,24 @@ NumPy functions take leading batch axes (``...``) unless they say otherwise; :fu
 from __future__ import annotations
 
 import math
+import sys
 
-import casadi as ca
 import numpy as np
 
-_SYMBOLIC = (ca.SX, ca.MX, ca.DM)
+# CasADi is imported only where a symbolic expression is built: reading a log or scoring a flight
+# uses the NumPy half of this module, and a value can only be symbolic once casadi is loaded.
 
 
 def _is_symbolic(a) -> bool:
-    return isinstance(a, _SYMBOLIC)
+    ca = sys.modules.get("casadi")
+    return ca is not None and isinstance(a, (ca.SX, ca.MX, ca.DM))
 
 
 def skew(w):
     """S(w) with S(w) a = w × a: (..., 3, 3) from (..., 3), or a 3x3 CasADi matrix."""
     if _is_symbolic(w):
+        import casadi as ca
+
         return ca.vertcat(ca.horzcat(0, -w[2], w[1]), ca.horzcat(w[2], 0, -w[0]), ca.horzcat(-w[1], w[0], 0))
     w = np.asarray(w, dtype=float)
     x, y, z = w[..., 0], w[..., 1], w[..., 2]
@@ -45,6 +49,8 @@ def _elementary(a, rows):
 def rx(a):
     """Rotation by ``a`` (rad) about x: vectors of the rotated frame to the original frame."""
     if _is_symbolic(a):
+        import casadi as ca
+
         return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, ca.cos(a), -ca.sin(a)),
                           ca.horzcat(0, ca.sin(a), ca.cos(a)))
     return _elementary(a, lambda c, s, o, i: (i, o, o, o, c, -s, o, s, c))
@@ -53,6 +59,8 @@ def rx(a):
 def ry(a):
     """Rotation by ``a`` (rad) about y (see :func:`rx`)."""
     if _is_symbolic(a):
+        import casadi as ca
+
         return ca.vertcat(ca.horzcat(ca.cos(a), 0, ca.sin(a)), ca.horzcat(0, 1, 0),
                           ca.horzcat(-ca.sin(a), 0, ca.cos(a)))
     return _elementary(a, lambda c, s, o, i: (c, o, s, o, i, o, -s, o, c))
@@ -61,6 +69,8 @@ def ry(a):
 def rz(a):
     """Rotation by ``a`` (rad) about z (see :func:`rx`)."""
     if _is_symbolic(a):
+        import casadi as ca
+
         return ca.vertcat(ca.horzcat(ca.cos(a), -ca.sin(a), 0), ca.horzcat(ca.sin(a), ca.cos(a), 0),
                           ca.horzcat(0, 0, 1))
     return _elementary(a, lambda c, s, o, i: (c, -s, o, s, c, o, o, o, i))
@@ -69,6 +79,8 @@ def rz(a):
 def body_to_wind_expr(alpha, beta):
     """C_wb (CasADi 3x3): body(FRD) components to wind-frame components for angle of attack α
     and sideslip β (rad); the wind frame's x axis is along the air-relative velocity."""
+    import casadi as ca
+
     ca_, sa, cb, sb = ca.cos(alpha), ca.sin(alpha), ca.cos(beta), ca.sin(beta)
     return ca.vertcat(ca.horzcat(ca_ * cb, sb, sa * cb),
                       ca.horzcat(-ca_ * sb, cb, -sa * sb),

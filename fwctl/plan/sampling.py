@@ -21,9 +21,7 @@ import math
 import numpy as np
 
 from fwctl.errors import ConfigError, InfeasibleError
-
-SAMPLINGS = ("time", "wind-aware", "wind-triangle")
-"""Every sampling strategy, in the order the command line lists them."""
+from fwctl.plan.choices import PROGRESS_MODES, SAMPLINGS  # noqa: F401  (defined where --help reads them)
 
 
 def _triangle_root(airspeed: float, w_along, wind_sq: float) -> np.ndarray:

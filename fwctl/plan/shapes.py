@@ -25,11 +25,9 @@ import numpy as np
 
 from fwctl.errors import ConfigError
 from fwctl.plan.budget import check_segments
+from fwctl.plan.choices import SHAPES  # the patterns shape_path knows by name (defined where --help reads them)
 from fwctl.plan.path import BernsteinPath
 from fwctl.plan.qp import plan_geometry
-
-SHAPES = ("circle", "ellipse", "figure8", "spiral", "racetrack", "lawnmower")
-"""The patterns :func:`shape_path` knows by name."""
 
 
 def _check_positive(**values) -> None:

@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from fwctl.errors import ConfigError
 from fwctl.model.layout import INPUT
@@ -162,6 +161,8 @@ class PolylinePath:
         self._d = np.diff(pts, axis=0)
         self._len2 = np.einsum("ij,ij->i", self._d, self._d)
         self._half_max = 0.5 * float(np.sqrt(self._len2.max()))
+        from scipy.spatial import cKDTree  # here: a --help or a light command needs no SciPy
+
         self._tree = cKDTree(pts)
         gap = float(np.linalg.norm(pts[-1] - pts[0]))
         self.length = float(self.s[-1] - self.s[0])

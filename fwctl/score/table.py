@@ -18,12 +18,10 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 from fwctl.errors import ConfigError
+from fwctl.score.choices import FORMATS, THRESHOLD_OPTIONS, ThresholdOption  # noqa: F401
 from fwctl.score.metrics import METRIC_INFO, METRIC_ORDER, Metric
-
-FORMATS = ("text", "json", "csv", "markdown")
 
 MetricValue = Metric | float | None
 """A metric in a row: a :class:`Metric`, a plain float (unit from :data:`METRIC_INFO`) or None."""
@@ -31,31 +29,6 @@ MetricValue = Metric | float | None
 Row = tuple[str, Mapping[str, str], Mapping[str, MetricValue]]
 
 _UNIT_SUFFIXES = {"m/s": "_m_s", "deg": "_deg", "ms": "_ms", "m": "_m", "s": "_s"}
-
-
-class ThresholdOption(NamedTuple):
-    """A ``fwctl score`` command-line threshold: the metric it bounds from above and its unit."""
-
-    metric: str
-    unit: str
-    help: str
-
-
-THRESHOLD_OPTIONS: dict[str, ThresholdOption] = {
-    "max-airspeed-error": ThresholdOption("airspeed_error_mean_m_s", "m/s",
-                                          "fail if the mean |V_a - V_a,ref| exceeds this (m/s)"),
-    "max-alpha-deg": ThresholdOption("alpha_max_deg", "deg",
-                                     "fail if the maximum angle of attack exceeds this (deg)"),
-    "max-position-rmse": ThresholdOption("position_rmse_m", "m",
-                                         "fail if the 3D position RMSE exceeds this (m)"),
-    "max-cross-track": ThresholdOption("cross_track_max_m", "m",
-                                       "fail if the maximum cross-track error exceeds this (m)"),
-    "max-solver-p99-ms": ThresholdOption("solver_time_p99_ms", "ms",
-                                         "fail if the 99th percentile solve time exceeds this (ms)"),
-    "max-beta-deg": ThresholdOption("beta_max_abs_deg", "deg",
-                                    "fail if the maximum |sideslip| exceeds this (deg)"),
-}
-"""CLI option name (without ``--``) -> the metric it bounds. ``fwctl score`` exits 3 on a failure."""
 
 
 # --- values -------------------------------------------------------------------------------------

@@ -24,13 +24,10 @@ from fwctl.model.geodesy import DEFAULT_HOME
 from fwctl.plan.plan import Plan
 from fwctl.plan.planner import make_plan
 from fwctl.sim.closed_loop import Scenario, SimStats, run
+from fwctl.sim.defaults import CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_MISSION, DEFAULT_WIND_NED  # noqa: F401
 from fwctl.sim.excitation import ExcitationProgram, identification_program, parse_excitation, schedule_program
 from fwctl.sim.plant import PlantBlock
 from fwctl.sim.px4 import run_px4
-
-DEFAULT_AIRCRAFT = "aerosonde"
-DEFAULT_MISSION = {"shape": "circle", "radius_m": 150.0, "airspeed_m_s": 22.0, "altitude_m": 100.0}
-DEFAULT_WIND_NED = (0.0, 8.0, 0.0)  # 8 m/s towards east
 
 
 def default_plan(aircraft: Aircraft, *, airspeed_m_s: float | None = None) -> Plan:
@@ -105,11 +102,6 @@ def solver_summary(times_s: Sequence[float], iterations: Sequence[float]) -> dic
     return {"solve_time_median_ms": float(np.median(t)), "solve_time_p99_ms": float(np.percentile(t, 99)),
             "solve_time_max_ms": float(t.max()), "sqp_iterations_mean": float(np.mean(iterations)),
             "steps": int(t.size)}
-
-
-CONTROLLERS = ("nmpc", "px4")
-"""The controllers ``fwctl sim --controller`` flies: the NMPC, or the PX4-style baseline
-(:mod:`fwctl.sim.px4`)."""
 
 
 def simulate(plan: Plan, scenario: Scenario, output: str | Path, *, nmpc_config: NMPCConfig | None = None,

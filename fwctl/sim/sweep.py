@@ -42,16 +42,13 @@ from fwctl.jsbsim.model_files import PLANT_PREFIX, resolve_model
 from fwctl.io.atomic import write_atomically
 from fwctl.io.sweep_index import read_sweep_record, write_sweep_index
 from fwctl.sim.closed_loop import Scenario
+from fwctl.sim.defaults import CONTROLLERS, TURBULENCE_LEVELS
 from fwctl.sim.environment import wind_from_speed_direction
 from fwctl.sim.jsbsim_plant import default_plant_dt_s, plant_from_spec
 from fwctl.sim.sweep_executors import LostTask, dask_executor, local_executor
 
 BUILTIN_PLANT = "builtin"
 PERTURBED_PREFIX = "perturbed:"
-CONTROLLERS = ("nmpc", "px4")
-"""The NMPC (one case per sampling strategy) and the PX4-style baseline (:mod:`fwctl.sim.px4`; it
-samples no reference, so it is one case per wind, direction and seed, with sampling "px4")."""
-TURBULENCE_LEVELS = ("none", "light", "moderate")
 
 
 def check_plant(spec: str) -> str:

@@ -1,0 +1,25 @@
+"""The defaults and names of flights that the command line shows in its help (``fwctl sim``,
+``fwctl sweep``, ``fwctl fly``), defined once here.
+
+This module imports nothing, so that ``--help`` and tab completion can show them without loading
+the simulator (NumPy, SciPy, CasADi); :mod:`fwctl.sim.runner` and :mod:`fwctl.sim.sweep` use them.
+"""
+
+from __future__ import annotations
+
+DEFAULT_AIRCRAFT = "aerosonde"
+"""The aircraft of the built-in mission."""
+
+DEFAULT_MISSION = {"shape": "circle", "radius_m": 150.0, "airspeed_m_s": 22.0, "altitude_m": 100.0}
+"""The built-in mission: a 150 m circle at 100 m altitude, 22 m/s."""
+
+DEFAULT_WIND_NED = (0.0, 8.0, 0.0)
+"""The built-in mission's wind, NED m/s (the velocity of the air mass): 8 m/s towards east."""
+
+CONTROLLERS = ("nmpc", "px4")
+"""The controllers a flight can fly: the NMPC, or the PX4-style baseline (:mod:`fwctl.sim.px4`).
+In a sweep the NMPC is one case per sampling strategy and the baseline, which samples no
+reference, one case per wind, direction and seed (with sampling "px4")."""
+
+TURBULENCE_LEVELS = ("none", "light", "moderate")
+"""Dryden turbulence levels (MIL-F-8785C low altitude); ``none`` is still air."""
