@@ -7,14 +7,12 @@ import math
 
 import click
 
-from fwctl.aircraft import aircraft_files, aircraft_search_path, load_aircraft
 from fwctl.cli.common import aircraft_option, emit, format_option
-from fwctl.model.trim import modes, trim
 
 
 @click.group("aircraft")
 def aircraft_group() -> None:
-    """Show an aircraft file, trim it, or list its linear modes."""
+    """List, show, trim and convert aircraft files."""
 
 
 @aircraft_group.command("list")
@@ -29,6 +27,8 @@ def list_command(fmt: str) -> None:
       the files shipped with fwctl (shipped)
     A file shadowed by one of the same name earlier on the path is marked.
     """
+    from fwctl.aircraft import aircraft_files, aircraft_search_path
+
     files = aircraft_files()
     search = aircraft_search_path()
     result = {
@@ -51,6 +51,8 @@ def list_command(fmt: str) -> None:
 @format_option
 def show_command(aircraft: str, fmt: str) -> None:
     """Print the validated contents of an aircraft file."""
+    from fwctl.aircraft import load_aircraft
+
     ac = load_aircraft(aircraft)
     d = dataclasses.asdict(ac)
     lines = [f"{ac.name}: {ac.description}", f"  file: {ac.path}", f"  source: {ac.provenance.source}"]
@@ -84,6 +86,9 @@ def _airspeed(ac, airspeed):
 @format_option
 def trim_command(aircraft: str, airspeed, radius, climb_rate, fmt) -> None:
     """Steady level, climbing or coordinated-turn trim; exit code 2 if it is infeasible."""
+    from fwctl.aircraft import load_aircraft
+    from fwctl.model.trim import trim
+
     ac = load_aircraft(aircraft)
     va = _airspeed(ac, airspeed)
     tr = trim(ac, va, climb_rate_m_s=climb_rate, turn_radius_m=radius)
@@ -111,6 +116,9 @@ def trim_command(aircraft: str, airspeed, radius, climb_rate, fmt) -> None:
 @format_option
 def modes_command(aircraft: str, airspeed, fmt) -> None:
     """Classical linear modes about straight level trim (minimal coordinates)."""
+    from fwctl.aircraft import load_aircraft
+    from fwctl.model.trim import modes, trim
+
     ac = load_aircraft(aircraft)
     va = _airspeed(ac, airspeed)
     tr = trim(ac, va)
@@ -148,6 +156,7 @@ def from_jsbsim_command(model: str, output: str, airspeed, altitude, name, fmt) 
 
     from fwctl.jsbsim.convert import convert
     from fwctl.jsbsim.trim import DEFAULT_ALTITUDE_M
+    from fwctl.model.trim import trim
 
     out = Path(output)
     conv = convert(model, airspeed_m_s=airspeed, altitude_m=DEFAULT_ALTITUDE_M if altitude is None else altitude,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import os
 import sys
 import warnings
@@ -26,6 +27,26 @@ class FwctlGroup(click.Group):
             except FwctlError as exc:
                 click.echo(f"fwctl: error: {exc}", err=True)
                 ctx.exit(exc.exit_code)
+
+
+def option_envvars(command: click.Command, prefix: str) -> None:
+    """Name the environment variable of every option of ``command`` and its subcommands after the
+    command path and the option's long flag: ``FWCTL_SIM_DURATION`` for ``fwctl sim --duration``,
+    ``FWCTL_SCORE_FORMAT`` for ``fwctl score --format`` (click's automatic names would use the
+    Python parameter name, ``..._FMT``). An option that names its own variable keeps it;
+    ``--help`` and ``--version`` come from the command line only."""
+    for param in command.params:
+        if not isinstance(param, click.Option):
+            continue
+        if param.name in ("help", "version"):
+            param.allow_from_autoenv = False
+            continue
+        flag = next((o for o in param.opts if o.startswith("--")), None)
+        if param.envvar is None and flag is not None:
+            param.envvar = f"{prefix}_{flag[2:].replace('-', '_').upper()}"
+    if isinstance(command, click.Group):
+        for name, sub in command.commands.items():
+            option_envvars(sub, f"{prefix}_{name.replace('-', '_').upper()}")
 
 
 def usage_error_line(exc: click.ClickException) -> str:
@@ -132,8 +153,8 @@ def check_output_dir(path: str | os.PathLike[str] | None, option: str) -> None:
 def aircraft_option(default: str | None = "aerosonde", help_extra: str = ""):
     return click.option(
         "--aircraft", "-a", "aircraft", default=default, show_default=default is not None,
-        help="Aircraft: a file stem of aircraft_params/ (aerosonde, aerosonde_simple, advanced_plane, x8) "
-             "or a path to a TOML file." + help_extra)
+        help="Aircraft: a name on the aircraft search path ('fwctl aircraft list' shows them) or a path to "
+             "a TOML file." + help_extra)
 
 
 format_option = click.option(
@@ -163,11 +184,30 @@ class Vector3(click.ParamType):
         return vals
 
 
-def wind_option(name: str = "--wind", help_extra: str = ""):
+CALM = (0.0, 0.0, 0.0)
+"""No wind: the default of ``--wind`` unless a command says otherwise."""
+
+
+def ned_text(v) -> str:
+    """A vector as the command line writes it: ``0,8,0``."""
+    return ",".join(f"{float(x):g}" for x in v)
+
+
+def wind_option(name: str = "--wind", help_extra: str = "", default: tuple[float, float, float] | None = CALM):
+    """The wind option. ``default=None``: the command decides the wind when the option is not
+    given (it receives None) and ``help_extra`` says what it decides."""
     return click.option(
-        name, "wind", type=Vector3(), default="0,0,0", show_default=True,
+        name, "wind", type=Vector3(), default=None if default is None else ned_text(default),
+        show_default=default is not None,
         help="Constant wind N,E,D in m/s: the velocity of the air mass (the direction it blows TOWARDS, "
              "as PX4 reports it, not the meteorological 'from')." + help_extra)
+
+
+SAMPLING_HELP = ("time (the reference advances with time, no sampling), wind-aware (the paper's sampling) or "
+                 "wind-triangle (exact, with the crab angle)")
+"""What each reference sampling strategy is (the names: :data:`fwctl.plan.choices.SAMPLINGS`)."""
+
+TURBULENCE_HELP = "Dryden turbulence (MIL-F-8785C low altitude)"
 
 
 class FloatList(click.ParamType):
@@ -212,8 +252,72 @@ def emit(result: dict, fmt: str, text: str) -> None:
         click.echo(text)
 
 
+LIBRARY_LOGGERS = ("fwctl", "sysid")
+"""The loggers of the library; :func:`set_verbosity` shows their records on stderr."""
+
+_VERBOSITY = {"quiet": False}
+
+
+class _StderrLog(logging.Handler):
+    """A library log record as one line on stderr, like the CLI's own lines: ``fwctl: info: ...``
+    (the stream is looked up at each record, so a test's captured stderr receives it)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            where = f"{record.name}: " if record.levelno <= logging.DEBUG else ""
+            click.echo(f"fwctl: {record.levelname.lower()}: {where}{self.format(record)}", err=True)
+        except Exception:  # noqa: BLE001 - logging must never break a command
+            self.handleError(record)
+
+
+def verbosity_level(verbose: int, quiet: bool) -> int:
+    """The logging level of the library on stderr: warnings and errors by default and with -q,
+    the progress log (INFO) with -v, everything (DEBUG) with -vv."""
+    if quiet:
+        return logging.WARNING
+    return {0: logging.WARNING, 1: logging.INFO}.get(verbose, logging.DEBUG)
+
+
+def set_verbosity(verbose: int = 0, quiet: bool = False) -> None:
+    """What the command says on stderr besides its warnings and errors (``fwctl -q``/``-v``):
+    -q hides progress bars and informational lines (:func:`say`), -v/-vv show the library's log
+    records at INFO/DEBUG. Results on stdout are never affected."""
+    if quiet and verbose:
+        raise click.UsageError("give -q/--quiet or -v/--verbose, not both")
+    _VERBOSITY["quiet"] = quiet
+    level = verbosity_level(verbose, quiet)
+    for name in LIBRARY_LOGGERS:
+        log = logging.getLogger(name)
+        if not any(isinstance(h, _StderrLog) for h in log.handlers):
+            log.addHandler(_StderrLog())
+        log.setLevel(level)
+        log.propagate = False  # one line per record, whatever the root logger does
+
+
+def is_quiet() -> bool:
+    return _VERBOSITY["quiet"]
+
+
+def say(text: str) -> None:
+    """An informational line on stderr (``fwctl: <text>``), hidden by -q."""
+    if not is_quiet():
+        click.echo(f"fwctl: {text}", err=True)
+
+
+def verbosity_options(f):
+    """``-q/--quiet`` and ``-v/--verbose`` (repeatable), given once, before the command:
+    ``fwctl -q sim ...``."""
+    f = click.option("--verbose", "-v", "verbose", count=True,
+                     help="Show the library's progress log on stderr (-vv: debug detail).")(f)
+    f = click.option("--quiet", "-q", "quiet", is_flag=True,
+                     help="Only results, warnings and errors: no progress bars or informational lines on "
+                          "stderr.")(f)
+    return f
+
+
 def progress_enabled() -> bool:
-    return sys.stderr.isatty()
+    """Progress bars are drawn when stderr is a terminal and -q was not given."""
+    return sys.stderr.isatty() and not is_quiet()
 
 
 class _Bar:

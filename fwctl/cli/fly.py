@@ -11,20 +11,10 @@ import sys
 
 import click
 
-from fwctl.aircraft import load_aircraft
 from fwctl.cli.common import aircraft_option, emit, format_option, wind_option
-from fwctl.control.config import load_config
-from fwctl.control.nmpc import NMPC
 from fwctl.errors import ConfigError
-from fwctl.io.flight_artifact import load_flight
-from fwctl.io.plan_artifact import read_plan
-from fwctl.link.fly import FlyConfig, OffboardFlight
-from fwctl.link.protocol import LinkImpairment, MavLink, parse_signing_key
-from fwctl.link.sitl import HOME_LAT_LON_ALT, SitlConfig, SitlVehicle
-from fwctl.plan.planner import with_aircraft
-from fwctl.score.metrics import compute_metrics
-from fwctl.sim.jsbsim_plant import default_plant_dt_s, plant_from_spec
-from fwctl.sim.runner import DEFAULT_AIRCRAFT, default_plan
+from fwctl.plan.choices import SAMPLINGS
+from fwctl.sim.defaults import DEFAULT_AIRCRAFT
 
 FLY_SYSTEM_ID, FLY_COMPONENT_ID = 255, 191  # a ground/companion system id; MAV_COMP_ID_ONBOARD_COMPUTER
 SAFETY_STOP_EXIT = 4
@@ -74,7 +64,7 @@ def _command_line() -> str:
 @click.option("--frame", type=click.Choice(["home", "local"]), default="home", show_default=True,
               help="The plan's NED origin: the vehicle's home position, or PX4's local origin.")
 @click.option("--rate", "rate_hz", type=float, default=100.0, show_default=True, help="Control rate, Hz.")
-@click.option("--sampling", type=click.Choice(["time", "wind-aware", "wind-triangle"]), default="wind-aware",
+@click.option("--sampling", type=click.Choice(SAMPLINGS), default="wind-aware",
               show_default=True, help="Reference sampling (as fwctl sim).")
 @click.option("--mode", type=click.Choice(["sqp", "rti"]), default=None, help="NMPC solve (as fwctl sim).")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None,
@@ -96,6 +86,13 @@ def fly_command(url, plan_file, aircraft, duration, takeover, max_deviation, sta
     stale state, a departure from the plan's corridor or repeated solver fallbacks. The vehicle must
     already be flying: fwctl never arms or takes off.
     """
+    from fwctl.control.config import load_config
+    from fwctl.control.nmpc import NMPC
+    from fwctl.io.flight_artifact import load_flight
+    from fwctl.link.fly import FlyConfig, OffboardFlight
+    from fwctl.link.protocol import MavLink, parse_signing_key
+    from fwctl.score.metrics import compute_metrics
+
     if not rate_hz > 0:
         raise ConfigError("--rate must be positive")
     cfg_nmpc = load_config(config_file)
@@ -129,7 +126,7 @@ def fly_command(url, plan_file, aircraft, duration, takeover, max_deviation, sta
         raise click.exceptions.Exit(130)
 
 
-def _fly_text(out, cfg: FlyConfig, metrics, skip_s: float) -> str:
+def _fly_text(out, cfg, metrics, skip_s: float) -> str:
     rt, s = out.realtime, out.solver
 
     def g(d, key, fmt=".2f"):
@@ -187,6 +184,10 @@ def sitl_command(url, aircraft, plan_file, wind, plant, latency_ms, jitter_ms, l
     while body-rate setpoints stream, the offboard-loss failsafe to Hold, heartbeats with PX4's
     custom modes, SET_MESSAGE_INTERVAL. Events go to stderr; the summary to stdout at the end.
     """
+    from fwctl.link.protocol import LinkImpairment, MavLink, parse_signing_key
+    from fwctl.link.sitl import HOME_LAT_LON_ALT, SitlConfig, SitlVehicle
+    from fwctl.sim.jsbsim_plant import default_plant_dt_s, plant_from_spec
+
     plan = _plan(plan_file, aircraft)
     ac = plan.aircraft
     cfg = SitlConfig(wind_ned=tuple(wind), offboard_loss_s=offboard_loss, blackout=_pair(blackout),
@@ -209,6 +210,11 @@ def sitl_command(url, aircraft, plan_file, wind, plant, latency_ms, jitter_ms, l
 
 def _plan(plan_file: str | None, aircraft: str | None):
     """The plan to fly: ``--plan`` (re-inverted for ``--aircraft`` when given) or the built-in mission."""
+    from fwctl.aircraft import load_aircraft
+    from fwctl.io.plan_artifact import read_plan
+    from fwctl.plan.planner import with_aircraft
+    from fwctl.sim.runner import default_plan
+
     if plan_file is None:
         return default_plan(load_aircraft(aircraft or DEFAULT_AIRCRAFT))
     plan = read_plan(plan_file)

@@ -16,7 +16,7 @@ import click
 
 from fwctl import __version__
 from fwctl.cli.aircraft import aircraft_group
-from fwctl.cli.common import FwctlGroup, usage_error_line
+from fwctl.cli.common import FwctlGroup, option_envvars, set_verbosity, usage_error_line, verbosity_options
 from fwctl.cli.fly import fly_command, sitl_command
 from fwctl.cli.plan import plan_command
 from fwctl.cli.score import score_command
@@ -25,9 +25,17 @@ from fwctl.cli.sweep import sweep_command
 from fwctl.cli.sysid import sysid_command
 
 
-@click.group(cls=FwctlGroup, context_settings={"help_option_names": ["-h", "--help"]})
+ENV_PREFIX = "FWCTL"
+"""Every option can also be given as an environment variable FWCTL_<COMMAND>_<OPTION>
+(``FWCTL_SIM_DURATION=5``, ``FWCTL_AIRCRAFT_SHOW_FORMAT=json``); the command line wins. The
+names follow the options' long flags (:func:`fwctl.cli.common.option_envvars`)."""
+
+
+@click.group(cls=FwctlGroup, context_settings={"help_option_names": ["-h", "--help"],
+                                               "auto_envvar_prefix": ENV_PREFIX})
 @click.version_option(__version__, prog_name="fwctl")
-def cli() -> None:
+@verbosity_options
+def cli(verbose: int, quiet: bool) -> None:
     """Fixed-wing UAV autonomy from the command line.
 
     \b
@@ -38,11 +46,16 @@ def cli() -> None:
     fwctl sweep   fly a grid of winds x sampling strategies        -> sweep.json
     fwctl fly     the NMPC flies a PX4 vehicle over MAVLink          -> flight.mcap
     fwctl sitl    a MAVLink test vehicle (not an autopilot) for fly
-    fwctl aircraft show|trim|modes   inspect an aircraft file
+    fwctl aircraft list|show|trim|modes|from-jsbsim   find, inspect and convert aircraft files
 
+    \b
+    Results go to stdout; progress, warnings and errors to stderr (-q: no progress).
+    Any option can come from the environment: FWCTL_<COMMAND>_<OPTION>, e.g.
+    FWCTL_SIM_DURATION=5 fwctl sim (the command line wins).
     Frames: NED inertial, FRD body; SI units; wind is the velocity of the air mass
     ("towards", NED).
     """
+    set_verbosity(verbose, quiet)
 
 
 cli.add_command(aircraft_group)
@@ -53,6 +66,7 @@ cli.add_command(sysid_command)
 cli.add_command(sweep_command)
 cli.add_command(fly_command)
 cli.add_command(sitl_command)
+option_envvars(cli, ENV_PREFIX)
 
 
 def _terminate_as_interrupt(signum: int, frame) -> None:

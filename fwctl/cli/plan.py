@@ -6,13 +6,9 @@ import math
 
 import click
 
-from fwctl.aircraft import load_aircraft
 from fwctl.cli.common import aircraft_option, check_output_file, emit, format_option, output_option, wind_option
 from fwctl.errors import InfeasibleError
-from fwctl.io.plan_artifact import write_plan
-from fwctl.plan.planner import make_plan
-from fwctl.plan.shapes import SHAPES
-from fwctl.plan.waypoints import read_waypoints
+from fwctl.plan.choices import SHAPES
 
 
 def _fmt(x, unit="", digits=2):
@@ -67,6 +63,11 @@ def plan_command(aircraft, shape, waypoints_file, closed, airspeed, altitude, ra
     Prints length, duration, max bank, max load factor, max alpha and feasibility; writes the
     MCAP artifact with -o.
     """
+    from fwctl.aircraft import load_aircraft
+    from fwctl.io.plan_artifact import write_plan
+    from fwctl.plan.planner import make_plan
+    from fwctl.plan.waypoints import read_waypoints
+
     if (shape is None) == (waypoints_file is None):
         raise click.UsageError("give exactly one of --shape or --waypoints")
     check_output_file(output, "--output")

@@ -16,17 +16,8 @@ import click
 
 from fwctl.cli.common import check_output_dir, warn_user
 from fwctl.errors import ConfigError
-from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS
-from fwctl.io.score_inputs import resolve_inputs
-from fwctl.score.metrics import METRIC_INFO, score_row
-from fwctl.score.table import (
-    FORMATS,
-    THRESHOLD_OPTIONS,
-    check_thresholds,
-    format_scores,
-    pivot_sweep,
-    thresholds_from_options,
-)
+from fwctl.io.choices import ALIGN_TIME, ALIGNMENTS
+from fwctl.score.choices import FORMATS, THRESHOLD_OPTIONS
 
 THRESHOLD_EXIT_CODE = 3
 DEFAULT_PIVOT = ("wind_m_s", "sampling")
@@ -88,6 +79,10 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
       fwctl score log.ulg --plan plan.mcap --align nearest-path-point
       fwctl score sweep.json --format markdown --plot plots/
     """
+    from fwctl.io.score_inputs import resolve_inputs
+    from fwctl.score.metrics import METRIC_INFO, score_row
+    from fwctl.score.table import check_thresholds, format_scores, pivot_sweep, thresholds_from_options
+
     thresholds = thresholds_from_options(threshold_values)
     check_output_dir(plot_dir, "--plot")
     unknown = [m for m in pivot_metrics if m not in METRIC_INFO]

@@ -6,32 +6,23 @@ import dataclasses
 import math
 import shlex
 import sys
+from typing import TYPE_CHECKING
 
 import click
 
-from fwctl.aircraft import load_aircraft
-from fwctl.cli.common import (aircraft_option, check_output_file, emit, excitation_options, format_option,
-                              progress_bar, warnings_about, wind_option)
-from fwctl.control.config import NMPCConfig, load_config
-from fwctl.control.sampling import PROGRESS_MODES
+from fwctl.cli.common import (CALM, SAMPLING_HELP, TURBULENCE_HELP, aircraft_option, check_output_file, emit, excitation_options, format_option,
+                              ned_text, progress_bar, warnings_about, wind_option)
 from fwctl.errors import ConfigError
-from fwctl.io.flight_artifact import load_flight
-from fwctl.io.plan_artifact import read_plan
-from fwctl.io.live import DEFAULT_LIVE_PORT, FoxgloveLive
-from fwctl.io.px4_export import export_px4_ulog
-from fwctl.io.tlog_export import export_tlog
-from fwctl.model.geodesy import DEFAULT_HOME
-from fwctl.plan.plan import Plan
-from fwctl.plan.planner import with_aircraft
-from fwctl.plan.sampling import SAMPLINGS
-from fwctl.score.metrics import Metric, compute_metrics
-from fwctl.sim.closed_loop import Gust, Scenario
-from fwctl.sim.jsbsim_plant import default_plant_dt_s, is_jsbsim_spec, plant_from_spec
-from fwctl.sim.plant import perturbed_aircraft
-from fwctl.control.px4.gains import fitted_params
-from fwctl.control.px4.params import load_px4_params
-from fwctl.sim.runner import (CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, SimOutcome, default_plan, excitation_program,
-                              identification_plan, simulate, uses_identification_plan)
+from fwctl.io.live import DEFAULT_LIVE_PORT
+from fwctl.plan.choices import PROGRESS_MODES, SAMPLINGS
+from fwctl.sim.defaults import CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, TURBULENCE_LEVELS
+
+if TYPE_CHECKING:  # the library is imported inside the command: --help and completion stay light
+    from fwctl.control.config import NMPCConfig
+    from fwctl.plan.plan import Plan
+    from fwctl.score.metrics import Metric
+    from fwctl.sim.closed_loop import Scenario
+    from fwctl.sim.runner import SimOutcome
 
 
 @click.command("sim")
@@ -48,13 +39,15 @@ from fwctl.sim.runner import (CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, S
               help="Plant integration step, s (default: 0.001 for the built-in plant, 1/120 for JSBSim).")
 @click.option("--duration", type=float, default=None,
               help="Flight time, s (default: 60 s, or one pass of an open plan).")
-@wind_option("--wind", help_extra=" Default 0,8,0 (8 m/s towards east) for the built-in mission, else 0.")
-@click.option("--turbulence", type=click.Choice(["light", "moderate"]), default=None,
-              help="Dryden turbulence (MIL-F-8785C low altitude).")
+@wind_option("--wind", default=None,
+             help_extra=f"  [default: {ned_text(DEFAULT_WIND_NED)} for the built-in mission, {ned_text(CALM)} with "
+                        "--plan or --excite]")
+@click.option("--turbulence", type=click.Choice([t for t in TURBULENCE_LEVELS if t != "none"]), default=None,
+              help=TURBULENCE_HELP + "; still air when not given.")
 @click.option("--gust", "gusts", type=float, nargs=5, multiple=True, metavar="START DURATION N E D",
               help="A 1-cos gust (s, s, m/s NED); repeatable.")
 @click.option("--sampling", type=click.Choice(SAMPLINGS), default="wind-aware", show_default=True,
-              help="Reference sampling: time (no sampling), wind-aware (the paper), wind-triangle (exact, with crab).")
+              help="Reference sampling: " + SAMPLING_HELP + ".")
 @click.option("--progress-mode", type=click.Choice(PROGRESS_MODES), default="integrate", show_default=True,
               help="How the reference advances: integrate the progress speed, or project the aircraft on the path.")
 @click.option("--actuation", type=click.Choice(["surfaces", "rates"]), default="surfaces", show_default=True,
@@ -72,7 +65,9 @@ from fwctl.sim.runner import (CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, S
               help="Input reference: the plan's nominal inputs, or level trim for all nodes (the paper).")
 @click.option("--wind-estimate", default="truth", show_default=True,
               help="Wind estimate fed to the NMPC, e.g. truth, horizontal, lagged(2), noisy(0.5), horizontal+lagged(2).")
-@click.option("--state-estimate", type=click.Choice(["truth", "noisy"]), default="truth", show_default=True)
+@click.option("--state-estimate", type=click.Choice(["truth", "noisy"]), default="truth", show_default=True,
+              help="State fed to the controller: the plant's true state, or the truth plus white noise on "
+                   "position, velocity, attitude and body rates (an EKF's typical errors, seeded by --seed).")
 @click.option("--perturb", type=float, default=0.0, show_default=True,
               help="Perturbed plant: scale the main coefficients by random factors in [1-p, 1+p].")
 @click.option("--initial-offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), show_default=True, metavar="N E D",
@@ -104,14 +99,27 @@ def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, durat
     With no options: the Aerosonde on a 150 m circle at 22 m/s in 8 m/s wind (towards east),
     60 s, the paper's wind-aware sampling. Wind is NED, the velocity of the air mass (towards).
     """
+    from fwctl.aircraft import load_aircraft
+    from fwctl.control.px4.gains import fitted_params
+    from fwctl.control.px4.params import load_px4_params
+    from fwctl.io.flight_artifact import load_flight
+    from fwctl.io.live import FoxgloveLive
+    from fwctl.io.px4_export import export_px4_ulog
+    from fwctl.io.tlog_export import export_tlog
+    from fwctl.score.metrics import compute_metrics
+    from fwctl.sim.closed_loop import Gust, Scenario
+    from fwctl.sim.jsbsim_plant import default_plant_dt_s, is_jsbsim_spec, plant_from_spec
+    from fwctl.sim.plant import perturbed_aircraft
+    from fwctl.sim.runner import excitation_program, identification_plan, simulate, uses_identification_plan
+
     check_output_file(output, "--output")
     check_output_file(ulog_file, "--ulog")
     cfg = _nmpc_config(config_file, mode, u_ref)
-    wind_given = click.get_current_context().get_parameter_source("wind") != click.core.ParameterSource.DEFAULT
     if plan_file is None and uses_identification_plan(excite, excite_airspeeds):
         plan = identification_plan(load_aircraft(aircraft or DEFAULT_AIRCRAFT), excite_airspeeds)
+        wind = CALM if wind is None else wind
     else:
-        plan, wind = _plan_and_wind(plan_file, aircraft, wind, wind_given)
+        plan, wind = _plan_and_wind(plan_file, aircraft, wind)
     flight_s = 60.0 if plan.closed else plan.duration_s
     program = excitation_program(excite, plan.aircraft, airspeeds_m_s=excite_airspeeds,
                                  amplitude_scale=excite_amplitude, duration_s=duration or flight_s)
@@ -175,6 +183,8 @@ def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, durat
 
 def _nmpc_config(config_file: str | None, mode: str | None, u_ref: str | None) -> NMPCConfig:
     """The NMPC configuration file (or the defaults) with the command line's overrides."""
+    from fwctl.control.config import load_config
+
     cfg = load_config(config_file)
     if mode is not None:
         cfg = dataclasses.replace(cfg, mode=mode)
@@ -183,23 +193,30 @@ def _nmpc_config(config_file: str | None, mode: str | None, u_ref: str | None) -
     return cfg
 
 
-def _plan_and_wind(plan_file: str | None, aircraft: str | None, wind: tuple[float, float, float],
-                   wind_given: bool) -> tuple[Plan, tuple[float, float, float]]:
+def _plan_and_wind(plan_file: str | None, aircraft: str | None,
+                   wind: tuple[float, float, float] | None) -> tuple[Plan, tuple[float, float, float]]:
     """The plan to fly (``--plan``, re-inverted for ``--aircraft`` when given, else the built-in
     mission) and the wind (NED towards, m/s): the built-in mission's wind unless ``--wind`` was
     given."""
+    from fwctl.aircraft import load_aircraft
+    from fwctl.io.plan_artifact import read_plan
+    from fwctl.plan.planner import with_aircraft
+    from fwctl.sim.runner import default_plan
+
     if plan_file is None:
         plan = default_plan(load_aircraft(aircraft or DEFAULT_AIRCRAFT))
-        return plan, (wind if wind_given else DEFAULT_WIND_NED)
+        return plan, (DEFAULT_WIND_NED if wind is None else wind)
     with warnings_about(plan_file):
         plan = read_plan(plan_file)
         if aircraft is not None:
             plan = with_aircraft(plan, load_aircraft(aircraft))
-    return plan, wind
+    return plan, (CALM if wind is None else wind)
 
 
 def _parse_home(text: str | None) -> tuple[float, float, float]:
     """``--home LAT,LON,ALT`` (deg, deg, m AMSL), default DEFAULT_HOME; ConfigError otherwise."""
+    from fwctl.model.geodesy import DEFAULT_HOME
+
     if text is None:
         return DEFAULT_HOME
     try:

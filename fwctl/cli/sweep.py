@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import click
 
-from fwctl.cli.common import check_output_dir, emit, format_option, progress_bar
-from fwctl.plan.sampling import SAMPLINGS
-from fwctl.sim.closed_loop import Scenario
-from fwctl.sim.sweep import CONTROLLERS, TURBULENCE_LEVELS, SweepGrid, run_sweep
+from fwctl.cli.common import SAMPLING_HELP, TURBULENCE_HELP, check_output_dir, emit, format_option, progress_bar
+from fwctl.plan.choices import SAMPLINGS
+from fwctl.sim.defaults import CONTROLLERS, DEFAULT_AIRCRAFT, TURBULENCE_LEVELS
 
 
 def _floats(text: str | None) -> tuple[float, ...] | None:
@@ -36,8 +35,15 @@ def _eta(seconds: float | None) -> str:
     return f"ETA {m}m{s:02d}s" if m else f"ETA {s}s"
 
 
-GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", "wind-aware", "wind-triangle"),
-                 "directions": 4, "seeds": (0,)}
+GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": SAMPLINGS, "directions": 4, "seeds": (0,)}
+"""The grid without options: the seed's wind table."""
+
+
+def _default(key: str, sep: str = " ") -> str:
+    """``  [default: ...]`` of a grid option, written from :data:`GRID_DEFAULTS`."""
+    value = GRID_DEFAULTS[key]
+    text = sep.join(f"{v:g}" if isinstance(v, float) else str(v) for v in value) if isinstance(value, tuple) else value
+    return f"  [default: {text}]"
 
 
 @click.command("sweep")
@@ -47,15 +53,17 @@ GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", 
               help="TOML sweep file with a [grid] table (keys: winds_m_s, samplings, directions, seeds, turbulence, "
                    "aircraft, plants, controllers); options given here override it.")
 @click.option("--aircraft", "aircraft", multiple=True,
-              help="Aircraft name or TOML file (repeat for an aircraft axis; default aerosonde).")
-@click.option("--winds", default=None, help="Wind speeds, m/s.  [default: 2 4 6 8 10]")
+              help=f"Aircraft name or TOML file (repeat for an aircraft axis).  [default: {DEFAULT_AIRCRAFT}]")
+@click.option("--winds", default=None, help="Wind speeds, m/s (commas or spaces)." + _default("winds_m_s"))
 @click.option("--sampling", "samplings", multiple=True, type=click.Choice(SAMPLINGS),
-              help="Reference sampling strategies (repeat).  [default: time, wind-aware, wind-triangle]")
-@click.option("--directions", type=int, default=None, help="Wind directions (towards), evenly spaced from north.  "
-                                                           "[default: 4]")
-@click.option("--seeds", default=None, help="Seeds of turbulence, noise and perturbation.  [default: 0]")
+              help="Reference sampling strategies, one case each (repeat for several): " + SAMPLING_HELP + "."
+                   + _default("samplings", ", "))
+@click.option("--directions", type=int, default=None, help="Wind directions (towards), evenly spaced from north."
+                                                           + _default("directions"))
+@click.option("--seeds", default=None, help="Seeds of turbulence, noise and perturbation." + _default("seeds"))
 @click.option("--turbulence", "turbulence", multiple=True, type=click.Choice(TURBULENCE_LEVELS),
-              help="Turbulence levels (repeat for an axis).  [default: none]")
+              help=TURBULENCE_HELP + " levels, one case each (repeat for several; none: still air).  "
+                   "[default: none]")
 @click.option("--plant", "plants", multiple=True,
               help="Plants (repeat): builtin, perturbed:SCALE (coefficients scaled by a seeded factor in "
                    "[1-SCALE, 1+SCALE]) or jsbsim:MODEL (a JSBSim aircraft).  [default: builtin]")
@@ -82,6 +90,9 @@ def sweep_command(plan_file, grid_file, aircraft, winds, samplings, directions, 
     seed. Then: fwctl score OUTDIR/sweep.json (rows = wind speed, columns = sampling strategy).
     Exit code 1 when some cases failed (each is recorded in sweep.json with its error).
     """
+    from fwctl.sim.closed_loop import Scenario
+    from fwctl.sim.sweep import SweepGrid, run_sweep
+
     check_output_dir(outdir, "--outdir")
     given = {"winds_m_s": _floats(winds), "samplings": tuple(samplings) or None, "directions": directions,
              "seeds": _ints(seeds), "turbulence": tuple(turbulence) or None,
@@ -100,7 +111,7 @@ def sweep_command(plan_file, grid_file, aircraft, winds, samplings, directions, 
                      f"{_eta(state.eta_s)}")
 
         outcome = run_sweep(outdir, cases=cases, base=base, plan_file=plan_file,
-                            aircraft=aircraft[0] if len(aircraft) == 1 else "aerosonde", config_file=config_file,
+                            aircraft=aircraft[0] if len(aircraft) == 1 else DEFAULT_AIRCRAFT, config_file=config_file,
                             jobs=workers, scheduler=scheduler, shared_dir=shared_dir, plant_dt_s=plant_dt,
                             progress=progress)
     index = outcome.index

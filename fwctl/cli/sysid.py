@@ -8,7 +8,6 @@ from pathlib import Path
 
 import click
 
-from fwctl.aircraft import aircraft_to_toml, load_aircraft
 from fwctl.cli.common import check_output_dir, check_output_file, emit, format_option, warn_user, warnings_about
 from fwctl.errors import FwctlError, LogError
 
@@ -97,6 +96,7 @@ def sysid_command(ctx, log, base, output, report, plot_dir, t_from, t_to, output
     check_output_file(output, "--output")  # before the fit, which takes a while
     check_output_file(report, "--report")
     check_output_dir(plot_dir, "--plot")
+    from fwctl.aircraft import aircraft_to_toml, load_aircraft
     from sysid.identify import SysidOptions, identify
 
     base_ac = load_aircraft(base)
