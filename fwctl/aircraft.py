@@ -28,6 +28,7 @@ import atexit
 import contextlib
 import dataclasses
 import importlib.resources
+import logging
 import math
 import os
 import tomllib
@@ -38,6 +39,8 @@ from pathlib import Path
 import numpy as np
 
 from fwctl.errors import AircraftFileError
+
+logger = logging.getLogger(__name__)
 
 SCHEMA_VERSION = 1
 
@@ -690,6 +693,7 @@ def resolve_aircraft_path(name_or_path: str | Path) -> Path:
 def load_aircraft(name_or_path: str | Path) -> Aircraft:
     """Read and validate an aircraft file; errors name the file and the key."""
     path = resolve_aircraft_path(name_or_path)
+    logger.debug("aircraft %s: reading %s", name_or_path, path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:

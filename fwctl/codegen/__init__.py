@@ -21,10 +21,12 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import importlib.resources
+import logging
 import os
 import shutil
 import subprocess
 import tempfile
+import time
 from importlib.resources.abc import Traversable
 from pathlib import Path
 
@@ -32,6 +34,8 @@ import casadi as ca
 import numpy as np
 
 from fwctl.errors import SolverError
+
+logger = logging.getLogger(__name__)
 
 # -march=native (the cache key includes the CPU). Measured on the NMPC's 10 node Jacobians:
 # -O1 130 µs (3 s to compile), -O2 105 µs (15 s), -O3 without -march=native 142 µs (9 s).
@@ -204,8 +208,13 @@ def _cached(lib: Path, build, load):
     it is intact (:func:`_is_intact`); an intact entry that still fails to load is rebuilt once.
     SolverError (one line) when a freshly built library does not load."""
     cached = _is_intact(lib)
-    if not cached:
+    if cached:
+        logger.debug("compiled code from the cache: %s", lib)
+    else:
+        logger.info("compiling %s (once: it is cached for the next runs)", lib.name)
+        t0 = time.perf_counter()
         build()
+        logger.info("compiled %s in %.1f s", lib.name, time.perf_counter() - t0)
     try:
         return load(), cached
     except _LOAD_ERRORS as exc:
