@@ -431,6 +431,22 @@ def _air_data(state: Mapping[str, np.ndarray], velocity: np.ndarray, wind: np.nd
     return air_data_from_kinematics(velocity, w, quat_to_R(q))
 
 
+def _rates(state: Mapping[str, np.ndarray], n: int) -> np.ndarray | None:
+    """Flown body rates (n, 3) FRD rad/s from STATE; None when it does not record them."""
+    return _stack(state, topics.RATE_FIELDS, n) if all(f in state for f in topics.RATE_FIELDS) else None
+
+
+def _rate_setpoint(artifact: Artifact, t: np.ndarray) -> np.ndarray | None:
+    """The controller's body-rate setpoint (n, 3) FRD rad/s from COMMAND, held onto ``t``; None
+    without it."""
+    if not artifact.has(topics.COMMAND):
+        return None
+    ct = artifact.table(topics.COMMAND)
+    if not all(f in ct for f in topics.RATE_SETPOINT_FIELDS):
+        return None
+    return interp_hold(ct["t_s"], _stack(ct, topics.RATE_SETPOINT_FIELDS, len(ct["t_s"])), t)
+
+
 def _inputs(artifact: Artifact, t: np.ndarray) -> np.ndarray:
     """Applied inputs (n, 4) held (zero-order) onto ``t``; NaN without an INPUT topic."""
     if not artifact.has(topics.INPUT):
@@ -445,12 +461,14 @@ def _reference(artifact: Artifact, t: np.ndarray, where: str) -> dict[str, np.nd
     from the last REFERENCE_PATH message, else from the REFERENCE rows themselves. The
     reference's arc length is kept only when the path's arc length is on the same scale."""
     ref: dict[str, np.ndarray | None] = dict.fromkeys(
-        ("ref_position_ned", "ref_q_wxyz", "ref_airspeed_m_s", "ref_s_m", "path_points", "path_s"))
+        ("ref_position_ned", "ref_q_wxyz", "ref_airspeed_m_s", "ref_s_m", "ref_omega_rad_s", "path_points", "path_s"))
     if artifact.has(topics.REFERENCE):
         rt = artifact.table(topics.REFERENCE)
         rn = len(rt["t_s"])
         if "s_m" in rt:
             ref["ref_s_m"] = interp_linear(rt["t_s"], rt["s_m"], t)
+        if all(f in rt for f in topics.RATE_FIELDS):
+            ref["ref_omega_rad_s"] = interp_linear(rt["t_s"], _stack(rt, topics.RATE_FIELDS, rn), t)
         ref["ref_position_ned"] = interp_linear(rt["t_s"], _stack(rt, topics.POSITION_FIELDS, rn), t)
         if all(f in rt for f in topics.QUATERNION_FIELDS):
             ref["ref_q_wxyz"] = quat_interp(rt["t_s"], _stack(rt, topics.QUATERNION_FIELDS, rn), t)
@@ -572,7 +590,7 @@ def flight_from_artifact(artifact: Artifact, *, name: str | None = None) -> Flig
         airspeed_m_s=airspeed, alpha_rad=alpha, beta_rad=beta, inputs=_inputs(artifact, t),
         input_lower=_limits(run, "input_lower", DEFAULT_INPUT_LOWER, where),
         input_upper=_limits(run, "input_upper", DEFAULT_INPUT_UPPER, where),
-        wind_ned=wind, **reference,
+        wind_ned=wind, **reference, omega_rad_s=_rates(state, n), omega_sp_rad_s=_rate_setpoint(artifact, t),
         alpha_stall_rad=_alpha_stall(run, where), name=Path(where).stem if name is None else name,
         labels=_labels(run, where), **_solver_stats(artifact),
     )

@@ -279,5 +279,14 @@ def flight_from_log(
         t_s=t, position_ned=position, velocity_ned=velocity, q_wxyz=q,
         airspeed_m_s=airspeed, alpha_rad=alpha, beta_rad=beta, inputs=inputs,
         wind_ned=None if labels.get("wind") == "assumed-zero" else wind,
+        omega_rad_s=_optional(flight_log, "rates", t, interp_linear),
+        omega_sp_rad_s=_optional(flight_log, "rates_setpoint", t, interp_hold),
         name=name, labels=labels, **reference,
     )
+
+
+def _optional(flight_log: FlightLog, series_name: str, t: np.ndarray, resample) -> np.ndarray | None:
+    """A canonical series resampled onto ``t`` with ``resample``; None when the log lacks it."""
+    if series_name not in flight_log.series:
+        return None
+    return resample(*_canonical(flight_log, series_name), t)

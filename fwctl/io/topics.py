@@ -51,7 +51,8 @@ INPUT_FIELDS = ("delta_t", "delta_e_rad", "delta_a_rad", "delta_r_rad")
 
 COMMAND = "/fwctl/command"  # what the controller asked for
 COMMAND_SCHEMA = "fwctl.Command"
-COMMAND_FIELDS = INPUT_FIELDS + ("p_sp_rad_s", "q_sp_rad_s", "r_sp_rad_s", "thrust_sp")
+RATE_SETPOINT_FIELDS = ("p_sp_rad_s", "q_sp_rad_s", "r_sp_rad_s")  # the controller's body-rate setpoint, FRD
+COMMAND_FIELDS = INPUT_FIELDS + RATE_SETPOINT_FIELDS + ("thrust_sp",)
 
 WIND = "/fwctl/wind"
 WIND_SCHEMA = "fwctl.Wind"

@@ -60,7 +60,8 @@ class Flight:
     ``ref_s_m`` (n,) the reference's arc length on the same scale as ``path_s`` (when absent the
     reference point is projected onto the path), ``wind_ned`` (n, 3) m/s towards; ``path_points`` (m, 3) a dense sample of the reference
     path in NED with arc length ``path_s`` (m,) m (used for cross-track error, independent of
-    the time law); solver statistics per solve on ``solver_t_s`` (k,): ``solve_time_s``,
+    the time law); body rates FRD (n, 3) rad/s: ``omega_rad_s`` flown, ``ref_omega_rad_s`` the
+    reference's, ``omega_sp_rad_s`` the controller's setpoint; solver statistics per solve on ``solver_t_s`` (k,): ``solve_time_s``,
     ``sqp_iterations``, ``qp_iterations``, ``fallback`` (non-zero = the solve fell back);
     ``alpha_stall_rad``.
 
@@ -83,6 +84,9 @@ class Flight:
     ref_airspeed_m_s: np.ndarray | None = None
     ref_s_m: np.ndarray | None = None
     wind_ned: np.ndarray | None = None
+    omega_rad_s: np.ndarray | None = None
+    ref_omega_rad_s: np.ndarray | None = None
+    omega_sp_rad_s: np.ndarray | None = None
     solver_t_s: np.ndarray | None = None
     solve_time_s: np.ndarray | None = None
     sqp_iterations: np.ndarray | None = None
@@ -112,6 +116,7 @@ class Flight:
         optional = {
             "ref_position_ned": (n, 3), "ref_q_wxyz": (n, 4), "ref_airspeed_m_s": (n,),
             "ref_s_m": (n,), "wind_ned": (n, 3),
+            "omega_rad_s": (n, 3), "ref_omega_rad_s": (n, 3), "omega_sp_rad_s": (n, 3),
         }
         for key, shape in optional.items():
             value = getattr(self, key)
@@ -185,7 +190,8 @@ class Flight:
 
 
 _SAMPLE_FIELDS = ("t_s", "position_ned", "velocity_ned", "q_wxyz", "airspeed_m_s", "alpha_rad", "beta_rad",
-                  "inputs", "ref_position_ned", "ref_q_wxyz", "ref_airspeed_m_s", "ref_s_m", "wind_ned")
+                  "inputs", "ref_position_ned", "ref_q_wxyz", "ref_airspeed_m_s", "ref_s_m", "wind_ned",
+                  "omega_rad_s", "ref_omega_rad_s", "omega_sp_rad_s")
 _SOLVER_FIELDS = ("solver_t_s", "solve_time_s", "sqp_iterations", "qp_iterations", "fallback")
 
 
