@@ -24,8 +24,8 @@ def report_data(result: SysidResult) -> SysidReport:
         airspeed_m_s=d.airspeed, alpha_rad=d.alpha, beta_rad=d.beta, summary=result.as_dict())
 
 
-UNITS_LABEL = {"C_L": "lift coefficient C_L (-)", "C_D": "drag coefficient C_D (-)", "C_Y": "side-force C_Y (-)",
-               "C_l": "rolling moment C_l (-)", "C_m": "pitching moment C_m (-)", "C_n": "yawing moment C_n (-)"}
+UNITS_LABEL = {"C_L": "lift coefficient C_L [-]", "C_D": "drag coefficient C_D [-]", "C_Y": "side-force C_Y [-]",
+               "C_l": "rolling moment C_l [-]", "C_m": "pitching moment C_m [-]", "C_n": "yawing moment C_n [-]"}
 
 
 def write_plots(result: SysidResult, directory: str | Path) -> list[Path]:
@@ -44,15 +44,15 @@ def write_plots(result: SysidResult, directory: str | Path) -> list[Path]:
         ax1, ax2 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [2.2, 1]})
         ax1.plot(t, fit.measured, lw=0.5, label="measured")
         ax1.plot(t, fit.fitted, lw=0.8, label="fitted")
-        ax1.set_xlabel("time t (s)")
+        ax1.set_xlabel("time t [s]")
         ax1.set_ylabel(UNITS_LABEL[g])
         ax1.set_title(f"{g}: R² = {fit.r_squared:.3f}")
         ax1.legend(loc="upper right")
         ax2.plot(fit.measured, fit.fitted, ".", ms=1, alpha=0.3)
         lo, hi = np.percentile(fit.measured, [0.5, 99.5])
         ax2.plot([lo, hi], [lo, hi], "k--", lw=0.8)
-        ax2.set_xlabel(f"measured {g} (-)")
-        ax2.set_ylabel(f"fitted {g} (-)")
+        ax2.set_xlabel(f"measured {g} [-]")
+        ax2.set_ylabel(f"fitted {g} [-]")
         fig.tight_layout()
         p = out_dir / f"sysid_{g}.png"
         fig.savefig(p, dpi=90)
