@@ -532,12 +532,13 @@ def test_plot_writes_pngs_per_flight_and_a_comparison(tmp_path, fwctl_cli, asser
     out_dir = tmp_path / "plots"
     code, _, err = fwctl_cli("score", a, b, "--plot", out_dir)
     assert code == 0, err
-    expected = {"path_3d.png", "airspeed.png", "alpha.png", "inputs.png", "solver_time.png"}
+    expected = {"path_3d.png", "airspeed.png", "alpha.png", "attitude.png", "body_rates.png", "inputs.png",
+                "solver_time.png"}
     for name in ("with", "without"):
         files = {p.name for p in (out_dir / name).iterdir()}
         assert files == expected
     assert_png(out_dir / "airspeed_comparison.png")
-    assert "wrote 11 figures" in err
+    assert "wrote 15 figures" in err
 
     single = tmp_path / "single"
     code, _, err = fwctl_cli("score", a, "--plot", single)
