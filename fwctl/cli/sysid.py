@@ -35,9 +35,13 @@ def _fmt(v: float) -> str:
 
 
 def table_text(result) -> str:
-    lines = [result.assessment.headline if result.assessment else "",
-             f"{'coefficient':<14} {'prior':>10} {'estimate':>10} {'2σ interval':>25} {'data':>5}  verdict",
-             "-" * 84]
+    """The result on stdout: the verdict when it is good news, then the coefficient table. An
+    untrustworthy verdict is a warning and goes to stderr with the others (:func:`_say_verdict`),
+    not here."""
+    a = result.assessment
+    lines = [a.headline] if a is not None and a.trustworthy else []
+    lines += [f"{'coefficient':<14} {'prior':>10} {'estimate':>10} {'2σ interval':>25} {'data':>5}  verdict",
+              "-" * 84]
     for r in result.table:
         ci = f"[{_fmt(r.low_2sigma)}, {_fmt(r.high_2sigma)}]" if math.isfinite(r.low_2sigma) else "(fixed)"
         note = r.verdict + (f": {r.verdict_reason}" if r.verdict_reason else "")

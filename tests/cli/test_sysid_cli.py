@@ -110,3 +110,19 @@ def test_a_good_flight_passes_the_physical_checks(sim_mcap, wrong_base, tmp_path
     code, _, err = fwctl_cli("sysid", sim_mcap, "--base", wrong_base, "-o", out)
     assert code == 0 and out.exists(), err
     assert "physical checks" not in err
+
+
+def test_cli_text_results_on_stdout_warnings_on_stderr(sim_mcap, wrong_base, tmp_path):
+    r = CliRunner().invoke(cli, ["sysid", str(sim_mcap), "--base", str(wrong_base), "-o", str(tmp_path / "w.toml"),
+                                 "--to", "20"])
+    assert r.exit_code == 0, r.output
+    assert r.stdout.splitlines()[-1] == f"wrote {tmp_path / 'w.toml'}"
+    assert "warning" not in r.stdout.lower() and "UNTRUSTWORTHY" not in r.stdout
+    assert all(ln.startswith("fwctl: ") for ln in r.stderr.splitlines()), r.stderr
+    summary = json.loads(CliRunner().invoke(cli, ["sysid", str(sim_mcap), "--base", str(wrong_base), "-o",
+                                                  str(tmp_path / "j.toml"), "--to", "20", "--format", "json"]).stdout)
+    verdict = summary["verdict"]
+    if verdict.startswith("sysid: UNTRUSTWORTHY"):  # a warning: on stderr, never among the results
+        assert f"{sim_mcap}: {verdict}" in r.stderr
+    else:
+        assert r.stdout.splitlines()[0] == verdict
