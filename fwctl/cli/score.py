@@ -14,7 +14,7 @@ from pathlib import Path
 
 import click
 
-from fwctl.cli.common import check_output_dir, warn_user
+from fwctl.cli.common import check_output_dir, say, warn_user
 from fwctl.errors import ConfigError
 from fwctl.io.choices import ALIGN_TIME, ALIGNMENTS
 from fwctl.score.choices import FORMATS, THRESHOLD_OPTIONS
@@ -131,8 +131,7 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
 
         windowed = [f.window(t_from, t_to, skip_s) for f in resolved.flights]
         written = write_score_plots(windowed, Path(plot_dir), stall_margin_deg=stall_margin_deg)
-        click.echo(f"fwctl: wrote {len(written)} figure{'s' if len(written) != 1 else ''} "
-                   f"to {plot_dir}", err=True)
+        say(f"wrote {len(written)} figure{'s' if len(written) != 1 else ''} to {plot_dir}")
 
     for name, line in failures:
         click.echo(f"fwctl: threshold: {name}: {line}", err=True)

@@ -114,3 +114,13 @@ def test_verbose_shows_the_library_log_and_quiet_hides_progress(fwctl_cli, monke
     assert code == 2 and "not both" in err
     fwctl_cli("aircraft", "list")
     assert not common.is_quiet()
+
+
+def test_quiet_hides_informational_lines_not_results(fwctl_cli, capsys):
+    code, out, _ = fwctl_cli("-q", "aircraft", "list")
+    assert code == 0 and "aerosonde" in out  # results as ever
+    common.say("wrote 7 figures")  # the command's informational lines: hidden under -q
+    assert capsys.readouterr().err == ""
+    fwctl_cli("aircraft", "list")
+    common.say("wrote 7 figures")
+    assert capsys.readouterr().err == "fwctl: wrote 7 figures\n"
