@@ -30,6 +30,14 @@ SATURATION_TOL = 1e-3
 _CANDIDATE_BUDGET = 400_000
 """Rows x candidate segments handled at once by :meth:`PolylinePath.project` (memory bound)."""
 
+DIRECT_SEARCH_PAIRS = 4_000_000
+"""Up to this many query rows x path vertices, :meth:`PolylinePath.project` finds the nearest
+vertices by direct comparison (NumPy) instead of a KD-tree: the same candidates, without importing
+SciPy's spatial package (about as long as scoring a short flight)."""
+
+_DIRECT_CHUNK = 250_000
+"""Rows x vertices compared at once by the direct search (memory bound)."""
+
 GAP_FACTOR = 10.0
 """A sample interval longer than this multiple of the median interval is a gap in the data."""
 
@@ -142,8 +150,8 @@ class PathProjection:
 class PolylinePath:
     """A reference path as a polyline of NED points (m, 3) with arc length ``s`` (m,).
 
-    Projection is exact (nearest point over all segments) and vectorised: a KD-tree on the
-    vertices proposes the k nearest vertices, their adjacent segments are projected, and rows
+    Projection is exact (nearest point over all segments) and vectorised: the k nearest vertices
+    (by direct comparison for small problems, :data:`DIRECT_SEARCH_PAIRS`, else a KD-tree) propose their adjacent segments are projected, and rows
     for which a nearer segment could still exist (the k-th vertex is closer than the best
     distance plus half the longest segment) are re-queried with a larger k.
     """
@@ -161,9 +169,7 @@ class PolylinePath:
         self._d = np.diff(pts, axis=0)
         self._len2 = np.einsum("ij,ij->i", self._d, self._d)
         self._half_max = 0.5 * float(np.sqrt(self._len2.max()))
-        from scipy.spatial import cKDTree  # here: a --help or a light command needs no SciPy
-
-        self._tree = cKDTree(pts)
+        self._tree = None  # a KD-tree on the vertices, built when a query is too large to compare directly
         gap = float(np.linalg.norm(pts[-1] - pts[0]))
         self.length = float(self.s[-1] - self.s[0])
         self.closed = gap <= max(2.0 * self._half_max, 1e-9) and self.length > 4.0 * gap
@@ -185,13 +191,14 @@ class PolylinePath:
         m = self.points.shape[0]
         kk = min(k, m)
         hint_all = None if s_hint is None else np.asarray(s_hint, float)
+        direct = rows.size * m <= DIRECT_SEARCH_PAIRS
         while rows.size:
             pending = []
             chunk = max(1, _CANDIDATE_BUDGET // (2 * kk))  # bounds the (rows, 2k, 3) temporaries
             for start in range(0, rows.size, chunk):
                 part = rows[start:start + chunk]
                 dist, s_best, ok = self._project_rows(q_all[part], kk, m,
-                                                          None if hint_all is None else hint_all[part])
+                                                      None if hint_all is None else hint_all[part], direct)
                 dist_out[part[ok]] = dist[ok]
                 s_out[part[ok]] = s_best[ok]
                 pending.append(part[~ok])
@@ -199,10 +206,32 @@ class PolylinePath:
             kk = min(2 * kk, m)
         return PathProjection(dist_out, s_out)
 
-    def _project_rows(self, q: np.ndarray, kk: int, m: int, hint: np.ndarray | None):
+    def _nearest_vertices(self, q: np.ndarray, k: int, direct: bool) -> tuple[np.ndarray, np.ndarray]:
+        """(distances, indices), each (len(q), k), of the ``k`` nearest vertices of each row of
+        ``q``, nearest first: compared directly, or queried from the KD-tree."""
+        if not direct:
+            if self._tree is None:
+                from scipy.spatial import cKDTree  # only for large queries: small ones need no SciPy
+
+                self._tree = cKDTree(self.points)
+            return self._tree.query(q, k=k)
+        m = self.points.shape[0]
+        dist = np.empty((len(q), k))
+        index = np.empty((len(q), k), dtype=np.intp)
+        step = max(1, _DIRECT_CHUNK // m)
+        for start in range(0, len(q), step):
+            d2 = np.sum((q[start:start + step, None, :] - self.points[None, :, :]) ** 2, axis=2)
+            idx = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < m else np.broadcast_to(np.arange(m), d2.shape)
+            dk = np.take_along_axis(d2, idx, axis=1)
+            order = np.argsort(dk, axis=1, kind="stable")
+            dist[start:start + step] = np.sqrt(np.take_along_axis(dk, order, axis=1))
+            index[start:start + step] = np.take_along_axis(idx, order, axis=1)
+        return dist, index
+
+    def _project_rows(self, q: np.ndarray, kk: int, m: int, hint: np.ndarray | None, direct: bool = False):
         """One round of candidate projection for rows ``q`` with ``kk`` nearest vertices;
         ``ok`` marks rows whose answer is proven exact (no farther vertex can beat it)."""
-        dv, iv = self._tree.query(q, k=kk)
+        dv, iv = self._nearest_vertices(q, kk, direct)
         dv = dv.reshape(len(q), -1)
         iv = iv.reshape(len(q), -1)
         cand = np.clip(np.concatenate([iv - 1, iv], axis=1), 0, m - 2)

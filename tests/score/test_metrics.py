@@ -482,3 +482,22 @@ def test_flight_from_log_with_own_setpoints_and_errors():
         flight_from_log(_log(t, with_attitude=False, position_setpoint=sp))
     with pytest.raises(LogError, match="no position, attitude or airspeed setpoints"):
         flight_from_log(_log(t))
+
+
+def test_polyline_projection_direct_search_equals_the_kd_tree(monkeypatch):
+    """Small queries find the nearest vertices by direct comparison (no SciPy import), large ones
+    with the KD-tree: the projections agree, including the lap chosen by the arc-length hint."""
+    import fwctl.score.metrics as metrics
+
+    rng = np.random.default_rng(4)
+    th = np.linspace(0.0, 3 * 2 * np.pi, 900)  # three laps of the same circle
+    path = PolylinePath(np.column_stack([100 * np.cos(th), 100 * np.sin(th), -50 + 0 * th]), s=100 * th)
+    q = path.points[rng.integers(0, 900, 400)] + rng.normal(0, 3.0, (400, 3))
+    hint = 100 * th[rng.integers(0, 900, 400)]
+    direct = path.project(q, s_hint=hint)
+    assert path._tree is None
+    monkeypatch.setattr(metrics, "DIRECT_SEARCH_PAIRS", 0)
+    tree = path.project(q, s_hint=hint)
+    assert path._tree is not None
+    np.testing.assert_allclose(direct.distance, tree.distance, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(direct.s, tree.s, rtol=0, atol=1e-9)
