@@ -15,7 +15,8 @@ from fwctl.cli.common import (CALM, SAMPLING_HELP, TURBULENCE_HELP, aircraft_opt
 from fwctl.errors import ConfigError
 from fwctl.io.live import DEFAULT_LIVE_PORT
 from fwctl.plan.choices import PROGRESS_MODES, SAMPLINGS
-from fwctl.sim.defaults import CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, TURBULENCE_LEVELS
+from fwctl.sim.defaults import (CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_DURATION_S, DEFAULT_MISSION, DEFAULT_WIND_NED,
+                                TURBULENCE_LEVELS)
 
 if TYPE_CHECKING:  # the library is imported inside the command: --help and completion stay light
     from fwctl.control.config import NMPCConfig
@@ -25,9 +26,19 @@ if TYPE_CHECKING:  # the library is imported inside the command: --help and comp
     from fwctl.sim.runner import SimOutcome
 
 
-@click.command("sim")
+MISSION_TEXT = (f"a {DEFAULT_MISSION['radius_m']:g} m {DEFAULT_MISSION['shape']} at "
+                f"{DEFAULT_MISSION['airspeed_m_s']:g} m/s")
+"""The built-in mission in words, for the help (from :data:`fwctl.sim.defaults.DEFAULT_MISSION`)."""
+
+
+@click.command("sim", help=f"""Fly a plan in closed loop with the NMPC and write flight.mcap.
+
+    With no options: {DEFAULT_AIRCRAFT} on the built-in mission, {MISSION_TEXT}, in the wind
+    {ned_text(DEFAULT_WIND_NED)} m/s, {DEFAULT_DURATION_S:g} s, the paper's wind-aware sampling. Wind is
+    NED, the velocity of the air mass (towards).
+    """)
 @click.option("--plan", "plan_file", type=click.Path(dir_okay=False), default=None,
-              help="plan.mcap from 'fwctl plan' (default: the built-in mission, a 150 m circle at 22 m/s).")
+              help=f"plan.mcap from 'fwctl plan' (default: the built-in mission, {MISSION_TEXT}).")
 @aircraft_option(default=None, help_extra=" The controller's model (default aerosonde, or the plan's aircraft); "
                  "with --plan it re-inverts the plan's geometry for this aircraft.")
 @click.option("--plant-aircraft", default=None,
@@ -38,7 +49,7 @@ if TYPE_CHECKING:  # the library is imported inside the command: --help and comp
 @click.option("--plant-dt", type=float, default=None,
               help="Plant integration step, s (default: 0.001 for the built-in plant, 1/120 for JSBSim).")
 @click.option("--duration", type=float, default=None,
-              help="Flight time, s (default: 60 s, or one pass of an open plan).")
+              help=f"Flight time, s (default: {DEFAULT_DURATION_S:g} s, or one pass of an open plan).")
 @wind_option("--wind", default=None,
              help_extra=f"  [default: {ned_text(DEFAULT_WIND_NED)} for the built-in mission, {ned_text(CALM)} with "
                         "--plan or --excite]")
@@ -94,11 +105,7 @@ def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, durat
                 sampling, progress_mode, actuation, controller_kind, px4_params_file, mode, config_file, u_ref,
                 wind_estimate, state_estimate, perturb, initial_offset, seed, labels, excite, excite_amplitude,
                 excite_airspeeds, home, live, live_port, ulog_file, tlog_file, output, fmt) -> None:
-    """Fly a plan in closed loop with the NMPC and write flight.mcap.
-
-    With no options: the Aerosonde on a 150 m circle at 22 m/s in 8 m/s wind (towards east),
-    60 s, the paper's wind-aware sampling. Wind is NED, the velocity of the air mass (towards).
-    """
+    """``fwctl sim`` (its help text is written above, from the defaults)."""
     from fwctl.aircraft import load_aircraft
     from fwctl.control.px4.gains import fitted_params
     from fwctl.control.px4.params import load_px4_params
@@ -120,7 +127,7 @@ def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, durat
         wind = CALM if wind is None else wind
     else:
         plan, wind = _plan_and_wind(plan_file, aircraft, wind)
-    flight_s = 60.0 if plan.closed else plan.duration_s
+    flight_s = DEFAULT_DURATION_S if plan.closed else plan.duration_s
     program = excitation_program(excite, plan.aircraft, airspeeds_m_s=excite_airspeeds,
                                  amplitude_scale=excite_amplitude, duration_s=duration or flight_s)
     if duration is None:

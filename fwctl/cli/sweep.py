@@ -7,7 +7,7 @@ import click
 
 from fwctl.cli.common import SAMPLING_HELP, TURBULENCE_HELP, check_output_dir, emit, format_option, progress_bar
 from fwctl.plan.choices import SAMPLINGS
-from fwctl.sim.defaults import CONTROLLERS, DEFAULT_AIRCRAFT, TURBULENCE_LEVELS
+from fwctl.sim.defaults import CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_DURATION_S, TURBULENCE_LEVELS
 
 
 def _floats(text: str | None) -> tuple[float, ...] | None:
@@ -72,7 +72,7 @@ def _default(key: str, sep: str = " ") -> str:
 @click.option("--controller", "controllers", multiple=True, type=click.Choice(CONTROLLERS),
               help="Controllers (repeat): nmpc (one case per sampling) and px4, the PX4-style baseline "
                    "(one case per wind, its pivot column px4).  [default: nmpc]")
-@click.option("--duration", type=float, default=60.0, show_default=True, help="Flight time per case, s.")
+@click.option("--duration", type=float, default=DEFAULT_DURATION_S, show_default=True, help="Flight time per case, s.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None, help="NMPC config TOML.")
 @click.option("--workers", "--jobs", "workers", type=int, default=None,
               help="Local worker processes (default: the number of cores).")

@@ -13,6 +13,9 @@ DEFAULT_AIRCRAFT = "aerosonde"
 DEFAULT_MISSION = {"shape": "circle", "radius_m": 150.0, "airspeed_m_s": 22.0, "altitude_m": 100.0}
 """The built-in mission: a 150 m circle at 100 m altitude, 22 m/s."""
 
+DEFAULT_DURATION_S = 60.0
+"""Flight time of a closed plan (a loop) when none is given, s."""
+
 DEFAULT_WIND_NED = (0.0, 8.0, 0.0)
 """The built-in mission's wind, NED m/s (the velocity of the air mass): 8 m/s towards east."""
 
