@@ -42,7 +42,7 @@ def test_other_warnings_name_the_file_the_command_works_on(tmp_path, fwctl_cli, 
                                                           monkeypatch):
     """A RuntimeWarning (numpy) raised while sysid fits a log or sim reads its plan is one line
     naming that file, like the readers' own warnings."""
-    import fwctl.cli.sim
+    import fwctl.io.plan_artifact
     import sysid.identify
     from fwctl.errors import LogError
 
@@ -55,7 +55,7 @@ def test_other_warnings_name_the_file_the_command_works_on(tmp_path, fwctl_cli, 
         raise LogError("not a plan", path=path)
 
     monkeypatch.setattr(sysid.identify, "identify", fit)
-    monkeypatch.setattr(fwctl.cli.sim, "read_plan", plan)
+    monkeypatch.setattr(fwctl.io.plan_artifact, "read_plan", plan)  # the command imports it when it runs
     log = fixture_log("px4_fmuv4pro_quad_appended.ulg")
     code, _, err = fwctl_cli("sysid", log, "--base", "aerosonde", "-o", tmp_path / "y.toml")
     assert code == 2

@@ -39,15 +39,16 @@ def test_sysid_into_a_missing_folder_fails_before_fitting(tmp_path, fwctl_cli, o
 ])
 def test_commands_check_outputs_before_the_work(tmp_path, fwctl_cli, one_error_line, args, option,
                                                 monkeypatch):
-    import fwctl.cli.plan
-    import fwctl.cli.sim
-    import fwctl.cli.sweep
+    import fwctl.plan.planner
+    import fwctl.sim.runner
+    import fwctl.sim.sweep
 
     def no_work(*a, **k):
         raise AssertionError("the command started its work before checking its outputs")
 
-    for module, name in ((fwctl.cli.plan, "make_plan"), (fwctl.cli.sim, "simulate"),
-                         (fwctl.cli.sweep, "run_sweep")):
+    # the commands import the library when they run: the library's functions are replaced
+    for module, name in ((fwctl.plan.planner, "make_plan"), (fwctl.sim.runner, "simulate"),
+                         (fwctl.sim.sweep, "run_sweep")):
         monkeypatch.setattr(module, name, no_work)
     a_file = tmp_path / "a_file"
     a_file.write_text("")
