@@ -7,8 +7,9 @@ Run from the repository root::
 Times (wall clock, from the start of the process to its exit) ``fwctl --help``, every
 subcommand's ``--help``, a tab completion, ``fwctl aircraft list``, ``fwctl aircraft show`` and
 ``fwctl score`` on a small flight MCAP (``--flight``; without it a 3 s flight is flown once
-first, not timed). Reports the median and p99 of each with the machine (and its load: the
-numbers are wall times of a possibly shared machine). Target: every median at most 0.5 s; the
+first, not timed). Reports the median and p99 wall time of each, its median CPU time (user +
+system) and the machine with its load average (on a shared machine the wall time grows with the
+load, the CPU time much less). Target: every median at most 0.5 s; the
 exit code is 1 when a median exceeds it.
 """
 
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shlex
 import shutil
 import subprocess
@@ -58,16 +60,26 @@ def cases(flight: Path) -> dict[str, tuple[list[str], dict[str, str]]]:
     return out
 
 
+def _children_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def time_command(cmd: list[str], env: dict[str, str], repeats: int) -> dict:
-    times = []
+    """Wall time (what the user waits) and CPU time (user + system, less sensitive to a shared
+    machine's load) of each run."""
+    times, cpu = [], []
     for _ in range(repeats):
+        c0 = _children_cpu_s()
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         times.append(time.perf_counter() - t0)
+        cpu.append(_children_cpu_s() - c0)
         if proc.returncode != 0:
             raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.decode()[-500:]}")
     a = np.asarray(times)
-    return {"median_s": float(np.median(a)), "p99_s": float(np.percentile(a, 99)), "n": repeats}
+    return {"median_s": float(np.median(a)), "p99_s": float(np.percentile(a, 99)),
+            "cpu_median_s": float(np.median(cpu)), "n": repeats}
 
 
 def small_flight(folder: Path, fwctl: list[str]) -> Path:
@@ -110,7 +122,8 @@ def main() -> int:
         width = max(len(n) for n in result["commands"])
         for name, r in result["commands"].items():
             flag = "" if r["median_s"] <= TARGET_MEDIAN_S else "  OVER TARGET"
-            print(f"  {name:<{width}}  median {r['median_s'] * 1e3:6.0f} ms   p99 {r['p99_s'] * 1e3:6.0f} ms{flag}")
+            print(f"  {name:<{width}}  median {r['median_s'] * 1e3:6.0f} ms   p99 {r['p99_s'] * 1e3:6.0f} ms   "
+                  f"(CPU median {r['cpu_median_s'] * 1e3:5.0f} ms){flag}")
     return 1 if slow else 0
 
 

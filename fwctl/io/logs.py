@@ -11,11 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from fwctl.errors import LogError
-from fwctl.io.dataflash import read_dataflash
 from fwctl.io.log_types import FlightLog
-from fwctl.io.mavlink import read_tlog
-from fwctl.io.ros2bag import is_ros2_bag, read_ros2_bag
-from fwctl.io.ulog import read_ulog
+from fwctl.io.ros2bag import is_ros2_bag
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
 DATAFLASH_MAGIC = b"\xa3\x95"
@@ -46,6 +43,26 @@ def sniff_format(path: Path) -> str:
     raise LogError("unknown log format (not ULog, ROS 2 bag, MAVLink .tlog or DataFlash .bin)", path=path)
 
 
+def _reader(fmt: str):
+    """The reader of one format, imported when a log of that format is read (scoring a sim flight
+    or reading another format does not load it)."""
+    if fmt == "ulog":
+        from fwctl.io.ulog import read_ulog
+
+        return read_ulog
+    if fmt == "ros2":
+        from fwctl.io.ros2bag import read_ros2_bag
+
+        return read_ros2_bag
+    if fmt == "tlog":
+        from fwctl.io.mavlink import read_tlog
+
+        return read_tlog
+    from fwctl.io.dataflash import read_dataflash
+
+    return read_dataflash
+
+
 def read_log(path: str | Path) -> FlightLog:
     """Read a PX4 ULog, ROS 2 bag, MAVLink .tlog or ArduPilot DataFlash .bin into a :class:`FlightLog`.
 
@@ -58,8 +75,7 @@ def read_log(path: str | Path) -> FlightLog:
     if not p.is_file():
         raise LogError("not a regular file", path=p)
     fmt = sniff_format(p)
-    readers = {"ulog": read_ulog, "ros2": read_ros2_bag, "tlog": read_tlog, "dataflash": read_dataflash}
-    log = readers[fmt](p)
+    log = _reader(fmt)(p)
     if not log.series:
         detail = f" ({log.warnings[0]})" if log.warnings else ""
         raise LogError(f"no flight data could be read from this {fmt} log{detail}", path=p)
