@@ -291,7 +291,6 @@ def set_verbosity(verbose: int = 0, quiet: bool = False) -> None:
         if not any(isinstance(h, _StderrLog) for h in log.handlers):
             log.addHandler(_StderrLog())
         log.setLevel(level)
-        log.propagate = False  # one line per record, whatever the root logger does
 
 
 def is_quiet() -> bool:

@@ -10,8 +10,9 @@ from typing import TYPE_CHECKING
 
 import click
 
-from fwctl.cli.common import (CALM, SAMPLING_HELP, TURBULENCE_HELP, aircraft_option, check_output_file, emit, excitation_options, format_option,
-                              ned_text, progress_bar, warnings_about, wind_option)
+from fwctl.cli.common import (CALM, SAMPLING_HELP, TURBULENCE_HELP, aircraft_option, check_output_file, emit,
+                              excitation_options, format_option, ned_text, progress_bar, warnings_about,
+                              wind_option)
 from fwctl.errors import ConfigError
 from fwctl.io.live import DEFAULT_LIVE_PORT
 from fwctl.plan.choices import PROGRESS_MODES, SAMPLINGS
@@ -39,7 +40,8 @@ MISSION_TEXT = (f"a {DEFAULT_MISSION['radius_m']:g} m {DEFAULT_MISSION['shape']}
     """)
 @click.option("--plan", "plan_file", type=click.Path(dir_okay=False), default=None,
               help=f"plan.mcap from 'fwctl plan' (default: the built-in mission, {MISSION_TEXT}).")
-@aircraft_option(default=None, help_extra=" The controller's model (default aerosonde, or the plan's aircraft); "
+@aircraft_option(default=None, help_extra=f" The controller's model (default {DEFAULT_AIRCRAFT}, or the plan's "
+                 "aircraft); "
                  "with --plan it re-inverts the plan's geometry for this aircraft.")
 @click.option("--plant-aircraft", default=None,
               help="Aircraft file of the simulated (true) aircraft, if it differs from the controller's model.")

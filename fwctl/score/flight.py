@@ -61,8 +61,8 @@ class Flight:
     reference point is projected onto the path), ``wind_ned`` (n, 3) m/s towards; ``path_points`` (m, 3) a dense sample of the reference
     path in NED with arc length ``path_s`` (m,) m (used for cross-track error, independent of
     the time law); body rates FRD (n, 3) rad/s: ``omega_rad_s`` flown, ``ref_omega_rad_s`` the
-    reference's, ``omega_sp_rad_s`` the controller's setpoint; solver statistics per solve on ``solver_t_s`` (k,): ``solve_time_s``,
-    ``sqp_iterations``, ``qp_iterations``, ``fallback`` (non-zero = the solve fell back);
+    reference's, ``omega_sp_rad_s`` the controller's setpoint; solver statistics per solve on
+    ``solver_t_s`` (k,): ``solve_time_s``, ``sqp_iterations``, ``qp_iterations``, ``fallback`` (non-zero = the solve fell back);
     ``alpha_stall_rad``.
 
     ``labels`` carries sweep parameters as text (e.g. ``wind_m_s``, ``sampling``,

@@ -151,9 +151,10 @@ class PolylinePath:
     """A reference path as a polyline of NED points (m, 3) with arc length ``s`` (m,).
 
     Projection is exact (nearest point over all segments) and vectorised: the k nearest vertices
-    (by direct comparison for small problems, :data:`DIRECT_SEARCH_PAIRS`, else a KD-tree) propose their adjacent segments are projected, and rows
-    for which a nearer segment could still exist (the k-th vertex is closer than the best
-    distance plus half the longest segment) are re-queried with a larger k.
+    (found by direct comparison for small queries, :data:`DIRECT_SEARCH_PAIRS`, else by a KD-tree)
+    are proposed, their adjacent segments are projected, and rows for which a nearer segment
+    could still exist (the k-th vertex is closer than the best distance plus half the longest
+    segment) are re-queried with a larger k.
     """
 
     def __init__(self, points: np.ndarray, s: np.ndarray | None = None):
