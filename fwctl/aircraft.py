@@ -36,9 +36,10 @@ import typing
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
-import numpy as np
-
 from fwctl.errors import AircraftFileError
+
+if typing.TYPE_CHECKING:  # NumPy is imported by the methods that compute: reading and listing files need none
+    import numpy as np
 
 logger = logging.getLogger(__name__)
 
@@ -90,6 +91,7 @@ class MassProperties:
 
     @property
     def inertia(self) -> np.ndarray:
+        import numpy as np
         return np.array([[self.Jx_kg_m2, 0.0, -self.Jxz_kg_m2],
                          [0.0, self.Jy_kg_m2, 0.0],
                          [-self.Jxz_kg_m2, 0.0, self.Jz_kg_m2]])
@@ -273,6 +275,7 @@ class ActuatorMap:
     def to_controls(self, inputs, actuators: Actuators) -> np.ndarray:
         """(n, 4) normalised roll, pitch, yaw (clipped to [−1, 1]) and throttle (clipped to
         [0, 1]), :data:`CONTROL_NAMES` order, from internal inputs (n, 4) δt, δe, δa, δr (rad)."""
+        import numpy as np
         u = np.asarray(inputs, dtype=float).reshape(-1, 4)
         de_max, da_max, dr_max = _surface_max_rad(actuators)
         roll = self.aileron_sign * u[:, 2] / da_max
@@ -284,6 +287,7 @@ class ActuatorMap:
     def from_controls(self, controls, actuators: Actuators) -> np.ndarray:
         """Internal inputs (n, 4) δt, δe, δa, δr (rad) from normalised controls (n, 4) roll,
         pitch, yaw, throttle: the inverse of :meth:`to_controls` within the limits."""
+        import numpy as np
         c = np.asarray(controls, dtype=float).reshape(-1, 4)
         de_max, da_max, dr_max = _surface_max_rad(actuators)
         return np.column_stack([c[:, 3], c[:, 1] * de_max * self.elevator_sign,
@@ -294,6 +298,7 @@ class ActuatorMap:
         """Normalised surface control in [−1, 1] from servo PWM (µs): (pwm − trim) over the
         span above or below trim; 0 where pwm ≤ 0 (channel not driven). ``trim_us``, ``min_us``,
         ``max_us`` default to this map's trim ± range (a log's SERVOn_TRIM/MIN/MAX override)."""
+        import numpy as np
         trim = self.pwm_trim_us if trim_us is None else trim_us
         lo = self.pwm_trim_us - self.pwm_range_us if min_us is None else min_us
         hi = self.pwm_trim_us + self.pwm_range_us if max_us is None else max_us
@@ -304,6 +309,7 @@ class ActuatorMap:
     def throttle_from_pwm(self, pwm, *, min_us: float | None = None, max_us: float | None = None) -> np.ndarray:
         """Throttle in [0, 1] from servo PWM (µs) between ``min_us`` and ``max_us`` (default this
         map's ``pwm_throttle_min_us`` / ``pwm_throttle_max_us``)."""
+        import numpy as np
         lo = self.pwm_throttle_min_us if min_us is None else min_us
         hi = self.pwm_throttle_max_us if max_us is None else max_us
         return np.clip((np.asarray(pwm, dtype=float) - lo) / max(hi - lo, 1.0), 0.0, 1.0)
@@ -311,6 +317,7 @@ class ActuatorMap:
     def to_pwm(self, inputs, actuators: Actuators) -> np.ndarray:
         """(n, 4) servo PWM (µs) of the aileron, elevator, rudder and throttle channels from
         internal inputs (n, 4) δt, δe, δa, δr (rad), through :meth:`to_controls`."""
+        import numpy as np
         c = self.to_controls(inputs, actuators)
         thr_span = self.pwm_throttle_max_us - self.pwm_throttle_min_us
         return np.column_stack([self.pwm_trim_us + self.pwm_range_us * c[:, :3],
@@ -320,6 +327,7 @@ class ActuatorMap:
         """Internal inputs (n, 4) δt, δe, δa, δr (rad) from (n, 4) servo PWM (µs) of the aileron,
         elevator, rudder and throttle channels with this map's trim and ranges: the inverse of
         :meth:`to_pwm` within the limits."""
+        import numpy as np
         p = np.asarray(pwm, dtype=float).reshape(-1, 4)
         controls = np.column_stack([self.surface_from_pwm(p[:, :3]), self.throttle_from_pwm(p[:, 3])])
         return self.from_controls(controls, actuators)
@@ -376,6 +384,7 @@ class JSBSimActuatorMap:
     def to_commands(self, inputs) -> np.ndarray:
         """(n, 4) JSBSim commands in :data:`JSBSIM_COMMANDS` order (throttle clipped to [0, 1],
         surfaces to [−1, 1]) from internal inputs (n, 4) δt, δe, δa, δr (rad)."""
+        import numpy as np
         u = np.asarray(inputs, dtype=float).reshape(-1, 4)
         if len(u) == 1:  # one command (a simulator's every step): the same map in scalar arithmetic
             row = [min(max(float(u[0, 0]), 0.0), 1.0)]
@@ -396,6 +405,7 @@ class JSBSimActuatorMap:
     def from_commands(self, commands) -> np.ndarray:
         """Internal inputs (n, 4) from JSBSim commands (n, 4) in :data:`JSBSIM_COMMANDS` order:
         the inverse of :meth:`to_commands` within the limits."""
+        import numpy as np
         c = np.asarray(commands, dtype=float).reshape(-1, 4)
         out = np.zeros_like(c)
         out[:, 0] = c[:, 0]
@@ -406,6 +416,7 @@ class JSBSimActuatorMap:
     def from_positions(self, throttle, positions_rad) -> np.ndarray:
         """Internal inputs (n, 4) from the throttle (n,) and the JSBSim surface positions (n, 3),
         rad, of :attr:`position_properties`."""
+        import numpy as np
         pos = np.asarray(positions_rad, dtype=float).reshape(-1, 3)
         signs = np.array([self.elevator_sign, self.aileron_sign, self.rudder_sign])
         return np.column_stack([np.asarray(throttle, dtype=float).reshape(-1), pos * signs])
@@ -445,12 +456,14 @@ class Aircraft:
     @property
     def input_lower(self) -> np.ndarray:
         """Lower input bounds in layout order (δt, δe rad, δa rad, δr rad)."""
+        import numpy as np
         a = self.actuators
         return np.array([a.throttle_min, -math.radians(a.elevator_max_deg),
                          -math.radians(a.aileron_max_deg), -math.radians(a.rudder_max_deg)])
 
     @property
     def input_upper(self) -> np.ndarray:
+        import numpy as np
         a = self.actuators
         return np.array([a.throttle_max, math.radians(a.elevator_max_deg),
                          math.radians(a.aileron_max_deg), math.radians(a.rudder_max_deg)])
@@ -461,6 +474,7 @@ class Aircraft:
 
     def param_vector(self) -> np.ndarray:
         """The numeric parameter vector of the CasADi model, ordered as :data:`PARAM_NAMES`."""
+        import numpy as np
         return np.array([_PARAM_GETTERS[n](self) for n in PARAM_NAMES], dtype=float)
 
     def with_aero(self, **coefficients: float) -> Aircraft:
@@ -828,9 +842,11 @@ def _check_physics(ac: Aircraft, fail) -> None:
     if m.Jx_kg_m2 * m.Jz_kg_m2 <= m.Jxz_kg_m2**2:
         fail(f"inertia is not positive definite: mass.Jx_kg_m2 * Jz_kg_m2 ({m.Jx_kg_m2 * m.Jz_kg_m2:.6g}) must "
              f"exceed Jxz_kg_m2^2 ({m.Jxz_kg_m2**2:.6g})")
-    principal = np.sort(np.linalg.eigvalsh(m.inertia))
+    # principal moments of [[Jx, 0, -Jxz], [0, Jy, 0], [-Jxz, 0, Jz]]: Jy and those of the x-z block
+    mid, radius = 0.5 * (m.Jx_kg_m2 + m.Jz_kg_m2), math.hypot(0.5 * (m.Jx_kg_m2 - m.Jz_kg_m2), m.Jxz_kg_m2)
+    principal = sorted((mid - radius, m.Jy_kg_m2, mid + radius))
     if principal[2] > (principal[0] + principal[1]) * (1 + 1e-9) and not m.accept_nonphysical_inertia.strip():
-        fail(f"inertia is not a rigid body's: its principal moments {np.round(principal, 4).tolist()} kg m^2 "
+        fail(f"inertia is not a rigid body's: its principal moments {[round(j, 4) for j in principal]} kg m^2 "
              "violate the triangle inequality (the largest exceeds the sum of the others); fix "
              "mass.Jx/Jy/Jz/Jxz_kg_m2, or say why they are kept in 'mass.accept_nonphysical_inertia'")
     if ac.environment.rho_kg_m3 <= 0:

@@ -52,10 +52,11 @@ def test_completion_imports_no_heavy_library():
     assert info["loaded"] == []
 
 
-def test_aircraft_list_needs_no_casadi_or_scipy():
-    info, out = _probe("aircraft", "list")
-    assert info["code"] == 0 and "aerosonde" in out
-    assert not {"casadi", "scipy", "matplotlib"} & set(info["loaded"])
+@pytest.mark.parametrize("args", [["aircraft", "list"], ["aircraft", "show", "--aircraft", "x8"]])
+def test_finding_and_showing_aircraft_imports_no_heavy_library(args):
+    info, out = _probe(*args)
+    assert info["code"] == 0 and ("aerosonde" in out or "x8" in out)
+    assert info["loaded"] == []
 
 
 def _commands(command: click.Command, path: tuple[str, ...] = ("fwctl",)):
