@@ -13,6 +13,7 @@ import click
 
 from fwctl.cli.common import aircraft_option, emit, format_option, wind_option
 from fwctl.errors import ConfigError
+from fwctl.link.defaults import LATENCY_COMPENSATION
 from fwctl.plan.choices import SAMPLINGS
 from fwctl.sim.defaults import DEFAULT_AIRCRAFT
 
@@ -73,7 +74,7 @@ def _command_line() -> str:
               help="Give up when no vehicle heartbeat arrives within this, s.")
 @click.option("--busy-wait/--no-busy-wait", default=True, show_default=True,
               help="Spin between control periods (a real-time loop keeps its core; costs one core) or sleep.")
-@click.option("--latency-compensation/--no-latency-compensation", default=FlyConfig.latency_compensation,
+@click.option("--latency-compensation/--no-latency-compensation", default=LATENCY_COMPENSATION,
               show_default=True,
               help="Solve from the vehicle's state predicted over the link's dead time (state age + TIMESYNC "
                    "round trip + solve time) against the reference that far ahead.")

@@ -44,6 +44,7 @@ from fwctl.errors import ConfigError, LinkError
 from fwctl.io.flight_artifact import FlightRun
 from fwctl.io.fly_artifact import FlyRecorder
 from fwctl.link import protocol as proto
+from fwctl.link.defaults import LATENCY_COMPENSATION
 from fwctl.link.telemetry import FRAMES, VehicleTelemetry
 from fwctl.model.airdata import air_data_from_kinematics
 from fwctl.model.layout import INPUT, STATE, orthonormalize, rotation_from_state
@@ -94,7 +95,7 @@ class FlyConfig:
     horizon_every: int = 10
     pose_every: int = 5
     busy_wait: bool = True  # spin between periods instead of sleeping (see _wait_until)
-    latency_compensation: bool = True  # predict the state over the link's dead time (module docstring)
+    latency_compensation: bool = LATENCY_COMPENSATION  # predict the state over the link's dead time (module docstring)
 
     def __post_init__(self):
         if self.duration_s is not None and not self.duration_s > 0:
