@@ -18,11 +18,12 @@ import threading
 
 
 def __getattr__(name: str):
-    """``fwctl.cli.main.cli``: the click group (:mod:`fwctl.cli.commands`), imported on first use."""
-    if name == "cli":
-        from fwctl.cli.commands import cli
+    """``fwctl.cli.main.cli`` and ``ENV_PREFIX``: the click group and its environment prefix
+    (:mod:`fwctl.cli.commands`), imported on first use."""
+    if name in ("cli", "ENV_PREFIX"):
+        from fwctl.cli import commands
 
-        return cli
+        return getattr(commands, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

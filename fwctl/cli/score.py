@@ -14,19 +14,10 @@ from pathlib import Path
 
 import click
 
-from fwctl.cli.common import FiniteFloat, check_output_dir, warn_user
+from fwctl.cli.common import FiniteFloat, check_output_dir, say, warn_user
 from fwctl.errors import ConfigError
-from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS
-from fwctl.io.score_inputs import resolve_inputs
-from fwctl.score.metrics import METRIC_INFO, score_row
-from fwctl.score.table import (
-    FORMATS,
-    THRESHOLD_OPTIONS,
-    check_thresholds,
-    format_scores,
-    pivot_sweep,
-    thresholds_from_options,
-)
+from fwctl.io.choices import ALIGN_TIME, ALIGNMENTS
+from fwctl.score.choices import FORMATS, THRESHOLD_OPTIONS
 
 THRESHOLD_EXIT_CODE = 3
 DEFAULT_PIVOT = ("wind_m_s", "sampling")
@@ -88,6 +79,10 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
       fwctl score log.ulg --plan plan.mcap --align nearest-path-point
       fwctl score sweep.json --format markdown --plot plots/
     """
+    from fwctl.io.score_inputs import resolve_inputs
+    from fwctl.score.metrics import METRIC_INFO, score_row
+    from fwctl.score.table import check_thresholds, format_scores, pivot_sweep, thresholds_from_options
+
     thresholds = thresholds_from_options(threshold_values)
     check_output_dir(plot_dir, "--plot")
     unknown = [m for m in pivot_metrics if m not in METRIC_INFO]
@@ -136,8 +131,7 @@ def score_command(ctx, flights, plan, alignment, t_from, t_to, skip_s, stall_mar
 
         windowed = [f.window(t_from, t_to, skip_s) for f in resolved.flights]
         written = write_score_plots(windowed, Path(plot_dir), stall_margin_deg=stall_margin_deg)
-        click.echo(f"fwctl: wrote {len(written)} figure{'s' if len(written) != 1 else ''} "
-                   f"to {plot_dir}", err=True)
+        say(f"wrote {len(written)} figure{'s' if len(written) != 1 else ''} to {plot_dir}")
 
     for name, line in failures:
         click.echo(f"fwctl: threshold: {name}: {line}", err=True)

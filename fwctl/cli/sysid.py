@@ -8,7 +8,6 @@ from pathlib import Path
 
 import click
 
-from fwctl.aircraft import aircraft_to_toml, load_aircraft
 from fwctl.cli.common import check_output_dir, check_output_file, emit, format_option, warn_user, warnings_about
 from fwctl.errors import FwctlError, LogError
 from fwctl.io.atomic import write_atomically
@@ -37,9 +36,13 @@ def _fmt(v: float) -> str:
 
 
 def table_text(result) -> str:
-    lines = [result.assessment.headline if result.assessment else "",
-             f"{'coefficient':<14} {'prior':>10} {'estimate':>10} {'2σ interval':>25} {'data':>5}  verdict",
-             "-" * 84]
+    """The result on stdout: the verdict when it is good news, then the coefficient table. An
+    untrustworthy verdict is a warning and goes to stderr with the others (:func:`_say_verdict`),
+    not here."""
+    a = result.assessment
+    lines = [a.headline] if a is not None and a.trustworthy else []
+    lines += [f"{'coefficient':<14} {'prior':>10} {'estimate':>10} {'2σ interval':>25} {'data':>5}  verdict",
+              "-" * 84]
     for r in result.table:
         ci = f"[{_fmt(r.low_2sigma)}, {_fmt(r.high_2sigma)}]" if math.isfinite(r.low_2sigma) else "(fixed)"
         note = r.verdict + (f": {r.verdict_reason}" if r.verdict_reason else "")
@@ -98,6 +101,7 @@ def sysid_command(ctx, log, base, output, report, plot_dir, t_from, t_to, output
     check_output_file(output, "--output")  # before the fit, which takes a while
     check_output_file(report, "--report")
     check_output_dir(plot_dir, "--plot")
+    from fwctl.aircraft import aircraft_to_toml, load_aircraft
     from sysid.identify import SysidOptions, identify
 
     base_ac = load_aircraft(base)

@@ -14,6 +14,7 @@ import numpy as np
 
 from fwctl.errors import ArtifactError, ConfigError, LogError
 from fwctl.io import topics
+from fwctl.io.choices import ALIGN_NEAREST, ALIGN_SETPOINTS, ALIGN_TIME, ALIGNMENTS  # noqa: F401
 from fwctl.io.flight_artifact import path_from_reference_rows
 from fwctl.io.log_types import CANONICAL_FIELDS, FlightLog
 from fwctl.io.mcap import Artifact
@@ -22,14 +23,6 @@ from fwctl.model.geodesy import geodetic_to_ned
 from fwctl.model.layout import INPUT
 from fwctl.model.rotation import quat_interp, quat_to_R
 from fwctl.score.flight import Flight, arc_length, interp_hold, interp_linear
-
-ALIGN_TIME = "time"
-ALIGN_NEAREST = "nearest-path-point"
-ALIGN_SETPOINTS = "log-setpoints"
-ALIGNMENTS = (ALIGN_TIME, ALIGN_NEAREST)
-"""Ways of pairing a real log with a plan: by time since the start of fixed-wing flight, or each
-sample with the nearest plan point. (Without a plan the label ``alignment`` is
-:data:`ALIGN_SETPOINTS`.)"""
 
 _INPUT_FIELDS = dict(zip(INPUT.element_names, topics.INPUT_FIELDS, strict=True))
 """Flight input name -> the field that holds it in fwctl's convention (as in fwctl.Input)."""
@@ -286,5 +279,14 @@ def flight_from_log(
         t_s=t, position_ned=position, velocity_ned=velocity, q_wxyz=q,
         airspeed_m_s=airspeed, alpha_rad=alpha, beta_rad=beta, inputs=inputs,
         wind_ned=None if labels.get("wind") == "assumed-zero" else wind,
+        omega_rad_s=_optional(flight_log, "rates", t, interp_linear),
+        omega_sp_rad_s=_optional(flight_log, "rates_setpoint", t, interp_hold),
         name=name, labels=labels, **reference,
     )
+
+
+def _optional(flight_log: FlightLog, series_name: str, t: np.ndarray, resample) -> np.ndarray | None:
+    """A canonical series resampled onto ``t`` with ``resample``; None when the log lacks it."""
+    if series_name not in flight_log.series:
+        return None
+    return resample(*_canonical(flight_log, series_name), t)

@@ -40,19 +40,20 @@ def _no_link(*args, **kwargs):
 
 @pytest.mark.parametrize("value", ["-1", "nan", "0"])
 def test_sitl_refuses_a_duration_before_listening(fwctl_cli, one_error_line, monkeypatch, value):
-    import fwctl.cli.fly
+    import fwctl.link.protocol
 
-    monkeypatch.setattr(fwctl.cli.fly, "MavLink", _no_link)
+    monkeypatch.setattr(fwctl.link.protocol, "MavLink", _no_link)
     code, out, err = fwctl_cli("sitl", "--listen", "udpin:127.0.0.1:0", "--duration", value)
     assert code == 2 and out == ""
     one_error_line(err, "--duration")
 
 
 def test_fly_checks_its_output_before_connecting(tmp_path, fwctl_cli, one_error_line, monkeypatch):
-    import fwctl.cli.fly
+    import fwctl.control.nmpc
+    import fwctl.link.protocol
 
-    monkeypatch.setattr(fwctl.cli.fly, "MavLink", _no_link)
-    monkeypatch.setattr(fwctl.cli.fly, "NMPC", _no_link)
+    monkeypatch.setattr(fwctl.link.protocol, "MavLink", _no_link)
+    monkeypatch.setattr(fwctl.control.nmpc, "NMPC", _no_link)
     out_file = tmp_path / "missing" / "flight.mcap"
     code, out, err = fwctl_cli("fly", "--connect", "udpin:127.0.0.1:0", "-o", out_file)
     assert code == 2 and out == ""
