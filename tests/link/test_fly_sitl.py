@@ -130,10 +130,10 @@ def test_wrong_key_refused_then_signed_offboard_and_ctrl_c_hands_back(sitl, fwct
     assert "***" in art.metadata["fwctl.run"]["command_line"] and KEY not in art.metadata["fwctl.run"]["command_line"]
     rt = art.table(topics.REALTIME)
     assert np.nanmax(rt["offboard"]) == 1.0 and np.all(np.asarray(rt["streaming"]) == 1.0)
-    # the vehicle answers TIMESYNC: a loopback round trip (well under the 10 ms period), and the
+    # the vehicle answers TIMESYNC: a loopback round trip (its reply waits for the vehicle loop), and the
     # state is predicted over its age + that round trip + the solve time
     rtt = np.asarray(rt["round_trip_s"])
-    assert np.all(np.isfinite(rtt[5:])) and 0.0 < np.nanmedian(rtt) < 0.01
+    assert np.all(np.isfinite(rtt[5:])) and 0.0 < np.nanmedian(rtt) < 0.05
     ahead = np.asarray(rt["prediction_s"])[1:]
     assert np.all(ahead >= np.asarray(rt["state_age_s"])[1:]) and np.all(ahead <= 0.2)
     flight = load_flight(out)  # what fwctl score reads
