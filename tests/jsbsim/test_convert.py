@@ -73,7 +73,18 @@ def test_the_shipped_file_is_what_the_command_writes(tmp_path):
     assert res.exit_code == 0, res.output
     report = json.loads(res.output)
     shipped = load_aircraft("j3cub")
-    assert out.read_text() == open(shipped.path, encoding="utf-8").read()
+    # the same file: every line equal, numbers to 1e-9 (the fits' last digits follow the BLAS and CPU)
+    ours, theirs = out.read_text().splitlines(), open(shipped.path, encoding="utf-8").read().splitlines()
+    assert len(ours) == len(theirs)
+    for a, b in zip(ours, theirs):
+        ka, _, va = a.partition(" = ")
+        kb, _, vb = b.partition(" = ")
+        try:
+            fa, fb = float(va), float(vb)
+        except ValueError:
+            assert a == b
+        else:
+            assert ka == kb and fa == pytest.approx(fb, rel=1e-9, abs=1e-12), (a, b)
     ac = load_aircraft(out)
     assert ac.propulsion.model == "polynomial" and ac.actuator_map.jsbsim.defined
     # the JSBSim facts the file must carry: mass and geometry of J3Cub.xml, the elevator range of its FCS
