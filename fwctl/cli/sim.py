@@ -12,7 +12,7 @@ import click
 from fwctl.aircraft import load_aircraft
 from fwctl.cli.common import (aircraft_option, check_output_file, emit, excitation_options, format_option,
                               progress_bar, warnings_about, wind_option)
-from fwctl.control.config import NMPCConfig, load_config
+from fwctl.control.config import U_REFS, NMPCConfig, load_config
 from fwctl.control.sampling import PROGRESS_MODES
 from fwctl.errors import ConfigError
 from fwctl.io.flight_artifact import load_flight
@@ -25,7 +25,7 @@ from fwctl.plan.plan import Plan
 from fwctl.plan.planner import with_aircraft
 from fwctl.plan.sampling import SAMPLINGS
 from fwctl.score.metrics import Metric, compute_metrics
-from fwctl.sim.closed_loop import Gust, Scenario
+from fwctl.sim.closed_loop import ACTUATIONS, STARTS, Gust, Scenario
 from fwctl.sim.jsbsim_plant import default_plant_dt_s, is_jsbsim_spec, plant_from_spec
 from fwctl.sim.plant import perturbed_aircraft
 from fwctl.control.px4.gains import fitted_params
@@ -57,7 +57,7 @@ from fwctl.sim.runner import (CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, S
               help="Reference sampling: time (no sampling), wind-aware (the paper), wind-triangle (exact, with crab).")
 @click.option("--progress-mode", type=click.Choice(PROGRESS_MODES), default="integrate", show_default=True,
               help="How the reference advances: integrate the progress speed, or project the aircraft on the path.")
-@click.option("--actuation", type=click.Choice(["surfaces", "rates"]), default="surfaces", show_default=True,
+@click.option("--actuation", type=click.Choice(ACTUATIONS), default=Scenario.actuation, show_default=True,
               help="Apply the NMPC's surfaces directly, or its body rates + thrust through a PX4-like rate loop.")
 @click.option("--controller", "controller_kind", type=click.Choice(CONTROLLERS), default="nmpc", show_default=True,
               help="The NMPC, or the PX4-style baseline (NPFG, TECS, attitude and rate loops; docs/px4_baseline.md).")
@@ -68,7 +68,7 @@ from fwctl.sim.runner import (CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, S
               help="NMPC solve: SQP to convergence (default) or real-time iteration.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None,
               help="NMPC weights/options TOML (see fwctl.control.config for keys and defaults).")
-@click.option("--u-ref", type=click.Choice(["reference", "trim"]), default=None,
+@click.option("--u-ref", type=click.Choice(U_REFS), default=None,
               help="Input reference: the plan's nominal inputs, or level trim for all nodes (the paper).")
 @click.option("--wind-estimate", default="truth", show_default=True,
               help="Wind estimate fed to the NMPC, e.g. truth, horizontal, lagged(2), noisy(0.5), horizontal+lagged(2).")
@@ -77,6 +77,10 @@ from fwctl.sim.runner import (CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, S
               help="Perturbed plant: scale the main coefficients by random factors in [1-p, 1+p].")
 @click.option("--initial-offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), show_default=True, metavar="N E D",
               help="Initial position offset from the reference, m (NED).")
+@click.option("--start", type=click.Choice(STARTS), default=Scenario.start, show_default=True,
+              help="Initial state: the controller's own reference at s = 0 (its sampling's attitude), or "
+                   "trim-on-plan: the plan's first point flown in the wind by the exact wind triangle, the same "
+                   "for every sampling and controller.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of turbulence, noise and perturbation.")
 @click.option("--label", "labels", multiple=True, metavar="KEY=VALUE", help="Label stored with the flight (sweeps).")
 @excitation_options
@@ -97,7 +101,7 @@ from fwctl.sim.runner import (CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_WIND_NED, S
 @format_option
 def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, duration, wind, turbulence, gusts,
                 sampling, progress_mode, actuation, controller_kind, px4_params_file, mode, config_file, u_ref,
-                wind_estimate, state_estimate, perturb, initial_offset, seed, labels, excite, excite_amplitude,
+                wind_estimate, state_estimate, perturb, initial_offset, start, seed, labels, excite, excite_amplitude,
                 excite_airspeeds, home, live, live_port, ulog_file, tlog_file, output, fmt) -> None:
     """Fly a plan in closed loop with the NMPC and write flight.mcap.
 
@@ -125,7 +129,7 @@ def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, durat
                    plant_dt_s=plant_dt if plant_dt is not None else default_plant_dt_s(plant_spec),
                    gusts=tuple(Gust(g[0], g[1], tuple(g[2:])) for g in gusts), wind_estimate=wind_estimate,
                    state_estimate=state_estimate, sampling=sampling, progress=progress_mode, actuation=actuation,
-                   initial_offset_ned=tuple(initial_offset), seed=seed)
+                   initial_offset_ned=tuple(initial_offset), start=start, seed=seed)
     home_geo = _parse_home(home)
     plant = plant_from_spec(plant_spec, scn, home_lla=home_geo)
     truth = load_aircraft(plant_aircraft) if plant_aircraft else None

@@ -71,6 +71,7 @@ class Weights:
 
 
 HESSIANS = ("secant", "gauss-newton")
+U_REFS = ("reference", "trim")  # the NMPC's input reference: the plan's nominal inputs, or level trim
 
 
 @dataclass(frozen=True)
@@ -137,7 +138,7 @@ def load_config(path: str | Path | None = None) -> NMPCConfig:
         raise ConfigError(f"'mode' must be \"sqp\" or \"rti\", got {cfg.mode!r}", path=p)
     if cfg.hessian not in HESSIANS:
         raise ConfigError(f"'hessian' must be one of {', '.join(map(repr, HESSIANS))}, got {cfg.hessian!r}", path=p)
-    if cfg.u_ref not in ("reference", "trim"):
+    if cfg.u_ref not in U_REFS:
         raise ConfigError(f"'u_ref' must be \"reference\" or \"trim\", got {cfg.u_ref!r}", path=p)
     if not (isinstance(cfg.horizon_steps, int) and cfg.horizon_steps >= 2):
         raise ConfigError("'horizon_steps' must be an integer ≥ 2", path=p)

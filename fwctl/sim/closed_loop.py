@@ -59,6 +59,19 @@ MIN_CONTROL_PERIODS = 10
 """The shortest flight a scenario may ask for, in control periods (0.1 s at 100 Hz): checked before
 anything is flown or written, so a too-short run never replaces an existing flight file."""
 
+ACTUATIONS = ("surfaces", "rates")
+"""How the NMPC's command reaches the plant (:attr:`Scenario.actuation`): its surfaces directly, or
+its body rates and thrust through a PX4-like rate loop (as the paper deploys it)."""
+
+STARTS = ("reference", "trim-on-plan")
+"""Where a flight starts (:attr:`Scenario.start`): ``reference`` — the NMPC's own sampled
+reference at s = 0 for the estimated wind (the wind triangle for ``time``, the still-air attitude
+carried by the wind for ``wind-aware``; the PX4-style baseline: the wind triangle of the
+estimated horizontal wind); ``trim-on-plan`` — the plan's first point flown at the planned
+airspeed in the scenario's (constant) wind by the exact wind triangle (crab, bank and α of the
+dynamic inversion, and its inputs): one initial state for every sampling strategy, controller
+and wind estimate (:func:`start_on_plan`)."""
+
 MAX_INITIAL_OFFSET_M = 1000.0
 """The largest initial position offset from the reference (m, norm): a start disturbance, which
 the NMPC's horizon can close. Farther away the reference and the aircraft have nothing in common
@@ -84,6 +97,7 @@ class Scenario:
     rate_loop_hz: float = 50.0
     rate_setpoint_lead_s: float = 0.1  # body-rate setpoint = the optimal trajectory's ω this far ahead
     initial_offset_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    start: str = "reference"  # one of STARTS
     seed: int | np.random.SeedSequence = 0  # root of the flight's random streams (random_stream)
     horizon_every: int = 10  # record the NMPC prediction every n steps
     pose_every: int = 5
@@ -105,8 +119,10 @@ class Scenario:
             raise ConfigError(f"initial offset {np.linalg.norm(offset):.4g} m from the reference is more than "
                               f"{MAX_INITIAL_OFFSET_M:g} m: a start that far away is another mission, not a "
                               "disturbance the NMPC can close")
-        if self.actuation not in ("surfaces", "rates"):
+        if self.actuation not in ACTUATIONS:
             raise ConfigError(f"actuation must be 'surfaces' or 'rates', got {self.actuation!r}")
+        if self.start not in STARTS:
+            raise ConfigError(f"start must be one of {', '.join(STARTS)}, got {self.start!r}")
         if self.turbulence not in (None, "light", "moderate"):
             raise ConfigError(f"turbulence must be light or moderate, got {self.turbulence!r}")
         if self.state_estimate not in ("truth", "noisy"):
@@ -287,7 +303,20 @@ class ClosedLoop:
         return make_state(p, v, R, om)
 
 
+def start_on_plan(plan, scn: Scenario, s_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The ``trim-on-plan`` start (:data:`STARTS`): (state, inputs) of the plan's wind-triangle
+    reference at arc length ``s_m`` in the scenario's constant wind (not its estimate, turbulence
+    or gusts), plus the initial offset. The same for every sampling strategy and controller."""
+    ref = plan.reference_at(np.array([float(s_m)]), np.asarray(scn.wind_ned, dtype=float), sampling="wind-triangle")
+    x0 = ref["x"][0].copy()
+    x0[STATE.slice("p")] += np.asarray(scn.initial_offset_ned)
+    return x0, ref["u"][0].copy()
+
+
 def initial_state(plan, sampler: ReferenceSampler, scn: Scenario, wind_est) -> np.ndarray:
+    """The initial state of an NMPC flight (:attr:`Scenario.start`, :data:`STARTS`)."""
+    if scn.start == "trim-on-plan":
+        return start_on_plan(plan, scn, sampler.s)[0]
     ref = plan.reference_at(np.array([sampler.s]), np.asarray(wind_est),
                             sampling=sampler.strategy if sampler.strategy != "time" else "wind-triangle")
     x0 = ref["x"][0].copy()
@@ -359,6 +388,9 @@ def run(plan, scenario: Scenario, *, nmpc_config: NMPCConfig | None = None, plan
     for _, v in airspeed_schedule:
         check_progress_wind(float(np.linalg.norm(w0)), float(v), airspeed_label="scheduled airspeed")
     x0 = initial_state(plan, tracking.sampler, scn, loop.wind_estimator.estimate(0.0, w0, 0.0))
-    ref0 = plan.reference_at(np.array([tracking.sampler.s]), w0, sampling="wind-triangle")
-    loop.start(x0, ref0["u"][0])
+    if scn.start == "trim-on-plan":
+        u0 = start_on_plan(plan, scn, tracking.sampler.s)[1]
+    else:
+        u0 = plan.reference_at(np.array([tracking.sampler.s]), w0, sampling="wind-triangle")["u"][0]
+    loop.start(x0, u0)
     return loop.fly(progress)

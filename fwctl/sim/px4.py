@@ -33,7 +33,7 @@ from fwctl.control.sampling import NominalTable
 from fwctl.model.layout import STATE, rotation_from_state
 from fwctl.model.rotation import R_to_euler
 from fwctl.plan.plan import Plan
-from fwctl.sim.closed_loop import ClosedLoop, Scenario, SimStats
+from fwctl.sim.closed_loop import ClosedLoop, Scenario, SimStats, start_on_plan
 from fwctl.sim.controller import Command
 
 
@@ -132,7 +132,8 @@ def run_px4(plan: Plan, scenario: Scenario, params: Px4Params, *, plant_aircraft
     :func:`fwctl.sim.closed_loop.run`). The flight starts on the plan's wind-triangle reference
     at s = 0 for the estimated wind (trimmed in the wind, as every strategy of a sweep starts); in
     a wind not weaker than the airspeed, where no wind triangle exists, on the still-air reference
-    carried by the wind (NPFG's excess-wind handling then takes over). KeyboardInterrupt stops the
+    carried by the wind (NPFG's excess-wind handling then takes over). With the scenario's start
+    ``trim-on-plan``: where the NMPC starts (:func:`fwctl.sim.closed_loop.start_on_plan`). KeyboardInterrupt stops the
     loop and returns the statistics so far (``interrupted``)."""
     ctrl = Px4StyleController(plan, params, control_period_s=scenario.control_period_s)
     loop = ClosedLoop(scenario, plan.aircraft, ctrl, nominal_airspeed_m_s=plan.airspeed_m_s,
@@ -140,6 +141,10 @@ def run_px4(plan: Plan, scenario: Scenario, params: Px4Params, *, plant_aircraft
     w0 = loop.wind.wind_ned(0.0, np.zeros(3), plan.airspeed_m_s)
     w_est = loop.wind_estimator.estimate(0.0, w0, 0.0)
     w_h = np.array([w_est[0], w_est[1], 0.0])
+    if scenario.start == "trim-on-plan":
+        x0, u0 = start_on_plan(plan, scenario)
+        loop.start(x0, u0)
+        return loop.fly(progress)
     if float(np.linalg.norm(w_h)) < 0.95 * plan.airspeed_m_s:
         ref0 = plan.reference_at(np.array([0.0]), w_h, sampling="wind-triangle")
         x0 = ref0["x"][0].copy()
