@@ -1,13 +1,15 @@
 """``fwctl sweep``: fly a grid of flights (winds × samplings × directions × seeds × turbulence ×
-aircraft × plants × controllers) locally or on a Dask cluster → sweep.json; resumable."""
+aircraft × plants × controllers × actuations × wind estimates × u_refs × starts) locally or on a
+Dask cluster → sweep.json; resumable."""
 
 from __future__ import annotations
 
 import click
 
 from fwctl.cli.common import check_output_dir, emit, format_option, progress_bar
+from fwctl.control.config import U_REFS
 from fwctl.plan.sampling import SAMPLINGS
-from fwctl.sim.closed_loop import Scenario
+from fwctl.sim.closed_loop import ACTUATIONS, STARTS, Scenario
 from fwctl.sim.sweep import CONTROLLERS, TURBULENCE_LEVELS, SweepGrid, run_sweep
 
 
@@ -45,7 +47,8 @@ GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", 
               help="plan.mcap (default: the built-in mission of 'fwctl sim' for each aircraft).")
 @click.option("--grid", "grid_file", type=click.Path(dir_okay=False), default=None,
               help="TOML sweep file with a [grid] table (keys: winds_m_s, samplings, directions, seeds, turbulence, "
-                   "aircraft, plants, controllers); options given here override it.")
+                   "aircraft, plants, controllers, actuations, wind_estimates, u_refs, starts); options given here "
+                   "override it.")
 @click.option("--aircraft", "aircraft", multiple=True,
               help="Aircraft name or TOML file (repeat for an aircraft axis; default aerosonde).")
 @click.option("--winds", default=None, help="Wind speeds, m/s.  [default: 2 4 6 8 10]")
@@ -64,6 +67,19 @@ GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", 
 @click.option("--controller", "controllers", multiple=True, type=click.Choice(CONTROLLERS),
               help="Controllers (repeat): nmpc (one case per sampling) and px4, the PX4-style baseline "
                    "(one case per wind, its pivot column px4).  [default: nmpc]")
+@click.option("--actuation", "actuations", multiple=True, type=click.Choice(ACTUATIONS),
+              help="NMPC actuation (repeat for an axis): its surfaces directly, or body rates + thrust through a "
+                   "PX4-like rate loop (as the paper deploys it).  [default: " + Scenario.actuation + "]")
+@click.option("--wind-estimate", "wind_estimates", multiple=True,
+              help="Wind estimate fed to the controller (repeat for an axis), e.g. truth, horizontal (PX4's "
+                   "horizontal-only estimate), lagged(2), noisy(0.5).  [default: " + Scenario.wind_estimate + "]")
+@click.option("--u-ref", "u_refs", multiple=True, type=click.Choice(U_REFS),
+              help="NMPC input reference (repeat for an axis): the plan's nominal inputs, or level trim at every "
+                   "node (the paper).  [default: the --config file's, else reference]")
+@click.option("--start", "starts", multiple=True, type=click.Choice(STARTS),
+              help="Initial state (repeat for an axis): each controller's own reference at s = 0, or "
+                   "trim-on-plan: the plan's first point in the case's wind by the exact wind triangle, the same "
+                   "for every strategy.  [default: " + Scenario.start + "]")
 @click.option("--duration", type=float, default=60.0, show_default=True, help="Flight time per case, s.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None, help="NMPC config TOML.")
 @click.option("--workers", "--jobs", "workers", type=int, default=None,
@@ -75,18 +91,21 @@ GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", 
 @click.option("--outdir", "-o", default="sweep", show_default=True, help="Folder for the flights and sweep.json.")
 @format_option
 def sweep_command(plan_file, grid_file, aircraft, winds, samplings, directions, seeds, turbulence, plants, plant_dt,
-                  controllers, duration, config_file, workers, scheduler, shared_dir, outdir, fmt) -> int:
+                  controllers, actuations, wind_estimates, u_refs, starts, duration, config_file, workers, scheduler, shared_dir, outdir, fmt) -> int:
     """Fly a grid of flights; rerun the same command to resume (finished cases are skipped).
 
     The seed's wind table is the default grid: every wind speed × sampling strategy × direction ×
     seed. Then: fwctl score OUTDIR/sweep.json (rows = wind speed, columns = sampling strategy).
     Exit code 1 when some cases failed (each is recorded in sweep.json with its error).
+    To leave out the start of every flight: fwctl score OUTDIR/sweep.json --skip S.
     """
     check_output_dir(outdir, "--outdir")
     given = {"winds_m_s": _floats(winds), "samplings": tuple(samplings) or None, "directions": directions,
              "seeds": _ints(seeds), "turbulence": tuple(turbulence) or None,
              "aircraft": tuple(aircraft) if len(aircraft) > 1 else None, "plants": tuple(plants) or None,
-             "controllers": tuple(controllers) or None}
+             "controllers": tuple(controllers) or None, "actuations": tuple(actuations) or None,
+             "wind_estimates": tuple(wind_estimates) or None, "u_refs": tuple(u_refs) or None,
+             "starts": tuple(starts) or None}
     if grid_file:
         grid = SweepGrid.from_toml(grid_file, **given)
     else:

@@ -1,7 +1,8 @@
 """Parameter sweeps of ``fwctl sim``: a grid of flights, run locally or on a Dask cluster, resumable.
 
-A :class:`SweepGrid` spans aircraft × plant × controller × turbulence × wind speed × sampling
-strategy × wind direction × seed (the seed's wind table is its wind × sampling plane). Every
+A :class:`SweepGrid` spans aircraft × plant × controller × actuation × wind estimate × input
+reference × start × turbulence × wind speed × sampling strategy × wind direction × seed (the
+seed's wind table is its wind × sampling plane). Every
 combination is a :class:`SweepCase`; :func:`run_sweep` flies them through an executor
 (:mod:`fwctl.sim.sweep_executors`: a local process pool by default, a Dask cluster with
 ``scheduler``), writes one MCAP per flight into a folder, and keeps a ``sweep.json`` index
@@ -37,11 +38,12 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from fwctl import __version__
+from fwctl.control.config import U_REFS, NMPCConfig
 from fwctl.errors import ConfigError, FwctlError
 from fwctl.jsbsim.model_files import PLANT_PREFIX, resolve_model
 from fwctl.io.atomic import write_atomically
 from fwctl.io.sweep_index import read_sweep_record, write_sweep_index
-from fwctl.sim.closed_loop import Scenario
+from fwctl.sim.closed_loop import ACTUATIONS, STARTS, Scenario
 from fwctl.sim.environment import wind_from_speed_direction
 from fwctl.sim.jsbsim_plant import default_plant_dt_s, plant_from_spec
 from fwctl.sim.sweep_executors import LostTask, dask_executor, local_executor
@@ -52,6 +54,15 @@ CONTROLLERS = ("nmpc", "px4")
 """The NMPC (one case per sampling strategy) and the PX4-style baseline (:mod:`fwctl.sim.px4`; it
 samples no reference, so it is one case per wind, direction and seed, with sampling "px4")."""
 TURBULENCE_LEVELS = ("none", "light", "moderate")
+
+SCENARIO_AXES = {"actuation": "actuations", "wind_estimate": "wind_estimates", "start": "starts"}
+"""Case fields taken from the scenario (:class:`fwctl.sim.closed_loop.Scenario`) -> their grid axis.
+With the axis empty (the default), every case has the base scenario's value; ``u_ref`` (axis
+``u_refs``) likewise takes the NMPC configuration's. Their defaults are defined once, there."""
+
+
+def _name_part(text: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in ".-" else "-" for ch in text).strip("-")
 
 
 def check_plant(spec: str) -> str:
@@ -80,7 +91,10 @@ def check_plant(spec: str) -> str:
 class SweepCase:
     """One flight of a sweep: wind speed (m/s) blowing towards ``towards_deg`` (deg from north,
     clockwise), a sampling strategy, a seed, and the turbulence level, aircraft (name or file;
-    None: the sweep's), plant and controller of :class:`SweepGrid`."""
+    None: the sweep's), plant and controller of :class:`SweepGrid`, and its actuation, wind
+    estimate, NMPC input reference (``u_ref``) and start (None: the base scenario's, and the
+    NMPC config's ``u_ref``; :func:`plan_jobs` fills them in, so that every flown case names
+    them). The PX4-style baseline has no actuation or ``u_ref`` (None)."""
 
     wind_m_s: float
     towards_deg: float
@@ -90,11 +104,16 @@ class SweepCase:
     aircraft: str | None = None
     plant: str = BUILTIN_PLANT
     controller: str = "nmpc"
+    actuation: str | None = None
+    wind_estimate: str | None = None
+    u_ref: str | None = None
+    start: str | None = None
 
     @property
     def name(self) -> str:
         """File stem of the case's flight, e.g. ``w4_d90_wind-aware_s0`` (turbulence, aircraft,
-        plant and controller appear only when they are not the defaults)."""
+        plant, controller, actuation, wind estimate, u_ref and start appear only when they are not
+        the defaults, e.g. ``w4_d90_wind-aware_s0_rates_we-horizontal_uref-trim_start-trim-on-plan``)."""
         parts = [f"w{self.wind_m_s:g}", f"d{self.towards_deg:g}", self.sampling, f"s{self.seed}"]
         if self.turbulence != "none":
             parts.append(f"turb-{self.turbulence}")
@@ -104,6 +123,14 @@ class SweepCase:
             parts.append(self.plant.replace(":", "-").replace("/", "-"))
         if self.controller not in ("nmpc", self.sampling):
             parts.append(self.controller)
+        if self.actuation not in (None, Scenario.actuation):
+            parts.append(self.actuation)
+        if self.wind_estimate not in (None, Scenario.wind_estimate):
+            parts.append("we-" + _name_part(self.wind_estimate))
+        if self.u_ref not in (None, NMPCConfig.u_ref):
+            parts.append("uref-" + self.u_ref)
+        if self.start not in (None, Scenario.start):
+            parts.append("start-" + self.start)
         return "_".join(parts)
 
     def labels(self) -> dict:
@@ -113,17 +140,26 @@ class SweepCase:
                "plant": self.plant, "controller": self.controller}
         if self.aircraft is not None:
             lab["aircraft"] = Path(self.aircraft).stem
+        for k in ("actuation", "wind_estimate", "u_ref", "start"):
+            if getattr(self, k) is not None:
+                lab[k] = getattr(self, k)
         return lab
 
 
-_GRID_KEYS = {"winds_m_s", "samplings", "directions", "seeds", "turbulence", "aircraft", "plants", "controllers"}
+_GRID_KEYS = {"winds_m_s", "samplings", "directions", "seeds", "turbulence", "aircraft", "plants", "controllers",
+              "actuations", "wind_estimates", "u_refs", "starts"}
 
 
 @dataclass(frozen=True)
 class SweepGrid:
     """The axes of a sweep. ``directions`` wind directions are evenly spaced from north;
-    ``aircraft`` empty means the sweep's one aircraft. :meth:`cases` nests the axes in the order
-    aircraft, plant, controller, turbulence, wind, sampling, direction, seed."""
+    ``aircraft`` empty means the sweep's one aircraft; ``actuations`` (surfaces, rates),
+    ``wind_estimates`` (:meth:`fwctl.sim.environment.WindEstimator.parse` specs, e.g.
+    ``horizontal``), ``starts`` (:data:`fwctl.sim.closed_loop.STARTS`) and ``u_refs``
+    (reference, trim) empty mean the base scenario's (and NMPC config's) one value.
+    :meth:`cases` nests the axes in the order aircraft, plant, controller, actuation, wind
+    estimate, u_ref, start, turbulence, wind, sampling, direction, seed. The PX4-style baseline
+    flies once per wind estimate and start (it has no sampling, actuation or u_ref axis)."""
 
     winds_m_s: tuple[float, ...]
     samplings: tuple[str, ...]
@@ -133,9 +169,14 @@ class SweepGrid:
     aircraft: tuple[str, ...] = ()
     plants: tuple[str, ...] = (BUILTIN_PLANT,)
     controllers: tuple[str, ...] = ("nmpc",)
+    actuations: tuple[str, ...] = ()
+    wind_estimates: tuple[str, ...] = ()
+    u_refs: tuple[str, ...] = ()
+    starts: tuple[str, ...] = ()
 
     def __post_init__(self):
         from fwctl.plan.sampling import SAMPLINGS
+        from fwctl.sim.environment import WindEstimator
 
         if self.directions < 1:
             raise ConfigError("need at least one wind direction")
@@ -155,6 +196,20 @@ class SweepGrid:
                 raise ConfigError(f"unknown controller {c!r} (one of {', '.join(CONTROLLERS)})")
         for p in self.plants:
             check_plant(p)
+        for axis, known in (("actuations", ACTUATIONS), ("u_refs", U_REFS), ("starts", STARTS)):
+            for v in getattr(self, axis):
+                if v not in known:
+                    raise ConfigError(f"unknown {axis[:-1].replace('_', '-')} {v!r} (one of {', '.join(known)})")
+        for spec in self.wind_estimates:
+            if not isinstance(spec, str):
+                raise ConfigError(f"wind estimate {spec!r} is not text (e.g. truth, horizontal, lagged(2))")
+            WindEstimator.parse(spec)  # ConfigError naming the bad spec
+        for axis in ("actuations", "wind_estimates", "u_refs", "starts"):
+            vals = getattr(self, axis)
+            if len(set(vals)) != len(vals):
+                raise ConfigError(f"sweep axis {axis} lists a value twice: {list(vals)}")
+            if axis == "wind_estimates" and len({_name_part(v) for v in vals}) != len(vals):
+                raise ConfigError(f"wind estimates {list(vals)} give the same flight name")
 
     @classmethod
     def from_toml(cls, path: str | Path, **overrides) -> SweepGrid:
@@ -189,12 +244,26 @@ class SweepGrid:
     def cases(self) -> list[SweepCase]:
         dirs = [360.0 * k / self.directions for k in range(self.directions)]
         aircraft = self.aircraft or (None,)
+        acts, ests, urefs, starts = (getattr(self, k) or (None,) for k in ("actuations", "wind_estimates", "u_refs",
+                                                                            "starts"))
         return [SweepCase(float(w), d, s if c == "nmpc" else c, int(seed), turbulence=t, aircraft=a, plant=p,
-                          controller=c)
-                for a, p, c, t, w, s, d, seed in itertools.product(
-                    aircraft, self.plants, self.controllers, self.turbulence, self.winds_m_s, self.samplings, dirs,
-                    self.seeds)
-                if c == "nmpc" or s == self.samplings[0]]  # the baseline samples nothing: once per wind
+                          controller=c, actuation=act if c == "nmpc" else None, wind_estimate=est,
+                          u_ref=u if c == "nmpc" else None, start=st)
+                for a, p, c, act, est, u, st, t, w, s, d, seed in itertools.product(
+                    aircraft, self.plants, self.controllers, acts, ests, urefs, starts, self.turbulence,
+                    self.winds_m_s, self.samplings, dirs, self.seeds)
+                # the baseline samples nothing and has its own loops: once per wind, estimate and start
+                if c == "nmpc" or (s == self.samplings[0] and act == acts[0] and u == urefs[0])]
+
+    def as_toml(self) -> str:
+        """The grid as the ``[grid]`` table of a sweep file (:meth:`from_toml` reads it back)."""
+        lines = ["[grid]"]
+        for k in self.__dataclass_fields__:
+            v = getattr(self, k)
+            if isinstance(v, tuple) and not v:
+                continue
+            lines.append(f"{k} = {json.dumps(list(v) if isinstance(v, tuple) else v)}")
+        return "\n".join(lines) + "\n"
 
 
 def sweep_cases(winds, samplings, directions: int, seeds) -> list[SweepCase]:
@@ -271,6 +340,13 @@ def _worker_inputs(job: SweepJob, tmp: Path):
     return plan, load_config(cfg)
 
 
+def _stop_if_interrupted(res) -> None:
+    """A flight cut short by Ctrl-C or SIGTERM (the closed loop keeps what flew) is not a finished
+    case: the interrupt goes on to stop the sweep, and the case is flown again on resuming."""
+    if res.stats.interrupted:
+        raise KeyboardInterrupt
+
+
 def fly_case(job: SweepJob) -> CaseResult:
     """Fly one case (in a worker process, local or on a cluster). Errors meant for the user and
     solver failures are returned as the result's ``error``, never raised: one case never stops
@@ -292,7 +368,10 @@ def fly_case(job: SweepJob) -> CaseResult:
             jsbsim = case.plant.startswith(PLANT_PREFIX)
             dt = job.plant_dt_s if job.plant_dt_s is not None else default_plant_dt_s(case.plant if jsbsim else None)
             scn = replace(job.base, wind_ned=tuple(float(v) for v in w), sampling=case.sampling, seed=case.seed,
-                          turbulence=None if case.turbulence == "none" else case.turbulence, plant_dt_s=dt)
+                          turbulence=None if case.turbulence == "none" else case.turbulence, plant_dt_s=dt,
+                          **{k: getattr(case, k) for k in SCENARIO_AXES if getattr(case, k) is not None})
+            if case.u_ref is not None:
+                cfg = replace(cfg, u_ref=case.u_ref)
             plant = plant_from_spec(case.plant, scn) if jsbsim else None
             plant_aircraft = None
             if case.plant.startswith(PERTURBED_PREFIX):
@@ -306,6 +385,7 @@ def fly_case(job: SweepJob) -> CaseResult:
                 px4 = load_px4_params(fitted_params(ac), config_file=tmp / "nmpc.toml" if job.config_text else None)
                 res = simulate(plan, scn, out, plant_aircraft=plant_aircraft, labels=case.labels(),
                                controller_kind="px4", px4_params=px4)
+                _stop_if_interrupted(res)
                 data = out.read_bytes()
                 return CaseResult(case, None if job.shared_path else data, _digest(data), 0, None, worker, False,
                                   time.perf_counter() - t0)
@@ -317,6 +397,7 @@ def fly_case(job: SweepJob) -> CaseResult:
             mpc.reset()  # a reset controller solves as a new one: results independent of case order
             res = simulate(plan, scn, out, nmpc_config=cfg, plant_aircraft=plant_aircraft, controller=mpc,
                            labels=case.labels(), plant=plant)
+            _stop_if_interrupted(res)
             data = out.read_bytes()
             return CaseResult(case, None if job.shared_path else data, _digest(data), res.stats.fallbacks, None,
                               worker, built, time.perf_counter() - t0)
@@ -383,6 +464,17 @@ def _read_text(path: str | Path | None, what: str) -> str | None:
         raise ConfigError(f"cannot read {what} file ({exc})", path=p) from exc
 
 
+def resolved_case(case: SweepCase, base: Scenario, u_ref: str) -> SweepCase:
+    """``case`` with the base scenario's actuation, wind estimate and start and the NMPC config's
+    ``u_ref`` where it has none (an NMPC case; the PX4-style baseline has no actuation or u_ref)."""
+    fill = {k: getattr(base, k) for k in SCENARIO_AXES if getattr(case, k) is None}
+    if case.controller == "nmpc" and case.u_ref is None:
+        fill["u_ref"] = u_ref
+    if case.controller != "nmpc":
+        fill.pop("actuation", None)
+    return replace(case, **fill) if fill else case
+
+
 def plan_jobs(cases: Sequence[SweepCase], *, base: Scenario, plan_file: str | None = None,
               aircraft: str = "aerosonde", config_file: str | None = None, plant_dt_s: float | None = None,
               outdir: Path | None = None) -> list[SweepJob]:
@@ -392,7 +484,7 @@ def plan_jobs(cases: Sequence[SweepCase], *, base: Scenario, plan_file: str | No
     from fwctl.aircraft import load_aircraft, resolve_aircraft_path
     from fwctl.control.config import load_config
 
-    load_config(config_file)  # a bad config file fails here, once, not in every worker
+    cfg = load_config(config_file)  # a bad config file fails here, once, not in every worker
     config_text = _read_text(config_file, "NMPC config")
     plan_bytes = None
     if plan_file is not None:
@@ -403,6 +495,7 @@ def plan_jobs(cases: Sequence[SweepCase], *, base: Scenario, plan_file: str | No
     files: dict[str, tuple[str, str]] = {}
     jobs = []
     for c in cases:
+        c = resolved_case(c, base, cfg.u_ref)
         name = c.aircraft or aircraft
         if name not in files:
             path = resolve_aircraft_path(name)
@@ -436,6 +529,10 @@ def run_sweep(outdir: str | Path, *, cases: Sequence[SweepCase], base: Scenario,
     order = [case_key(j) for j in all_jobs]
     if len(set(order)) != len(order):
         raise ConfigError("the sweep lists the same case twice")
+    names = [j.case.name for j in all_jobs]
+    if len(set(names)) != len(names):
+        raise ConfigError("two cases of the sweep have the same flight name: "
+                          + ", ".join(sorted({n for n in names if names.count(n) > 1})))
     records = {k: done[k] for k in order if k in done}
     todo = [(k, j) for k, j in zip(order, all_jobs) if k not in done]
     state = SweepProgress(total=len(all_jobs), skipped=len(records))
