@@ -99,58 +99,70 @@ CHECK_GROWS = re.compile(r"^time sampling: (\w+) grows with the wind "
                          r"\(([\d.]+) at (\d+) m/s -> ([\d.]+) at (\d+) m/s\)$")
 
 
+PAPER_SUFFIX = {"nmpc": "_rates_we-horizontal_uref-trim_start-trim-on-plan", "px4": "_we-horizontal_start-trim-on-plan"}
+
+
 def test_paper_wind_sweep(tmp_path, run_example, assert_png):
     proc = run_example("paper_wind_sweep", tmp_path)
-    index = json.loads((tmp_path / "sweep" / "sweep.json").read_text())
-    assert len(index["flights"]) == 2 * 4  # winds 2 and 10, three samplings + the baseline, one direction, seed
-    table = (tmp_path / "table.txt").read_text()
-    assert table.strip() in proc.stdout
-    header = table.splitlines()[0]
-    assert "wind-aware" in header and "time" in header and "wind-triangle" in header and "px4" in header
-    rows = {line.split()[0]: line.split()[1:] for line in table.splitlines()[3:] if line[:1].isdigit()}
-    assert set(rows) == {"2", "10"}
-    for cells in rows.values():  # 4 strategies x (V_a error, max alpha, position RMSE, cross-track RMSE)
-        assert len(cells) == 16 and all(float(c) >= 0 for c in cells)
-    # even the short form shows the trend of the airspeed error: without sampling it grows with
-    # the wind and exceeds the wind-triangle error (groups: wind-aware, wind-triangle, time, px4)
-    assert float(rows["10"][8]) > float(rows["2"][8]) > float(rows["2"][4])
-    assert_png(tmp_path / "airspeed_tracking.png")
-    for sampling in ("time", "wind-aware", "wind-triangle", "px4"):
-        assert_artifact(tmp_path / "sweep" / f"w10_d0_{sampling}_s0.mcap", "sim", ("/fwctl/state",))
-
-    # every check of checks.txt: its verdict is the comparison of the numbers it prints, and
-    # those numbers are the table's. QUICK flights (8 s) are a fraction of a lap, so two
-    # targets may fail there (the wind-aware error in the strongest wind, the growth of the
-    # time sampling's max alpha); every other one must pass.
-    col = {("wind-aware", "mean V_a error"): 0, ("wind-aware", "max alpha"): 1,
-           ("wind-triangle", "mean V_a error"): 4, ("wind-triangle", "max alpha"): 5,
-           ("px4", "mean V_a error"): 12, ("px4", "max alpha"): 13}
-    lines = (tmp_path / "checks.txt").read_text().splitlines()
-    assert len(lines) == 2 * 6 + 2
     may_fail = []
-    for line in lines:
-        verdict, text = CHECK_LINE.match(line).groups()
-        if m := CHECK_BELOW.match(text):
-            wind, sampling, what, value, _, op, limit = m.groups()[:7]
-            value, limit = float(value), float(limit)
-            holds = value < limit if op == "<" else value <= limit
-            assert value == pytest.approx(float(rows[wind][col[(sampling, what)]]), abs=1e-3), line
-            quick_limited = (wind, sampling, what) == ("10", "wind-aware", "mean V_a error")
-        else:
-            m = CHECK_GROWS.match(text)
-            assert m, line
-            name, lo_value, lo_wind, hi_value, hi_wind = m.groups()
-            assert (lo_wind, hi_wind) == ("2", "10")
-            holds = float(hi_value) > float(lo_value)
-            column = 8 if name == "airspeed_error_mean_m_s" else 9
-            assert float(lo_value) == pytest.approx(float(rows["2"][column]), abs=1e-3), line
-            assert float(hi_value) == pytest.approx(float(rows["10"][column]), abs=1e-3), line
-            quick_limited = name == "alpha_max_deg"
-        assert verdict == ("PASS" if holds else "FAIL"), line
-        if not holds:
-            assert quick_limited, line
-            may_fail.append(line)
+    for way in ("as_fwctl", "as_paper"):
+        out = tmp_path / way
+        index = json.loads((out / "sweep" / "sweep.json").read_text())
+        assert len(index["flights"]) == 2 * 4  # winds 2 and 10, three samplings + the baseline, one direction, seed
+        table = (out / "table.txt").read_text()
+        assert table.strip() in proc.stdout
+        header = table.splitlines()[0]
+        assert "wind-aware" in header and "time" in header and "wind-triangle" in header and "px4" in header
+        rows = {line.split()[0]: line.split()[1:] for line in table.splitlines()[3:] if line[:1].isdigit()}
+        assert set(rows) == {"2", "10"}
+        for cells in rows.values():  # 4 strategies x (V_a error, max alpha, position RMSE, cross-track RMSE)
+            assert len(cells) == 16 and all(float(c) >= 0 for c in cells)
+        # even the short form shows the trend of the airspeed error: without sampling it grows with
+        # the wind and exceeds the wind-triangle error (groups: wind-aware, wind-triangle, time, px4)
+        assert float(rows["10"][8]) > float(rows["2"][8]) > float(rows["2"][4]), way
+        for sampling in ("time", "wind-aware", "wind-triangle", "px4"):
+            suffix = "" if way == "as_fwctl" else PAPER_SUFFIX["px4" if sampling == "px4" else "nmpc"]
+            assert_artifact(out / "sweep" / f"w10_d0_{sampling}_s0{suffix}.mcap", "sim", ("/fwctl/state",))
+        if way == "as_paper":
+            labels = {f["labels"]["sampling"]: f["labels"] for f in index["flights"]}
+            assert {labels[s]["start"] for s in labels} == {"trim-on-plan"}
+            assert labels["time"]["actuation"] == "rates" and labels["time"]["u_ref"] == "trim"
+
+        # every check of checks.txt: its verdict is the comparison of the numbers it prints, and
+        # those numbers are the table's. QUICK flights (8 s) are a fraction of a lap, so two
+        # targets may fail there (the wind-aware error in the strongest wind, the growth of the
+        # time sampling's max alpha); every other one must pass.
+        col = {("wind-aware", "mean V_a error"): 0, ("wind-aware", "max alpha"): 1,
+               ("wind-triangle", "mean V_a error"): 4, ("wind-triangle", "max alpha"): 5,
+               ("px4", "mean V_a error"): 12, ("px4", "max alpha"): 13}
+        lines = (out / "checks.txt").read_text().splitlines()
+        assert len(lines) == 2 * 6 + 2
+        for line in lines:
+            verdict, text = CHECK_LINE.match(line).groups()
+            if m := CHECK_BELOW.match(text):
+                wind, sampling, what, value, _, op, limit = m.groups()[:7]
+                value, limit = float(value), float(limit)
+                holds = value < limit if op == "<" else value <= limit
+                assert value == pytest.approx(float(rows[wind][col[(sampling, what)]]), abs=1e-3), line
+                quick_limited = (wind, sampling, what) == ("10", "wind-aware", "mean V_a error")
+            else:
+                m = CHECK_GROWS.match(text)
+                assert m, line
+                name, lo_value, lo_wind, hi_value, hi_wind = m.groups()
+                assert (lo_wind, hi_wind) == ("2", "10")
+                holds = float(hi_value) > float(lo_value)
+                column = 8 if name == "airspeed_error_mean_m_s" else 9
+                assert float(lo_value) == pytest.approx(float(rows["2"][column]), abs=1e-3), line
+                assert float(hi_value) == pytest.approx(float(rows["10"][column]), abs=1e-3), line
+                quick_limited = name == "alpha_max_deg"
+            assert verdict == ("PASS" if holds else "FAIL"), line
+            if not holds:
+                assert quick_limited, line
+                may_fail.append(line)
     assert ("the targets apply to the full run" in proc.stderr) == bool(may_fail)
+    assert_png(tmp_path / "airspeed_tracking.png")
+    floor = (tmp_path / "crosswind_floor.md").read_text()
+    assert "| 10 | 1.033 |" in floor and "≥ 41.1 m/s" in floor  # the circle's floor, and what beats it
 
 
 # one line of recovery_figure.py per jump
