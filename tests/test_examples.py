@@ -161,6 +161,8 @@ def test_paper_wind_sweep(tmp_path, run_example, assert_png):
                 may_fail.append(line)
     assert ("the targets apply to the full run" in proc.stderr) == bool(may_fail)
     assert_png(tmp_path / "airspeed_tracking.png")
+    paper_table = (tmp_path / "paper_table.md").read_text()
+    assert paper_table.count("| PX4-style |") == 2 and "--start trim-on-plan" in paper_table
     floor = (tmp_path / "crosswind_floor.md").read_text()
     assert "| 10 | 1.033 |" in floor and "≥ 41.1 m/s" in floor  # the circle's floor, and what beats it
 

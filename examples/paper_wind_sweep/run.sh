@@ -59,6 +59,11 @@ way() {
 way as_fwctl "$DURATION" 0
 way as_paper "$PAPER_DURATION" "$SKIP" "${PAPER_OPTS[@]}"
 
+"$PYTHON" "$HERE/paper_table.py" \
+    "As fwctl runs it (flights of $DURATION s, scored from t = 0)=$OUT/as_fwctl/score.json" \
+    "As the paper ran it (${PAPER_OPTS[*]}; flights of $PAPER_DURATION s, scored from $SKIP s)=$OUT/as_paper/score.json" \
+    | tee "$OUT/paper_table.md"
+
 # 2. The airspeed-tracking figure as the paper ran it: with vs without wind adjustment (and the
 #    wind triangle).
 flight() { echo "$OUT/as_paper/sweep/w${FIG_WIND}_d${FIG_DIR}_$1_s0_rates_we-horizontal_uref-trim_start-trim-on-plan.mcap"; }
