@@ -103,7 +103,7 @@ PAPER_SUFFIX = {"nmpc": "_rates_we-horizontal_uref-trim_start-trim-on-plan", "px
 
 
 def test_paper_wind_sweep(tmp_path, run_example, assert_png):
-    proc = run_example("paper_wind_sweep", tmp_path)
+    proc = run_example("paper_wind_sweep", tmp_path, timeout_s=900.0)  # two sweeps of 8 flights
     may_fail = []
     for way in ("as_fwctl", "as_paper"):
         out = tmp_path / way

@@ -11,7 +11,11 @@ V_ref. This prints, for each wind:
 * a racetrack whose straights lie along the wind (no crosswind there): the straight length
   L ≥ … (for the 150 m radius of the circle) that brings the floor down to the paper's error.
 
-Usage: python crosswind_floor.py [--airspeed 22] [--radius 150]
+With ``--flight F.mcap`` (repeatable; ``--skip S``): for each flown flight, its mean airspeed
+error beside the floor of the span it flew (sqrt(V_ref² + w⊥²) − V_ref with w⊥ the recorded
+wind across the reference's course, averaged over the same samples).
+
+Usage: python crosswind_floor.py [--airspeed 22] [--radius 150] [--flight F.mcap ... --skip 2]
 """
 
 from __future__ import annotations
@@ -47,11 +51,34 @@ def racetrack_floor(w: float, V: float, radius_m: float, length_m: float) -> flo
     return e * radius_m / (t * radius_m + t_straights)
 
 
+def flight_floor(path: str, skip_s: float) -> tuple[float, float, float]:
+    """(measured mean |V_a − V_ref|, the floor of the flown span, scored seconds) of a flight."""
+    from fwctl.io.flight_artifact import load_flight
+
+    f = load_flight(path)
+    sel = f.t_s >= skip_s
+    d = np.gradient(f.ref_position_ned[:, :2], axis=0)
+    tangent = d / np.maximum(np.linalg.norm(d, axis=1), 1e-12)[:, None]
+    w_perp = tangent[:, 0] * f.wind_ned[:, 1] - tangent[:, 1] * f.wind_ned[:, 0]
+    v_ref = f.ref_airspeed_m_s
+    floor = np.sqrt(v_ref**2 + w_perp**2) - v_ref
+    err = np.abs(f.airspeed_m_s - v_ref)
+    return float(err[sel].mean()), float(floor[sel].mean()), float(f.t_s[-1] - skip_s)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--airspeed", type=float, default=22.0)
     ap.add_argument("--radius", type=float, default=150.0)
+    ap.add_argument("--flight", action="append", default=[], help="a flight.mcap to compare with its floor")
+    ap.add_argument("--skip", type=float, default=0.0, help="seconds of each flight not scored")
     a = ap.parse_args()
+    if a.flight:
+        print("| flight | mean V_a error [m/s] | floor of the flown span [m/s] | scored [s] |\n|---|---|---|---|")
+        for path in a.flight:
+            err, floor, span = flight_floor(path, a.skip)
+            print(f"| {path} | {err:.3f} | {floor:.3f} | {span:.1f} |")
+        return
     V, R = a.airspeed, a.radius
     print(f"| wind [m/s] | circle floor at {V:g} m/s | w²/(4V) | paper, wind-aware | circle airspeed for "
           f"the paper's error | racetrack along the wind, R = {R:g} m: straights for the paper's error |")

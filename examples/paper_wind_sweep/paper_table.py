@@ -38,7 +38,7 @@ def main() -> int:
         print(__doc__, file=sys.stderr)
         return 2
     for arg in sys.argv[1:]:
-        title, path = arg.split("=", 1)
+        title, path = arg.rsplit("=", 1)
         print(f"{title}\n\n{table(path)}\n")
     return 0
 
