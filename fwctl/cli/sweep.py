@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import click
 
-from fwctl.cli.common import check_output_dir, emit, format_option, progress_bar
-from fwctl.control.config import U_REFS
-from fwctl.plan.sampling import SAMPLINGS
-from fwctl.sim.closed_loop import ACTUATIONS, STARTS, Scenario
-from fwctl.sim.sweep import CONTROLLERS, TURBULENCE_LEVELS, SweepGrid, run_sweep
+from fwctl.cli.common import SAMPLING_HELP, TURBULENCE_HELP, check_output_dir, emit, format_option, progress_bar
+from fwctl.plan.choices import SAMPLINGS
+from fwctl.control.choices import U_REFS
+from fwctl.sim.defaults import (ACTUATIONS, CONTROLLERS, DEFAULT_ACTUATION, DEFAULT_AIRCRAFT, DEFAULT_DURATION_S,
+                                DEFAULT_START, DEFAULT_WIND_ESTIMATE, STARTS, TURBULENCE_LEVELS)
 
 
 def _floats(text: str | None) -> tuple[float, ...] | None:
@@ -38,8 +38,15 @@ def _eta(seconds: float | None) -> str:
     return f"ETA {m}m{s:02d}s" if m else f"ETA {s}s"
 
 
-GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", "wind-aware", "wind-triangle"),
-                 "directions": 4, "seeds": (0,)}
+GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": SAMPLINGS, "directions": 4, "seeds": (0,)}
+"""The grid without options: the seed's wind table."""
+
+
+def _default(key: str, sep: str = " ") -> str:
+    """``  [default: ...]`` of a grid option, written from :data:`GRID_DEFAULTS`."""
+    value = GRID_DEFAULTS[key]
+    text = sep.join(f"{v:g}" if isinstance(v, float) else str(v) for v in value) if isinstance(value, tuple) else value
+    return f"  [default: {text}]"
 
 
 @click.command("sweep")
@@ -50,15 +57,17 @@ GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", 
                    "aircraft, plants, controllers, actuations, wind_estimates, u_refs, starts); options given here "
                    "override it.")
 @click.option("--aircraft", "aircraft", multiple=True,
-              help="Aircraft name or TOML file (repeat for an aircraft axis; default aerosonde).")
-@click.option("--winds", default=None, help="Wind speeds, m/s.  [default: 2 4 6 8 10]")
+              help=f"Aircraft name or TOML file (repeat for an aircraft axis).  [default: {DEFAULT_AIRCRAFT}]")
+@click.option("--winds", default=None, help="Wind speeds, m/s (commas or spaces)." + _default("winds_m_s"))
 @click.option("--sampling", "samplings", multiple=True, type=click.Choice(SAMPLINGS),
-              help="Reference sampling strategies (repeat).  [default: time, wind-aware, wind-triangle]")
-@click.option("--directions", type=int, default=None, help="Wind directions (towards), evenly spaced from north.  "
-                                                           "[default: 4]")
-@click.option("--seeds", default=None, help="Seeds of turbulence, noise and perturbation.  [default: 0]")
+              help="Reference sampling strategies, one case each (repeat for several): " + SAMPLING_HELP + "."
+                   + _default("samplings", ", "))
+@click.option("--directions", type=int, default=None, help="Wind directions (towards), evenly spaced from north."
+                                                           + _default("directions"))
+@click.option("--seeds", default=None, help="Seeds of turbulence, noise and perturbation." + _default("seeds"))
 @click.option("--turbulence", "turbulence", multiple=True, type=click.Choice(TURBULENCE_LEVELS),
-              help="Turbulence levels (repeat for an axis).  [default: none]")
+              help=TURBULENCE_HELP + " levels, one case each (repeat for several; none: still air).  "
+                   "[default: none]")
 @click.option("--plant", "plants", multiple=True,
               help="Plants (repeat): builtin, perturbed:SCALE (coefficients scaled by a seeded factor in "
                    "[1-SCALE, 1+SCALE]) or jsbsim:MODEL (a JSBSim aircraft).  [default: builtin]")
@@ -69,18 +78,18 @@ GRID_DEFAULTS = {"winds_m_s": (2.0, 4.0, 6.0, 8.0, 10.0), "samplings": ("time", 
                    "(one case per wind, its pivot column px4).  [default: nmpc]")
 @click.option("--actuation", "actuations", multiple=True, type=click.Choice(ACTUATIONS),
               help="NMPC actuation (repeat for an axis): its surfaces directly, or body rates + thrust through a "
-                   "PX4-like rate loop (as the paper deploys it).  [default: " + Scenario.actuation + "]")
+                   "PX4-like rate loop (as the paper deploys it).  [default: " + DEFAULT_ACTUATION + "]")
 @click.option("--wind-estimate", "wind_estimates", multiple=True,
               help="Wind estimate fed to the controller (repeat for an axis), e.g. truth, horizontal (PX4's "
-                   "horizontal-only estimate), lagged(2), noisy(0.5).  [default: " + Scenario.wind_estimate + "]")
+                   "horizontal-only estimate), lagged(2), noisy(0.5).  [default: " + DEFAULT_WIND_ESTIMATE + "]")
 @click.option("--u-ref", "u_refs", multiple=True, type=click.Choice(U_REFS),
               help="NMPC input reference (repeat for an axis): the plan's nominal inputs, or level trim at every "
                    "node (the paper).  [default: the --config file's, else reference]")
 @click.option("--start", "starts", multiple=True, type=click.Choice(STARTS),
               help="Initial state (repeat for an axis): each controller's own reference at s = 0, or "
                    "trim-on-plan: the plan's first point in the case's wind by the exact wind triangle, the same "
-                   "for every strategy.  [default: " + Scenario.start + "]")
-@click.option("--duration", type=float, default=60.0, show_default=True, help="Flight time per case, s.")
+                   "for every strategy.  [default: " + DEFAULT_START + "]")
+@click.option("--duration", type=float, default=DEFAULT_DURATION_S, show_default=True, help="Flight time per case, s.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None, help="NMPC config TOML.")
 @click.option("--workers", "--jobs", "workers", type=int, default=None,
               help="Local worker processes (default: the number of cores).")
@@ -99,6 +108,9 @@ def sweep_command(plan_file, grid_file, aircraft, winds, samplings, directions, 
     Exit code 1 when some cases failed (each is recorded in sweep.json with its error).
     To leave out the start of every flight: fwctl score OUTDIR/sweep.json --skip S.
     """
+    from fwctl.sim.closed_loop import Scenario
+    from fwctl.sim.sweep import SweepGrid, run_sweep
+
     check_output_dir(outdir, "--outdir")
     given = {"winds_m_s": _floats(winds), "samplings": tuple(samplings) or None, "directions": directions,
              "seeds": _ints(seeds), "turbulence": tuple(turbulence) or None,
@@ -119,7 +131,7 @@ def sweep_command(plan_file, grid_file, aircraft, winds, samplings, directions, 
                      f"{_eta(state.eta_s)}")
 
         outcome = run_sweep(outdir, cases=cases, base=base, plan_file=plan_file,
-                            aircraft=aircraft[0] if len(aircraft) == 1 else "aerosonde", config_file=config_file,
+                            aircraft=aircraft[0] if len(aircraft) == 1 else DEFAULT_AIRCRAFT, config_file=config_file,
                             jobs=workers, scheduler=scheduler, shared_dir=shared_dir, plant_dt_s=plant_dt,
                             progress=progress)
     index = outcome.index

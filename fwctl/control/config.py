@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fwctl.control.choices import DEFAULT_U_REF, U_REFS
 from fwctl.errors import ConfigError
 from fwctl.model.layout import INPUT, STATE
 
@@ -71,7 +72,6 @@ class Weights:
 
 
 HESSIANS = ("secant", "gauss-newton")
-U_REFS = ("reference", "trim")  # the NMPC's input reference: the plan's nominal inputs, or level trim
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,7 @@ class NMPCConfig:
     tol_primal: float = 1e-6
     tol_stationarity: float = 1e-4
     qp_max_iterations: int = 1000
-    u_ref: str = "reference"
+    u_ref: str = DEFAULT_U_REF
     weights: Weights = field(default_factory=Weights)
 
     @property

@@ -51,7 +51,8 @@ INPUT_FIELDS = ("delta_t", "delta_e_rad", "delta_a_rad", "delta_r_rad")
 
 COMMAND = "/fwctl/command"  # what the controller asked for
 COMMAND_SCHEMA = "fwctl.Command"
-COMMAND_FIELDS = INPUT_FIELDS + ("p_sp_rad_s", "q_sp_rad_s", "r_sp_rad_s", "thrust_sp")
+RATE_SETPOINT_FIELDS = ("p_sp_rad_s", "q_sp_rad_s", "r_sp_rad_s")  # the controller's body-rate setpoint, FRD
+COMMAND_FIELDS = INPUT_FIELDS + RATE_SETPOINT_FIELDS + ("thrust_sp",)
 
 WIND = "/fwctl/wind"
 WIND_SCHEMA = "fwctl.Wind"
@@ -77,6 +78,8 @@ REALTIME_FIELDS = (
     "missed_deadline",  # 1 when the setpoint left after the period's end (or not at all)
     "streaming",  # 1 when setpoints were sent this period (0: shadow mode or handed back)
     "offboard",  # 1 when the vehicle's last heartbeat said OFFBOARD
+    "round_trip_s",  # the link's round trip by MAVLink TIMESYNC (median of the latest; NaN before one)
+    "prediction_s",  # how far ahead the measured state was predicted before the solve (0: not)
 )
 
 # Noisy sensor view of the flight (what a real log would hold); sysid reads this.

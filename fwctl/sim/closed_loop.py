@@ -41,6 +41,7 @@ from fwctl.model.layout import STATE, make_state, rotation_from_state
 from fwctl.plan.sampling import check_progress_wind
 from fwctl.sim.actuators import ActuatorModel
 from fwctl.sim.controller import Command, Controller
+from fwctl.sim.defaults import ACTUATIONS, DEFAULT_ACTUATION, DEFAULT_START, DEFAULT_WIND_ESTIMATE, STARTS
 from fwctl.sim.environment import (CompositeWind, ConstantWind, DrydenTurbulence, OneMinusCosineGust, WindEstimator,
                                    WindModel, random_stream)
 from fwctl.sim.plant import Measurements, Plant, PlantBlock
@@ -59,19 +60,6 @@ MIN_CONTROL_PERIODS = 10
 """The shortest flight a scenario may ask for, in control periods (0.1 s at 100 Hz): checked before
 anything is flown or written, so a too-short run never replaces an existing flight file."""
 
-ACTUATIONS = ("surfaces", "rates")
-"""How the NMPC's command reaches the plant (:attr:`Scenario.actuation`): its surfaces directly, or
-its body rates and thrust through a PX4-like rate loop (as the paper deploys it)."""
-
-STARTS = ("reference", "trim-on-plan")
-"""Where a flight starts (:attr:`Scenario.start`): ``reference`` — the NMPC's own sampled
-reference at s = 0 for the estimated wind (the wind triangle for ``time``, the still-air attitude
-carried by the wind for ``wind-aware``; the PX4-style baseline: the wind triangle of the
-estimated horizontal wind); ``trim-on-plan`` — the plan's first point flown at the planned
-airspeed in the scenario's (constant) wind by the exact wind triangle (crab, bank and α of the
-dynamic inversion, and its inputs): one initial state for every sampling strategy, controller
-and wind estimate (:func:`start_on_plan`)."""
-
 MAX_INITIAL_OFFSET_M = 1000.0
 """The largest initial position offset from the reference (m, norm): a start disturbance, which
 the NMPC's horizon can close. Farther away the reference and the aircraft have nothing in common
@@ -88,16 +76,16 @@ class Scenario:
     wind_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
     turbulence: str | None = None  # None, "light", "moderate"
     gusts: tuple[Gust, ...] = ()
-    wind_estimate: str = "truth"  # WindEstimator.parse spec
+    wind_estimate: str = DEFAULT_WIND_ESTIMATE  # WindEstimator.parse spec
     state_estimate: str = "truth"  # "truth" | "noisy"
     sensor_noise: bool = True
     sampling: str = "wind-aware"
     progress: str = "integrate"
-    actuation: str = "surfaces"  # "surfaces" | "rates"
+    actuation: str = DEFAULT_ACTUATION  # one of ACTUATIONS
     rate_loop_hz: float = 50.0
     rate_setpoint_lead_s: float = 0.1  # body-rate setpoint = the optimal trajectory's ω this far ahead
     initial_offset_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    start: str = "reference"  # one of STARTS
+    start: str = DEFAULT_START  # one of STARTS (fwctl.sim.defaults)
     seed: int | np.random.SeedSequence = 0  # root of the flight's random streams (random_stream)
     horizon_every: int = 10  # record the NMPC prediction every n steps
     pose_every: int = 5

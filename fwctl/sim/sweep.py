@@ -38,22 +38,20 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from fwctl import __version__
-from fwctl.control.config import U_REFS, NMPCConfig
+from fwctl.control.choices import U_REFS
+from fwctl.control.config import NMPCConfig
 from fwctl.errors import ConfigError, FwctlError
 from fwctl.jsbsim.model_files import PLANT_PREFIX, resolve_model
 from fwctl.io.atomic import write_atomically
 from fwctl.io.sweep_index import read_sweep_record, write_sweep_index
-from fwctl.sim.closed_loop import ACTUATIONS, STARTS, Scenario
+from fwctl.sim.closed_loop import Scenario
+from fwctl.sim.defaults import ACTUATIONS, CONTROLLERS, STARTS, TURBULENCE_LEVELS
 from fwctl.sim.environment import wind_from_speed_direction
 from fwctl.sim.jsbsim_plant import default_plant_dt_s, plant_from_spec
 from fwctl.sim.sweep_executors import LostTask, dask_executor, local_executor
 
 BUILTIN_PLANT = "builtin"
 PERTURBED_PREFIX = "perturbed:"
-CONTROLLERS = ("nmpc", "px4")
-"""The NMPC (one case per sampling strategy) and the PX4-style baseline (:mod:`fwctl.sim.px4`; it
-samples no reference, so it is one case per wind, direction and seed, with sampling "px4")."""
-TURBULENCE_LEVELS = ("none", "light", "moderate")
 
 SCENARIO_AXES = {"actuation": "actuations", "wind_estimate": "wind_estimates", "start": "starts"}
 """Case fields taken from the scenario (:class:`fwctl.sim.closed_loop.Scenario`) -> their grid axis.
