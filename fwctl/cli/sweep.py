@@ -1,5 +1,6 @@
 """``fwctl sweep``: fly a grid of flights (winds × samplings × directions × seeds × turbulence ×
-aircraft × plants × controllers) locally or on a Dask cluster → sweep.json; resumable."""
+aircraft × plants × controllers × actuations × wind estimates × u_refs × starts) locally or on a
+Dask cluster → sweep.json; resumable."""
 
 from __future__ import annotations
 
@@ -7,7 +8,9 @@ import click
 
 from fwctl.cli.common import SAMPLING_HELP, TURBULENCE_HELP, check_output_dir, emit, format_option, progress_bar
 from fwctl.plan.choices import SAMPLINGS
-from fwctl.sim.defaults import CONTROLLERS, DEFAULT_AIRCRAFT, DEFAULT_DURATION_S, TURBULENCE_LEVELS
+from fwctl.control.choices import U_REFS
+from fwctl.sim.defaults import (ACTUATIONS, CONTROLLERS, DEFAULT_ACTUATION, DEFAULT_AIRCRAFT, DEFAULT_DURATION_S,
+                                DEFAULT_START, DEFAULT_WIND_ESTIMATE, STARTS, TURBULENCE_LEVELS)
 
 
 def _floats(text: str | None) -> tuple[float, ...] | None:
@@ -51,7 +54,8 @@ def _default(key: str, sep: str = " ") -> str:
               help="plan.mcap (default: the built-in mission of 'fwctl sim' for each aircraft).")
 @click.option("--grid", "grid_file", type=click.Path(dir_okay=False), default=None,
               help="TOML sweep file with a [grid] table (keys: winds_m_s, samplings, directions, seeds, turbulence, "
-                   "aircraft, plants, controllers); options given here override it.")
+                   "aircraft, plants, controllers, actuations, wind_estimates, u_refs, starts); options given here "
+                   "override it.")
 @click.option("--aircraft", "aircraft", multiple=True,
               help=f"Aircraft name or TOML file (repeat for an aircraft axis).  [default: {DEFAULT_AIRCRAFT}]")
 @click.option("--winds", default=None, help="Wind speeds, m/s (commas or spaces)." + _default("winds_m_s"))
@@ -72,6 +76,19 @@ def _default(key: str, sep: str = " ") -> str:
 @click.option("--controller", "controllers", multiple=True, type=click.Choice(CONTROLLERS),
               help="Controllers (repeat): nmpc (one case per sampling) and px4, the PX4-style baseline "
                    "(one case per wind, its pivot column px4).  [default: nmpc]")
+@click.option("--actuation", "actuations", multiple=True, type=click.Choice(ACTUATIONS),
+              help="NMPC actuation (repeat for an axis): its surfaces directly, or body rates + thrust through a "
+                   "PX4-like rate loop (as the paper deploys it).  [default: " + DEFAULT_ACTUATION + "]")
+@click.option("--wind-estimate", "wind_estimates", multiple=True,
+              help="Wind estimate fed to the controller (repeat for an axis), e.g. truth, horizontal (PX4's "
+                   "horizontal-only estimate), lagged(2), noisy(0.5).  [default: " + DEFAULT_WIND_ESTIMATE + "]")
+@click.option("--u-ref", "u_refs", multiple=True, type=click.Choice(U_REFS),
+              help="NMPC input reference (repeat for an axis): the plan's nominal inputs, or level trim at every "
+                   "node (the paper).  [default: the --config file's, else reference]")
+@click.option("--start", "starts", multiple=True, type=click.Choice(STARTS),
+              help="Initial state (repeat for an axis): each controller's own reference at s = 0, or "
+                   "trim-on-plan: the plan's first point in the case's wind by the exact wind triangle, the same "
+                   "for every strategy.  [default: " + DEFAULT_START + "]")
 @click.option("--duration", type=float, default=DEFAULT_DURATION_S, show_default=True, help="Flight time per case, s.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None, help="NMPC config TOML.")
 @click.option("--workers", "--jobs", "workers", type=click.IntRange(min=1), default=None,
@@ -83,12 +100,13 @@ def _default(key: str, sep: str = " ") -> str:
 @click.option("--outdir", "-o", default="sweep", show_default=True, help="Folder for the flights and sweep.json.")
 @format_option
 def sweep_command(plan_file, grid_file, aircraft, winds, samplings, directions, seeds, turbulence, plants, plant_dt,
-                  controllers, duration, config_file, workers, scheduler, shared_dir, outdir, fmt) -> int:
+                  controllers, actuations, wind_estimates, u_refs, starts, duration, config_file, workers, scheduler, shared_dir, outdir, fmt) -> int:
     """Fly a grid of flights; rerun the same command to resume (finished cases are skipped).
 
     The seed's wind table is the default grid: every wind speed × sampling strategy × direction ×
     seed. Then: fwctl score OUTDIR/sweep.json (rows = wind speed, columns = sampling strategy).
     Exit code 1 when some cases failed (each is recorded in sweep.json with its error).
+    To leave out the start of every flight: fwctl score OUTDIR/sweep.json --skip S.
     """
     from fwctl.sim.closed_loop import Scenario
     from fwctl.sim.sweep import SweepGrid, run_sweep
@@ -97,7 +115,9 @@ def sweep_command(plan_file, grid_file, aircraft, winds, samplings, directions, 
     given = {"winds_m_s": _floats(winds), "samplings": tuple(samplings) or None, "directions": directions,
              "seeds": _ints(seeds), "turbulence": tuple(turbulence) or None,
              "aircraft": tuple(aircraft) if len(aircraft) > 1 else None, "plants": tuple(plants) or None,
-             "controllers": tuple(controllers) or None}
+             "controllers": tuple(controllers) or None, "actuations": tuple(actuations) or None,
+             "wind_estimates": tuple(wind_estimates) or None, "u_refs": tuple(u_refs) or None,
+             "starts": tuple(starts) or None}
     if grid_file:
         grid = SweepGrid.from_toml(grid_file, **given)
     else:

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fwctl.control.choices import DEFAULT_U_REF, U_REFS
 from fwctl.errors import ConfigError
 from fwctl.model.layout import INPUT, STATE
 
@@ -84,7 +85,7 @@ class NMPCConfig:
     tol_primal: float = 1e-6
     tol_stationarity: float = 1e-4
     qp_max_iterations: int = 1000
-    u_ref: str = "reference"
+    u_ref: str = DEFAULT_U_REF
     weights: Weights = field(default_factory=Weights)
 
     @property
@@ -141,7 +142,7 @@ def load_config(path: str | Path | None = None) -> NMPCConfig:
         raise ConfigError(f"'mode' must be \"sqp\" or \"rti\", got {cfg.mode!r}", path=p)
     if cfg.hessian not in HESSIANS:
         raise ConfigError(f"'hessian' must be one of {', '.join(map(repr, HESSIANS))}, got {cfg.hessian!r}", path=p)
-    if cfg.u_ref not in ("reference", "trim"):
+    if cfg.u_ref not in U_REFS:
         raise ConfigError(f"'u_ref' must be \"reference\" or \"trim\", got {cfg.u_ref!r}", path=p)
     if not (isinstance(cfg.horizon_steps, int) and 2 <= cfg.horizon_steps <= MAX_HORIZON_STEPS):
         raise ConfigError(f"'horizon_steps' must be an integer from 2 to {MAX_HORIZON_STEPS}", path=p)

@@ -41,6 +41,7 @@ from fwctl.model.layout import STATE, make_state, rotation_from_state
 from fwctl.plan.sampling import check_progress_wind
 from fwctl.sim.actuators import ActuatorModel
 from fwctl.sim.controller import Command, Controller
+from fwctl.sim.defaults import ACTUATIONS, DEFAULT_ACTUATION, DEFAULT_START, DEFAULT_WIND_ESTIMATE, STARTS
 from fwctl.sim.environment import (CompositeWind, ConstantWind, DrydenTurbulence, OneMinusCosineGust, WindEstimator,
                                    WindModel, random_stream)
 from fwctl.sim.plant import Measurements, Plant, PlantBlock
@@ -79,15 +80,16 @@ class Scenario:
     wind_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
     turbulence: str | None = None  # None, "light", "moderate"
     gusts: tuple[Gust, ...] = ()
-    wind_estimate: str = "truth"  # WindEstimator.parse spec
+    wind_estimate: str = DEFAULT_WIND_ESTIMATE  # WindEstimator.parse spec
     state_estimate: str = "truth"  # "truth" | "noisy"
     sensor_noise: bool = True
     sampling: str = "wind-aware"
     progress: str = "integrate"
-    actuation: str = "surfaces"  # "surfaces" | "rates"
+    actuation: str = DEFAULT_ACTUATION  # one of ACTUATIONS
     rate_loop_hz: float = 50.0
     rate_setpoint_lead_s: float = 0.1  # body-rate setpoint = the optimal trajectory's ω this far ahead
     initial_offset_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    start: str = DEFAULT_START  # one of STARTS (fwctl.sim.defaults)
     seed: int | np.random.SeedSequence = 0  # root of the flight's random streams (random_stream)
     horizon_every: int = 10  # record the NMPC prediction every n steps
     pose_every: int = 5
@@ -113,8 +115,10 @@ class Scenario:
             raise ConfigError(f"initial offset {np.linalg.norm(offset):.4g} m from the reference is more than "
                               f"{MAX_INITIAL_OFFSET_M:g} m: a start that far away is another mission, not a "
                               "disturbance the NMPC can close")
-        if self.actuation not in ("surfaces", "rates"):
+        if self.actuation not in ACTUATIONS:
             raise ConfigError(f"actuation must be 'surfaces' or 'rates', got {self.actuation!r}")
+        if self.start not in STARTS:
+            raise ConfigError(f"start must be one of {', '.join(STARTS)}, got {self.start!r}")
         if self.turbulence not in (None, "light", "moderate"):
             raise ConfigError(f"turbulence must be light or moderate, got {self.turbulence!r}")
         if self.state_estimate not in ("truth", "noisy"):
@@ -295,7 +299,20 @@ class ClosedLoop:
         return make_state(p, v, R, om)
 
 
+def start_on_plan(plan, scn: Scenario, s_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The ``trim-on-plan`` start (:data:`STARTS`): (state, inputs) of the plan's wind-triangle
+    reference at arc length ``s_m`` in the scenario's constant wind (not its estimate, turbulence
+    or gusts), plus the initial offset. The same for every sampling strategy and controller."""
+    ref = plan.reference_at(np.array([float(s_m)]), np.asarray(scn.wind_ned, dtype=float), sampling="wind-triangle")
+    x0 = ref["x"][0].copy()
+    x0[STATE.slice("p")] += np.asarray(scn.initial_offset_ned)
+    return x0, ref["u"][0].copy()
+
+
 def initial_state(plan, sampler: ReferenceSampler, scn: Scenario, wind_est) -> np.ndarray:
+    """The initial state of an NMPC flight (:attr:`Scenario.start`, :data:`STARTS`)."""
+    if scn.start == "trim-on-plan":
+        return start_on_plan(plan, scn, sampler.s)[0]
     ref = plan.reference_at(np.array([sampler.s]), np.asarray(wind_est),
                             sampling=sampler.strategy if sampler.strategy != "time" else "wind-triangle")
     x0 = ref["x"][0].copy()
@@ -367,6 +384,9 @@ def run(plan, scenario: Scenario, *, nmpc_config: NMPCConfig | None = None, plan
     for _, v in airspeed_schedule:
         check_progress_wind(float(np.linalg.norm(w0)), float(v), airspeed_label="scheduled airspeed")
     x0 = initial_state(plan, tracking.sampler, scn, loop.wind_estimator.estimate(0.0, w0, 0.0))
-    ref0 = plan.reference_at(np.array([tracking.sampler.s]), w0, sampling="wind-triangle")
-    loop.start(x0, ref0["u"][0])
+    if scn.start == "trim-on-plan":
+        u0 = start_on_plan(plan, scn, tracking.sampler.s)[1]
+    else:
+        u0 = plan.reference_at(np.array([tracking.sampler.s]), w0, sampling="wind-triangle")["u"][0]
+    loop.start(x0, u0)
     return loop.fly(progress)

@@ -26,3 +26,23 @@ reference, one case per wind, direction and seed (with sampling "px4")."""
 
 TURBULENCE_LEVELS = ("none", "light", "moderate")
 """Dryden turbulence levels (MIL-F-8785C low altitude); ``none`` is still air."""
+
+ACTUATIONS = ("surfaces", "rates")
+"""How the NMPC's command reaches the plant: its surfaces directly, or its body rates and thrust
+through a PX4-like rate loop (as the paper deploys it)."""
+
+DEFAULT_ACTUATION = "surfaces"
+
+DEFAULT_WIND_ESTIMATE = "truth"
+"""The wind estimate a flight's controller sees (:meth:`fwctl.sim.environment.WindEstimator.parse`)."""
+
+STARTS = ("reference", "trim-on-plan")
+"""Where a flight starts: ``reference`` — the NMPC's own sampled reference at s = 0 for the
+estimated wind (the wind triangle for ``time``, the still-air attitude carried by the wind for
+``wind-aware``; the PX4-style baseline: the wind triangle of the estimated horizontal wind);
+``trim-on-plan`` — the plan's first point flown at the planned airspeed in the scenario's
+(constant) wind by the exact wind triangle (crab, bank and α of the dynamic inversion, and its
+inputs): one initial state for every sampling strategy, controller and wind estimate
+(:func:`fwctl.sim.closed_loop.start_on_plan`)."""
+
+DEFAULT_START = "reference"
