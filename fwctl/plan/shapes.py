@@ -76,16 +76,17 @@ def ellipse(a_m: float, b_m: float, *, down_m: float = -100.0, center_ne_m=(0.0,
     return _closed_from_samples(_place(ne, down_m, center_ne_m, heading_rad))
 
 
-def _sample_chain(prims, spacing_m: float) -> np.ndarray:
+def _sample_chain(prims, spacing_m: float, what: str = "this pattern") -> np.ndarray:
     """Points every ~spacing along a chain of ('line', p0, p1) / ('arc', c, r, θ0, θ1)
     primitives in local (along, across) coordinates; each primitive's end point is left out
-    (it is the next one's start). θ is measured from +along towards +across."""
+    (it is the next one's start). θ is measured from +along towards +across. ``what`` names the
+    pattern and its size in the error when it is too large."""
     def arc_length(prim) -> float:
         if prim[0] == "line":
             return float(np.linalg.norm(np.asarray(prim[2], float) - np.asarray(prim[1], float)))
         return abs(prim[4] - prim[3]) * prim[2]
 
-    check_segments(sum(arc_length(p) / spacing_m + 2 for p in prims), "this pattern")
+    check_segments(sum(arc_length(p) / spacing_m + 2 for p in prims), what)
     out = []
     for prim in prims:
         if prim[0] == "line":
@@ -128,7 +129,7 @@ def figure8(radius_m: float, *, center_distance_m: float | None = None, down_m: 
         ("arc", (-d, 0.0), r, np.pi / 2 - beta, 3 * np.pi / 2 + beta),
         ("line", -t1, (0.0, 0.0)),
     ]
-    ne = _sample_chain(prims, spacing)
+    ne = _sample_chain(prims, spacing, f"a figure eight of radius {r:g} m and centre distance {dist:g} m")
     return _closed_from_samples(_place(ne, down_m, center_ne_m, heading_rad))
 
 
@@ -197,7 +198,7 @@ def racetrack(length_m: float, radius_m: float, *, down_m: float = -100.0, cente
         ("line", (half, r), (-half, r)),
         ("arc", (-half, 0.0), r, np.pi / 2, 3 * np.pi / 2),
     ]
-    ne = _sample_chain(prims, spacing)
+    ne = _sample_chain(prims, spacing, f"a racetrack of length {float(length_m):g} m and radius {r:g} m")
     if not clockwise:
         ne[:, 1] = -ne[:, 1]
     return _closed_from_samples(_place(ne, down_m, center_ne_m, heading_rad))

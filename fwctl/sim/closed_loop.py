@@ -36,7 +36,7 @@ from fwctl.aircraft import Aircraft
 from fwctl.control.config import NMPCConfig
 from fwctl.control.nmpc import NMPC, STATUS_CONVERGED
 from fwctl.control.sampling import ReferenceSampler
-from fwctl.errors import ConfigError
+from fwctl.errors import ConfigError, InfeasibleError
 from fwctl.model.layout import STATE, make_state, rotation_from_state
 from fwctl.plan.sampling import check_progress_wind
 from fwctl.sim.actuators import ActuatorModel
@@ -63,6 +63,11 @@ anything is flown or written, so a too-short run never replaces an existing flig
 MAX_PLANT_STEPS_PER_PERIOD = 1000
 """The most plant steps in one control period (a plant step of 1e-5 s at 100 Hz): the built-in
 plant builds one function of every step of a period, so a step of 1e-12 s ran out of memory."""
+
+MAX_DURATION_S = 6 * 3600.0
+"""The longest flight a scenario may ask for (s): six hours, 2.16 million control periods at 100 Hz
+(a flight record of a few GB, read whole by the metrics at the end). Longer is refused before
+anything is flown, instead of flying until the process is killed."""
 
 MAX_INITIAL_OFFSET_M = 1000.0
 """The largest initial position offset from the reference (m, norm): a start disturbance, which
@@ -103,6 +108,9 @@ class Scenario:
         if self.control_period_s / self.plant_dt_s > MAX_PLANT_STEPS_PER_PERIOD:
             raise ConfigError(f"a plant step of {self.plant_dt_s:g} s is more than {MAX_PLANT_STEPS_PER_PERIOD} steps "
                               f"per control period ({self.control_period_s:g} s)")
+        if self.duration_s > MAX_DURATION_S:
+            raise ConfigError(f"duration {self.duration_s:g} s is longer than the {MAX_DURATION_S:g} s (6 h) a flight "
+                              "may last: split it into shorter flights")
         if self.duration_s < MIN_CONTROL_PERIODS * self.control_period_s - 1e-9:
             raise ConfigError(f"duration {self.duration_s:g} s is shorter than {MIN_CONTROL_PERIODS} control periods "
                               f"({MIN_CONTROL_PERIODS * self.control_period_s:g} s): too short a flight to record "
@@ -210,6 +218,12 @@ class ClosedLoop:
         self.nominal_airspeed_m_s = nominal_airspeed_m_s
         self.excitation = excitation
         self.recorder = recorder
+        for g in scn.gusts:  # like the steady wind: a gust at the airspeed leaves the model
+            peak = float(np.linalg.norm(np.asarray(scn.wind_ned, dtype=float) + np.asarray(g.amplitude_ned, dtype=float)))
+            if not peak < nominal_airspeed_m_s:
+                raise InfeasibleError(f"the gust at {g.start_s:g} s (amplitude {tuple(float(a) for a in g.amplitude_ned)} "
+                                      f"m/s NED on the wind {tuple(float(w) for w in scn.wind_ned)}) peaks at "
+                                      f"{peak:.4g} m/s, not below the airspeed {nominal_airspeed_m_s:g} m/s")
         self.wind: WindModel = build_wind(scn, nominal_airspeed_m_s)
         self.wind_estimator = WindEstimator.parse(scn.wind_estimate, seed=random_stream(scn.seed, "wind_estimate"))
         self.state_estimator = StateEstimate(scn.state_estimate, seed=random_stream(scn.seed, "state_estimate"))

@@ -108,3 +108,29 @@ def test_trim_and_modes_refuse_a_non_finite_flight_condition(fwctl_cli, one_erro
     code, _, err = fwctl_cli(*args)
     assert code == 2  # 'trim did not converge ... at nan m/s' before: the option unnamed
     one_error_line(err, f"'{args[2]}'", "finite")
+
+
+@pytest.mark.parametrize("command", ["sim", "sweep"])
+def test_a_flight_longer_than_six_hours_is_refused_before_it_flies(tmp_path, fwctl_cli, one_error_line, command):
+    out = tmp_path / ("f.mcap" if command == "sim" else "sw")
+    extra = ("--winds", "2", "--directions", "1") if command == "sweep" else ()
+    code, _, err = fwctl_cli(command, "--duration", "1e12", *extra, "-o", out)
+    assert code == 2  # flew until killed before
+    one_error_line(err, "duration 1e+12 s", "21600 s")
+    assert not out.exists()
+
+
+def test_a_gust_at_the_airspeed_is_refused_naming_it(tmp_path, fwctl_cli, one_error_line):
+    out = tmp_path / "f.mcap"
+    code, _, err = fwctl_cli("sim", "--duration", "2", "--gust", "0", "1", "1e9", "0", "0", "-o", out)
+    assert code == 2  # "plant state became non-finite" after flying, naming nothing, before
+    one_error_line(err, "gust at 0 s", "1e+09 m/s", "airspeed 22 m/s")
+    assert not out.exists()
+
+
+def test_a_pattern_too_large_names_its_size(tmp_path, fwctl_cli, one_error_line):
+    out = tmp_path / "p.mcap"
+    code, _, err = fwctl_cli("plan", "--shape", "racetrack", "--length", "1e12", "-o", out)
+    assert code == 2
+    one_error_line(err, "a racetrack of length 1e+12 m", "path segments")
+    assert not out.exists()
