@@ -4,7 +4,8 @@ The default mission (Aerosonde, 150 m circle, 22 m/s) in 8 m/s wind towards east
 
 1. ``fwctl sim --actuation rates`` (the same NMPC, rate loop and plant, simulated time);
 2. ``fwctl fly --takeover`` against ``fwctl sitl`` with a clean link;
-3. the same with 20 ms one-way latency (each direction) and 2 % packet loss (each direction).
+3. the same with 20 ms one-way latency (each direction) and 2 % packet loss (each direction);
+4. with ``--uncompensated-too``: case 3 again with ``--no-latency-compensation``.
 
 Reports position RMSE after the first 10 s (and its ratio to the sim's; the target is <= 1.5),
 missed deadlines at 100 Hz and the state-to-setpoint latency median / p99 (from receiving the
@@ -52,16 +53,17 @@ def sim_case(tmp: Path, duration: float) -> dict:
     return {"position_rmse_m": _rmse(out, 10.0)}
 
 
-def fly_case(tmp: Path, duration: float, latency_ms: float, loss: float) -> dict:
+def fly_case(tmp: Path, duration: float, latency_ms: float, loss: float, compensate: bool = True) -> dict:
     port = _port()
-    out = tmp / f"fly_{latency_ms:g}_{loss:g}.mcap"
+    out = tmp / f"fly_{latency_ms:g}_{loss:g}_{int(compensate)}.mcap"
     sitl = subprocess.Popen([FWCTL, "sitl", "--listen", f"udpin:127.0.0.1:{port}", "--wind", "0,8,0",
                              "--latency-ms", str(latency_ms), "--loss", str(loss), "--format", "json"],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     # SIGTERM ends it like Ctrl-C (and works where a background job ignores SIGINT)
     try:
         proc = subprocess.run([FWCTL, "fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--duration",
-                               str(duration), "--connect-timeout", "60", "--format", "json", "-o", str(out)],
+                               str(duration), "--connect-timeout", "60", "--format", "json", "-o", str(out),
+                               "--latency-compensation" if compensate else "--no-latency-compensation"],
                               capture_output=True, text=True, timeout=duration + 180)
     finally:
         sitl.send_signal(signal.SIGTERM)
@@ -85,6 +87,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--uncompensated-too", action="store_true",
+                    help="also fly the latency case with --no-latency-compensation")
     args = ap.parse_args()
     with open("/proc/loadavg") as fh:
         load_before = fh.read().split()[:3]
@@ -95,9 +99,13 @@ def main() -> int:
         report["sim_rates"] = sim_case(tmp, args.duration)
         report["fly_clean"] = fly_case(tmp, args.duration, 0.0, 0.0)
         report["fly_20ms_2pct"] = fly_case(tmp, args.duration, 20.0, 0.02)
+        if args.uncompensated_too:
+            report["fly_20ms_2pct_uncompensated"] = fly_case(tmp, args.duration, 20.0, 0.02, compensate=False)
         report["wall_s"] = time.monotonic() - t0
     base = report["sim_rates"]["position_rmse_m"]
-    for key in ("fly_clean", "fly_20ms_2pct"):
+    for key in ("fly_clean", "fly_20ms_2pct", "fly_20ms_2pct_uncompensated"):
+        if key not in report:
+            continue
         if "position_rmse_m" in report[key]:
             report[key]["rmse_ratio_to_sim"] = report[key]["position_rmse_m"] / base
     with open("/proc/loadavg") as fh:
