@@ -77,7 +77,8 @@ def _command_line() -> str:
 @click.option("--latency-compensation/--no-latency-compensation", default=LATENCY_COMPENSATION,
               show_default=True,
               help="Solve from the vehicle's state predicted over the link's dead time (state age + TIMESYNC "
-                   "round trip + solve time) against the reference that far ahead.")
+                   "round trip + solve time) against the reference that far ahead (measured worse than without "
+                   "it against fwctl sitl: docs/fly.md).")
 @signing_option
 @click.option("--output", "-o", "output", type=click.Path(dir_okay=False), default="flight.mcap", show_default=True,
               help="Output MCAP file (opens in fwctl score and Foxglove like a sim flight).")

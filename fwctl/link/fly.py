@@ -12,7 +12,8 @@ The loop, once per control period T (default 10 ms, the paper's 100 Hz)::
     recorder ← the period's rows       the topics of a fwctl sim flight + the deadline accounting
     checks                             corridor (--max-deviation), solver fallbacks in a row, mode
 
-Latency compensation (``latency_compensation``, on by default): a setpoint acts on the vehicle
+Latency compensation (``latency_compensation``, off by default: measured worse than without it
+against ``fwctl sitl``, see docs/fly.md): a setpoint acts on the vehicle
 one dead time d after the state it was computed from was measured: d = the state's age here +
 the link's round trip (MAVLink ``TIMESYNC``, which PX4 answers; requested every
 :data:`TIMESYNC_EVERY_S`) + the expected solve time. The NMPC solves from the measured state

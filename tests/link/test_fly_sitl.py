@@ -106,7 +106,7 @@ def test_wrong_key_refused_then_signed_offboard_and_ctrl_c_hands_back(sitl, fwct
 
     out = tmp_path / "flight.mcap"
     fly = Proc(["fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--signing-key", KEY, "--connect-timeout",
-                "60", "-o", str(out)], fwctl_env, tmp_path, "fly")
+                "60", "--latency-compensation", "-o", str(out)], fwctl_env, tmp_path, "fly")
     vehicle.wait_for("mode OFFBOARD", 60)
     time.sleep(1.5)
     fly.p.send_signal(signal.SIGINT)
