@@ -253,7 +253,8 @@ class OffboardFlight:
         self.on_event = on_event
         self.m = proto.mavlink_module()
         self.clock = _Clock()
-        self.predictor = StatePredictor(plan.aircraft)  # built before connecting, like the NMPC
+        # built before connecting, like the NMPC (only when asked for: it compiles a function)
+        self.predictor = StatePredictor(plan.aircraft) if config.latency_compensation else None
 
     # --- helpers ----------------------------------------------------------------------------------
     def _event(self, text: str) -> None:
