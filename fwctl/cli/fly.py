@@ -121,7 +121,9 @@ def fly_command(url, plan_file, aircraft, duration, takeover, max_deviation, sta
     finally:
         link.close()
     skip = min(10.0, out.stats.steps * cfg.control_period_s / 3)
-    metrics = compute_metrics(load_flight(out.path), skip_s=skip)
+    # a flight that ended within its first periods (e.g. a safety stop at once) has nothing to score:
+    # its reason is what the user needs, not a scoring error
+    metrics = compute_metrics(load_flight(out.path), skip_s=skip) if out.stats.steps >= 3 else {}
     result = {"output": str(out.path), "ended_by": out.ended_by, "message": out.message, "takeover": takeover,
               "duration_s": out.stats.steps * cfg.control_period_s, "handback": out.handback,
               "realtime": out.realtime, "solver": out.solver,

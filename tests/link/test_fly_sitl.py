@@ -158,3 +158,21 @@ def test_link_loss_failsafe_engages_and_fly_stops_in_one_line(sitl, fwctl_env, t
     art = read_artifact(out)
     assert art.kind == "fly" and not art.truncated and art.count(topics.STATE) > 10
     assert np.isfinite(compute_metrics(load_flight(out), skip_s=0.5)["position_rmse_m"].value)
+
+
+def test_a_flight_stopped_at_once_says_why_not_that_it_cannot_be_scored(sitl, fwctl_env, tmp_path):
+    """A plan 300 m above the vehicle: the corridor check stops fly in its first period; the one
+    line says so (it said the flight was too short to score before), the vehicle is never taken."""
+    high = tmp_path / "high.mcap"
+    subprocess.run(["fwctl", "plan", "--shape", "circle", "--altitude", "400", "-o", str(high)], env=fwctl_env,
+                   check=True, capture_output=True, timeout=120)
+    vehicle, port = sitl(ready=True)
+    out = tmp_path / "f.mcap"
+    proc = subprocess.run(["fwctl", "fly", "--connect", f"udpout:127.0.0.1:{port}", "--plan", str(high), "--takeover",
+                           "--connect-timeout", "60", "-o", str(out)], env=fwctl_env, capture_output=True, text=True,
+                          timeout=180)
+    assert proc.returncode == 4, proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("fwctl:") and "stopped" in ln or "error" in ln]
+    assert len(errors) == 1 and "from the plan (> --max-deviation 50 m)" in errors[0], proc.stderr
+    assert "scoring window" not in proc.stderr and "Traceback" not in proc.stderr
+    assert "OFFBOARD" not in [m["mode"] for m in sitl_summary(vehicle)["modes"]]
