@@ -397,10 +397,10 @@ def run(plan, scenario: Scenario, *, nmpc_config: NMPCConfig | None = None, plan
     tracking.sampler.check_wind(w0)
     for _, v in airspeed_schedule:
         check_progress_wind(float(np.linalg.norm(w0)), float(v), airspeed_label="scheduled airspeed")
-    x0 = initial_state(plan, tracking.sampler, scn, loop.wind_estimator.estimate(0.0, w0, 0.0))
-    if scn.start == "trim-on-plan":
-        u0 = start_on_plan(plan, scn, tracking.sampler.s)[1]
+    if scn.start == "trim-on-plan":  # one inversion gives both the state and the inputs
+        x0, u0 = start_on_plan(plan, scn, tracking.sampler.s)
     else:
+        x0 = initial_state(plan, tracking.sampler, scn, loop.wind_estimator.estimate(0.0, w0, 0.0))
         u0 = plan.reference_at(np.array([tracking.sampler.s]), w0, sampling="wind-triangle")["u"][0]
     loop.start(x0, u0)
     return loop.fly(progress)
