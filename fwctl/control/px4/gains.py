@@ -25,12 +25,18 @@ baseline is tuned as well as a careful user would tune it, on every aircraft:
   FW_DTRIM_*_VMIN/VMAX and FW_THR_ASPD_MIN/MAX the increments and throttles at FW_AIRSPD_MIN /
   FW_AIRSPD_MAX on the straight line through the trims halfway there (PX4 interpolates them
   linearly over the airspeed; the envelope's ends themselves may not trim); FW_PSP_OFF the trim
-  pitch.
+  pitch. The increments are clipped to PX4's range ±0.5 (:data:`~fwctl.control.px4.params.RANGES`,
+  which QGroundControl's editor enforces): being extrapolations they can go further (the
+  Aerosonde's and the J-3 Cub's FW_DTRIM_P_VMIN, 0.56 and 0.62); near FW_AIRSPD_MIN the pitch-rate
+  integrator (FW_PR_IMAX 0.4) then trims out the rest, as on a PX4 airframe set up to the bound.
 * **Performance.** FW_T_CLMB_MAX and FW_T_SINK_MIN follow from the throttle needed per m/s of
   climb at the trim airspeed (trims at ±1 m/s), extrapolated to FW_THR_MAX / FW_THR_MIN;
   FW_T_SINK_MAX, FW_T_CLMB_R_SP, FW_T_SINK_R_SP and FW_R_LIM respect the aircraft's envelope;
   FW_AIRSPD_STALL is √(2 m g / (ρ S C_L,max)) with C_L,max = C_L0 + C_Lα α_stall.
 * **NPFG_ROLL_TC** = FW_R_TC + τ: the roll response NPFG's period bound assumes.
+
+Any other fitted value outside PX4's range (an envelope's bank limit below FW_R_LIM's 35 deg, a
+rate gain above 10, ...) is a ConfigError naming the aircraft: PX4 cannot be set up so.
 """
 
 from __future__ import annotations
@@ -42,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fwctl.aircraft import Aircraft
-from fwctl.control.px4.params import Px4Params
+from fwctl.control.px4.params import RANGES, Px4Params
 from fwctl.errors import ConfigError, FwctlError
 from fwctl.model.layout import INPUT
 from fwctl.model.trim import MINIMAL_STATES, TrimResult, linearize, trim
@@ -157,9 +163,10 @@ def fitted_params(aircraft: Aircraft, *, base: Px4Params | None = None,
         if tx is None:
             continue
         c = amap.to_controls(tx.u, act)[0]
-        v[f"FW_DTRIM_R_{tag}"] = 2.0 * float(c[0] - c_trim[0])
-        v[f"FW_DTRIM_P_{tag}"] = 2.0 * float(c[1] - c_trim[1])
-        v[f"FW_DTRIM_Y_{tag}"] = 2.0 * float(c[2] - c_trim[2]) if aircraft.has_rudder else 0.0
+        for k, axis in ((0, "R"), (1, "P"), (2, "Y")):
+            inc = 2.0 * float(c[k] - c_trim[k]) if k < 2 or aircraft.has_rudder else 0.0
+            r = RANGES[f"FW_DTRIM_{axis}_{tag}"]  # clipped to PX4's range (module docstring)
+            v[f"FW_DTRIM_{axis}_{tag}"] = min(max(inc, r.min), r.max)
         v[thr_key] = min(max(float(tr.u[i_t]) + 2.0 * float(tx.u[i_t] - tr.u[i_t]), 1e-3), 1.0)
     up, down = _trim_or_none(aircraft, V, 1.0), _trim_or_none(aircraft, V, -1.0)
     if up is not None and down is not None:
@@ -175,4 +182,7 @@ def fitted_params(aircraft: Aircraft, *, base: Px4Params | None = None,
         d = design[axis]
         v[f"FW_{tag}_P"], v[f"FW_{tag}_I"], v[f"FW_{tag}_FF"] = d.P, d.I, d.FF
     v["NPFG_ROLL_TC"] = p.FW_R_TC + rate_time_constant_s
-    return dataclasses.replace(p, **{k: float(x) for k, x in v.items()})
+    try:
+        return dataclasses.replace(p, **{k: float(x) for k, x in v.items()})
+    except ConfigError as exc:
+        raise ConfigError(f"{aircraft.name}: the PX4 parameters fitted to this aircraft: {exc.message}") from None

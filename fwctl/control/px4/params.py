@@ -15,6 +15,12 @@ Where the values come from, in order (each step overrides the one before):
 3. a ``[px4]`` table of a TOML file (:func:`load_toml_overrides`; an unknown key is an error);
 4. a QGroundControl parameter file (:func:`read_qgc_params`; names the baseline does not use
    are skipped, since a vehicle's dump holds every parameter of the firmware).
+
+Every value is checked against :data:`RANGES`, the ``@min`` / ``@max`` of PX4's parameter
+metadata (:data:`PX4_SOURCE`), where it enters: a ``[px4]`` table or a ``.params`` file that sets
+a value outside its range is a :class:`~fwctl.errors.ConfigError` naming the file, the
+parameter, the value and the range. Where PX4 gives no bound, :data:`RANGES` has a physical one
+of fwctl's (marked so, and said so in the error).
 """
 
 from __future__ import annotations
@@ -25,12 +31,146 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from fwctl.errors import ConfigError
 
 INT_TYPES = {1, 2, 3, 4, 5, 6, 7, 8}
 """MAVLink MAV_PARAM_TYPE values of integer parameters (UINT8 .. INT64); 9 is REAL32, 10 REAL64."""
 REAL_TYPES = {9, 10}
+
+
+PX4_SOURCE = ("PX4-Autopilot v1.14.4 (tag v1.14.4, commit 1555f2bd2229544c43966ab5f94879c41d8e1e01): "
+              "src/modules/fw_pos_control/fw_path_navigation_params.c, "
+              "src/modules/fw_att_control/fw_att_control_params.c, "
+              "src/modules/fw_rate_control/fw_rate_control_params.c, "
+              "src/modules/commander/commander_params.c")
+"""Where :data:`RANGES` and the defaults of :class:`Px4Params` come from: the ``@min`` / ``@max``
+(``@boolean``: 0 or 1) and the default of each ``PARAM_DEFINE_*`` in these files. v1.14.4 is the
+release whose parameter names and defaults :class:`Px4Params` has, all of them; v1.15 renamed
+FW_T_THR_DAMP and FW_T_I_GAIN_THR (FW_T_THR_DAMPING, FW_T_THR_INTEG) and moved the airspeeds
+and the performance parameters to ``src/lib/fw_performance_model``, with the same ranges."""
+
+
+class Range(NamedTuple):
+    """The values a parameter may take, ``min`` <= value <= ``max`` in ``unit``. ``fwctl`` names
+    a bound PX4's metadata does not give, so that fwctl gives a physical one: "min", "max" or ""
+    (both bounds PX4's)."""
+
+    min: float
+    max: float
+    unit: str = ""
+    fwctl: str = ""
+
+
+_BOOL = Range(0, 1)  # PX4's @boolean
+
+RANGES: dict[str, Range] = {
+    # --- fw_path_navigation_params.c (FW NPFG Control, FW Path Control, FW TECS)
+    "NPFG_PERIOD": Range(1.0, 100.0, "s"),
+    "NPFG_DAMPING": Range(0.10, 1.00),
+    "NPFG_LB_PERIOD": _BOOL,
+    "NPFG_UB_PERIOD": _BOOL,
+    "NPFG_TRACK_KEEP": _BOOL,
+    "NPFG_EN_MIN_GSP": _BOOL,
+    "NPFG_WIND_REG": _BOOL,
+    "NPFG_GSP_MAX_TK": Range(0.0, 10.0, "m/s"),
+    "NPFG_ROLL_TC": Range(0.0, 2.0, "s"),  # 0: no automatic period bounds
+    "NPFG_PERIOD_SF": Range(1.0, 10.0),
+    # PX4: @min 0 (0: no slew limit), no @max. fwctl's: 720 deg/s, the largest roll rate any PX4
+    # fixed-wing parameter takes (FW_ACRO_X_MAX); the roll rate itself stops at FW_R_RMAX <= 180 deg/s
+    "FW_PN_R_SLEW_MAX": Range(0.0, 720.0, "deg/s", "max"),
+    "FW_R_LIM": Range(35.0, 65.0, "deg"),
+    "FW_GND_SPD_MIN": Range(0.0, 40.0, "m/s"),
+    "FW_T_CLMB_MAX": Range(1.0, 15.0, "m/s"),
+    "FW_T_SINK_MIN": Range(1.0, 5.0, "m/s"),
+    "FW_T_SINK_MAX": Range(1.0, 15.0, "m/s"),
+    "FW_T_CLMB_R_SP": Range(0.5, 15.0, "m/s"),
+    "FW_T_SINK_R_SP": Range(0.5, 15.0, "m/s"),
+    # PX4: @min 2, no @max. fwctl's: 30 s (6 times PX4's 5 s): the demand is error / time constant,
+    # so a huge one leaves the altitude (airspeed) error uncorrected; at 30 s a 10 m altitude error
+    # still asks for 0.33 m/s
+    "FW_T_ALT_TC": Range(2.0, 30.0, "s", "max"),
+    "FW_T_HRATE_FF": Range(0.0, 1.0),
+    "FW_T_TAS_TC": Range(2.0, 30.0, "s", "max"),  # as FW_T_ALT_TC
+    "FW_T_THR_DAMP": Range(0.0, 2.0),
+    "FW_T_I_GAIN_THR": Range(0.0, 2.0),
+    "FW_T_I_GAIN_PIT": Range(0.0, 2.0),
+    "FW_T_PTCH_DAMP": Range(0.0, 2.0),
+    "FW_T_SPDWEIGHT": Range(0.0, 2.0),
+    "FW_T_VERT_ACC": Range(1.0, 10.0, "m/s²"),
+    "FW_T_RLL2THR": Range(0.0, 20.0),
+    "FW_T_STE_R_TC": Range(0.0, 2.0, "s"),  # 0: no filter
+    "FW_T_SEB_R_FF": Range(0.5, 3.0),
+    "FW_T_SPD_STD": Range(0.01, 10.0, "m/s"),
+    "FW_T_SPD_PRC_STD": Range(0.01, 10.0, "m/s²"),
+    "FW_THR_TRIM": Range(0.0, 1.0),
+    "FW_THR_ASPD_MIN": Range(0.0, 1.0),
+    "FW_THR_ASPD_MAX": Range(0.0, 1.0),
+    "FW_THR_MIN": Range(0.0, 1.0),
+    "FW_THR_MAX": Range(0.0, 1.0),
+    "FW_THR_SLEW_MAX": Range(0.0, 1.0, "1/s"),  # 0: off
+    "FW_P_LIM_MIN": Range(-60.0, 0.0, "deg"),
+    "FW_P_LIM_MAX": Range(0.0, 60.0, "deg"),
+    # --- fw_rate_control_params.c (the airspeeds: PX4 @min 0.5 m/s, no @max). fwctl's: 100 m/s,
+    # about Mach 0.3 at sea level, where the aircraft models' incompressible aerodynamics end
+    "FW_AIRSPD_MIN": Range(0.5, 100.0, "m/s", "max"),
+    "FW_AIRSPD_MAX": Range(0.5, 100.0, "m/s", "max"),
+    "FW_AIRSPD_TRIM": Range(0.5, 100.0, "m/s", "max"),
+    "FW_AIRSPD_STALL": Range(0.5, 100.0, "m/s", "max"),
+    "FW_ARSP_SCALE_EN": _BOOL,
+    # PX4: @min 0, no @max. fwctl's: 10, the bound of PX4's other feed-forward gains (FW_xR_FF)
+    "FW_RLL_TO_YAW_FF": Range(0.0, 10.0, "", "max"),
+    "FW_RR_P": Range(0.0, 10.0),
+    "FW_RR_I": Range(0.0, 10.0),
+    "FW_RR_D": Range(0.0, 10.0),
+    "FW_RR_IMAX": Range(0.0, 1.0),
+    "FW_RR_FF": Range(0.0, 10.0),
+    "FW_PR_P": Range(0.0, 10.0),
+    "FW_PR_I": Range(0.0, 10.0),
+    "FW_PR_D": Range(0.0, 10.0),
+    "FW_PR_IMAX": Range(0.0, 1.0),
+    "FW_PR_FF": Range(0.0, 10.0),
+    "FW_YR_P": Range(0.0, 10.0),
+    "FW_YR_I": Range(0.0, 10.0),
+    "FW_YR_D": Range(0.0, 10.0),
+    "FW_YR_IMAX": Range(0.0, 1.0),
+    "FW_YR_FF": Range(0.0, 10.0),
+    "FW_DTRIM_R_VMIN": Range(-0.5, 0.5),
+    "FW_DTRIM_P_VMIN": Range(-0.5, 0.5),
+    "FW_DTRIM_Y_VMIN": Range(-0.5, 0.5),
+    "FW_DTRIM_R_VMAX": Range(-0.5, 0.5),
+    "FW_DTRIM_P_VMAX": Range(-0.5, 0.5),
+    "FW_DTRIM_Y_VMAX": Range(-0.5, 0.5),
+    # --- fw_att_control_params.c (FW Attitude Control); a rate limit of 0 holds that rate at 0, as in PX4
+    "FW_PSP_OFF": Range(-90.0, 90.0, "deg"),
+    "FW_R_TC": Range(0.2, 1.0, "s"),
+    "FW_P_TC": Range(0.2, 1.0, "s"),
+    "FW_R_RMAX": Range(0.0, 180.0, "deg/s"),
+    "FW_P_RMAX_POS": Range(0.0, 180.0, "deg/s"),
+    "FW_P_RMAX_NEG": Range(0.0, 180.0, "deg/s"),
+    "FW_Y_RMAX": Range(0.0, 180.0, "deg/s"),
+    # --- commander_params.c (Radio Calibration)
+    "TRIM_ROLL": Range(-0.5, 0.5),
+    "TRIM_PITCH": Range(-0.5, 0.5),
+    "TRIM_YAW": Range(-0.5, 0.5),
+}
+"""PX4's range of every :class:`Px4Params` field (:data:`PX4_SOURCE`), with fwctl's physical
+bound where PX4 gives none (``Range.fwctl``)."""
+
+
+def range_error(name: str, value: float) -> str | None:
+    """The one-line reason ``value`` is outside the range of PX4 parameter ``name``
+    (:data:`RANGES`), or None when it is inside."""
+    r = RANGES[name]
+    if r.min <= value <= r.max:
+        return None
+    unit = f" {r.unit}" if r.unit else ""
+    if not r.fwctl:
+        return f"{name} = {value:g} is outside PX4's range [{r.min:g}, {r.max:g}]{unit}"
+    bound = {"min": "minimum", "max": "maximum"}[r.fwctl]
+    return (f"{name} = {value:g} is outside the range [{r.min:g}, {r.max:g}]{unit} (PX4 gives no {bound}: "
+            f"fwctl's, docs/px4_baseline.md)")
 
 
 @dataclass(frozen=True)
@@ -125,12 +265,12 @@ class Px4Params:
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"PX4 parameter {f.name} must be a finite number, got {v!r}")
-        positive = ("NPFG_PERIOD", "NPFG_DAMPING", "FW_T_ALT_TC", "FW_T_TAS_TC", "FW_R_TC", "FW_P_TC",
-                    "FW_AIRSPD_TRIM", "FW_AIRSPD_MAX", "FW_AIRSPD_MIN", "FW_AIRSPD_STALL", "FW_T_CLMB_MAX",
-                    "FW_T_SINK_MIN", "FW_T_SINK_MAX", "FW_T_VERT_ACC")
-        for name in positive:
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"PX4 parameter {name} must be positive, got {getattr(self, name)!r}")
+            reason = range_error(f.name, v)
+            if reason:
+                raise ConfigError(reason)
+        if not self.FW_AIRSPD_STALL <= self.FW_AIRSPD_MIN:
+            raise ConfigError(f"need FW_AIRSPD_STALL <= FW_AIRSPD_MIN, got {self.FW_AIRSPD_STALL:g}, "
+                              f"{self.FW_AIRSPD_MIN:g}")
         if not self.FW_AIRSPD_MIN <= self.FW_AIRSPD_TRIM <= self.FW_AIRSPD_MAX:
             raise ConfigError(f"need FW_AIRSPD_MIN <= FW_AIRSPD_TRIM <= FW_AIRSPD_MAX, got {self.FW_AIRSPD_MIN:g}, "
                               f"{self.FW_AIRSPD_TRIM:g}, {self.FW_AIRSPD_MAX:g}")
