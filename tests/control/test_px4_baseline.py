@@ -2,7 +2,9 @@
 straight line and on a circle (closed forms of the law), its excess-wind handling, TECS's energy
 rate distribution, the rate loops' designed step response, and the parameter sources."""
 
+import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +13,8 @@ from fwctl.aircraft import load_aircraft
 from fwctl.control.px4.attitude import AttitudeController, RateController
 from fwctl.control.px4.gains import AXES, controls_jacobian, fitted_params, rate_loop_design, trim_airspeed
 from fwctl.control.px4.npfg import G, Npfg
-from fwctl.control.px4.params import Px4Params, load_px4_params, parse_qgc_params, read_qgc_params
+from fwctl.control.px4.params import (RANGES, Px4Params, load_px4_params, parse_qgc_params, range_error,
+                                      read_qgc_params)
 from fwctl.control.px4.tecs import Tecs
 from fwctl.errors import ConfigError
 from fwctl.model.trim import MINIMAL_STATES, linearize, trim
@@ -322,3 +325,75 @@ def test_unknown_toml_key_is_an_error_naming_the_file(tmp_path):
 
 def test_parse_ignores_comments_and_blank_lines():
     assert parse_qgc_params("# c\n\n1\t1\tFW_R_TC\t0.5\t9\n") == {"FW_R_TC": 0.5}
+
+
+# --- PX4's parameter ranges --------------------------------------------------------------------
+
+def test_every_parameter_has_a_range_and_every_default_is_inside_it():
+    fields = {f.name: f.default for f in dataclasses.fields(Px4Params)}
+    assert set(RANGES) == set(fields)
+    for name, default in fields.items():
+        r = RANGES[name]
+        assert math.isfinite(r.min) and math.isfinite(r.max) and r.min < r.max, name
+        assert range_error(name, default) is None, name
+
+
+def test_a_bound_that_is_not_px4_s_says_so():
+    assert RANGES["FW_R_LIM"] == (35.0, 65.0, "deg", "")  # fw_path_navigation_params.c of v1.14.4
+    assert range_error("FW_R_LIM", 1e30) == "FW_R_LIM = 1e+30 is outside PX4's range [35, 65] deg"
+    msg = range_error("FW_T_ALT_TC", 1e30)  # PX4: @min 2, no @max
+    assert "[2, 30] s" in msg and "PX4 gives no maximum" in msg and "PX4's range" not in msg
+
+
+def test_a_params_file_value_outside_px4_s_range_is_refused_naming_the_file(tmp_path):
+    pf = tmp_path / "flight.params"
+    pf.write_text(QGC + "1\t1\tFW_R_LIM\t1e30\t9\n")
+    with pytest.raises(ConfigError) as exc:
+        load_px4_params(Px4Params(), params_file=pf)
+    assert str(exc.value) == f"{pf}: FW_R_LIM = 1e+30 is outside PX4's range [35, 65] deg"
+
+
+def test_a_params_file_value_inside_px4_s_range_is_taken(tmp_path):
+    pf = tmp_path / "flight.params"
+    pf.write_text(QGC + "1\t1\tFW_R_LIM\t65\t9\n1\t1\tFW_T_ALT_TC\t2\t9\n")
+    p = load_px4_params(Px4Params(), params_file=pf)
+    assert (p.FW_R_LIM, p.FW_T_ALT_TC) == (65.0, 2.0)
+
+
+def test_a_toml_value_outside_px4_s_range_is_refused_naming_the_file(tmp_path):
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text("[px4]\nNPFG_DAMPING = 0.05\n")
+    with pytest.raises(ConfigError, match=r"cfg\.toml: NPFG_DAMPING = 0\.05 is outside PX4's range \[0\.1, 1\]$"):
+        load_px4_params(Px4Params(), config_file=cfg)
+
+
+def test_a_stall_airspeed_above_the_minimum_airspeed_is_refused(tmp_path):
+    pf = tmp_path / "flight.params"
+    pf.write_text("1\t1\tFW_AIRSPD_STALL\t12\t9\n")
+    with pytest.raises(ConfigError, match=r"flight\.params: need FW_AIRSPD_STALL <= FW_AIRSPD_MIN, got 12, 10"):
+        load_px4_params(Px4Params(), params_file=pf)
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in (Path(__file__).parents[2] / "aircraft_params").glob("*.toml")))
+def test_the_fitted_parameters_of_every_shipped_aircraft_are_in_px4_s_ranges(name):
+    p = fitted_params(load_aircraft(name))
+    assert all(range_error(k, v) is None for k, v in p.as_dict().items())
+    if name in ("aerosonde", "j3cub"):  # extrapolated to 0.56 and 0.62: clipped to PX4's bound
+        assert p.FW_DTRIM_P_VMIN == 0.5
+
+
+def test_a_fitted_value_outside_px4_s_range_names_the_aircraft():
+    ac = load_aircraft("x8")
+    ac = dataclasses.replace(ac, envelope=dataclasses.replace(ac.envelope, bank_max_deg=30.0))
+    with pytest.raises(ConfigError, match=r"x8: the PX4 parameters fitted to this aircraft: FW_R_LIM = 30 is outside"):
+        fitted_params(ac)
+
+
+def test_sim_with_a_params_file_outside_px4_s_range_is_one_error_line(tmp_path, fwctl_cli, one_error_line):
+    pf = tmp_path / "flight.params"
+    pf.write_text("1\t1\tFW_R_LIM\t1e30\t9\n")
+    out = tmp_path / "f.mcap"
+    code, _, err = fwctl_cli("sim", "--controller", "px4", "--px4-params", pf, "--duration", "1", "-o", out)
+    assert code == 2
+    one_error_line(err, str(pf), "FW_R_LIM = 1e+30 is outside PX4's range [35, 65] deg")
+    assert not out.exists()
