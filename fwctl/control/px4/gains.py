@@ -26,7 +26,7 @@ baseline is tuned as well as a careful user would tune it, on every aircraft:
   FW_AIRSPD_MAX on the straight line through the trims halfway there (PX4 interpolates them
   linearly over the airspeed; the envelope's ends themselves may not trim); FW_PSP_OFF the trim
   pitch. The increments are clipped to PX4's range ±0.5 (:data:`~fwctl.control.px4.params.RANGES`,
-  which QGroundControl's editor enforces): being extrapolations they can go further (the
+  which QGroundControl's parameter editor checks): being extrapolations they can go further (the
   Aerosonde's and the J-3 Cub's FW_DTRIM_P_VMIN, 0.56 and 0.62); near FW_AIRSPD_MIN the pitch-rate
   integrator (FW_PR_IMAX 0.4) then trims out the rest, as on a PX4 airframe set up to the bound.
 * **Performance.** FW_T_CLMB_MAX and FW_T_SINK_MIN follow from the throttle needed per m/s of
