@@ -342,7 +342,7 @@ def test_a_bound_that_is_not_px4_s_says_so():
     assert RANGES["FW_R_LIM"] == (35.0, 65.0, "deg", "")  # fw_path_navigation_params.c of v1.14.4
     assert range_error("FW_R_LIM", 1e30) == "FW_R_LIM = 1e+30 is outside PX4's range [35, 65] deg"
     msg = range_error("FW_T_ALT_TC", 1e30)  # PX4: @min 2, no @max
-    assert "[2, 30] s" in msg and "PX4 gives no maximum" in msg and "PX4's range" not in msg
+    assert "[2, 30] s (PX4's minimum; the maximum is fwctl's, PX4 gives none" in msg and "PX4's range" not in msg
 
 
 def test_a_params_file_value_outside_px4_s_range_is_refused_naming_the_file(tmp_path):

@@ -168,9 +168,9 @@ def range_error(name: str, value: float) -> str | None:
     unit = f" {r.unit}" if r.unit else ""
     if not r.fwctl:
         return f"{name} = {value:g} is outside PX4's range [{r.min:g}, {r.max:g}]{unit}"
-    bound = {"min": "minimum", "max": "maximum"}[r.fwctl]
-    return (f"{name} = {value:g} is outside the range [{r.min:g}, {r.max:g}]{unit} (PX4 gives no {bound}: "
-            f"fwctl's, docs/px4_baseline.md)")
+    whose = {"min": "PX4's maximum; the minimum", "max": "PX4's minimum; the maximum"}[r.fwctl]
+    return (f"{name} = {value:g} is outside the range [{r.min:g}, {r.max:g}]{unit} ({whose} is fwctl's, "
+            f"PX4 gives none: docs/px4_baseline.md)")
 
 
 @dataclass(frozen=True)
