@@ -120,10 +120,32 @@ def make_state(p, v, R, omega) -> np.ndarray:
     return STATE.vector(p=p, v=v, R=rotation_to_block(R), omega=omega)
 
 
+_NEAR_ORTHOGONAL = 1e-4  # max |RᵀR − I| under which the Newton-Schulz iteration is used
+_ORTHOGONAL_TOL = 1e-15
+
+
 def orthonormalize(x: np.ndarray) -> np.ndarray:
-    """Project the rotation block of x back onto SO(3) (nearest rotation, by SVD)."""
+    """Project the rotation block of x back onto SO(3): the nearest rotation, U·Vᵀ of R's SVD.
+
+    A single state whose R is near a rotation (|RᵀR − I| ≤ 1e-4, as after an integrator step)
+    converges to the same polar factor by the Newton-Schulz iteration R ← R(3I − RᵀR)/2 (each
+    step squares the error: 1e-8 → 1e-16), a few 3×3 products instead of an SVD."""
     R = rotation_from_state(x)
-    U, _, Vt = np.linalg.svd(R)
     y = np.array(x, dtype=float, copy=True)
+    if R.ndim == 2:
+        E = R.T @ R - _EYE3
+        err = float(np.abs(E).max())
+        if err <= _NEAR_ORTHOGONAL:
+            for _ in range(4):
+                if err <= _ORTHOGONAL_TOL:
+                    break
+                R = R @ (1.5 * _EYE3 - 0.5 * (R.T @ R))
+                err = float(np.abs(R.T @ R - _EYE3).max())
+            y[STATE.slice("R")] = rotation_to_block(R)
+            return y
+    U, _, Vt = np.linalg.svd(R)
     y[..., STATE.slice("R")] = rotation_to_block(U @ Vt)
     return y
+
+
+_EYE3 = np.eye(3)

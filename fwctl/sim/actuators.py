@@ -103,6 +103,7 @@ class ActuatorModel:
         self._ul = [0.0] * self._n
         self._sat = [False] * self._n
         self._rl = [False] * self._n
+        self._clamped = [0.0] * self._n  # the last command, clamped to the limits
         self._dt: float | None = None
         self._alpha: list[float] = []
         self._max_step: list[float] = []
@@ -183,6 +184,7 @@ class ActuatorModel:
         sat = self._sat
         rl = self._rl
         alpha, max_step = self._alpha, self._max_step
+        clamped = self._clamped
         for i, (c, lo, hi) in enumerate(zip(cmd, self._lo, self._hi)):
             if c != c:
                 raise SolverError(f"actuator command for {self.names[i]} is NaN")
@@ -192,6 +194,7 @@ class ActuatorModel:
                 c, sat[i] = hi, True
             else:
                 sat[i] = False
+            clamped[i] = c
             d = alpha[i] * (c - u[i])
             m = max_step[i]
             if d > m:
@@ -203,6 +206,32 @@ class ActuatorModel:
             v = u[i] + d
             u[i] = lo if v < lo else (hi if v > hi else v)
         return np.array(u)
+
+    def fill(self, u_cmd, dt_s: float, out: np.ndarray) -> np.ndarray:
+        """``out.shape[1]`` steps of ``dt_s`` (s) under the one command ``u_cmd``: column i of
+        ``out`` (channels × steps) is the applied input after step i, as ``step`` called that many
+        times gives it."""
+        out[:, 0] = self.step(u_cmd, dt_s)  # checks the command once, sets the step's constants
+        n = out.shape[1]
+        if n == 1:
+            return out
+        cmd = self._clamped  # the command as the first step clamped it
+        u, rl = self._ul, self._rl
+        alpha, max_step = self._alpha, self._max_step
+        chans = tuple(zip(range(self._n), cmd, self._lo, self._hi, alpha, max_step))
+        for k in range(1, n):
+            for i, c, lo, hi, a, m in chans:
+                d = a * (c - u[i])
+                if d > m:
+                    d, rl[i] = m, True
+                elif d < -m:
+                    d, rl[i] = -m, True
+                else:
+                    rl[i] = False
+                v = u[i] + d
+                u[i] = lo if v < lo else (hi if v > hi else v)
+            out[:, k] = u
+        return out
 
     def __repr__(self) -> str:
         return (f"ActuatorModel(names={self.names}, lower={self.lower.tolist()}, "

@@ -43,7 +43,7 @@ from fwctl.sim.actuators import ActuatorModel
 from fwctl.sim.controller import Command, Controller
 from fwctl.sim.defaults import ACTUATIONS, DEFAULT_ACTUATION, DEFAULT_START, DEFAULT_WIND_ESTIMATE, STARTS
 from fwctl.sim.environment import (CompositeWind, ConstantWind, DrydenTurbulence, OneMinusCosineGust, WindEstimator,
-                                   WindModel, random_stream)
+                                   WindModel, fill_wind, random_stream)
 from fwctl.sim.plant import Measurements, Plant, PlantBlock
 from fwctl.sim.sensors import SensorModel, StateEstimate
 from fwctl.sim.tracking import RateController, ScheduledTracking, TrackingController
@@ -232,6 +232,7 @@ class ClosedLoop:
         self._given_plant = plant
         self.plant: PlantBlock | None = None
         self._period: dict = {}  # time, position, airspeed and attitude at the start of the control period
+        self._period_wind = _PeriodWind(self._wind_in_period, self._fill_period_wind)
 
     def start(self, x0: np.ndarray, u0: np.ndarray) -> None:
         """The plant at state ``x0`` (named state layout) with the actuators at ``u0`` (clamped);
@@ -278,7 +279,7 @@ class ClosedLoop:
                     recorder.record(t=t, x=x, x_hat=x_hat, u_applied=u_applied, u_cmd=u_cmd, omega_sp=cmd.omega_sp,
                                     wind=w_true, wind_est=w_est, sampled=cmd.sampled, result=cmd.result,
                                     meas=plant.measure(u_applied, w_true), sensors=self.sensors)
-                u_applied = plant.step(actuators, u_cmd, Tc, self._wind_in_period)
+                u_applied = plant.step(actuators, u_cmd, Tc, self._period_wind)
                 stats.add(cmd)
                 if cmd.note is not None and recorder is not None:
                     recorder.log(t, cmd.note)
@@ -305,12 +306,31 @@ class ClosedLoop:
         self.wind.step(self.plant.dt_s)
         return w
 
+    def _fill_period_wind(self, dt_s: float, out: np.ndarray) -> np.ndarray:
+        """The wind of every plant step of the period at once (``out``: 3 × steps): what
+        ``_wind_in_period`` at 0, dt, 2·dt, … gives."""
+        period = self._period
+        return fill_wind(self.wind, period["t"], period["p"], period["va"], period["R"], dt_s, out)
+
     def _estimate(self, x: np.ndarray) -> np.ndarray:
         est = self.state_estimator
         if est.kind == "truth":
             return x
         p, v, R, om = est.estimate(STATE.get(x, "p"), STATE.get(x, "v"), rotation_from_state(x), STATE.get(x, "omega"))
         return make_state(p, v, R, om)
+
+
+@dataclass(frozen=True)
+class _PeriodWind:
+    """The wind of one control period as the plant block takes it: called with a sub-step's
+    offset (s into the period) it gives that sub-step's wind; ``fill(dt, out)`` gives every
+    sub-step's at once."""
+
+    at: Callable[[float], np.ndarray]
+    fill: Callable[[float, np.ndarray], np.ndarray]
+
+    def __call__(self, dt_offset: float) -> np.ndarray:
+        return self.at(dt_offset)
 
 
 def start_on_plan(plan, scn: Scenario, s_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:

@@ -39,6 +39,7 @@ __all__ = [
     "CompositeWind",
     "WindEstimator",
     "as_generator",
+    "fill_wind",
     "RANDOM_STREAMS",
     "random_stream",
 ]
@@ -51,6 +52,21 @@ class WindModel(Protocol):
                  R: np.ndarray | None = None) -> np.ndarray: ...
 
     def step(self, dt_s: float) -> None: ...
+
+
+def fill_wind(model: WindModel, t0_s: float, p_ned: np.ndarray, airspeed_m_s: float, R: np.ndarray | None,
+              dt_s: float, out: np.ndarray) -> np.ndarray:
+    """The wind of ``out.shape[1]`` consecutive steps of ``dt_s`` from ``t0_s`` into ``out`` (3, n)
+    (NED, m/s; column i at ``t0_s + i·dt_s``), the model advanced by one step after each: what
+    ``wind_ned`` then ``step(dt_s)``, n times over, give. Models with a ``fill`` method of their own
+    (every model here) do it in one call; any other :class:`WindModel` is sampled step by step."""
+    fill = getattr(model, "fill", None)
+    if fill is not None:
+        return fill(t0_s, p_ned, airspeed_m_s, R, dt_s, out)
+    for i in range(out.shape[1]):
+        out[:, i] = model.wind_ned(t0_s + i * dt_s, p_ned, airspeed_m_s, R)
+        model.step(dt_s)
+    return out
 
 
 def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
@@ -123,6 +139,12 @@ class ConstantWind:
 
     def step(self, dt_s: float) -> None:
         return None
+
+    def fill(self, t0_s: float, p_ned: np.ndarray, airspeed_m_s: float, R: np.ndarray | None, dt_s: float,
+             out: np.ndarray) -> np.ndarray:
+        """:func:`fill_wind` in one call."""
+        out[...] = self.vector_ned[:, None]
+        return out
 
     def __repr__(self) -> str:
         return f"ConstantWind({self.vector_ned.tolist()})"
@@ -342,6 +364,39 @@ class DrydenTurbulence:
         b[0], b[1], b[2] = g
         return R @ b
 
+    def fill(self, t0_s: float, p_ned: np.ndarray, airspeed_m_s: float, R: np.ndarray | None, dt_s: float,
+             out: np.ndarray) -> np.ndarray:
+        """:func:`fill_wind` in one call: the body gusts of the n steps flown at ``airspeed_m_s``
+        (held), rotated to NED by ``R`` (held) at once."""
+        if airspeed_m_s is not None:
+            self._airspeed = abs(float(airspeed_m_s))
+        n = out.shape[1]
+        va = self._airspeed
+        if va is None or not va * dt_s > 0.0:  # no airspeed yet, or a frozen field: step's checks
+            for i in range(n):
+                out[:, i] = self.gust_body()
+                self.step(dt_s)
+        else:
+            # step() n times with its discretisation computed once (the airspeed is held)
+            out[:, 0] = self.gust_body()
+            self.step(dt_s)
+            cu, cv, cw = self._cache_u, self._cache_v, self._cache_w
+            eu, gu = cu[1], self.sigmas_m_s[0] * cu[2]
+            sv3, sw3 = _SQRT3 * self.sigmas_m_s[1], _SQRT3 * self.sigmas_m_s[2]
+            u, v1, v2, w1, w2 = self._u, self._v1, self._v2, self._w1, self._w2
+            for i in range(1, n):
+                out[0, i] = u
+                out[1, i] = sv3 * (v1 + _C2 * v2)
+                out[2, i] = sw3 * (w1 + _C2 * w2)
+                n0, n1, n2, n3, n4 = self._normals()
+                u = eu * u + gu * n0
+                v1, v2 = cv[1] * v1 + cv[3] * n1, cv[1] * (cv[2] * v1 + v2) + cv[4] * n1 + cv[5] * n2
+                w1, w2 = cw[1] * w1 + cw[3] * n3, cw[1] * (cw[2] * w1 + w2) + cw[4] * n3 + cw[5] * n4
+            self._u, self._v1, self._v2, self._w1, self._w2 = u, v1, v2, w1, w2
+        if R is not None:
+            out[...] = R @ out
+        return out
+
     def __repr__(self) -> str:
         return (f"DrydenTurbulence(intensity={self.intensity!r}, sigmas_m_s={self.sigmas_m_s}, "
                 f"lengths_m={self.lengths_m})")
@@ -383,6 +438,13 @@ class OneMinusCosineGust:
     def step(self, dt_s: float) -> None:
         return None
 
+    def fill(self, t0_s: float, p_ned: np.ndarray, airspeed_m_s: float, R: np.ndarray | None, dt_s: float,
+             out: np.ndarray) -> np.ndarray:
+        """:func:`fill_wind` in one call."""
+        for i in range(out.shape[1]):
+            out[:, i] = self.shape(t0_s + i * dt_s) * self.amplitude_ned
+        return out
+
     def __repr__(self) -> str:
         return (f"OneMinusCosineGust(start_s={self.start_s}, duration_s={self.duration_s}, "
                 f"amplitude_ned={self.amplitude_ned.tolist()})")
@@ -411,6 +473,16 @@ class CompositeWind:
     def step(self, dt_s: float) -> None:
         for m in self.models:
             m.step(dt_s)
+
+    def fill(self, t0_s: float, p_ned: np.ndarray, airspeed_m_s: float, R: np.ndarray | None, dt_s: float,
+             out: np.ndarray) -> np.ndarray:
+        """:func:`fill_wind` in one call per model (the models are independent of each other, so
+        filling them one after the other gives what stepping them together does)."""
+        out[...] = 0.0
+        part = np.empty_like(out)
+        for m in self.models:
+            out += fill_wind(m, t0_s, p_ned, airspeed_m_s, R, dt_s, part)
+        return out
 
     def __repr__(self) -> str:
         return f"CompositeWind({list(self.models)!r})"

@@ -58,6 +58,21 @@ def test_torque_free_rotation_invariants_and_orthonormality_over_60s():
     assert worst_orth < 1e-12
 
 
+def test_orthonormalize_is_the_nearest_rotation():
+    """The fast path (a nearly orthogonal R, after an integrator step) and the SVD path (far from
+    it, and for stacked states) both give U·Vᵀ of R's SVD, the nearest rotation."""
+    rng = np.random.default_rng(5)
+    for scale in (1e-12, 1e-8, 1e-5, 1e-2):
+        R = euler_to_R(*rng.uniform(-3, 3, 3)) + scale * rng.standard_normal((3, 3))
+        x = make_state(rng.standard_normal(3), rng.standard_normal(3), R, rng.standard_normal(3))
+        U, _, Vt = np.linalg.svd(R)
+        y = orthonormalize(x)
+        np.testing.assert_allclose(rotation_from_state(y), U @ Vt, rtol=0, atol=1e-14)
+        np.testing.assert_array_equal(np.delete(y, STATE.slice("R")), np.delete(x, STATE.slice("R")))
+    stacked = np.stack([x, x])
+    np.testing.assert_allclose(orthonormalize(stacked)[1], orthonormalize(x), atol=1e-14)
+
+
 def test_rotation_drift_without_reorthonormalisation_is_bounded_but_present():
     ac = load_aircraft("aerosonde_simple")
     p = _vacuum_params(ac)

@@ -141,3 +141,21 @@ def test_for_aircraft_reads_limits_lags_and_rates_from_the_aircraft_file():
         for ch in ("delta_e", "delta_a", "delta_r"):
             assert m.time_constant_s[m.index(ch)] == act.surface_time_constant_s
             assert m.rate_limit[m.index(ch)] == pytest.approx(math.radians(act.surface_rate_max_deg_s))
+
+
+def test_fill_gives_what_stepping_gives():
+    """A control period of actuator steps at once (what the built-in plant uses) is the same as
+    the steps one by one: through lag, rate limit and saturation, command after command."""
+    make = lambda: ActuatorModel(LOWER, UPPER, rate_limit={"delta_e": 2.0, "delta_t": 5.0},  # noqa: E731
+                                 time_constant_s={"delta_a": 0.02, "delta_t": 0.05})
+    a, b = make(), make()
+    rng = np.random.default_rng(3)
+    lo, hi = a.vector(LOWER), a.vector(UPPER)
+    block = np.empty((len(lo), 10))
+    for _ in range(50):
+        cmd = rng.uniform(1.5 * lo - 0.2, 1.5 * hi)  # some beyond the limits
+        stepped = np.column_stack([a.step(cmd, 0.001) for _ in range(10)])
+        b.fill(cmd, 0.001, block)
+        np.testing.assert_array_equal(block, stepped)
+        np.testing.assert_array_equal(a.saturated, b.saturated)
+        np.testing.assert_array_equal(a.rate_limited, b.rate_limited)

@@ -271,3 +271,46 @@ def test_random_streams_are_spawned_children_reproducible_and_distinct():
                                   np.random.default_rng(seq.spawn(4)[3]).standard_normal(3))
     with pytest.raises(ConfigError, match="stream"):
         random_stream(0, "gusts")
+
+
+@pytest.mark.parametrize("make", [
+    lambda: ConstantWind([3.0, -2.0, 0.5]),
+    lambda: DrydenTurbulence("moderate", seed=4),
+    lambda: OneMinusCosineGust(0.013, 0.02, [0.0, 4.0, 1.0]),
+    lambda: CompositeWind([ConstantWind([0.0, 8.0, 0.0]), DrydenTurbulence("light", seed=9),
+                           OneMinusCosineGust(0.05, 0.1, [2.0, 0.0, 0.0])]),
+])
+def test_fill_gives_what_stepping_gives(make):
+    """A whole control period's wind at once (fill_wind, what the built-in plant uses) is the
+    wind_ned-then-step sequence, period after period, including a changing airspeed and attitude."""
+    from fwctl.model.rotation import euler_to_R
+    from fwctl.sim.environment import fill_wind
+
+    a, b = make(), make()
+    dt, n = 0.001, 10
+    block = np.empty((3, n))
+    for k in range(30):
+        t0, va, R = k * n * dt, 20.0 + 0.3 * k, euler_to_R(0.02 * k, -0.01 * k, 0.1 * k)
+        stepped = np.empty((3, n))
+        for i in range(n):
+            stepped[:, i] = a.wind_ned(t0 + i * dt, P0, va, R)
+            a.step(dt)
+        fill_wind(b, t0, P0, va, R, dt, block)
+        np.testing.assert_allclose(block, stepped, rtol=0, atol=1e-13)
+
+
+def test_fill_wind_samples_a_model_without_fill_step_by_step():
+    class Ramp:  # a user's wind model: only the protocol's two methods
+        def __init__(self):
+            self.t = 0.0
+
+        def wind_ned(self, t_s, p_ned, airspeed_m_s, R=None):
+            return np.array([self.t, 2.0 * t_s, 0.0])
+
+        def step(self, dt_s):
+            self.t += dt_s
+
+    from fwctl.sim.environment import fill_wind
+
+    out = fill_wind(Ramp(), 1.0, P0, 20.0, None, 0.5, np.empty((3, 3)))
+    np.testing.assert_allclose(out, [[0.0, 0.5, 1.0], [2.0, 3.0, 4.0], [0.0, 0.0, 0.0]])
