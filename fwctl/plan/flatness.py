@@ -318,11 +318,42 @@ class _PackedCall:
         return out
 
 
+class _BlockedCall:
+    """A :class:`_PackedCall` of ``block`` nodes applied to n nodes, ``block`` at a time (the last
+    block padded with copies of the last node, whose results are dropped): every node is solved
+    on its own, so the results are those of an n-node call, and a sample of any length reuses
+    the one library compiled for ``block`` nodes instead of compiling one per length."""
+
+    def __init__(self, pc: _PackedCall, n: int):
+        self.pc, self.n = pc, n
+
+    def __call__(self, blocks, params: np.ndarray, has_rudder: float) -> dict[str, np.ndarray]:
+        n, b = self.n, self.pc.n
+        arrays = [np.asarray(x, dtype=float).reshape(n, -1) for x in blocks]
+        parts: list[dict[str, np.ndarray]] = []
+        for i in range(0, n, b):
+            chunk = [a[i:i + b] for a in arrays]
+            m = chunk[0].shape[0]
+            if m < b:
+                chunk = [np.concatenate([c, np.repeat(c[-1:], b - m, axis=0)]) for c in chunk]
+            out = self.pc(chunk, params, has_rudder)
+            parts.append({k: v[:m] for k, v in out.items()})
+        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
 _PACKED: dict[tuple[str, int, bool], _PackedCall] = {}
 
+EXACT_NODES_MAX = 16
+"""Compiled calls of up to this many nodes (the controller's horizon) get a library of their own
+size; longer ones (a plan's dense sample, any length) run :data:`NODE_BLOCK` nodes at a time."""
+NODE_BLOCK = 64
 
-def _packed_call(fn: ca.Function, n: int, node_inputs: tuple[int, ...], jit: bool) -> _PackedCall:
-    """Process-wide cache of packed, mapped (and optionally compiled) Functions."""
+
+def _packed_call(fn: ca.Function, n: int, node_inputs: tuple[int, ...], jit: bool) -> _PackedCall | _BlockedCall:
+    """Process-wide cache of packed, mapped (and optionally compiled) Functions; a compiled call of
+    more than :data:`EXACT_NODES_MAX` nodes is blocked (:class:`_BlockedCall`)."""
+    if jit and n > EXACT_NODES_MAX and n != NODE_BLOCK:
+        return _BlockedCall(_packed_call(fn, NODE_BLOCK, node_inputs, jit), n)
     key = (fn.name(), n, jit)
     pc = _PACKED.get(key)
     if pc is None:

@@ -215,3 +215,27 @@ def test_parameter_symbols_are_read_by_name():
     assert float(P.mass_kg) == ac.mass.mass_kg and NP == len(PARAM_NAMES) == vec.size
     for k, name in enumerate(PARAM_NAMES):
         assert float(getattr(P, name)) == vec[k]
+
+
+def test_long_inversions_run_in_blocks_of_one_compiled_size(aircraft, tmp_path, monkeypatch):
+    """A dense sample of any length reuses the library compiled for NODE_BLOCK nodes (a cold
+    `fwctl plan` of a new length compiled a new one, ~3 s each); node by node the blocked call
+    gives what CasADi's own evaluation of all n nodes at once gives."""
+    from fwctl.plan import flatness
+
+    monkeypatch.setenv("FWCTL_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(flatness, "_PACKED", {})
+    ac = aircraft["aerosonde"]
+    fast, exact = FlatInversion(ac), FlatInversion(ac, jit=False)
+    rng = np.random.default_rng(2)
+    for n in (17, 64, 150):  # one padded block, one whole block, two whole and one padded
+        p, v, acc, j, q = _circle_jets(22.0, 150.0, n)
+        jet = np.hstack([v, acc, j, q])
+        z = fast.z_trim + 0.01 * rng.standard_normal((n, 7))
+        rates = 0.01 * rng.standard_normal((n, 6))
+        a, b = fast.residuals(p, jet, np.zeros(3), z, rates), exact.residuals(p, jet, np.zeros(3), z, rates)
+        for x, y in zip(a[1:], b[1:]):  # residuals and both Jacobians, node by node
+            np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(a[0].omega, b[0].omega, rtol=0, atol=1e-12)
+    libs = sorted(x.name for x in tmp_path.glob("*.so"))
+    assert len(libs) == 1 and f"_packed_{flatness.NODE_BLOCK}_" in libs[0], libs
