@@ -18,6 +18,7 @@ after the MCAP summary and footer are written, so a file at ``path`` is always c
 from __future__ import annotations
 
 import fcntl
+import itertools
 import json
 import math
 import operator
@@ -28,20 +29,20 @@ import struct
 import sys
 import threading
 import warnings
+import zlib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import TYPE_CHECKING, Any, BinaryIO, NamedTuple
 
 import numpy as np
 from mcap.decoder import DecoderFactory
-from mcap.exceptions import McapError
-from mcap.records import Attachment, Channel, Chunk, Footer, Header, McapRecord, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
-from mcap.writer import CompressionType, Writer
 
 from fwctl import __version__
 from fwctl.errors import ArtifactError, FwctlWarning
 from fwctl.io import foxglove, topics
+
+if TYPE_CHECKING:
+    from mcap.records import Schema
 
 LIBRARY_PREFIX = "fwctl"
 LIBRARY = f"{LIBRARY_PREFIX} {__version__}"
@@ -283,6 +284,8 @@ class ArtifactWriter:
     def __init__(self, path: str | os.PathLike[str], *, kind: str,
                  metadata: Mapping[str, str] | None = None,
                  chunk_size: int = DEFAULT_CHUNK_SIZE, live: Any = None):
+        from mcap.writer import CompressionType, Writer  # here: reading needs none of it (~20 ms to import)
+
         if not isinstance(kind, str) or not kind:
             raise ValueError("kind must be a non-empty string such as 'plan', 'sim' or 'sysid'")
         self.path = Path(path)
@@ -600,7 +603,7 @@ class Artifact:
 
     def __init__(self, path: Path, library: str, metadata: dict[str, dict[str, str]],
                  attachments: dict[str, bytes], topics_: dict[str, str],
-                 schemas: dict[str, dict[str, Any]], raw: dict[str, list[tuple[int, bytes]]],
+                 schemas: dict[str, dict[str, Any]], raw: dict[str, tuple[list[int], list[bytes]]],
                  truncated: bool):
         self.path = path
         self.library = library
@@ -636,20 +639,19 @@ class Artifact:
     def count(self, topic: str) -> int:
         """Number of messages on ``topic``."""
         self.require(topic)
-        return len(self._raw[topic])
+        return len(self._raw[topic][0])
 
     def times(self, topic: str) -> np.ndarray:
         """Flight times (s) of the messages on ``topic``, from their log_time."""
         self.require(topic)
-        return np.array([t for t, _ in self._raw[topic]], dtype=np.int64) / 1e9
+        return np.array(self._raw[topic][0], dtype=np.int64) / 1e9
 
     def _decode(self, topic: str) -> list[Any]:
         self.require(topic)
         cached = self._decoded.get(topic)
         if cached is None:
-            raw = self._raw[topic]
             try:
-                cached = json.loads(b"[" + b",".join(data for _, data in raw) + b"]")
+                cached = json.loads(b"[" + b",".join(self._raw[topic][1]) + b"]")
             except (ValueError, UnicodeDecodeError) as exc:
                 raise ArtifactError(f"topic {topic}: a message is not valid JSON ({exc})",
                                     path=self.path) from exc
@@ -659,7 +661,7 @@ class Artifact:
     def messages(self, topic: str) -> list[tuple[float, dict[str, Any]]]:
         """``[(t_s, message_dict), ...]`` in time order; JSON null stays None."""
         decoded = self._decode(topic)
-        return [(t / 1e9, msg) for (t, _), msg in zip(self._raw[topic], decoded)]
+        return [(t / 1e9, msg) for t, msg in zip(self._raw[topic][0], decoded)]
 
     def table(self, topic: str) -> dict[str, np.ndarray]:
         """Columns of a flat ``fwctl.*`` topic: field -> float array (``t_s`` included, s).
@@ -719,20 +721,116 @@ def read_artifact(path: str | os.PathLike[str], *, allow_truncated: bool = True)
         return _read_stream(p, f, size, allow_truncated)
 
 
-_READ_ERRORS = (McapError, struct.error, ValueError, EOFError, UnicodeDecodeError, KeyError,
-                IndexError, OverflowError, MemoryError)
+# --- reader: the records -------------------------------------------------------------------------
+# The MCAP records (https://mcap.dev/spec) an artifact is read from, parsed with struct: a record
+# is an opcode (uint8), a length (uint64) and that many bytes of content; a string is a uint32
+# length and UTF-8, a map a uint32 byte length and key/value strings. Records fwctl does not read
+# (the indexes, statistics, the data end) are skipped by their length. The mcap package's
+# StreamReader parses every record field by field, the message indexes included: reading a 60 s
+# flight (some 50,000 messages) took four times as long with it.
+
+_OP_HEADER = 0x01
+_OP_FOOTER = 0x02
+_OP_SCHEMA = 0x03
+_OP_CHANNEL = 0x04
+_OP_MESSAGE = 0x05
+_OP_CHUNK = 0x06
+_OP_ATTACHMENT = 0x09
+_OP_METADATA = 0x0C
+_RECORD = struct.Struct("<BQ")  # opcode, content length
+_MESSAGE = struct.Struct("<HIQ")  # channel id, sequence, log time (then publish time and the data)
+_MESSAGE_DATA = 2 + 4 + 8 + 8  # offset of a message's data in its record content
+_CHUNK = struct.Struct("<QQQI")  # message start and end time, uncompressed size and CRC
+_U16 = struct.Struct("<H")
+_U32 = struct.Struct("<I")
+_U64 = struct.Struct("<Q")
+
+
+class _Damage(Exception):
+    """A record is cut short or malformed; the message says how, in words."""
+
+
+class _Schema(NamedTuple):
+    id: int
+    name: str
+    encoding: str
+    data: bytes
+
+
+class _Channel(NamedTuple):
+    id: int
+    schema_id: int
+    topic: str
+    message_encoding: str
+
+
+class _Fields:
+    """Reads the fields of one record's content in order (a record past its end is damage)."""
+
+    def __init__(self, content: bytes, pos: int = 0):
+        self.content = content
+        self.pos = pos
+
+    def _take(self, n: int) -> bytes:
+        start, self.pos = self.pos, self.pos + n
+        if self.pos > len(self.content):
+            raise _Damage("a record is shorter than its fields")
+        return self.content[start:self.pos]
+
+    def unpack(self, fields: struct.Struct) -> tuple[Any, ...]:
+        return fields.unpack(self._take(fields.size))
+
+    def u16(self) -> int:
+        return _U16.unpack(self._take(2))[0]
+
+    def u32(self) -> int:
+        return _U32.unpack(self._take(4))[0]
+
+    def u64(self) -> int:
+        return _U64.unpack(self._take(8))[0]
+
+    def string(self) -> str:
+        return str(self._take(self.u32()), "utf-8")
+
+    def bytes4(self) -> bytes:
+        return self._take(self.u32())
+
+    def bytes8(self) -> bytes:
+        return self._take(self.u64())
+
+    def string_map(self) -> dict[str, str]:
+        end = self.u32() + self.pos
+        out: dict[str, str] = {}
+        while self.pos < end:
+            key = self.string()
+            out[key] = self.string()
+        if self.pos != end:
+            raise _Damage("a record's map runs past its length")
+        return out
+
+
+def _schema(content: bytes) -> _Schema:
+    r = _Fields(content)
+    return _Schema(r.u16(), r.string(), r.string(), r.bytes4())
+
+
+def _channel(content: bytes) -> _Channel:
+    r = _Fields(content)
+    channel = _Channel(r.u16(), r.u16(), r.string(), r.string())
+    r.string_map()  # the channel's metadata: fwctl writes none and reads none
+    return channel
 
 
 class _Records:
-    """What one pass over an MCAP stream collected: schema and channel records by id, raw
-    message payloads per channel id ``(log_time_ns, data)``, metadata (merged per name),
-    attachments, the writer's library string, how many chunks were read whole, and the
+    """What one pass over an MCAP stream collected: schema and channel records by id, the raw
+    messages of each channel id as two lists (log times in ns, payloads), metadata (merged per
+    name), attachments, the writer's library string, how many chunks were read whole, and the
     description of the damage that stopped the pass (None for an intact file)."""
 
     def __init__(self) -> None:
-        self.schemas: dict[int, Schema] = {}
-        self.channels: dict[int, Channel] = {}
-        self.raw: dict[int, list[tuple[int, bytes]]] = {}
+        self.schemas: dict[int, _Schema] = {}
+        self.channels: dict[int, _Channel] = {}
+        self.raw: dict[int, tuple[list[int], list[bytes]]] = {}
         self.metadata: dict[str, dict[str, str]] = {}
         self.attachments: dict[str, bytes] = {}
         self.library: str | None = None
@@ -741,14 +839,103 @@ class _Records:
         self.good_bytes = 0
         self.last_time_ns = 0  # log time of the last message of the last complete chunk
 
-    def take(self, record: McapRecord) -> None:
-        """Keep a schema, channel or message record (top level or from inside a chunk)."""
-        if isinstance(record, Schema):
-            self.schemas[record.id] = record
-        elif isinstance(record, Channel):
-            self.channels[record.id] = record
-        elif isinstance(record, Message):
-            self.raw.setdefault(record.channel_id, []).append((record.log_time, record.data))
+    def add_messages(self, raw: Mapping[int, tuple[list[int], list[bytes]]]) -> None:
+        for channel_id, (times, data) in raw.items():
+            have = self.raw.get(channel_id)
+            if have is None:
+                self.raw[channel_id] = (times, data)
+            else:
+                have[0].extend(times)
+                have[1].extend(data)
+
+
+def _chunk_records(content: bytes, rec: _Records) -> None:
+    """Keep the schemas, channels and messages of one chunk record, all or (damaged) none."""
+    r = _Fields(content)
+    _, _, size, crc = r.unpack(_CHUNK)
+    compression = r.string()
+    data = r.bytes8()
+    if compression == "zstd":
+        import zstandard  # its errors mean a damaged chunk (the caller's except clause)
+
+        data = zstandard.decompress(data, size)
+    elif compression:  # the mcap writer's other codec, lz4: fwctl writes zstd
+        raise _Damage(f"a chunk uses compression {compression!r}, which fwctl does not read")
+    if crc != 0 and zlib.crc32(data) != crc:
+        raise _Damage("a chunk fails its CRC check")
+
+    raw: dict[int, tuple[list[int], list[bytes]]] = {}
+    schemas: list[_Schema] = []
+    channels: list[_Channel] = []
+    record = _RECORD.unpack_from
+    message = _MESSAGE.unpack_from
+    end = len(data)
+    pos = 0
+    log_time = None
+    while pos < end:
+        opcode, length = record(data, pos)
+        start = pos + 9
+        pos = start + length
+        if pos > end:
+            raise _Damage("a record runs past the end of its chunk")
+        if opcode == _OP_MESSAGE:
+            if length < _MESSAGE_DATA:
+                raise _Damage("a message record is shorter than its fields")
+            channel_id, _, log_time = message(data, start)
+            lists = raw.get(channel_id)
+            if lists is None:
+                lists = raw[channel_id] = ([], [])
+            lists[0].append(log_time)
+            lists[1].append(data[start + _MESSAGE_DATA:pos])
+        elif opcode == _OP_SCHEMA:
+            schemas.append(_schema(data[start:pos]))
+        elif opcode == _OP_CHANNEL:
+            channels.append(_channel(data[start:pos]))
+    rec.schemas.update((s.id, s) for s in schemas)
+    rec.channels.update((c.id, c) for c in channels)
+    rec.add_messages(raw)
+    if log_time is not None:
+        rec.last_time_ns = log_time
+    rec.chunks += 1
+
+
+def _take_record(p: Path, opcode: int, content: bytes, rec: _Records) -> bool:
+    """Keep one top-level record; True at the footer (the end of the file)."""
+    if rec.library is None:
+        if opcode != _OP_HEADER:
+            raise ArtifactError("damaged MCAP file: no header record", path=p)
+        r = _Fields(content)
+        r.string()  # profile
+        rec.library = r.string()
+        if not (rec.library == LIBRARY_PREFIX or rec.library.startswith(LIBRARY_PREFIX + " ")):
+            raise ArtifactError(f"MCAP file not written by fwctl (library "
+                                f"{rec.library!r}); fwctl reads only its own artifacts", path=p)
+    elif opcode == _OP_CHUNK:
+        _chunk_records(content, rec)
+    elif opcode == _OP_MESSAGE:
+        if len(content) < _MESSAGE_DATA:
+            raise _Damage("a message record is shorter than its fields")
+        channel_id, _, log_time = _MESSAGE.unpack_from(content, 0)
+        rec.add_messages({channel_id: ([log_time], [content[_MESSAGE_DATA:]])})
+    elif opcode == _OP_SCHEMA:
+        schema = _schema(content)
+        rec.schemas[schema.id] = schema
+    elif opcode == _OP_CHANNEL:
+        channel = _channel(content)
+        rec.channels[channel.id] = channel
+    elif opcode == _OP_METADATA:
+        r = _Fields(content)
+        name = r.string()
+        rec.metadata.setdefault(name, {}).update(r.string_map())
+    elif opcode == _OP_ATTACHMENT:
+        r = _Fields(content)
+        r.u64(), r.u64()  # log time, create time
+        name = r.string()
+        r.string()  # media type
+        rec.attachments[name] = r.bytes8()
+    elif opcode == _OP_FOOTER:
+        return True
+    return False
 
 
 def _read_stream(p: Path, f: BinaryIO, size: int, allow_truncated: bool) -> Artifact:
@@ -771,80 +958,77 @@ def _read_stream(p: Path, f: BinaryIO, size: int, allow_truncated: bool) -> Arti
 
 
 def _scan_records(p: Path, f: BinaryIO, size: int) -> _Records:
-    """One pass over the stream up to the footer or the first damaged record or chunk.
+    """One pass over the stream (after its magic) up to the footer or the first damaged record
+    or chunk.
 
     The first record must be a header written by fwctl (else ArtifactError); chunks are
     decompressed and CRC-checked, a bad one ends the pass with ``damage`` set.
     """
-    import zstandard  # the mcap reader's chunk codec; its errors mean a damaged chunk
+    import zstandard
 
-    errors = _READ_ERRORS + (zstandard.ZstdError,)
-    records = StreamReader(f, emit_chunks=True, validate_crcs=False,
-                           record_size_limit=max(size, 1)).records
     rec = _Records()
+    pos = len(MCAP_MAGIC)
+    f.seek(pos)
     while True:
-        try:
-            record = next(records)
-        except StopIteration:
+        head = f.read(_RECORD.size)
+        if len(head) < _RECORD.size:
+            rec.damage = ("file ends before its MCAP footer" if not head else
+                          "file ends inside a record, before its MCAP footer")
             break
-        except errors as exc:
+        opcode, length = _RECORD.unpack(head)
+        if length > size:
+            rec.damage = "a record's length runs past the end of the file"
+            break
+        if opcode not in _RECORDS_READ and rec.library is not None:
+            if pos + _RECORD.size + length > size:
+                rec.damage = "file ends inside a record, before its MCAP footer"
+                break
+            f.seek(length, os.SEEK_CUR)
+            pos += _RECORD.size + length
+            rec.good_bytes = pos
+            continue
+        content = f.read(length)
+        if len(content) < length:
+            rec.damage = "file ends inside a record, before its MCAP footer"
+            break
+        try:
+            if _take_record(p, opcode, content, rec):
+                break
+        except _Damage as exc:
+            rec.damage = str(exc)
+            break
+        except (struct.error, UnicodeDecodeError, ValueError, OverflowError, zstandard.ZstdError) as exc:
             rec.damage = _describe_damage(exc)
             break
-        if rec.library is None:
-            if not isinstance(record, Header):
-                raise ArtifactError("damaged MCAP file: no header record", path=p)
-            rec.library = record.library
-            if not (rec.library == LIBRARY_PREFIX or rec.library.startswith(LIBRARY_PREFIX + " ")):
-                raise ArtifactError(f"MCAP file not written by fwctl (library "
-                                    f"{rec.library!r}); fwctl reads only its own artifacts", path=p)
-            continue
-        if isinstance(record, Chunk):
-            try:
-                inner = breakup_chunk(record, validate_crc=True)
-            except errors as exc:
-                rec.damage = _describe_damage(exc)
-                break
-            for item in inner:
-                rec.take(item)
-                if isinstance(item, Message):
-                    rec.last_time_ns = item.log_time
-            rec.chunks += 1
-        elif isinstance(record, Metadata):
-            rec.metadata.setdefault(record.name, {}).update(record.metadata)
-        elif isinstance(record, Attachment):
-            rec.attachments[record.name] = record.data
-        elif isinstance(record, Footer):
+        except MemoryError:
+            rec.damage = "a record claims more memory than there is"
             break
-        else:
-            rec.take(record)
-        rec.good_bytes = _tell(f, rec.good_bytes)
+        pos += _RECORD.size + length
+        rec.good_bytes = pos
     if rec.library is None:
         raise ArtifactError(f"damaged MCAP file ({rec.damage or 'empty'})", path=p)
     return rec
 
 
-def _tell(f: BinaryIO, default: int) -> int:
-    """The file position (bytes read so far), or ``default`` when the stream cannot say."""
-    try:
-        return f.tell()
-    except (OSError, ValueError):
-        return default
+_RECORDS_READ = frozenset((_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK,
+                           _OP_ATTACHMENT, _OP_METADATA))
+"""The opcodes :func:`_take_record` reads; every other record is skipped unread."""
 
 
 def _messages_by_topic(p: Path, rec: _Records) -> tuple[dict[str, str], dict[str, dict[str, Any]],
-                                                      dict[str, list[tuple[int, bytes]]]]:
-    """(topic -> schema name, schema name -> JSON schema, topic -> time-sorted raw messages).
+                                                      dict[str, tuple[list[int], list[bytes]]]]:
+    """(topic -> schema name, schema name -> JSON schema, topic -> its raw messages in time
+    order, as two lists: log times in ns and payloads).
 
     ArtifactError for a channel that is not JSON, a schema that is not a JSON schema, and a
     topic on two channels.
     """
     topic_schema: dict[str, str] = {}
     schema_defs: dict[str, dict[str, Any]] = {}
-    raw_by_topic: dict[str, list[tuple[int, bytes]]] = {}
-    decoders = JsonDecoderFactory()
+    raw_by_topic: dict[str, tuple[list[int], list[bytes]]] = {}
     for channel_id, channel in rec.channels.items():
         schema = rec.schemas.get(channel.schema_id)
-        if decoders.decoder_for(channel.message_encoding, schema) is None:
+        if channel.message_encoding != MESSAGE_ENCODING:
             raise ArtifactError(f"topic {channel.topic} uses message encoding "
                                 f"{channel.message_encoding!r}; fwctl artifacts are JSON", path=p)
         name = schema.name if schema is not None else ""
@@ -856,45 +1040,35 @@ def _messages_by_topic(p: Path, rec: _Records) -> tuple[dict[str, str], dict[str
                 schema_defs[name] = json.loads(schema.data)
             except (ValueError, UnicodeDecodeError) as exc:
                 raise ArtifactError(f"schema {name} is not valid JSON", path=p) from exc
-        messages = rec.raw.get(channel_id, [])
-        if any(messages[i][0] > messages[i + 1][0] for i in range(len(messages) - 1)):
-            messages.sort(key=lambda m: m[0])
+        times, data = rec.raw.get(channel_id, ([], []))
+        if any(map(operator.gt, times, itertools.islice(times, 1, None))):
+            order = sorted(range(len(times)), key=times.__getitem__)  # stable: equal times keep their order
+            times, data = [times[i] for i in order], [data[i] for i in order]
         if channel.topic in raw_by_topic:
             raise ArtifactError(f"topic {channel.topic} appears on two channels", path=p)
         topic_schema[channel.topic] = name
-        raw_by_topic[channel.topic] = messages
+        raw_by_topic[channel.topic] = (times, data)
     return topic_schema, schema_defs, raw_by_topic
 
 
-def _recovered(rec: _Records, raw_by_topic: Mapping[str, list[tuple[int, bytes]]],
+def _recovered(rec: _Records, raw_by_topic: Mapping[str, tuple[list[int], list[bytes]]],
                size: int) -> str:
     """What was read of a damaged file: chunks, messages, the time written last (the log time
     of the last message of the last complete chunk: where a recording in time order stops)
     and the bytes."""
-    n = sum(len(m) for m in raw_by_topic.values())
+    n = sum(len(times) for times, _ in raw_by_topic.values())
     return (f"recovered the {rec.chunks} complete chunk{'s' if rec.chunks != 1 else ''} before "
             f"the damage: {n} messages, written up to t = {rec.last_time_ns / 1e9:.2f} s, "
             f"{rec.good_bytes / 1e6:.2f} of {size / 1e6:.2f} MB")
 
 
 def _describe_damage(exc: BaseException) -> str:
-    """The damage behind a reading error, in words (not the MCAP library's internals)."""
-    from mcap.exceptions import EndOfFile, RecordLengthLimitExceeded
-
-    if isinstance(exc, EndOfFile):
-        return "file ends before its MCAP footer"
-    if isinstance(exc, (struct.error, EOFError)):
+    """The damage behind a reading error, in words (not the libraries' internals)."""
+    if isinstance(exc, struct.error):
         return "file ends inside a record, before its MCAP footer"
-    if isinstance(exc, RecordLengthLimitExceeded):
-        return "a record's length runs past the end of the file"
-    if isinstance(exc, MemoryError):
-        return "a record claims more memory than there is"
-    name = type(exc).__name__
-    if "Zstd" in name:
+    if "Zstd" in type(exc).__name__:
         return "a chunk cannot be decompressed"
-    if "crc" in str(exc).lower():
-        return "a chunk fails its CRC check"
-    return f"unreadable record ({name})"
+    return f"unreadable record ({type(exc).__name__})"
 
 
 def write_rows(writer: ArtifactWriter, topic: str, schema_name: str, fields: tuple[str, ...],
