@@ -50,6 +50,8 @@ MESSAGE_ENCODING = "json"
 SCHEMA_ENCODING = "jsonschema"
 DEFAULT_CHUNK_SIZE = 1 << 20  # bytes of uncompressed chunk content (~1 MiB)
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+ROS2_PROFILE = "ros2"
+"""The header profile of a ROS 2 bag (read by :mod:`fwctl.io.ros2bag`, not as an artifact)."""
 
 # Run metadata keys (under topics.METADATA_RUN).
 RUN_COMMAND_LINE = "command_line"
@@ -693,6 +695,17 @@ class Artifact:
         if "t_s" not in out:
             out["t_s"] = self.times(topic)
         return out
+
+
+def header_profile(head: bytes) -> str | None:
+    """The profile of the header record at the start of an MCAP file, from its first bytes
+    (``head``: the magic, the header record's opcode and length, then its profile string); None
+    when ``head`` does not start an MCAP file."""
+    start = len(MCAP_MAGIC) + _RECORD.size
+    if not head.startswith(MCAP_MAGIC) or len(head) < start + 4 or head[len(MCAP_MAGIC)] != _OP_HEADER:
+        return None
+    n = int.from_bytes(head[start:start + 4], "little")
+    return head[start + 4:start + 4 + n].decode("utf-8", "replace")
 
 
 def read_artifact(path: str | os.PathLike[str], *, allow_truncated: bool = True) -> Artifact:

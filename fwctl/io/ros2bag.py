@@ -23,10 +23,9 @@ import numpy as np
 
 from fwctl.errors import LogError
 from fwctl.io.log_types import FlightLog, WarningSink, topics_for
+from fwctl.io.mcap import ROS2_PROFILE, header_profile
 from fwctl.io.ulog import px4_flight_log
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
-ROS2_PROFILE = "ros2"
 _TOPIC_RE = re.compile(r"^(?:/[^/]+)*?/fmu/out/([a-z0-9_]+?)(?:_v\d+)?$")
 _STATUS_TOPICS = ("vehicle_status", "vtol_vehicle_status", "vehicle_thrust_setpoint", "vehicle_local_position")
 
@@ -34,11 +33,7 @@ _STATUS_TOPICS = ("vehicle_status", "vtol_vehicle_status", "vehicle_thrust_setpo
 def mcap_profile(path: str | Path) -> str | None:
     """The profile of an MCAP file's header record, None when the file is not an MCAP."""
     with open(path, "rb") as fh:
-        head = fh.read(8 + 9 + 4 + 256)
-    if not head.startswith(MCAP_MAGIC) or len(head) < 8 + 9 + 4 or head[8] != 0x01:
-        return None
-    n = int.from_bytes(head[17:21], "little")
-    return head[21:21 + n].decode("utf-8", "replace")
+        return header_profile(fh.read(8 + 9 + 4 + 256))
 
 
 def is_ros2_bag(path: str | Path) -> bool:

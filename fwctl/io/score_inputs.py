@@ -34,19 +34,20 @@ import warnings as _warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-
+from typing import TYPE_CHECKING
 
 from fwctl.errors import ArtifactError, ConfigError, FwctlWarning, LogError
 from fwctl.io import topics
+from fwctl.io.choices import ALIGN_TIME, ALIGNMENTS
 from fwctl.io.flight_artifact import flight_from_artifact
-from fwctl.io.log_flight import ALIGN_TIME, ALIGNMENTS, Origin, flight_from_log
-from fwctl.io.log_types import FlightLog
-from fwctl.io.logs import read_log
-from fwctl.io.ros2bag import is_ros2_bag
-from fwctl.io.mcap import MCAP_MAGIC, Artifact, read_artifact
-from fwctl.io.sweep_index import SweepEntry, read_sweep_index
+from fwctl.io.mcap import MCAP_MAGIC, ROS2_PROFILE, Artifact, header_profile, read_artifact
 from fwctl.model.geodesy import surface_distance_m
 from fwctl.score.flight import Flight
+
+if TYPE_CHECKING:  # the log readers and the sweep index are imported when such an input is given
+    from fwctl.io.log_flight import Origin
+    from fwctl.io.log_types import FlightLog
+    from fwctl.io.sweep_index import SweepEntry
 
 INPUT_SIM = "sim"
 INPUT_LOG = "log"
@@ -78,8 +79,8 @@ def input_kind(path: str | Path) -> str:
             head = fh.read(512)
     except OSError as exc:
         raise ConfigError(f"cannot open: {exc.strerror or exc}", path=p) from exc
-    if head.startswith(MCAP_MAGIC):
-        return INPUT_LOG if is_ros2_bag(p) else INPUT_SIM
+    if head.startswith(MCAP_MAGIC):  # a ROS 2 bag is a log; any other MCAP should be an artifact
+        return INPUT_LOG if header_profile(head) == ROS2_PROFILE else INPUT_SIM
     if head.lstrip(b" \t\r\n\xef\xbb\xbf").startswith(b"{"):
         return INPUT_SWEEP
     return INPUT_LOG
@@ -208,6 +209,9 @@ def load_log_flight(
     for unreadable, multicopter or incomplete logs (naming the missing series), ArtifactError
     for an unusable plan.
     """
+    from fwctl.io.log_flight import flight_from_log
+    from fwctl.io.logs import read_log
+
     if alignment not in ALIGNMENTS:
         raise ConfigError(f"unknown alignment {alignment!r} (use {' or '.join(ALIGNMENTS)})")
     p = Path(path)
@@ -246,8 +250,9 @@ class ResolvedFlights:
 
 
 def _flight_file(path: Path, plan: Artifact | None, alignment: str, name: str | None, notes: list[str],
-                 plan_path: Path | None) -> Flight:
-    kind = input_kind(path)
+                 plan_path: Path | None, kind: str | None = None) -> Flight:
+    """The flight of one input file, of kind ``kind`` (:func:`input_kind` when None)."""
+    kind = input_kind(path) if kind is None else kind
     if kind == INPUT_SWEEP:
         raise ConfigError("a sweep index cannot list another sweep index", path=path)
     if kind == INPUT_SIM:
@@ -322,7 +327,10 @@ def resolve_inputs(
         plan_path = Path(plan) if plan is not None else None
         for raw in paths:
             path = Path(raw)
-            if input_kind(path) == INPUT_SWEEP:
+            kind = input_kind(path)
+            if kind == INPUT_SWEEP:
+                from fwctl.io.sweep_index import read_sweep_index
+
                 from_sweep = True
                 entries = read_sweep_index(path)
                 for entry, name in zip(entries, _sweep_names(entries)):
@@ -330,7 +338,7 @@ def resolve_inputs(
                     flight.labels.update(entry.labels)
                     flights.append(flight)
             else:
-                flights.append(_flight_file(path, plan_art, alignment, None, notes, plan_path))
+                flights.append(_flight_file(path, plan_art, alignment, None, notes, plan_path, kind))
     for flight, name in zip(flights, unique_names([f.name for f in flights])):
         flight.name = name
     return ResolvedFlights(flights, notes, from_sweep)
