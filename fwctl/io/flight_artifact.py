@@ -30,11 +30,10 @@ import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from fwctl.aircraft import Aircraft, aircraft_to_toml
 from fwctl.errors import ArtifactError
 from fwctl.io import foxglove as fx
 from fwctl.io import topics
@@ -52,6 +51,9 @@ from fwctl.score.flight import (
     interp_linear,
     label_text,
 )
+
+if TYPE_CHECKING:  # the writer's: reading a flight (fwctl score) needs no aircraft file support
+    from fwctl.aircraft import Aircraft
 
 SIM_SUMMARY = "fwctl.sim_summary"
 """Metadata record written when the flight ends: solver summary, one JSON value per key."""
@@ -208,6 +210,8 @@ class FlightRecorder:
             raise
 
     def _write_run(self, run: FlightRun) -> None:
+        from fwctl.aircraft import aircraft_to_toml
+
         w = self.w
         w.attach(topics.ATTACHMENT_AIRCRAFT, aircraft_to_toml(run.aircraft).encode(), "application/toml")
         if run.plant_aircraft is not None:
