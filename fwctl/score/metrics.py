@@ -220,8 +220,17 @@ class PolylinePath:
         dist = np.empty((len(q), k))
         index = np.empty((len(q), k), dtype=np.intp)
         step = max(1, _DIRECT_CHUNK // m)
+        axes = [np.ascontiguousarray(self.points[:, c]) for c in range(3)]
         for start in range(0, len(q), step):
-            d2 = np.sum((q[start:start + step, None, :] - self.points[None, :, :]) ** 2, axis=2)
+            part = q[start:start + step]
+            # squared distances, one coordinate at a time (the same sum, in the same order, as
+            # summing the (rows, vertices, 3) squares over their last axis, at a third of the time)
+            d2 = np.subtract.outer(part[:, 0], axes[0])
+            d2 *= d2
+            for c in (1, 2):
+                dc = np.subtract.outer(part[:, c], axes[c])
+                dc *= dc
+                d2 += dc
             idx = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < m else np.broadcast_to(np.arange(m), d2.shape)
             dk = np.take_along_axis(d2, idx, axis=1)
             order = np.argsort(dk, axis=1, kind="stable")
