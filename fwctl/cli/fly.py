@@ -96,7 +96,7 @@ def fly_command(url, plan_file, aircraft, duration, takeover, max_deviation, sta
     check_output_file(output, "--output")  # before connecting: not after the vehicle answered
     from fwctl.control.config import load_config
     from fwctl.control.nmpc import NMPC
-    from fwctl.io.flight_artifact import load_flight
+    from fwctl.io.flight_reader import load_flight
     from fwctl.link.fly import FlyConfig, OffboardFlight
     from fwctl.link.protocol import MavLink, parse_signing_key
     from fwctl.score.metrics import compute_metrics

@@ -117,7 +117,7 @@ def sim_command(plan_file, aircraft, plant_aircraft, plant_spec, plant_dt, durat
     from fwctl.aircraft import load_aircraft
     from fwctl.control.px4.gains import fitted_params
     from fwctl.control.px4.params import load_px4_params
-    from fwctl.io.flight_artifact import load_flight
+    from fwctl.io.flight_reader import load_flight
     from fwctl.io.live import FoxgloveLive
     from fwctl.io.px4_export import export_px4_ulog
     from fwctl.io.tlog_export import export_tlog

@@ -15,7 +15,7 @@ import numpy as np
 from fwctl.errors import ArtifactError, ConfigError, LogError
 from fwctl.io import topics
 from fwctl.io.choices import ALIGN_NEAREST, ALIGN_SETPOINTS, ALIGN_TIME, ALIGNMENTS  # noqa: F401
-from fwctl.io.flight_artifact import path_from_reference_rows
+from fwctl.io.flight_reader import path_from_reference_rows
 from fwctl.io.log_types import CANONICAL_FIELDS, FlightLog
 from fwctl.io.mcap import Artifact
 from fwctl.model.airdata import air_data_from_kinematics

@@ -39,7 +39,7 @@ from mcap.decoder import DecoderFactory
 
 from fwctl import __version__
 from fwctl.errors import ArtifactError, FwctlWarning
-from fwctl.io import foxglove, topics
+from fwctl.io import topics
 
 if TYPE_CHECKING:
     from mcap.records import Schema
@@ -355,6 +355,8 @@ class ArtifactWriter:
                 raise ValueError(f"schema {name!r} was already registered with another "
                                  "definition")
             return known[0]
+        from fwctl.io import foxglove  # the writer's (its well-known schemas); a reader needs none
+
         if foxglove.is_foxglove_schema(name):
             if schema is not None and dict(schema) != foxglove.foxglove_schema(name):
                 raise ValueError(f"{name} is a Foxglove well-known schema; do not redefine it")

@@ -5,7 +5,7 @@ typed as PX4 types it; frames are PX4's (NED, body FRD, quaternions w-first); ti
 t_s · 10⁶ + ``start_us``. The estimate topics use the noisy SENSORS record when present (what a
 real log holds), else the STATE truth; the ``*_groundtruth`` topics always hold the STATE truth,
 as PX4 SITL logs the simulator's truth. Geodetic positions are the NED positions about the
-flight's home (run metadata ``home``, :func:`fwctl.io.flight_artifact.home_of`).
+flight's home (run metadata ``home``, :func:`fwctl.io.flight_reader.home_of`).
 
 * estimate: ``vehicle_attitude``, ``vehicle_angular_velocity`` (+ ``xyz_derivative``),
   ``vehicle_acceleration``, ``sensor_combined``, ``vehicle_local_position`` (with
@@ -58,7 +58,7 @@ from fwctl import __version__
 from fwctl.aircraft import Aircraft
 from fwctl.errors import ArtifactError
 from fwctl.io import px4_msgs, topics
-from fwctl.io.flight_artifact import home_of
+from fwctl.io.flight_reader import home_of
 from fwctl.io.log_types import P0_PA, R_AIR_J_KGK, RHO0_KG_M3, T0_K
 from fwctl.io.mcap import Artifact, read_artifact
 from fwctl.io.px4_outputs import px4_output_params, servo_values

@@ -3,7 +3,7 @@
 Three kinds of input, told apart by their content (not their extension):
 
 * a ``fwctl sim`` MCAP (magic ``\\x89MCAP0``, run metadata ``kind = "sim"`` or a ``/fwctl/state``
-  topic): it holds its own reference, see :func:`fwctl.io.flight_artifact.flight_from_artifact`;
+  topic): it holds its own reference, see :func:`fwctl.io.flight_reader.flight_from_artifact`;
 * a real flight log (PX4 ULog, MAVLink .tlog, ArduPilot DataFlash .bin, read by
   :func:`fwctl.io.logs.read_log`), scored against a ``plan.mcap`` (its ``/plan/reference`` rows)
   or, without a plan, against the setpoints the log recorded
@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING
 from fwctl.errors import ArtifactError, ConfigError, FwctlWarning, LogError
 from fwctl.io import topics
 from fwctl.io.choices import ALIGN_TIME, ALIGNMENTS
-from fwctl.io.flight_artifact import flight_from_artifact
+from fwctl.io.flight_reader import flight_from_artifact
 from fwctl.io.mcap import MCAP_MAGIC, ROS2_PROFILE, Artifact, header_profile, read_artifact
 from fwctl.model.geodesy import surface_distance_m
 from fwctl.score.flight import Flight

@@ -44,7 +44,7 @@ import numpy as np
 from fwctl.aircraft import Aircraft
 from fwctl.errors import ArtifactError
 from fwctl.io import topics
-from fwctl.io.flight_artifact import home_of
+from fwctl.io.flight_reader import home_of
 from fwctl.io.log_types import RHO0_KG_M3
 from fwctl.io.mcap import read_artifact
 from fwctl.io.px4_outputs import pwm_from_controls, px4_output_params

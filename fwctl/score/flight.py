@@ -9,7 +9,7 @@ stored w-first, angles in rad, wind NED "towards" (the velocity of the air mass)
 Solver statistics keep their own time base ``solver_t_s`` (one row per NMPC solve): resampling
 solve times onto the state clock would duplicate or drop solves and bias the percentiles.
 
-Resampling rules used by the loaders (:mod:`fwctl.io.flight_artifact` for sim MCAPs,
+Resampling rules used by the loaders (:mod:`fwctl.io.flight_reader` for sim MCAPs,
 :mod:`fwctl.io.log_flight` for real logs): continuous signals (states, reference, wind) are
 linearly interpolated, quaternions are interpolated component-wise after sign alignment and
 renormalised (:func:`fwctl.model.rotation.quat_interp`; fine for the dense sampling of a sim or
