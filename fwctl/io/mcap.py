@@ -35,7 +35,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO, NamedTuple
 
 import numpy as np
-from mcap.decoder import DecoderFactory
 
 from fwctl import __version__
 from fwctl.errors import ArtifactError, FwctlWarning
@@ -110,11 +109,14 @@ def encode_json(message: Any) -> bytes:
     return text.encode("utf-8")
 
 
-class JsonDecoderFactory(DecoderFactory):
-    """mcap DecoderFactory for ``json`` message encoding (the mcap package ships none).
+class JsonDecoderFactory:
+    """mcap decoder factory for ``json`` message encoding (the mcap package ships none).
 
     Use with ``mcap.reader.make_reader(f, decoder_factories=[JsonDecoderFactory()])``; decoded
-    messages are plain dicts (JSON ``null`` stays None).
+    messages are plain dicts (JSON ``null`` stays None). It has the one method of
+    ``mcap.decoder.DecoderFactory``, all the reader calls, without deriving from it: that base
+    class comes with the mcap package's record classes (~12 ms to import), which
+    :func:`read_artifact` does without.
     """
 
     def decoder_for(self, message_encoding: str,
