@@ -8,7 +8,6 @@ import math
 import click
 
 from fwctl.cli.common import FiniteFloat, aircraft_option, emit, format_option
-from fwctl.io.atomic import write_atomically
 
 
 @click.group("aircraft")
@@ -155,6 +154,7 @@ def from_jsbsim_command(model: str, output: str, airspeed, altitude, name, fmt) 
     (docs/jsbsim.md)."""
     from pathlib import Path
 
+    from fwctl.io.atomic import write_atomically
     from fwctl.jsbsim.convert import convert
     from fwctl.jsbsim.trim import DEFAULT_ALTITUDE_M
     from fwctl.model.trim import trim

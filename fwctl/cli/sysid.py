@@ -10,7 +10,6 @@ import click
 
 from fwctl.cli.common import check_output_dir, check_output_file, emit, format_option, warn_user, warnings_about
 from fwctl.errors import FwctlError, LogError
-from fwctl.io.atomic import write_atomically
 
 
 STRICT_EXIT_CODE = 3
@@ -102,6 +101,7 @@ def sysid_command(ctx, log, base, output, report, plot_dir, t_from, t_to, output
     check_output_file(report, "--report")
     check_output_dir(plot_dir, "--plot")
     from fwctl.aircraft import aircraft_to_toml, load_aircraft
+    from fwctl.io.atomic import write_atomically
     from sysid.identify import SysidOptions, identify
 
     base_ac = load_aircraft(base)
