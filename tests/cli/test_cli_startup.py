@@ -20,19 +20,27 @@ from fwctl.cli.main import cli
 
 HEAVY = ("casadi", "scipy", "matplotlib", "pymavlink", "jsbsim", "mcap", "numpy")
 
+SCORE_NEEDS_NONE_OF = ("casadi", "scipy", "matplotlib", "pymavlink", "jsbsim", "mcap", "fwctl.aircraft",
+                       "fwctl.io.flight_artifact", "fwctl.io.foxglove", "fwctl.io.log_types", "fwctl.io.sweep_index")
+"""What ``fwctl score FLIGHT.mcap`` has no use for: the solver, SciPy (the KD-tree is for long
+queries only), plotting (``--plot``), the mcap package (fwctl reads the records itself; its writer
+is the recorder's), the aircraft files, the flight writer and the Foxglove builders, the log
+readers and the sweep index."""
+
 _PROBE = """
 import json, sys
 from fwctl.cli.main import main
-code = main(sys.argv[1:])
-print(json.dumps({"code": code, "loaded": [m for m in %r if m in sys.modules]}), file=sys.stderr)
-""" % (HEAVY,)
+modules = json.loads(sys.argv[1])
+code = main(sys.argv[2:])
+print(json.dumps({"code": code, "loaded": [m for m in modules if m in sys.modules]}), file=sys.stderr)
+"""
 
 
-def _probe(*args: str, env: dict[str, str] | None = None) -> tuple[dict, str]:
-    """Run ``fwctl ARGS`` in a fresh interpreter; (its exit code and the heavy libraries it
+def _probe(*args: str, env: dict[str, str] | None = None, modules: tuple[str, ...] = HEAVY) -> tuple[dict, str]:
+    """Run ``fwctl ARGS`` in a fresh interpreter; (its exit code and which of ``modules`` it
     imported, its stdout)."""
-    proc = subprocess.run([sys.executable, "-c", _PROBE, *args], capture_output=True, text=True, timeout=120,
-                          env={**os.environ, **(env or {})})
+    proc = subprocess.run([sys.executable, "-c", _PROBE, json.dumps(modules), *args], capture_output=True,
+                          text=True, timeout=120, env={**os.environ, **(env or {})})
     last = proc.stderr.strip().splitlines()[-1]
     return json.loads(last), proc.stdout
 
@@ -57,6 +65,17 @@ def test_finding_and_showing_aircraft_imports_no_heavy_library(args):
     info, out = _probe(*args)
     assert info["code"] == 0 and ("aerosonde" in out or "x8" in out)
     assert info["loaded"] == []
+
+
+def test_scoring_a_sim_flight_imports_only_what_it_reads_and_scores(nmpc_flight):
+    """The start-up of ``fwctl score FLIGHT.mcap`` (benchmarks/bench_startup.py times it): NumPy,
+    fwctl's MCAP reader and the metrics, none of :data:`SCORE_NEEDS_NONE_OF`."""
+    _, flight = nmpc_flight
+    info, out = _probe("score", str(flight), modules=(*SCORE_NEEDS_NONE_OF, "numpy", "fwctl.score.metrics"))
+    assert info["code"] == 0 and "airspeed_error_mean" in out
+    unneeded = [m for m in info["loaded"] if m in SCORE_NEEDS_NONE_OF]
+    assert unneeded == [], f"fwctl score {flight.name} imported {unneeded}"
+    assert info["loaded"] == ["numpy", "fwctl.score.metrics"]  # the probe sees what scoring imports
 
 
 def _commands(command: click.Command, path: tuple[str, ...] = ("fwctl",)):

@@ -20,9 +20,13 @@ from fwctl.errors import ArtifactError
 from fwctl.io import foxglove as fx
 from fwctl.io import topics
 from fwctl.io.mcap import (
+    ROS2_PROFILE,
     ArtifactWriter,
     JsonDecoderFactory,
     TruncatedArtifactWarning,
+    encode_json,
+    flat_schema,
+    header_profile,
     infer_schema,
     read_artifact,
 )
@@ -135,6 +139,42 @@ def test_messages_come_back_in_time_order(tmp_path):
     msgs = read_artifact(path).messages(topics.LOG)
     assert [t for t, _ in msgs] == [0.5, 1.0, 2.0]
     assert [m["message"] for _, m in msgs] == ["t=0.5", "t=1.0", "t=2.0"]
+
+
+def test_records_outside_chunks_read_as_in_chunks(tmp_path):
+    """fwctl reads the MCAP records itself: messages, schemas, channels, metadata and attachments
+    at the top level (an mcap writer without chunking puts them there) read as fwctl's chunked
+    ones do; the header's profile is read from a file's first bytes."""
+    path = tmp_path / "unchunked.mcap"
+    t, values = _state_rows(5)
+    with open(path, "wb") as f:
+        w = Writer(f, use_chunking=False)
+        w.start(profile="", library=f"fwctl {__version__}")
+        sid = w.register_schema(topics.STATE_SCHEMA, "jsonschema",
+                                json.dumps(flat_schema(topics.STATE_SCHEMA, topics.STATE_FIELDS)).encode())
+        cid = w.register_channel(topics.STATE, "json", sid)
+        for k in (0, 2, 1, 3, 4):  # out of time order
+            row = {"t_s": t[k], **dict(zip(topics.STATE_FIELDS, values[k]))}
+            w.add_message(cid, round(t[k] * 1e9), encode_json(row), round(t[k] * 1e9))
+        w.add_metadata(topics.METADATA_RUN, {"kind": "sim", "aircraft": "x8"})
+        w.add_attachment(0, 0, topics.ATTACHMENT_AIRCRAFT, "application/toml", b"name = 'x8'\n")
+        w.finish()
+    art = read_artifact(path)
+    assert not art.truncated and art.kind == "sim" and art.metadata[topics.METADATA_RUN]["aircraft"] == "x8"
+    assert art.attachments == {topics.ATTACHMENT_AIRCRAFT: b"name = 'x8'\n"}
+    assert art.count(topics.STATE) == 5
+    table = art.table(topics.STATE)
+    np.testing.assert_array_equal(table["t_s"], t)
+    np.testing.assert_array_equal(np.column_stack([table[f] for f in topics.STATE_FIELDS]), values)
+
+    assert header_profile(path.read_bytes()[:64]) == ""
+    ros2 = tmp_path / "ros2.mcap"
+    with open(ros2, "wb") as f:
+        w = Writer(f)
+        w.start(profile=ROS2_PROFILE, library="rosbag2")
+        w.finish()
+    assert header_profile(ros2.read_bytes()[:64]) == ROS2_PROFILE
+    assert header_profile(b"ULog\x01\x12\x35") is None and header_profile(path.read_bytes()[:12]) is None
 
 
 def test_writer_rejects_inconsistent_use(tmp_path):
