@@ -27,9 +27,9 @@ structured secant correction S of the condensed Hessian (Dennis–Gay–Welsch u
 sizing, as for large-residual least squares): from pairs of nearly feasible iterates it learns
 the curvature of the dynamics that Gauss–Newton leaves out, and it is kept from step to step
 (consecutive problems differ little). S only changes the step, never the convergence test, and
-is dropped whenever the line search has to shorten a step or the QP rejects H_GN + S. Far from
-a solution a Levenberg–Marquardt term μI damps the steps (raised when the line search shortens
-a step, lowered after full steps).
+is dropped when the QP rejects H_GN + S. Far from a solution a Levenberg–Marquardt term μI
+damps the steps (raised when the line search shortens a step, lowered after full steps, zero at
+the start of every control step).
 """
 
 from __future__ import annotations
@@ -73,10 +73,18 @@ _SKIP_CHECK_ABOVE = 1e-4
 _SECANT_MAX_GAP = 1e-6
 # Levenberg–Marquardt damping μI (absolute: input units) of the QP Hessian, raised by _MU_UP
 # (from at least _MU_MIN) whenever the line search has to shorten a step and lowered by
-# _MU_DOWN (to 0 below _MU_MIN) after checked full steps; kept from step to step. Far-off
+# _MU_DOWN (to 0 below _MU_MIN) after checked full steps; every control step starts from 0. Far-off
 # problems (the `time` reference in 8 m/s wind) make Gauss–Newton swing the throttle between its
 # bounds; damping measured there (20 s): 248 instead of 333 of 2000 solves at the iteration cap,
 # NMPC time 7.7 s instead of 10.9 s. It changes the steps only, never the convergence test.
+# Damping kept from one control step to the next (and the secant correction dropped whenever a
+# step was shortened) left a step that had needed it crawling at μ ~ 1e3–1e4 through the
+# following ones, at steps of ~1e-4, to the iteration cap. Starting each control step undamped
+# and keeping the correction, 20 s flights, solves at the cap out of 2000 (before → after):
+# Aerosonde 150 m circle in 8 m/s wind, `time` 238 → 92, moderate turbulence 34 → 6; X8 `time`
+# in 5 m/s 23 → 12; c172p 30° bank circle in 30 % wind and moderate turbulence 264 → 46;
+# wind-aware and calm cases 0 → 0. Lowering μ also after the unchecked small steps, or a smaller
+# _MU_MAX or _MU_UP, made every one of these worse.
 _MU_MIN, _MU_MAX, _MU_UP, _MU_DOWN = 1.0, 1e4, 4.0, 2.0
 _SIGMA0 = 100.0  # initial l1 merit weight on the dynamics gaps
 _OMEGA = STATE.slice("omega")
@@ -554,6 +562,7 @@ class NMPC:
         self._kkt_Ur[...] = Ur
         self._kkt_wind[:, 0] = wind
         rti = cfg.mode == "rti"
+        self._mu = 0.0  # every control step starts undamped (see _MU_MIN)
         return _Iterate(X=warm.X, U=warm.U, lam=warm.lam, Xr=Xr, Ur=Ur, rti=rti,
                         max_iter=1 if rti else cfg.max_sqp_iterations,
                         secant=cfg.hessian == "secant" and not rti)
@@ -630,13 +639,11 @@ class NMPC:
         return alpha
 
     def _adapt_to_step(self, it: _Iterate, alpha: float) -> None:
-        """After a checked step: raise the damping (and scale the multipliers, drop the secant
-        correction) when the line search shortened it, lower the damping after a full step."""
+        """After a checked step: raise the damping (and scale the multipliers) when the line
+        search shortened it, lower the damping after a full step."""
         if alpha < 1.0:
             self._mu = min(_MU_MAX, max(self._mu * _MU_UP, _MU_MIN))
             it.lam = it.lam * alpha  # the multipliers of a shortened step are not those of the QP
-            if it.secant:  # far from a solution: the plain Gauss-Newton model
-                it.secant = self._forget_secant()
         elif self._mu > 0.0:  # a checked full step (not the unchecked small ones)
             self._mu = 0.0 if self._mu <= _MU_MIN else self._mu / _MU_DOWN
 
