@@ -7,7 +7,10 @@ compiled into the same cache.
 
 The cache key is a hash of the C source (for generated code: the Function's serialisation),
 the compiler command, the CasADi version and the CPU, so a change of model code or flags
-rebuilds and everything else reuses the library. Location: ``$FWCTL_CACHE_DIR`` or
+rebuilds and everything else reuses the library. The Functions fwctl builds itself (the plant,
+the NMPC, the flat inversion) are instead keyed by what builds them and a hash of fwctl's
+sources (:func:`compiled_named`): a cached entry is then loaded with the interface recorded
+beside it, without building the Function (the symbolic work alone took ~1.5 s per process). Location: ``$FWCTL_CACHE_DIR`` or
 ``~/.cache/fwctl``. Libraries are written to a temporary name and renamed into place, so
 concurrent builds never load a half-written file. Beside each library ``<name>.so`` its SHA-256
 is kept in ``<name>.so.sha256``: an entry whose library does not match it (cut short or changed
@@ -19,14 +22,19 @@ but slower; :func:`compiled_source` then returns None and its caller uses its Nu
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import importlib.resources
+import json
 import logging
 import os
+import re
 import shutil
 import subprocess
 import tempfile
 import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from importlib.resources.abc import Traversable
 from pathlib import Path
 
@@ -71,6 +79,37 @@ def compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
 
 
+@dataclass(frozen=True)
+class Interface:
+    """What calling a compiled Function needs without the Function itself: its C name, its
+    inputs and outputs as (name, rows, columns), all dense, and ``extra``, JSON data its builder
+    keeps beside the library (e.g. the node layout of a packed call)."""
+
+    name: str
+    inputs: tuple[tuple[str, int, int], ...]
+    outputs: tuple[tuple[str, int, int], ...]
+    extra: dict = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, fn: ca.Function, extra: dict | None = None) -> Interface:
+        for kind, n, sparsity, name in (("input", fn.n_in(), fn.sparsity_in, fn.name_in),
+                                        ("output", fn.n_out(), fn.sparsity_out, fn.name_out)):
+            for i in range(n):
+                if not sparsity(i).is_dense():
+                    raise ValueError(f"{kind} {name(i)} of {fn.name()} is not dense")
+        return cls(fn.name(), tuple((fn.name_in(i), *fn.size_in(i)) for i in range(fn.n_in())),
+                   tuple((fn.name_out(i), *fn.size_out(i)) for i in range(fn.n_out())), dict(extra or {}))
+
+    def to_json(self) -> str:
+        return json.dumps({"name": self.name, "inputs": self.inputs, "outputs": self.outputs, "extra": self.extra})
+
+    @classmethod
+    def from_json(cls, text: str) -> Interface:
+        d = json.loads(text)
+        return cls(str(d["name"]), tuple((str(n), int(r), int(c)) for n, r, c in d["inputs"]),
+                   tuple((str(n), int(r), int(c)) for n, r, c in d["outputs"]), dict(d["extra"]))
+
+
 class DirectFunction:
     """Calls a compiled CasADi function through its C entry point with preallocated buffers.
 
@@ -85,18 +124,16 @@ class DirectFunction:
     costs.
     """
 
-    def __init__(self, fn: ca.Function, library: str | None):
-        self.name = fn.name()
-        for i in range(fn.n_in()):
-            if not fn.sparsity_in(i).is_dense():
-                raise ValueError(f"input {fn.name_in(i)} of {self.name} is not dense")
-        for i in range(fn.n_out()):
-            if not fn.sparsity_out(i).is_dense():
-                raise ValueError(f"output {fn.name_out(i)} of {self.name} is not dense")
-        self.inp = [np.zeros(fn.size_in(i), order="F") for i in range(fn.n_in())]
-        self.out = [np.zeros(fn.size_out(i), order="F") for i in range(fn.n_out())]
-        self._in_index = {fn.name_in(i): i for i in range(fn.n_in())}
-        self._out_index = {fn.name_out(i): i for i in range(fn.n_out())}
+    def __init__(self, fn: ca.Function | None, library: str | None, interface: Interface | None = None):
+        iface = interface if interface is not None else Interface.of(fn)
+        if fn is None and library is None:
+            raise ValueError(f"{iface.name}: a DirectFunction needs the Function or its library")
+        self.name = iface.name
+        self.interface = iface
+        self.inp = [np.zeros((r, c), order="F") for _, r, c in iface.inputs]
+        self.out = [np.zeros((r, c), order="F") for _, r, c in iface.outputs]
+        self._in_index = {name: i for i, (name, _, _) in enumerate(iface.inputs)}
+        self._out_index = {name: i for i, (name, _, _) in enumerate(iface.outputs)}
         self._fn = fn
         self._lib = None
         if library is not None:
@@ -271,6 +308,57 @@ def _build(fn: ca.Function, optimize: str, lib: Path) -> None:
         cg = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False, "mex": False})
         cg.add(fn)
         _compile(compiler(), (optimize,) + CFLAGS, Path(cg.generate(tmp + os.sep)), lib)
+
+
+@functools.lru_cache(maxsize=1)
+def source_digest() -> str:
+    """SHA-256 of fwctl's own sources (every ``.py`` and ``.c`` file of the package, by path and
+    content): with it in the key, a cache entry named by what builds it (:func:`compiled_named`)
+    is rebuilt whenever any of fwctl's code changes."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".c") and p.is_file()):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def compiled_named(identity: str, build: Callable[[], ca.Function], *, optimize: str = "-O1",
+                   extra: Callable[[ca.Function], dict] | None = None) -> tuple[DirectFunction, dict]:
+    """Like :func:`compiled_direct` for the Function ``build()``, keyed by ``identity`` (what builds
+    it, with its arguments, e.g. ``"nmpc_linearization_N10_s1"``) and :func:`source_digest`
+    instead of the Function's serialisation, so that a cache hit neither builds nor serialises
+    the Function (for the flat inversion that is ~1 s of symbolic work per process). Its
+    :class:`Interface` is kept beside the library (``<name>.so.json``, with ``extra(fn)``) and
+    returned as ``info["interface"]``; an entry without a readable one is rebuilt."""
+    if compiler() is None:
+        fn = build()
+        iface = Interface.of(fn, extra(fn) if extra else None)
+        return DirectFunction(fn, None, iface), {"compiled": False, "cached": False, "library": None,
+                                                 "interface": iface}
+    flags = (optimize,) + CFLAGS
+    key = hashlib.sha256(f"named:{identity}".encode() + source_digest().encode()
+                         + " ".join((compiler(),) + flags).encode() + ca.__version__.encode()
+                         + _cpu_id().encode()).hexdigest()[:16]
+    lib = cache_dir() / f"{re.sub(r'[^A-Za-z0-9_]+', '_', identity)}_{key}.so"
+    iface_path = lib.with_name(lib.name + ".json")
+
+    def build_entry() -> None:
+        fn = build()
+        iface = Interface.of(fn, extra(fn) if extra else None)
+        _build(fn, optimize, lib)
+        tmp = iface_path.with_name(f"{iface_path.name}.{os.getpid()}.tmp")
+        tmp.write_text(iface.to_json(), encoding="utf-8")
+        os.replace(tmp, iface_path)
+
+    def load() -> DirectFunction:
+        try:
+            iface = Interface.from_json(iface_path.read_text(encoding="utf-8"))
+        except (ValueError, KeyError, TypeError) as exc:
+            raise OSError(f"unreadable interface {iface_path.name} ({exc})") from None
+        return DirectFunction(None, str(lib), iface)
+
+    direct, cached = _cached(lib, build_entry, load)
+    return direct, {"compiled": True, "cached": cached, "library": str(lib), "interface": direct.interface}
 
 
 def compiled(fn: ca.Function, *, optimize: str = "-O1") -> tuple[ca.Function, dict]:

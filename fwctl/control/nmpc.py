@@ -46,7 +46,7 @@ import daqp
 import numpy as np
 
 from fwctl.aircraft import Aircraft
-from fwctl.codegen import compiled_direct, compiled_source
+from fwctl.codegen import compiled_named, compiled_source
 from fwctl.control.config import NMPCConfig, substeps_for
 from fwctl.model.airdata import air_data_expr
 from fwctl.model.dynamics import NP, rk4_expr
@@ -326,8 +326,10 @@ class NMPC:
         self.control_period_s = control_period_s
         self.substeps = rk4_substeps(aircraft, cfg)
         t0 = time.perf_counter()
-        self._lin, info_lin = compiled_direct(linearization_function(self.N, self.substeps), optimize="-O2")
-        self._kkt, info_kkt = compiled_direct(kkt_check_function(self.N, self.substeps))
+        N, s = self.N, self.substeps
+        self._lin, info_lin = compiled_named(f"fwctl_nmpc_lin_N{N}_s{s}", lambda: linearization_function(N, s),
+                                             optimize="-O2")
+        self._kkt, info_kkt = compiled_named(f"fwctl_nmpc_kkt_N{N}_s{s}", lambda: kkt_check_function(N, s))
         self.build_info = {"compiled": info_lin["compiled"], "cached": info_lin["cached"] and info_kkt["cached"],
                            "libraries": [info_lin["library"], info_kkt["library"]],
                            "build_time_s": time.perf_counter() - t0, "rk4_substeps": self.substeps}

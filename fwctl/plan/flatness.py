@@ -42,6 +42,7 @@ enough to re-run at every control step with the current wind (see benchmarks/ben
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -260,7 +261,7 @@ class ReferenceSample:
 
 
 class _PackedCall:
-    """``fn`` mapped over n nodes behind ONE packed input and ONE packed output vector, called
+    """``build()`` (a Function of one node) mapped over n nodes behind ONE packed input and ONE packed output vector, called
     through a CasADi buffer on persistent NumPy arrays: CasADi's per-argument NumPy conversion
     costs more than a 10-node inversion itself.
 
@@ -269,36 +270,48 @@ class _PackedCall:
     returned as arrays (n, rows) or (n, rows, cols) for outputs with ``cols`` > 1 per node.
     """
 
-    def __init__(self, fn: ca.Function, n: int, node_inputs: tuple[int, ...], compile_c: bool = False):
+    def __init__(self, build: Callable[[], ca.Function], identity: str, n: int, node_inputs: tuple[int, ...],
+                 compile_c: bool = False):
         self.n = n
-        M = fn.map(n, "serial")
-        X = ca.MX.sym("packed", n * sum(node_inputs) + NP + 1)
-        args, i = [], 0
-        for k in node_inputs:
-            args.append(ca.reshape(X[i:i + k * n], k, n))
-            i += k * n
-        args += [X[i:i + NP], X[i + NP]]
-        outs = M(*args)
-        self.out_shapes = [(fn.name_out(k), fn.size1_out(k), fn.size2_out(k)) for k in range(fn.n_out())]
-        F = ca.Function(f"{fn.name()}_packed_{n}", [X], [ca.vertcat(*[ca.vec(ca.densify(o)) for o in outs])],
-                        ["packed_inputs"], ["packed_outputs"])
         self.node_inputs = node_inputs
-        self._fn = F
-        if compile_c:
-            # compiled once per machine and cached on disk (fwctl.codegen)
-            from fwctl.codegen import compiled_direct
 
-            direct, _ = compiled_direct(F)
+        def packed() -> ca.Function:
+            fn = build()
+            M = fn.map(n, "serial")
+            X = ca.MX.sym("packed", n * sum(node_inputs) + NP + 1)
+            args, i = [], 0
+            for k in node_inputs:
+                args.append(ca.reshape(X[i:i + k * n], k, n))
+                i += k * n
+            args += [X[i:i + NP], X[i + NP]]
+            outs = M(*args)
+            shapes = [(fn.name_out(k), fn.size1_out(k), fn.size2_out(k)) for k in range(fn.n_out())]
+            F = ca.Function(f"{fn.name()}_packed_{n}", [X], [ca.vertcat(*[ca.vec(ca.densify(o)) for o in outs])],
+                            ["packed_inputs"], ["packed_outputs"])
+            self._shapes = shapes
+            return F
+
+        if compile_c:
+            # compiled once per machine and cached on disk (fwctl.codegen); a cached library is
+            # loaded without building the Function
+            from fwctl.codegen import compiled_named
+
+            direct, info = compiled_named(f"{identity}_packed_{n}", packed,
+                                          extra=lambda F: {"out_shapes": self._shapes})
+            self.out_shapes = [tuple(x) for x in info["interface"].extra["out_shapes"]]
             self.xin = direct.input("packed_inputs")[:, 0]
             self.xout = direct.output("packed_outputs")[:, 0]
             self._eval = direct.evaluate
         else:
+            F = packed()
+            self.out_shapes = self._shapes
             i_in, i_out = F.index_in("packed_inputs"), F.index_out("packed_outputs")
             self.xin = np.zeros(F.nnz_in(i_in))
             self.xout = np.zeros(F.nnz_out(i_out))
             self._buf, self._eval = F.buffer()
             self._buf.set_arg(i_in, memoryview(self.xin))
             self._buf.set_res(i_out, memoryview(self.xout))
+            self._fn = F
 
     def __call__(self, blocks, params: np.ndarray, has_rudder: float) -> dict[str, np.ndarray]:
         n, i = self.n, 0
@@ -341,7 +354,7 @@ class _BlockedCall:
         return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
-_PACKED: dict[tuple[str, int, bool], _PackedCall] = {}
+_PACKED: dict[tuple[str, tuple, int, bool], _PackedCall] = {}
 
 EXACT_NODES_MAX = 16
 """Compiled calls of up to this many nodes (the controller's horizon) get a library of their own
@@ -349,15 +362,18 @@ size; longer ones (a plan's dense sample, any length) run :data:`NODE_BLOCK` nod
 NODE_BLOCK = 64
 
 
-def _packed_call(fn: ca.Function, n: int, node_inputs: tuple[int, ...], jit: bool) -> _PackedCall | _BlockedCall:
-    """Process-wide cache of packed, mapped (and optionally compiled) Functions; a compiled call of
-    more than :data:`EXACT_NODES_MAX` nodes is blocked (:class:`_BlockedCall`)."""
+def _packed_call(builder: Callable[..., ca.Function], args: tuple, n: int, node_inputs: tuple[int, ...],
+                 jit: bool) -> _PackedCall | _BlockedCall:
+    """Process-wide cache of packed, mapped (and optionally compiled) Functions of
+    ``builder(*args)``; a compiled call of more than :data:`EXACT_NODES_MAX` nodes is blocked
+    (:class:`_BlockedCall`)."""
     if jit and n > EXACT_NODES_MAX and n != NODE_BLOCK:
-        return _BlockedCall(_packed_call(fn, NODE_BLOCK, node_inputs, jit), n)
-    key = (fn.name(), n, jit)
+        return _BlockedCall(_packed_call(builder, args, NODE_BLOCK, node_inputs, jit), n)
+    key = (builder.__name__, args, n, jit)
     pc = _PACKED.get(key)
     if pc is None:
-        pc = _PackedCall(fn, n, node_inputs, compile_c=jit)
+        identity = "_".join([f"flat_{builder.__name__}", *map(str, args)])
+        pc = _PackedCall(functools.partial(builder, *args), identity, n, node_inputs, compile_c=jit)
         _PACKED[key] = pc
     return pc
 
@@ -424,7 +440,7 @@ class FlatInversion:
         else:
             z0 = np.broadcast_to(self.z_trim, (n, NZ))
             mode = self.cold if mode is None else mode
-        pc = _packed_call(inversion_function(*mode), n, (NZ, JET_SIZE, JET_SIZE, JET_SIZE, 3), self.jit)
+        pc = _packed_call(inversion_function, tuple(mode), n, (NZ, JET_SIZE, JET_SIZE, JET_SIZE, 3), self.jit)
         out = pc((z0, jet, jm, jp, w), self.params, self.has_rudder)
         return self._sample(p, jet, w, out)
 
@@ -453,7 +469,7 @@ class FlatInversion:
         jet = np.asarray(jet, dtype=float).reshape(n, JET_SIZE)
         w = np.broadcast_to(np.asarray(wind, dtype=float).reshape(-1, 3), (n, 3))
         z0 = np.broadcast_to(self.z_trim, (n, NZ)) if z0 is None else np.asarray(z0, dtype=float)
-        pc = _packed_call(newton_function(int(iterations)), n, (NZ, 2 * N_ANGLES, JET_SIZE, 3), self.jit)
+        pc = _packed_call(newton_function, (int(iterations),), n, (NZ, 2 * N_ANGLES, JET_SIZE, 3), self.jit)
         out = pc((z0, rates, jet, w), self.params, self.has_rudder)
         return self._sample(p, jet, w, out, rates)
 
@@ -466,7 +482,7 @@ class FlatInversion:
         jet = np.asarray(jet, dtype=float).reshape(n, JET_SIZE)
         w = np.broadcast_to(np.asarray(wind, dtype=float).reshape(-1, 3), (n, 3))
         z = np.asarray(z, dtype=float).reshape(n, NZ)
-        pc = _packed_call(residual_function(), n, (NZ, 2 * N_ANGLES, JET_SIZE, 3), self.jit)
+        pc = _packed_call(residual_function, (), n, (NZ, 2 * N_ANGLES, JET_SIZE, 3), self.jit)
         out = pc((z, rates, jet, w), self.params, self.has_rudder)
         r = out["residual"]
         out["_z"] = z.copy()

@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from fwctl.aircraft import AERO_COEFFICIENTS, Aircraft
-from fwctl.codegen import compiled_direct
+from fwctl.codegen import compiled_named
 from fwctl.errors import SolverError
 from fwctl.model.dynamics import NP, forces_function, rk4_expr
 from fwctl.model.layout import NU, NX, STATE, orthonormalize
@@ -41,20 +41,25 @@ def _plant_step_function(n: int):
     with the outputs :data:`MEASURED`. Both compiled (shared by every plant of that step count)."""
     key = ("rk4", n)
     if key not in _PLANT_CACHE:
-        x, p = ca.SX.sym("x", NX), ca.SX.sym("params", NP)
-        U, W, h = ca.SX.sym("U", NU, n), ca.SX.sym("W", 3, n), ca.SX.sym("h")
-        step = ca.Function("rk4_1", [x, U[:, 0], W[:, 0], p, h], [rk4_expr(x, U[:, 0], W[:, 0], p, h, 1)])
-        xk = x
-        for i in range(n):
-            xk = step(xk, U[:, i], W[:, i], p, h)
-        f = ca.Function(f"fwctl_plant_rk4_x{n}", [x, U, W, p, h], [xk], ["x", "U", "W", "params", "h"], ["x_next"])
-        _PLANT_CACHE[key] = compiled_direct(f)[0]
+        def build_step() -> ca.Function:
+            x, p = ca.SX.sym("x", NX), ca.SX.sym("params", NP)
+            U, W, h = ca.SX.sym("U", NU, n), ca.SX.sym("W", 3, n), ca.SX.sym("h")
+            step = ca.Function("rk4_1", [x, U[:, 0], W[:, 0], p, h], [rk4_expr(x, U[:, 0], W[:, 0], p, h, 1)])
+            xk = x
+            for i in range(n):
+                xk = step(xk, U[:, i], W[:, i], p, h)
+            return ca.Function(f"fwctl_plant_rk4_x{n}", [x, U, W, p, h], [xk], ["x", "U", "W", "params", "h"],
+                               ["x_next"])
+
+        _PLANT_CACHE[key] = compiled_named(f"fwctl_plant_rk4_x{n}", build_step)[0]
     if "forces" not in _PLANT_CACHE:
-        x, u, w, p = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("wind", 3), ca.SX.sym("params", NP)
-        outs = forces_function().call({"x": x, "u": u, "wind": w, "params": p})
-        g = ca.Function("fwctl_plant_forces", [x, u, w, p], [outs[k] for k in MEASURED],
-                        ["x", "u", "wind", "params"], list(MEASURED))
-        _PLANT_CACHE["forces"] = compiled_direct(g)[0]
+        def build_forces() -> ca.Function:
+            x, u, w, p = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("wind", 3), ca.SX.sym("params", NP)
+            outs = forces_function().call({"x": x, "u": u, "wind": w, "params": p})
+            return ca.Function("fwctl_plant_forces", [x, u, w, p], [outs[k] for k in MEASURED],
+                               ["x", "u", "wind", "params"], list(MEASURED))
+
+        _PLANT_CACHE["forces"] = compiled_named("fwctl_plant_forces", build_forces)[0]
     return _PLANT_CACHE[key], _PLANT_CACHE["forces"]
 
 

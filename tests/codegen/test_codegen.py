@@ -166,3 +166,41 @@ def test_a_cut_hand_written_library_is_rebuilt(monkeypatch, tmp_path):
     lib, size = _damaged_entry(monkeypatch, tmp_path, lambda: Path(compiled_source(CONDENSE_C)._name), "cut")
     assert compiled_source(CONDENSE_C) is not None
     assert lib.stat().st_size == size
+
+
+@needs_cc
+@pytest.mark.parametrize("damage", [None, "no-interface", "bad-interface"])
+def test_a_named_entry_loads_without_building_the_function(monkeypatch, tmp_path, damage):
+    """compiled_named: the first call builds the Function and compiles it; a later call (a new
+    process, as here with a fresh call) loads the library and its recorded interface without
+    calling the builder; an entry whose interface is missing or unreadable is rebuilt."""
+    from pathlib import Path
+
+    from fwctl.codegen import compiled_named
+
+    monkeypatch.setenv("FWCTL_CACHE_DIR", str(tmp_path))
+    builds = []
+
+    def build():
+        builds.append(1)
+        return _function()
+
+    first, info = compiled_named("fwctl_test_named", build, extra=lambda fn: {"n_in": fn.n_in()})
+    assert builds == [1] and not info["cached"] and info["interface"].extra == {"n_in": 2}
+    iface = Path(info["library"] + ".json")
+    if damage == "no-interface":
+        iface.unlink()
+    elif damage == "bad-interface":
+        iface.write_text("{not json")
+    again, info2 = compiled_named("fwctl_test_named", build, extra=lambda fn: {"n_in": fn.n_in()})
+    assert info2["library"] == info["library"]
+    assert builds == ([1] if damage is None else [1, 1]) and info2["cached"] == (damage is None)
+    assert info2["interface"] == info["interface"]
+    x, y = np.array([0.4, -1.0, 2.5]), np.array([-0.5, 3.0])
+    for direct in (first, again):
+        direct.set("x", x)
+        direct.set("y", y)
+        direct.evaluate()
+        f, J = _function()(x, y)
+        np.testing.assert_allclose(direct.output("f"), f.full(), rtol=1e-14)
+        np.testing.assert_allclose(direct.output("J"), J.full(), rtol=1e-14)
