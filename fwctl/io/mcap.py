@@ -249,6 +249,8 @@ def _command_line() -> str:
     return shlex.join(sys.argv) if sys.argv else ""
 
 
+_BLOCK_ROWS = 1000  # rows of write_row_block written with SIGINT held back
+
 # (channel id, fields, keys incl. t_s, JSON template, schema name) of a flat-row topic
 _Row = tuple[int, tuple[str, ...], tuple[str, ...], str, str]
 
@@ -429,6 +431,42 @@ class ArtifactWriter:
             _GUARD.depth -= 1
         if _GUARD.pending:
             _GUARD.raise_pending()
+
+    def write_row_block(self, topic: str, schema_name: str, fields: tuple[str, ...], t_s: np.ndarray,
+                        values: np.ndarray, *, log_time_s: float | None = None) -> None:
+        """:meth:`write_row` for every row of ``values`` (rows × fields) at the times ``t_s``
+        (s), with the per-row work done once per block; the same messages, byte for byte."""
+        self._check_open()
+        if values.shape[0] == 0:
+            return
+        self.write_row(topic, schema_name, fields, values[0], float(t_s[0]), log_time_s=log_time_s)
+        channel_id, _, keys, template, _ = self._rows[topic]
+        if values.shape[1] + 1 != len(keys):
+            raise ValueError(f"{topic}: {values.shape[1]} values for {len(keys) - 1} fields")
+        times = [float(t) for t in t_s[1:]]
+        if not all(t >= 0.0 and math.isfinite(t) for t in times):
+            raise ValueError(f"{topic}: flight times must be finite and >= 0 s")
+        logs = [_log_time(t) for t in times] if log_time_s is None else [_log_time(float(log_time_s))] * len(times)
+        finite = np.isfinite(values[1:]).all(axis=1).tolist()
+        add = self._writer.add_message
+        for start in range(0, len(times), _BLOCK_ROWS):  # SIGINT is held back one block at a time
+            stop = min(start + _BLOCK_ROWS, len(times))
+            rows = values[1 + start:1 + stop].tolist()
+            _GUARD.depth += 1
+            try:
+                for k in range(start, stop):
+                    vals = rows[k - start]
+                    t = times[k]
+                    if finite[k]:
+                        text = template % (t, *vals)
+                    else:
+                        text = _ENCODER.encode(dict(zip(keys, [t] + [v if math.isfinite(v) else None
+                                                                     for v in vals])))
+                    add(channel_id, logs[k], text.encode(), logs[k])
+            finally:
+                _GUARD.depth -= 1
+            if _GUARD.pending:
+                _GUARD.raise_pending()
 
     def _register_row(self, topic: str, schema_name: str, fields: Sequence[str]) -> _Row:
         fields = tuple(fields)
@@ -906,5 +944,4 @@ def write_rows(writer: ArtifactWriter, topic: str, schema_name: str, fields: tup
     if array.ndim != 2 or array.shape != (times.size, len(fields)):
         raise ValueError(f"{topic}: values must have shape ({times.size}, {len(fields)}), "
                          f"got {array.shape}")
-    for t, row in zip(times.tolist(), array.tolist()):
-        writer.write_row(topic, schema_name, fields, row, t, log_time_s=log_time_s)
+    writer.write_row_block(topic, schema_name, fields, times, array, log_time_s=log_time_s)

@@ -658,3 +658,30 @@ def test_100k_rows_round_trip(tmp_path):
     table = read_artifact(path).table(topics.COMMAND)
     np.testing.assert_array_equal(table["thrust_sp"], values[:, -1])
     np.testing.assert_array_equal(table["t_s"], t)
+
+
+def test_write_rows_gives_the_messages_of_write_row_one_by_one(tmp_path):
+    """The block path of write_rows (what every flight record uses) writes the same messages,
+    byte for byte and at the same log times, as write_row called row by row; non-finite values
+    become null in both, and with log_time_s every row is logged then."""
+    from fwctl.io.mcap import write_rows
+
+    rng = np.random.default_rng(1)
+    fields = ("a_m", "b_m_s", "c_rad")
+    t = np.arange(2500) * 0.01
+    v = rng.standard_normal((t.size, 3))
+    v[7, 1] = np.nan
+    v[1500, 0] = np.inf
+    for log_time in (None, 30.0):
+        paths = [tmp_path / f"one_{log_time}.mcap", tmp_path / f"block_{log_time}.mcap"]
+        with ArtifactWriter(paths[0], kind="sim", metadata={"command_line": "x"}) as w:
+            for tk, row in zip(t, v):
+                w.write_row("/r", "fwctl.Test", fields, row, float(tk), log_time_s=log_time)
+        with ArtifactWriter(paths[1], kind="sim", metadata={"command_line": "x"}) as w:
+            write_rows(w, "/r", "fwctl.Test", fields, t, v, log_time_s=log_time)
+        msgs = []
+        for p in paths:
+            with open(p, "rb") as f:
+                msgs.append([(m.log_time, m.publish_time, m.data) for _, _, m in make_reader(f).iter_messages()])
+        assert len(msgs[0]) == t.size and msgs[0] == msgs[1]
+        assert json.loads(msgs[1][7][2])["b_m_s"] is None and json.loads(msgs[1][1500][2])["a_m"] is None
