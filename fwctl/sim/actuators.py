@@ -180,10 +180,7 @@ class ActuatorModel:
             self._dt = dt_s
             self._alpha = [1.0 if tau == 0.0 else -math.expm1(-dt_s / tau) for tau in self._tau]
             self._max_step = [r * dt_s if dt_s > 0.0 else 0.0 for r in self._rate]
-        u = self._ul
         sat = self._sat
-        rl = self._rl
-        alpha, max_step = self._alpha, self._max_step
         clamped = self._clamped
         for i, (c, lo, hi) in enumerate(zip(cmd, self._lo, self._hi)):
             if c != c:
@@ -195,31 +192,23 @@ class ActuatorModel:
             else:
                 sat[i] = False
             clamped[i] = c
-            d = alpha[i] * (c - u[i])
-            m = max_step[i]
-            if d > m:
-                d, rl[i] = m, True
-            elif d < -m:
-                d, rl[i] = -m, True
-            else:
-                rl[i] = False
-            v = u[i] + d
-            u[i] = lo if v < lo else (hi if v > hi else v)
-        return np.array(u)
+        self._advance(1)
+        return np.array(self._ul)
 
     def fill(self, u_cmd, dt_s: float, out: np.ndarray) -> np.ndarray:
         """``out.shape[1]`` steps of ``dt_s`` (s) under the one command ``u_cmd``: column i of
         ``out`` (channels × steps) is the applied input after step i, as ``step`` called that many
         times gives it."""
-        out[:, 0] = self.step(u_cmd, dt_s)  # checks the command once, sets the step's constants
-        n = out.shape[1]
-        if n == 1:
-            return out
-        cmd = self._clamped  # the command as the first step clamped it
+        out[:, 0] = self.step(u_cmd, dt_s)  # checks and clamps the command once, sets the constants
+        self._advance(out.shape[1] - 1, out[:, 1:])
+        return out
+
+    def _advance(self, n: int, out: np.ndarray | None = None) -> None:
+        """n steps of the lag and rate limit towards the clamped command (``out[:, k]``: the
+        applied inputs after step k)."""
         u, rl = self._ul, self._rl
-        alpha, max_step = self._alpha, self._max_step
-        chans = tuple(zip(range(self._n), cmd, self._lo, self._hi, alpha, max_step))
-        for k in range(1, n):
+        chans = tuple(zip(range(self._n), self._clamped, self._lo, self._hi, self._alpha, self._max_step))
+        for k in range(n):
             for i, c, lo, hi, a, m in chans:
                 d = a * (c - u[i])
                 if d > m:
@@ -230,8 +219,8 @@ class ActuatorModel:
                     rl[i] = False
                 v = u[i] + d
                 u[i] = lo if v < lo else (hi if v > hi else v)
-            out[:, k] = u
-        return out
+            if out is not None:
+                out[:, k] = u
 
     def __repr__(self) -> str:
         return (f"ActuatorModel(names={self.names}, lower={self.lower.tolist()}, "
