@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO, NamedTuple
 
 import numpy as np
+import zstandard
 
 from fwctl import __version__
 from fwctl.errors import ArtifactError, FwctlWarning
@@ -792,6 +793,10 @@ _OP_MESSAGE = 0x05
 _OP_CHUNK = 0x06
 _OP_ATTACHMENT = 0x09
 _OP_METADATA = 0x0C
+_RECORDS_READ = frozenset((_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK,
+                           _OP_ATTACHMENT, _OP_METADATA))
+"""The opcodes :func:`_take_record` reads; every other record is skipped unread."""
+
 _RECORD = struct.Struct("<BQ")  # opcode, content length
 _MESSAGE = struct.Struct("<HIQ")  # channel id, sequence, log time (then publish time and the data)
 _MESSAGE_DATA = 2 + 4 + 8 + 8  # offset of a message's data in its record content
@@ -910,9 +915,7 @@ def _chunk_records(content: bytes, rec: _Records) -> None:
     _, _, size, crc = r.unpack(_CHUNK)
     compression = r.string()
     data = r.bytes8()
-    if compression == "zstd":
-        import zstandard  # its errors mean a damaged chunk (the caller's except clause)
-
+    if compression == "zstd":  # a zstandard.ZstdError means a damaged chunk (see _scan_records)
         data = zstandard.decompress(data, size)
     elif compression:  # the mcap writer's other codec, lz4: fwctl writes zstd
         raise _Damage(f"a chunk uses compression {compression!r}, which fwctl does not read")
@@ -924,12 +927,13 @@ def _chunk_records(content: bytes, rec: _Records) -> None:
     channels: list[_Channel] = []
     record = _RECORD.unpack_from
     message = _MESSAGE.unpack_from
+    head = _RECORD.size
     end = len(data)
     pos = 0
     log_time = None
     while pos < end:
         opcode, length = record(data, pos)
-        start = pos + 9
+        start = pos + head
         pos = start + length
         if pos > end:
             raise _Damage("a record runs past the end of its chunk")
@@ -984,7 +988,8 @@ def _take_record(p: Path, opcode: int, content: bytes, rec: _Records) -> bool:
         rec.metadata.setdefault(name, {}).update(r.string_map())
     elif opcode == _OP_ATTACHMENT:
         r = _Fields(content)
-        r.u64(), r.u64()  # log time, create time
+        r.u64()  # log time
+        r.u64()  # create time
         name = r.string()
         r.string()  # media type
         rec.attachments[name] = r.bytes8()
@@ -1019,8 +1024,6 @@ def _scan_records(p: Path, f: BinaryIO, size: int) -> _Records:
     The first record must be a header written by fwctl (else ArtifactError); chunks are
     decompressed and CRC-checked, a bad one ends the pass with ``damage`` set.
     """
-    import zstandard
-
     rec = _Records()
     pos = len(MCAP_MAGIC)
     f.seek(pos)
@@ -1063,11 +1066,6 @@ def _scan_records(p: Path, f: BinaryIO, size: int) -> _Records:
     if rec.library is None:
         raise ArtifactError(f"damaged MCAP file ({rec.damage or 'empty'})", path=p)
     return rec
-
-
-_RECORDS_READ = frozenset((_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK,
-                           _OP_ATTACHMENT, _OP_METADATA))
-"""The opcodes :func:`_take_record` reads; every other record is skipped unread."""
 
 
 def _messages_by_topic(p: Path, rec: _Records) -> tuple[dict[str, str], dict[str, dict[str, Any]],
