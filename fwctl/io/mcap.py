@@ -917,8 +917,17 @@ def _chunk_records(content: bytes, rec: _Records) -> None:
     data = r.bytes8()
     if compression == "zstd":  # a zstandard.ZstdError means a damaged chunk (see _scan_records)
         data = zstandard.decompress(data, size)
-    elif compression:  # the mcap writer's other codec, lz4: fwctl writes zstd
-        raise _Damage(f"a chunk uses compression {compression!r}, which fwctl does not read")
+    elif compression == "lz4":  # MCAP's other codec (fwctl writes zstd): read when lz4 is installed
+        try:
+            import lz4.frame
+        except ImportError:
+            raise _Damage("a chunk is lz4-compressed and the lz4 package is not installed") from None
+        try:
+            data = lz4.frame.decompress(data)
+        except RuntimeError:
+            raise _Damage("a chunk cannot be decompressed") from None
+    elif compression:
+        raise _Damage(f"a chunk uses compression {compression!r}, which MCAP does not define")
     if crc != 0 and zlib.crc32(data) != crc:
         raise _Damage("a chunk fails its CRC check")
 

@@ -725,3 +725,24 @@ def test_write_rows_gives_the_messages_of_write_row_one_by_one(tmp_path):
                 msgs.append([(m.log_time, m.publish_time, m.data) for _, _, m in make_reader(f).iter_messages()])
         assert len(msgs[0]) == t.size and msgs[0] == msgs[1]
         assert json.loads(msgs[1][7][2])["b_m_s"] is None and json.loads(msgs[1][1500][2])["a_m"] is None
+
+
+def test_an_lz4_compressed_mcap_reads_like_zstd(tmp_path):
+    """MCAP's other chunk codec: an fwctl artifact whose chunks are lz4 (fwctl writes zstd; the
+    reader before fwctl's own record reader read both) reads the same."""
+    pytest.importorskip("lz4")
+    from mcap.writer import CompressionType
+
+    from fwctl.io.mcap import LIBRARY
+
+    path = tmp_path / "lz4.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f, compression=CompressionType.LZ4)
+        w.start(library=LIBRARY)
+        sid = w.register_schema("fwctl.T", "jsonschema", b'{"type":"object"}')
+        cid = w.register_channel("/t", "json", sid)
+        for k in range(50):
+            w.add_message(cid, k * 10_000_000, json.dumps({"t_s": k * 0.01, "x_m": float(k)}).encode(), k * 10_000_000)
+        w.finish()
+    rows = read_artifact(path).messages("/t")
+    assert [r["x_m"] for _, r in rows] == [float(k) for k in range(50)]
