@@ -10,8 +10,8 @@ the compiler command, the CasADi version and the CPU, so a change of model code 
 rebuilds and everything else reuses the library. The Functions fwctl builds itself (the plant,
 the NMPC, the flat inversion) are instead keyed by what builds them and a hash of fwctl's
 sources (:func:`compiled_named`): a cached entry is then loaded with the interface recorded
-beside it, without building the Function (the symbolic work alone took ~1.5 s per process). Location: ``$FWCTL_CACHE_DIR`` or
-``~/.cache/fwctl``. Libraries are written to a temporary name and renamed into place, so
+beside it, without building the Function (the symbolic work alone took ~1.5 s per process).
+Location: ``$FWCTL_CACHE_DIR`` or ``~/.cache/fwctl``. Libraries are written to a temporary name and renamed into place, so
 concurrent builds never load a half-written file. Beside each library ``<name>.so`` its SHA-256
 is kept in ``<name>.so.sha256``: an entry whose library does not match it (cut short or changed
 on disk, or written before the hash was kept) is rebuilt, and so is one that fails to load. Without a C compiler (or with

@@ -257,6 +257,15 @@ def _command_line() -> str:
 
 _BLOCK_ROWS = 1000  # rows of write_row_block written with SIGINT held back
 
+
+def _row_text(template: str, keys: tuple[str, ...], t: float, vals: list[float]) -> str:
+    """The JSON text of one flat row: time ``t`` and ``vals`` under ``keys``; non-finite values
+    are null."""
+    if math.isfinite(sum(vals)):
+        # Fast path: all values finite, so "%.17g" (exact for float64) is valid JSON.
+        return template % (t, *vals)
+    return _ENCODER.encode(dict(zip(keys, [t] + [v if math.isfinite(v) else None for v in vals])))
+
 # (channel id, fields, keys incl. t_s, JSON template, schema name) of a flat-row topic
 _Row = tuple[int, tuple[str, ...], tuple[str, ...], str, str]
 
@@ -427,13 +436,7 @@ class ArtifactWriter:
             raise ValueError(f"{topic}: {len(vals)} values for {len(keys) - 1} fields")
         t = float(t_s)
         log_time = _log_time(t if log_time_s is None else float(log_time_s))
-        if math.isfinite(sum(vals)):
-            # Fast path: all values finite, so "%.17g" (exact for float64) is valid JSON.
-            text = template % (t, *vals)
-        else:
-            vals.insert(0, t)
-            text = _ENCODER.encode(dict(zip(keys, [v if math.isfinite(v) else None
-                                                   for v in vals])))
+        text = _row_text(template, keys, t, vals)
         _GUARD.depth += 1
         try:
             self._writer.add_message(channel_id, log_time, text.encode(), log_time)
@@ -454,10 +457,7 @@ class ArtifactWriter:
         if values.shape[1] + 1 != len(keys):
             raise ValueError(f"{topic}: {values.shape[1]} values for {len(keys) - 1} fields")
         times = [float(t) for t in t_s[1:]]
-        if not all(t >= 0.0 and math.isfinite(t) for t in times):
-            raise ValueError(f"{topic}: flight times must be finite and >= 0 s")
         logs = [_log_time(t) for t in times] if log_time_s is None else [_log_time(float(log_time_s))] * len(times)
-        finite = np.isfinite(values[1:]).all(axis=1).tolist()
         add = self._writer.add_message
         for start in range(0, len(times), _BLOCK_ROWS):  # SIGINT is held back one block at a time
             stop = min(start + _BLOCK_ROWS, len(times))
@@ -465,14 +465,7 @@ class ArtifactWriter:
             _GUARD.depth += 1
             try:
                 for k in range(start, stop):
-                    vals = rows[k - start]
-                    t = times[k]
-                    if finite[k]:
-                        text = template % (t, *vals)
-                    else:
-                        text = _ENCODER.encode(dict(zip(keys, [t] + [v if math.isfinite(v) else None
-                                                                     for v in vals])))
-                    add(channel_id, logs[k], text.encode(), logs[k])
+                    add(channel_id, logs[k], _row_text(template, keys, times[k], rows[k - start]).encode(), logs[k])
             finally:
                 _GUARD.depth -= 1
             if _GUARD.pending:

@@ -122,6 +122,7 @@ def make_state(p, v, R, omega) -> np.ndarray:
 
 _NEAR_ORTHOGONAL = 1e-4  # max |RᵀR − I| under which the Newton-Schulz iteration is used
 _ORTHOGONAL_TOL = 1e-15
+_EYE3 = np.eye(3)
 
 
 def orthonormalize(x: np.ndarray) -> np.ndarray:
@@ -133,19 +134,17 @@ def orthonormalize(x: np.ndarray) -> np.ndarray:
     R = rotation_from_state(x)
     y = np.array(x, dtype=float, copy=True)
     if R.ndim == 2:
-        E = R.T @ R - _EYE3
-        err = float(np.abs(E).max())
+        RtR = R.T @ R
+        err = float(np.abs(RtR - _EYE3).max())
         if err <= _NEAR_ORTHOGONAL:
             for _ in range(4):
                 if err <= _ORTHOGONAL_TOL:
                     break
-                R = R @ (1.5 * _EYE3 - 0.5 * (R.T @ R))
-                err = float(np.abs(R.T @ R - _EYE3).max())
+                R = R @ (1.5 * _EYE3 - 0.5 * RtR)
+                RtR = R.T @ R
+                err = float(np.abs(RtR - _EYE3).max())
             y[STATE.slice("R")] = rotation_to_block(R)
             return y
     U, _, Vt = np.linalg.svd(R)
     y[..., STATE.slice("R")] = rotation_to_block(U @ Vt)
     return y
-
-
-_EYE3 = np.eye(3)

@@ -261,9 +261,9 @@ class ReferenceSample:
 
 
 class _PackedCall:
-    """``build()`` (a Function of one node) mapped over n nodes behind ONE packed input and ONE packed output vector, called
-    through a CasADi buffer on persistent NumPy arrays: CasADi's per-argument NumPy conversion
-    costs more than a 10-node inversion itself.
+    """``build()`` (a Function of one node) mapped over n nodes behind ONE packed input and ONE
+    packed output vector, called through a CasADi buffer on persistent NumPy arrays: CasADi's
+    per-argument NumPy conversion costs more than a 10-node inversion itself.
 
     ``node_inputs``: rows per node of each node-wise input (filled node-major); the last two
     inputs of ``fn`` are the parameter vector and has_rudder, shared by all nodes. Outputs are
@@ -311,7 +311,7 @@ class _PackedCall:
             self._buf, self._eval = F.buffer()
             self._buf.set_arg(i_in, memoryview(self.xin))
             self._buf.set_res(i_out, memoryview(self.xout))
-            self._fn = F
+            self._fn = F  # the Function the buffer evaluates, kept alive with it
 
     def __call__(self, blocks, params: np.ndarray, has_rudder: float) -> dict[str, np.ndarray]:
         n, i = self.n, 0

@@ -316,32 +316,43 @@ class DrydenTurbulence:
             if dist == 0.0:
                 return  # frozen field: no distance flown
             raise ConfigError(f"Dryden step needs dt_s >= 0, got {dt_s!r}")
-        n0, n1, n2, n3, n4 = self._normals()
-        su = self.sigmas_m_s[0]  # the transverse sigmas scale the output (gust_body), not the state
+        self._advance(1, *self._discretise(dist))
+
+    def _discretise(self, dist: float) -> tuple[tuple, tuple, tuple]:
+        """The exact discretisation of the three channels over ``dist`` m flown (cached for the
+        last distance): (u: (h, e^-h, √(1 − e^-2h))), (v and w: :meth:`_second_order`)."""
         lu, lv, lw = self.lengths_m
         # longitudinal: AR(1) with exact stationary variance sigma_u^2
         hu = dist / lu
         cu = self._cache_u
         if cu[0] != hu:
-            e = math.exp(-hu)
-            cu = self._cache_u = (hu, e, math.sqrt(-math.expm1(-2.0 * hu)))
-        self._u = cu[1] * self._u + su * cu[2] * n0
-        # transverse channels
+            cu = self._cache_u = (hu, math.exp(-hu), math.sqrt(-math.expm1(-2.0 * hu)))
         hv = dist / lv
         cv = self._cache_v
         if cv[0] != hv:
             cv = self._cache_v = self._second_order(hv)
-        z1 = self._v1
-        self._v1 = cv[1] * z1 + cv[3] * n1
-        self._v2 = cv[1] * (cv[2] * z1 + self._v2) + cv[4] * n1 + cv[5] * n2
         hw = dist / lw
-        cw = self._cache_w if self._cache_w[0] == hw else None
-        if cw is None:
-            cw = cv if hw == hv else self._second_order(hw)
-            self._cache_w = cw
-        z1 = self._w1
-        self._w1 = cw[1] * z1 + cw[3] * n3
-        self._w2 = cw[1] * (cw[2] * z1 + self._w2) + cw[4] * n3 + cw[5] * n4
+        cw = self._cache_w
+        if cw[0] != hw:
+            cw = self._cache_w = cv if hw == hv else self._second_order(hw)
+        return cu, cv, cw
+
+    def _advance(self, n: int, cu: tuple, cv: tuple, cw: tuple, out: np.ndarray | None = None) -> None:
+        """n steps of the filters with one discretisation; ``out[:, i]`` (when given) is the body
+        gust before step i."""
+        eu, gu = cu[1], self.sigmas_m_s[0] * cu[2]  # the transverse sigmas scale gust_body, not the state
+        sv3, sw3 = _SQRT3 * self.sigmas_m_s[1], _SQRT3 * self.sigmas_m_s[2]
+        u, v1, v2, w1, w2 = self._u, self._v1, self._v2, self._w1, self._w2
+        for i in range(n):
+            if out is not None:
+                out[0, i] = u
+                out[1, i] = sv3 * (v1 + _C2 * v2)
+                out[2, i] = sw3 * (w1 + _C2 * w2)
+            n0, n1, n2, n3, n4 = self._normals()
+            u = eu * u + gu * n0
+            v1, v2 = cv[1] * v1 + cv[3] * n1, cv[1] * (cv[2] * v1 + v2) + cv[4] * n1 + cv[5] * n2
+            w1, w2 = cw[1] * w1 + cw[3] * n3, cw[1] * (cw[2] * w1 + w2) + cw[4] * n3 + cw[5] * n4
+        self._u, self._v1, self._v2, self._w1, self._w2 = u, v1, v2, w1, w2
 
     def gust_body(self) -> tuple[float, float, float]:
         """Current gust (u_g, v_g, w_g) in body axes FRD, m/s."""
@@ -376,23 +387,8 @@ class DrydenTurbulence:
             for i in range(n):
                 out[:, i] = self.gust_body()
                 self.step(dt_s)
-        else:
-            # step() n times with its discretisation computed once (the airspeed is held)
-            out[:, 0] = self.gust_body()
-            self.step(dt_s)
-            cu, cv, cw = self._cache_u, self._cache_v, self._cache_w
-            eu, gu = cu[1], self.sigmas_m_s[0] * cu[2]
-            sv3, sw3 = _SQRT3 * self.sigmas_m_s[1], _SQRT3 * self.sigmas_m_s[2]
-            u, v1, v2, w1, w2 = self._u, self._v1, self._v2, self._w1, self._w2
-            for i in range(1, n):
-                out[0, i] = u
-                out[1, i] = sv3 * (v1 + _C2 * v2)
-                out[2, i] = sw3 * (w1 + _C2 * w2)
-                n0, n1, n2, n3, n4 = self._normals()
-                u = eu * u + gu * n0
-                v1, v2 = cv[1] * v1 + cv[3] * n1, cv[1] * (cv[2] * v1 + v2) + cv[4] * n1 + cv[5] * n2
-                w1, w2 = cw[1] * w1 + cw[3] * n3, cw[1] * (cw[2] * w1 + w2) + cw[4] * n3 + cw[5] * n4
-            self._u, self._v1, self._v2, self._w1, self._w2 = u, v1, v2, w1, w2
+        else:  # step() n times with its discretisation computed once (the airspeed is held)
+            self._advance(n, *self._discretise(va * dt_s), out)
         if R is not None:
             out[...] = R @ out
         return out

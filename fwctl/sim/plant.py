@@ -127,11 +127,12 @@ class Plant:
     def step(self, actuators, u_cmd: np.ndarray, duration_s: float, wind_fn) -> np.ndarray:
         """Advance ``duration_s`` (a whole control period) in RK4 sub-steps of ``dt_s``.
 
-        ``actuators.step(u_cmd, dt)`` gives the applied input of each sub-step (actuator dynamics do
-        not depend on the state; ``actuators.fill(u_cmd, dt, out)``, when it has one, gives them all
-        at once) and ``wind_fn(t_offset)`` the wind of each sub-step (s after the start of the
-        period; ``wind_fn.fill(dt, out)``, when it has one, gives them all at once), sampled with the state at the start of the period (the aircraft moves ~0.2 m in 10 ms, against
-        turbulence scales of 50-200 m). Returns the last applied input."""
+        ``actuators.step(u_cmd, dt)`` gives the applied input of each sub-step (actuator dynamics
+        do not depend on the state; ``actuators.fill(u_cmd, dt, out)``, when it has one, gives
+        them all at once) and ``wind_fn(t_offset)`` the wind of each sub-step (s after the start
+        of the period; ``wind_fn.fill(dt, out)``, when it has one, gives them all at once),
+        sampled with the state at the start of the period (the aircraft moves ~0.2 m in 10 ms,
+        against turbulence scales of 50-200 m). Returns the last applied input."""
         n = max(1, int(round(duration_s / self.dt_s)))
         if n != self.n_sub:
             raise ValueError(f"plant built for {self.n_sub} sub-steps per call, asked for {n}")
@@ -141,9 +142,9 @@ class Plant:
         else:
             for i in range(n):
                 self._U[:, i] = actuators.step(u_cmd, self.dt_s)
-        fill_wind = getattr(wind_fn, "fill", None)
-        if fill_wind is not None:
-            fill_wind(self.dt_s, self._W)
+        fill_winds = getattr(wind_fn, "fill", None)
+        if fill_winds is not None:
+            fill_winds(self.dt_s, self._W)
         else:
             for i in range(n):
                 self._W[:, i] = wind_fn(i * self.dt_s)
