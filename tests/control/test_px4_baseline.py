@@ -235,6 +235,49 @@ def test_rate_loop_step_response_has_the_designed_time_constant(name):
     assert t63 is not None and abs(t63 - tau) <= 0.25 * tau + 2 * dt, (t63, tau)
 
 
+def _lateral_poles(ac, p: Px4Params, Va: float) -> np.ndarray:
+    """Closed-loop poles of the lateral states (v, p, r, φ) of the aircraft linearised in level
+    flight at Va, under the roll attitude loop, the roll and yaw rate loops (FF, P, I and the
+    airspeed scaling) and their integrators (those with a gain); wings level, so the yaw-rate
+    setpoint is 0 (the coordinated-turn roll is limited to |φ_sp| = 0)."""
+    lat = [MINIMAL_STATES.index(n) for n in ("v", "p", "r", "roll")]
+    A, B = linearize(ac, trim(ac, Va))
+    Bc = (B @ controls_jacobian(ac))[lat][:, [0, 2]]  # PX4 roll and yaw commands
+    s = p.FW_AIRSPD_TRIM / min(max(Va, p.FW_AIRSPD_STALL), p.FW_AIRSPD_MAX)
+    M = np.zeros((6, 6))
+    M[:4, :4] = A[np.ix_(lat, lat)]
+    p_sp = np.array([0.0, 0.0, 0.0, -1.0 / p.FW_R_TC])  # (φ_sp − φ)/FW_R_TC
+    for k, (sp, i, P, I, FF) in enumerate(((p_sp, 1, p.FW_RR_P, p.FW_RR_I, p.FW_RR_FF),
+                                           (np.zeros(4), 2, p.FW_YR_P, p.FW_YR_I, p.FW_YR_FF))):
+        e = sp.copy()
+        e[i] -= 1.0
+        M[:4, :4] += np.outer(Bc[:, k], FF * s * sp + s * s * P * e)
+        M[:4, 4 + k] = Bc[:, k] * s * s
+        M[4 + k, :4] = I * e
+    keep = [0, 1, 2, 3] + [4 + k for k, I in enumerate((p.FW_RR_I, p.FW_YR_I)) if I > 0.0]
+    return np.linalg.eigvals(M[np.ix_(keep, keep)])
+
+
+@pytest.mark.parametrize("name", ["aerosonde", "advanced_plane", "c172p", "j3cub"])
+def test_fitted_yaw_loop_leaves_no_slow_sideslip_mode(name):
+    """The fitted yaw loop has no integrator (FW_YR_I = 0): with one, the measured yaw rate is
+    driven onto its kinematic setpoint whatever the sideslip, and the closed loop has a lateral
+    pole tens of seconds slow (measured: 73 s on the J-3 Cub at 22 m/s with I = P/(5·3τ)).
+    Without it every lateral pole is faster than 5 s at FW_AIRSPD_MIN, 22 m/s and
+    FW_AIRSPD_TRIM, and stable."""
+    ac = load_aircraft(name)
+    p = fitted_params(ac)
+    assert p.FW_YR_I == 0.0 and p.FW_YR_P > 0.0
+    for Va in (p.FW_AIRSPD_MIN, 22.0, p.FW_AIRSPD_TRIM):
+        if not p.FW_AIRSPD_MIN <= Va <= p.FW_AIRSPD_MAX:
+            continue
+        lam = _lateral_poles(ac, p, Va)
+        assert np.all(lam.real < -0.2), (Va, lam)
+    if name == "j3cub":  # the integrator the design had before: a 73 s pole at 22 m/s
+        slow = _lateral_poles(ac, dataclasses.replace(p, FW_YR_I=p.FW_YR_P / 1.5), 22.0)
+        assert -1.0 / max(slow.real) == pytest.approx(73.0, rel=0.05)
+
+
 def dataclasses_replace_trims(p: Px4Params) -> Px4Params:
     """The fitted parameters with zero trims: the linear model is about the trim already."""
     import dataclasses
@@ -264,6 +307,7 @@ def test_fitted_gains_follow_the_model_and_are_px4_sized():
         assert p.FW_AIRSPD_MIN <= p.FW_AIRSPD_TRIM <= p.FW_AIRSPD_MAX
         assert p.FW_AIRSPD_STALL < p.FW_AIRSPD_MIN
         assert (p.FW_YR_P == 0.0) == (not ac.has_rudder)
+        assert p.FW_YR_I == 0.0 and p.FW_RR_I > 0.0 and p.FW_PR_I > 0.0
 
 
 # --- parameters --------------------------------------------------------------------------------

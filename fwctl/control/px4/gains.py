@@ -15,11 +15,26 @@ baseline is tuned as well as a careful user would tune it, on every aircraft:
     with time constant τ, ``rate_time_constant_s``); where the airframe's own damping is faster
     than 1/τ already (|a| > 1/τ, e.g. the Aerosonde's roll), P = 0.2 |a|/b, a pole 20 % faster
     than the open loop's, so that the loop still rejects disturbances;
-  - FW_xR_I = FW_xR_P/(5 τ): integral time 5 τ, which trims out the steady error without
-    moving the dominant pole much (PX4's default ratio I/P = 2 1/s is the same for τ = 0.1 s).
+  - FW_xR_I = FW_xR_P/(5 τ) (roll and pitch): integral time 5 τ, which trims out the steady
+    error without moving the dominant pole much (PX4's default ratio I/P = 2 1/s is the same
+    for τ = 0.1 s).
 
-  The yaw loop uses 3 τ (it coordinates the turn rather than tracking a rate command). τ
-  defaults to 0.1 s: four times the 100 Hz loop's 10 ms plus the actuator lag, and a quarter
+  The yaw loop uses 3 τ (it coordinates the turn rather than tracking a rate command) and no
+  integrator: FW_YR_I = 0 (inside PX4's range [0, 10]). Its setpoint is the coordinated-turn
+  rate g tan φ cos θ / V, a kinematic rate that no attitude loop above it closes: an integrator
+  drives the measured yaw rate onto it exactly, whatever sideslip that takes, so at low
+  frequency the rudder cancels the airframe's weathercock stability and a sideslip decays only
+  as slowly as the side force lets it. Linearised in level flight with the fitted loops, the
+  integrator adds a lateral pole of 73 s time constant on the J-3 Cub at 22 m/s (32 s on the
+  Aerosonde at 22 m/s, 31 s on the C172 at cruise); what winds it up (turbulence, or an unmet
+  pitch demand in a bank, which the Euler-rate transformation turns into a yaw-rate demand)
+  then holds the rudder deflected at 15-20 deg of sideslip: with the J-3 Cub's sideslip drag (C_D_beta2 = 3.5)
+  a loss of airspeed at full throttle and, in 10 m/s wind with moderate turbulence, its
+  departure. Without it the slowest lateral pole is under 4 s on every shipped aircraft and the
+  Dutch roll keeps its damping; FW_YR_FF = −a/b already holds a rate command without steady
+  error on the design model, and TRIM_YAW, FW_DTRIM_Y_* trim the rudder.
+
+  τ defaults to 0.1 s: four times the 100 Hz loop's 10 ms plus the actuator lag, and a quarter
   of the attitude loops' FW_R_TC / FW_P_TC = 0.4 s, so the cascade stays separated.
 * **Trims.** TRIM_ROLL/PITCH/YAW and FW_THR_TRIM are the level trim at FW_AIRSPD_TRIM;
   FW_DTRIM_*_VMIN/VMAX and FW_THR_ASPD_MIN/MAX the increments and throttles at FW_AIRSPD_MIN /
@@ -104,7 +119,8 @@ def rate_loop_design(aircraft: Aircraft, tr: TrimResult, *,
         # pole at -1/τ; where the airframe's own damping is faster already, keep 20 % more than it
         P = max((1.0 / tau_axis + a) / b, 0.2 * abs(a) / b)
         tau = 1.0 / (b * P - a)
-        out[axis] = AxisDesign(axis, a, b, tau, P, P / (5.0 * tau_axis), -a / b)
+        integral = 0.0 if axis == "yaw" else P / (5.0 * tau_axis)  # no yaw integrator (module docstring)
+        out[axis] = AxisDesign(axis, a, b, tau, P, integral, -a / b)
     return out
 
 
