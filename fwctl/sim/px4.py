@@ -10,11 +10,16 @@ Per control period (:meth:`Px4StyleController.step`), on the same plan the NMPC 
     attitude loops (roll, pitch, coordinated-turn yaw) → body-rate setpoint
     rate loops with airspeed scaling → normalised torques → surfaces (the aircraft's PX4 map)
 
-The wind it sees is the horizontal part of the wind estimate, as PX4's estimator provides
-(no vertical wind). The airspeed is |v − ŵ| of the estimate. The reference it records (and the
-score compares with) is the plan's reference at the closest path point: its position (so the
-position error is the distance to the path) and the plan's airspeed; the cross-track and
-airspeed metrics mean the same as for the NMPC. The chain runs at the control period.
+The flight starts trimmed on the path (:func:`run_px4`), as a vehicle already flying it, so the
+first roll setpoint is NPFG's own rather than slewed at FW_PN_R_SLEW_MAX from the 0 NPFG holds
+at power-on: slewed, a start in a 37° bank (the J-3 Cub's on the 150 m circle in 10 m/s wind)
+first rolls 8° towards wings level (the roll-rate setpoint at −FW_R_RMAX), and the track error
+that leaves is flown back at FW_R_LIM. The wind it sees is the horizontal part of the wind
+estimate, as PX4's estimator provides (no vertical wind). The airspeed is |v − ŵ| of the
+estimate. The reference it records (and the score compares with) is the plan's reference at the
+closest path point: its position (so the position error is the distance to the path) and the
+plan's airspeed; the cross-track and airspeed metrics mean the same as for the NMPC. The chain
+runs at the control period.
 """
 
 from __future__ import annotations
@@ -108,10 +113,13 @@ class Px4StyleController:
         p, v, om = STATE.get(x_hat, "p"), STATE.get(x_hat, "v"), STATE.get(x_hat, "omega")
         roll, pitch, _ = R_to_euler(rotation_from_state(x_hat))
         va = float(np.linalg.norm(v - w))
+        first = not self._started
         self.s, (pc, d1, d2) = self._closest(p, v)
         self._started = True
         t_h, kappa, slope = horizontal_path_geometry(d1, d2)
-        nav = self.npfg.step(dt, p[:2], v[:2], w[:2], pc[:2], t_h, kappa,
+        # the flight starts trimmed on the path, as a vehicle already flying it: the first roll
+        # setpoint is NPFG's own, not slewed from the 0 NPFG holds at power-on (module docstring)
+        nav = self.npfg.step(0.0 if first else dt, p[:2], v[:2], w[:2], pc[:2], t_h, kappa,
                              airspeed_nom=self.plan.airspeed_m_s, airspeed_max=prm.FW_AIRSPD_MAX)
         along = max(float(v[:2] @ t_h), 0.0)
         tecs = self.tecs.step(dt, altitude=-float(p[2]), altitude_rate=-float(v[2]), airspeed=va,

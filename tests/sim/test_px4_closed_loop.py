@@ -15,7 +15,9 @@ from fwctl.io.flight_artifact import load_flight
 from fwctl.io.mcap import read_artifact
 from fwctl.plan.planner import make_plan
 from fwctl.score.metrics import compute_metrics
+from fwctl.control.px4.gains import fitted_params
 from fwctl.sim.closed_loop import Scenario
+from fwctl.sim.px4 import Px4StyleController
 from fwctl.sim.runner import default_plan, simulate
 
 
@@ -40,6 +42,20 @@ def test_px4_flies_the_default_circle_in_8_m_s_wind_fast(tmp_path, default_plan)
     assert not art.has("/fwctl/solver")  # no solver rows for a controller without one
     flight = load_flight(out.path)
     assert flight.labels["controller"] == "px4" and flight.labels["sampling"] == "px4"
+
+
+def test_px4_first_roll_setpoint_is_npfg_s_own_not_slewed_from_zero(default_plan):
+    """A flight starts trimmed on the path, as a vehicle already flying it: the first roll
+    setpoint is NPFG's (the 150 m circle's 18° bank at 22 m/s), then slewed at FW_PN_R_SLEW_MAX."""
+    p = fitted_params(default_plan.aircraft)
+    ctrl = Px4StyleController(default_plan, p, control_period_s=0.01)
+    ref = default_plan.reference_at(np.array([0.0]), np.zeros(3))
+    first = ctrl.step(0.0, ref["x"][0], np.zeros(3)).sampled.npfg.roll_setpoint
+    assert first == pytest.approx(math.atan(22.0**2 / 150.0 / 9.80665), abs=math.radians(0.5))
+    assert first == pytest.approx(float(ref["bank_rad"][0]), abs=math.radians(0.5))
+    ctrl.npfg.roll_setpoint = 0.0  # from here on the slew limits the change per step
+    second = ctrl.step(0.01, ref["x"][0], np.zeros(3)).sampled.npfg.roll_setpoint
+    assert second == pytest.approx(math.radians(p.FW_PN_R_SLEW_MAX) * 0.01)
 
 
 def test_sim_cli_flies_px4_and_reads_a_params_file(tmp_path, fwctl_cli, one_error_line):
