@@ -3,8 +3,10 @@
 Per control period (:meth:`Px4StyleController.step`), on the same plan the NMPC flies::
 
     s      = closest point of the path to x̂ (local projection from the previous one)
-    NPFG   (p, v_g, ŵ_h, path point, horizontal tangent and curvature at s) → roll setpoint,
-           airspeed reference (the plan's airspeed, raised only in excess wind)
+    V_sp   the plan's airspeed, limited to [FW_AIRSPD_MIN √n, FW_AIRSPD_MAX], n the load factor
+           of the previous roll setpoint (PX4's adaptation, :mod:`fwctl.control.px4.airspeed`)
+    NPFG   (p, v_g, ŵ_h, path point, horizontal tangent and curvature at s; V_sp) → roll
+           setpoint, airspeed reference (V_sp, raised only in excess wind)
     TECS   (altitude, climb rate, airspeed; the path's altitude and climb rate at s) → pitch
            setpoint (+ FW_PSP_OFF) and throttle
     attitude loops (roll, pitch, coordinated-turn yaw) → body-rate setpoint
@@ -30,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fwctl.aircraft import Aircraft
+from fwctl.control.px4.airspeed import AirspeedSetpoint
 from fwctl.control.px4.attitude import AttitudeController, RateController
 from fwctl.control.px4.npfg import Npfg, NpfgOutput
 from fwctl.control.px4.params import Px4Params
@@ -74,6 +77,7 @@ class Px4StyleController:
         self.params = params
         self.aircraft: Aircraft = plan.aircraft
         self.dt = float(control_period_s)
+        self.airspeed = AirspeedSetpoint(params)
         self.npfg = Npfg(params)
         self.tecs = Tecs(params)
         self.attitude = AttitudeController(params)
@@ -117,10 +121,12 @@ class Px4StyleController:
         self.s, (pc, d1, d2) = self._closest(p, v)
         self._started = True
         t_h, kappa, slope = horizontal_path_geometry(d1, d2)
+        # the plan's airspeed, raised to FW_AIRSPD_MIN √n of the previous roll setpoint (PX4)
+        airspeed_sp = self.airspeed.step(dt, self.plan.airspeed_m_s, self.npfg.roll_setpoint)
         # the flight starts trimmed on the path, as a vehicle already flying it: the first roll
         # setpoint is NPFG's own, not slewed from the 0 NPFG holds at power-on (module docstring)
         nav = self.npfg.step(0.0 if first else dt, p[:2], v[:2], w[:2], pc[:2], t_h, kappa,
-                             airspeed_nom=self.plan.airspeed_m_s, airspeed_max=prm.FW_AIRSPD_MAX)
+                             airspeed_nom=airspeed_sp, airspeed_max=prm.FW_AIRSPD_MAX)
         along = max(float(v[:2] @ t_h), 0.0)
         tecs = self.tecs.step(dt, altitude=-float(p[2]), altitude_rate=-float(v[2]), airspeed=va,
                               altitude_sp=-float(pc[2]), altitude_rate_ff=slope * along,

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from fwctl.aircraft import load_aircraft
+from fwctl.control.px4.airspeed import AirspeedSetpoint
 from fwctl.control.px4.attitude import AttitudeController, RateController
 from fwctl.control.px4.gains import AXES, controls_jacobian, fitted_params, rate_loop_design, trim_airspeed
 from fwctl.control.px4.npfg import G, Npfg
@@ -118,6 +119,25 @@ def test_npfg_period_is_bounded_by_the_roll_time_constant():
     g = Npfg(Px4Params(NPFG_PERIOD=1.0, NPFG_ROLL_TC=0.5))
     out = g.evaluate((0.0, 0.0), (V, 0.0), (0.0, 0.0), (0.0, 0.0), (1.0, 0.0), 0.0, airspeed_nom=V, airspeed_max=25.0)
     assert out.period == pytest.approx(math.pi * 0.5 / 0.7 * 1.5)
+
+
+# --- airspeed setpoint -------------------------------------------------------------------------
+
+def test_airspeed_setpoint_minimum_follows_the_load_factor_at_once_and_returns_slewed():
+    """PX4's adapt_airspeed_setpoint: the mission's airspeed limited to FW_AIRSPD_MIN √(1/cos φ_sp)
+    .. FW_AIRSPD_MAX; a rising minimum is taken at once, the way back slewed at 1 m/s²."""
+    p = Px4Params(FW_AIRSPD_MIN=20.0, FW_AIRSPD_TRIM=30.0, FW_AIRSPD_MAX=40.0, FW_AIRSPD_STALL=15.0)
+    a = AirspeedSetpoint(p)
+    assert a.step(0.01, 22.0, 0.0) == 22.0  # level: the mission's airspeed
+    bank = math.radians(45.0)
+    assert a.step(0.01, 22.0, bank) == pytest.approx(20.0 * 2.0**0.25)  # 23.78 m/s, at once
+    assert a.step(0.01, 22.0, 0.0) == pytest.approx(20.0 * 2.0**0.25 - 0.01)  # back at 1 m/s²
+    for _ in range(300):
+        v = a.step(0.01, 22.0, 0.0)
+    assert v == pytest.approx(22.0)
+    assert a.step(0.01, 50.0, 0.0) == pytest.approx(22.01)  # up, too, slewed inside the limits
+    b = AirspeedSetpoint(p)
+    assert b.step(0.01, 50.0, 0.0) == 40.0 and b.step(0.01, -1.0, 0.0) == pytest.approx(39.99)  # ≤ MAX; trim
 
 
 # --- TECS --------------------------------------------------------------------------------------
