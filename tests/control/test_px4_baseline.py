@@ -278,7 +278,7 @@ def _lateral_poles(ac, p: Px4Params, Va: float) -> np.ndarray:
     return np.linalg.eigvals(M[np.ix_(keep, keep)])
 
 
-@pytest.mark.parametrize("name", ["aerosonde", "advanced_plane", "c172p", "j3cub"])
+@pytest.mark.parametrize("name", ["aerosonde", "aerosonde_simple", "advanced_plane", "c172p", "j3cub"])
 def test_fitted_yaw_loop_leaves_no_slow_sideslip_mode(name):
     """The fitted yaw loop has no integrator (FW_YR_I = 0): with one, the measured yaw rate is
     driven onto its kinematic setpoint whatever the sideslip, and the closed loop has a lateral

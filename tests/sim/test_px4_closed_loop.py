@@ -88,7 +88,7 @@ def _plans(ac, V):
 @pytest.mark.parametrize("wind", [0.0, 10.0])
 def test_px4_flies_every_shipped_aircraft_on_every_plan(tmp_path, shipped_aircraft, wind):
     """The J-3 Cub flies its plans at 22 m/s, 7 % above its minimum airspeed, where its ±8°
-    elevator holds a level turn up to 33° of bank only: the circle in 10 m/s wind needs 36.5°.
+    elevator holds a level turn up to 32° of bank only: the circle in 10 m/s wind needs 36.5°.
     It departed (α 177°) until the fitted yaw loop lost its integrator, the first roll setpoint
     was no longer slewed from 0 and the airspeed setpoint followed PX4's load-factor minimum
     (docs/px4_baseline.md, "The J-3 Cub in wind"); seed 1 here, the margin is thin on others."""
