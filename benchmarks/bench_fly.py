@@ -1,18 +1,23 @@
 """fwctl fly against fwctl sitl over UDP loopback, in wall-clock time, compared with fwctl sim.
 
-The default mission (Aerosonde, 150 m circle, 22 m/s) in 8 m/s wind towards east, 60 s:
+The built-in mission (Aerosonde, 150 m circle, 22 m/s) in 8 m/s wind towards east, 60 s:
 
 1. ``fwctl sim --actuation rates`` (the same NMPC, rate loop and plant, simulated time);
-2. ``fwctl fly --takeover`` against ``fwctl sitl`` with a clean link;
+2. ``fwctl fly --takeover`` against ``fwctl sitl`` with a clean link (fly's defaults);
 3. the same with 20 ms one-way latency (each direction) and 2 % packet loss (each direction);
-4. with ``--uncompensated-too``: case 3 again with ``--no-latency-compensation``.
+4. with ``--compensated-too``: case 3 again with ``--latency-compensation``.
+
+``--plant jsbsim:c172p --aircraft c172p`` flies all of them on a JSBSim aircraft instead (the sim
+on the JSBSim plant, the vehicle ``fwctl sitl --plant jsbsim:c172p``) with the NMPC's model
+``--aircraft`` and that aircraft's built-in mission.
 
 Reports position RMSE after the first 10 s (and its ratio to the sim's; the target is <= 1.5),
 missed deadlines at 100 Hz and the state-to-setpoint latency median / p99 (from receiving the
 newest vehicle state to writing the setpoint; the link delay is not in it). The real-time numbers
 depend on the machine and on what else runs on it: the machine is described in the output.
 
-    python benchmarks/bench_fly.py [--duration 60] [--json out.json]
+    python benchmarks/bench_fly.py [--duration 60] [--compensated-too] [--plant jsbsim:c172p --aircraft c172p]
+                                   [--json out.json]
 """
 
 from __future__ import annotations
@@ -46,24 +51,26 @@ def _rmse(path: Path, skip_s: float) -> float:
     return compute_metrics(load_flight(path), skip_s=skip_s)["position_rmse_m"].value
 
 
-def sim_case(tmp: Path, duration: float) -> dict:
+def sim_case(tmp: Path, duration: float, options: list[str]) -> dict:
     out = tmp / "sim.mcap"
     subprocess.run([FWCTL, "sim", "--actuation", "rates", "--wind", "0,8,0", "--duration", str(duration), "-o",
-                    str(out)], check=True, capture_output=True)
+                    str(out), *options], check=True, capture_output=True)
     return {"position_rmse_m": _rmse(out, 10.0)}
 
 
-def fly_case(tmp: Path, duration: float, latency_ms: float, loss: float, compensate: bool = True) -> dict:
+def fly_case(tmp: Path, duration: float, latency_ms: float, loss: float, model: list[str], plant: list[str],
+             compensate: bool = False) -> dict:
+    """``model``: the ``--aircraft`` option of both sides; ``plant``: the vehicle's ``--plant``."""
     port = _port()
     out = tmp / f"fly_{latency_ms:g}_{loss:g}_{int(compensate)}.mcap"
     sitl = subprocess.Popen([FWCTL, "sitl", "--listen", f"udpin:127.0.0.1:{port}", "--wind", "0,8,0",
-                             "--latency-ms", str(latency_ms), "--loss", str(loss), "--format", "json"],
+                             "--latency-ms", str(latency_ms), "--loss", str(loss), "--format", "json", *model, *plant],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     # SIGTERM ends it like Ctrl-C (and works where a background job ignores SIGINT)
     try:
         proc = subprocess.run([FWCTL, "fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--duration",
                                str(duration), "--connect-timeout", "60", "--format", "json", "-o", str(out),
-                               "--latency-compensation" if compensate else "--no-latency-compensation"],
+                               *model, *(["--latency-compensation"] if compensate else [])],
                               capture_output=True, text=True, timeout=duration + 180)
     finally:
         sitl.send_signal(signal.SIGTERM)
@@ -87,23 +94,28 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--json", type=Path, default=None)
-    ap.add_argument("--uncompensated-too", action="store_true",
-                    help="also fly the latency case with --no-latency-compensation")
+    ap.add_argument("--compensated-too", action="store_true",
+                    help="also fly the latency case with --latency-compensation")
+    ap.add_argument("--aircraft", default=None, help="the NMPC's model (and the vehicle's rate loop and Hold)")
+    ap.add_argument("--plant", default=None, help="the vehicle's plant, e.g. jsbsim:c172p (default: fwctl's)")
     args = ap.parse_args()
+    model = ["--aircraft", args.aircraft] if args.aircraft else []
+    plant = ["--plant", args.plant] if args.plant else []
     with open("/proc/loadavg") as fh:
         load_before = fh.read().split()[:3]
-    report = {"machine": describe_machine(), "load_average_before": load_before, "duration_s": args.duration}
+    report = {"machine": describe_machine(), "load_average_before": load_before, "duration_s": args.duration,
+              "aircraft": args.aircraft or "default", "plant": args.plant or "builtin"}
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         t0 = time.monotonic()
-        report["sim_rates"] = sim_case(tmp, args.duration)
-        report["fly_clean"] = fly_case(tmp, args.duration, 0.0, 0.0)
-        report["fly_20ms_2pct"] = fly_case(tmp, args.duration, 20.0, 0.02)
-        if args.uncompensated_too:
-            report["fly_20ms_2pct_uncompensated"] = fly_case(tmp, args.duration, 20.0, 0.02, compensate=False)
+        report["sim_rates"] = sim_case(tmp, args.duration, model + plant)
+        report["fly_clean"] = fly_case(tmp, args.duration, 0.0, 0.0, model, plant)
+        report["fly_20ms_2pct"] = fly_case(tmp, args.duration, 20.0, 0.02, model, plant)
+        if args.compensated_too:
+            report["fly_20ms_2pct_compensated"] = fly_case(tmp, args.duration, 20.0, 0.02, model, plant, compensate=True)
         report["wall_s"] = time.monotonic() - t0
     base = report["sim_rates"]["position_rmse_m"]
-    for key in ("fly_clean", "fly_20ms_2pct", "fly_20ms_2pct_uncompensated"):
+    for key in ("fly_clean", "fly_20ms_2pct", "fly_20ms_2pct_compensated"):
         if key not in report:
             continue
         if "position_rmse_m" in report[key]:

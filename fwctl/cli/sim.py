@@ -30,7 +30,7 @@ if TYPE_CHECKING:  # the library is imported inside the command: --help and comp
 
 
 MISSION_TEXT = (f"a {DEFAULT_MISSION['radius_m']:g} m {DEFAULT_MISSION['shape']} at "
-                f"{DEFAULT_MISSION['airspeed_m_s']:g} m/s")
+                f"{DEFAULT_MISSION['airspeed_m_s']:g} m/s, wider for a faster aircraft")
 """The built-in mission in words, for the help (from :data:`fwctl.sim.defaults.DEFAULT_MISSION`)."""
 
 

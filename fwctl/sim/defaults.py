@@ -10,8 +10,11 @@ from __future__ import annotations
 DEFAULT_AIRCRAFT = "aerosonde"
 """The aircraft of the built-in mission."""
 
-DEFAULT_MISSION = {"shape": "circle", "radius_m": 150.0, "airspeed_m_s": 22.0, "altitude_m": 100.0}
-"""The built-in mission: a 150 m circle at 100 m altitude, 22 m/s."""
+DEFAULT_MISSION = {"shape": "circle", "radius_m": 150.0, "airspeed_m_s": 22.0, "altitude_m": 100.0,
+                   "max_bank_deg": 30.0}
+"""The built-in mission: a 150 m circle at 100 m altitude, 22 m/s; where the aircraft flies faster
+(22 m/s outside its envelope: its cruise airspeed), the circle widens to the radius that a
+``max_bank_deg`` bank turns in still air (a Cessna 172 at its 52.5 m/s cruise: 487 m)."""
 
 DEFAULT_DURATION_S = 60.0
 """Flight time of a closed plan (a loop) when none is given, s."""

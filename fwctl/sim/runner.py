@@ -31,14 +31,17 @@ from fwctl.sim.px4 import run_px4
 
 
 def default_plan(aircraft: Aircraft, *, airspeed_m_s: float | None = None) -> Plan:
-    """The built-in mission: a 150 m circle at 100 m altitude, 22 m/s (or the aircraft's cruise
-    airspeed when 22 m/s lies outside its envelope)."""
+    """The built-in mission (:data:`fwctl.sim.defaults.DEFAULT_MISSION`): a 150 m circle at 100 m
+    altitude, 22 m/s (or the aircraft's cruise airspeed when 22 m/s lies outside its envelope),
+    widened to the radius of a 30° bank in still air where 150 m would need more."""
     env = aircraft.envelope
     V = airspeed_m_s or DEFAULT_MISSION["airspeed_m_s"]
     if not (env.airspeed_min_m_s <= V <= env.airspeed_max_m_s):
         V = env.cruise_airspeed_m_s
+    g = aircraft.environment.gravity_m_s2
+    radius = max(DEFAULT_MISSION["radius_m"], V**2 / (g * np.tan(np.radians(DEFAULT_MISSION["max_bank_deg"]))))
     return make_plan(aircraft, shape="circle", airspeed_m_s=V, altitude_m=DEFAULT_MISSION["altitude_m"],
-                     shape_options={"radius_m": DEFAULT_MISSION["radius_m"]})
+                     shape_options={"radius_m": round(float(radius), 1)})
 
 
 IDENTIFICATION_BANK_DEG = 15.0

@@ -176,3 +176,26 @@ def test_a_flight_stopped_at_once_says_why_not_that_it_cannot_be_scored(sitl, fw
     assert len(errors) == 1 and "from the plan (> --max-deviation 50 m)" in errors[0], proc.stderr
     assert "scoring window" not in proc.stderr and "Traceback" not in proc.stderr
     assert "OFFBOARD" not in [m["mode"] for m in sitl_summary(vehicle)["modes"]]
+
+
+@pytest.mark.slow
+def test_fly_takes_over_a_jsbsim_vehicle_and_tracks_its_built_in_mission(sitl, fwctl_env, tmp_path):
+    """The vehicle is JSBSim's Cessna 172 (``--plant jsbsim:c172p``), the NMPC's model the
+    converted ``c172p`` TOML: fly takes it over from its Hold and tracks the built-in mission (a
+    487 m circle at 52.5 m/s) in 8 m/s wind. Measured 2.9 m position RMSE over 60 s (``fwctl sim
+    --actuation rates`` on the same JSBSim plant: 2.4 m); the built-in mission used to be a 150 m
+    circle this aircraft cannot turn (62° of bank), and fly found it 77 m off at takeover."""
+    pytest.importorskip("jsbsim")
+    vehicle, port = sitl("--aircraft", "c172p", "--plant", "jsbsim:c172p", ready=True)
+    out = tmp_path / "jsbsim.mcap"
+    proc = subprocess.run(["fwctl", "fly", "--connect", f"udpout:127.0.0.1:{port}", "--aircraft", "c172p", "--takeover",
+                           "--duration", "25", "--connect-timeout", "60", "--format", "json", "-o", str(out)],
+                          env=fwctl_env, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert result["ended_by"] == "duration", result
+    summary = sitl_summary(vehicle)
+    assert [m["mode"] for m in summary["modes"]] == ["OFFBOARD", "AUTO.LOITER"] and summary["failsafes"] == 0
+    metrics = compute_metrics(load_flight(out), skip_s=10.0)
+    assert metrics["position_rmse_m"].value < 6.0, metrics["position_rmse_m"]
+    assert metrics["alpha_max_deg"].value < 10.0

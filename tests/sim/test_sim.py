@@ -328,3 +328,17 @@ def test_sigterm_mid_flight_leaves_a_complete_scorable_mcap(tmp_path, fwctl_env)
     assert score.returncode == 0, score.stderr
     flown = json.loads(score.stdout)["flights"][0]["metrics"]["duration_s"]["value"]
     assert 5.0 < flown < 600.0
+
+
+def test_the_built_in_mission_is_feasible_for_every_shipped_aircraft(shipped_aircraft):
+    """The default a user runs first must be flyable: a 150 m circle at 22 m/s, or at cruise widened
+    to a 30° bank (the Cessna 172 at 52.5 m/s: 487 m; at 150 m it would need 62°)."""
+    from fwctl.sim.runner import default_plan
+
+    ac = load_aircraft(shipped_aircraft)
+    plan = default_plan(ac)
+    assert plan.feasibility.feasible, plan.feasibility
+    V = plan.airspeed_m_s
+    radius = float(1.0 / np.max(plan.path.curvature(np.linspace(0.0, plan.path.length_m, 50))))
+    bank = math.degrees(math.atan(V**2 / (ac.environment.gravity_m_s2 * radius)))
+    assert bank <= 30.0 + 0.1 and radius >= 150.0 - 0.1, (radius, bank)
