@@ -242,6 +242,31 @@ def test_jsbsim_any_aircraft(tmp_path, run_example, assert_png, score_rows):
     assert_png(tmp_path / "plots" / "flight_wind" / "path_3d.png")
 
 
+
+CHAIN_LINE = re.compile(r"^(calm|wind): identified model ([0-9.]+) m, limit ([0-9.]+) x converted file's = ([0-9.]+) m$")
+
+
+def test_jsbsim_sysid_chain_on_the_cessna(tmp_path, run_example):
+    """The whole chain on an aircraft fwctl did not model (issue 12): a JSBSim c172p identification
+    flight (ULog, light turbulence) -> fwctl sysid from a base 25 % off -> the identified file
+    flies the circle on JSBSim within 1.5x of the converted file's position RMSE. Measured with
+    QUICK=1 (20 s flights): calm 1.09 m against 0.76 m (1.43x), wind 1.15 m against 0.82 m
+    (1.41x); with 60 s flights 1.25x in both."""
+    proc = run_example("jsbsim_any_aircraft", tmp_path, timeout_s=600.0, MODEL="c172p", CHAIN="1")
+    assert "flies within 1.5x of the converted file's position RMSE" in proc.stdout
+    assert (tmp_path / "identification.ulg").stat().st_size > 100_000
+    ident = (tmp_path / "identified.toml").read_text()
+    assert "[provenance]" in ident and "identification.ulg" in ident
+    for line in (tmp_path / "chain.txt").read_text().splitlines()[:2]:
+        m = CHAIN_LINE.match(line)
+        assert m, line
+        case, rmse, factor, limit = m.group(1), float(m.group(2)), float(m.group(3)), float(m.group(4))
+        assert factor == 1.5 and rmse <= limit, line
+        converted = json.loads((tmp_path / f"score_{case}.json").read_text())
+        r_conv = converted["flights"][0]["metrics"]["position_rmse_m"]["value"]
+        assert limit == pytest.approx(1.5 * r_conv, abs=1e-5)
+        assert rmse < 3.0  # and the identified model meets the flight target of the converted one
+
 def test_real_log_scoring(tmp_path, run_example, assert_png, score_rows, shared_dir):
     shared_logs = shared_dir / "data" / "logs"
     run_example("real_log_scoring", tmp_path, SHARED_LOGS=str(shared_logs))
