@@ -26,7 +26,9 @@ MAVLink tlog, DataFlash — through :func:`fwctl.io.logs.read_log`) or an fwctl 
   f_CG = f_IMU − ω̇ × r − ω × (ω × r);
 * surface deflections (rad, Beard & McLain signs) from the aircraft's ``actuator_map``: PX4
   normalised actuator_controls (roll, pitch, yaw, throttle) or actuator_servos with the
-  CA_SV_CS{i}_TYPE surface types, ArduPilot SERVOn PWM with SERVOn_FUNCTION (4 aileron,
+  CA_SV_CS{i}_TYPE surface types, PX4 servo PWM (a tlog's SERVO_OUTPUT_RAW) through the log's
+  PWM_MAIN_FUNCn output functions, ranges, PWM_MAIN_REV and CA_SV_CS{i}_TRQ_* torques
+  (:func:`fwctl.io.px4_outputs.controls_from_pwm`), ArduPilot SERVOn PWM with SERVOn_FUNCTION (4 aileron,
   19 elevator, 21 rudder, 70 throttle, 77/78 elevon left/right), SERVOn_REVERSED and
   SERVOn_TRIM/MIN/MAX (falling back on the aircraft file's channels and PWM range);
 * air density from the log (``rho``) or, with a warning, the base aircraft's.
@@ -44,6 +46,7 @@ from scipy.signal import butter, sosfiltfilt
 from fwctl.aircraft import Aircraft
 from fwctl.errors import ArtifactError, LogError
 from fwctl.io import topics
+from fwctl.io.px4_outputs import controls_from_pwm
 from fwctl.model.airdata import air_data_from_kinematics
 from fwctl.model.rotation import R_to_rotvec, quat_interp, quat_to_R
 
@@ -202,6 +205,15 @@ def deflections_from_log(log, aircraft: Aircraft, warn) -> tuple[np.ndarray, np.
         rudder = aircraft.has_rudder and bool(np.ptp(v[:, 2]) > 1e-6)
         return t, px4.from_controls(v, aircraft.actuators), rudder
     s = _series(log, "servo_pwm")
+    if s is not None and any(f"PWM_MAIN_FUNC{n}" in log.params for n in range(1, 17)):
+        # a PX4 log: the output functions (PWM_MAIN_FUNCn, ranges, PWM_MAIN_REV) and the surfaces'
+        # torques (CA_SV_CS{i}_TRQ_*) map the outputs back to normalised controls
+        t, pwm = s
+        controls = controls_from_pwm(pwm, log.params)
+        yaw_surfaces = any(abs(log.params.get(f"CA_SV_CS{i}_TRQ_Y", 0.0)) > 0.0
+                           for i in range(int(log.params.get("CA_SV_CS_COUNT", 0))))
+        rudder = aircraft.has_rudder and yaw_surfaces and bool(np.ptp(controls[:, 2]) > 1e-6)
+        return t, px4.from_controls(controls, aircraft.actuators), rudder
     if s is not None:
         t, pwm = s
         return (t, *_ardupilot_deflections(pwm, log.params, aircraft, warn))

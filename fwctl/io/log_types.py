@@ -197,7 +197,12 @@ ALIASES: dict[str, dict[str, tuple[Source, ...]]] = {
             Source("LOCAL_POSITION_NED", _plain("vx", "vy", "vz")),
             Source("GLOBAL_POSITION_INT", _plain("vx", "vy", "vz"), scale=0.01),
         ),
-        # VFR_HUD carries calibrated airspeed; true airspeed is derived from static pressure.
+        # air density from SCALED_PRESSURE's static pressure and the differential-pressure
+        # sensor's temperature (the air's; the baro's own is the board's), read before the
+        # airspeed, which it turns from calibrated into true.
+        "rho": (Source("SCALED_PRESSURE", (("press_abs",), ("temperature_press_diff", None)), fill=0.0,
+                       transform="pressure_temperature_to_rho"),),
+        # VFR_HUD carries calibrated airspeed; true airspeed is derived with the density above.
         "airspeed": (Source("VFR_HUD", _plain("airspeed", "airspeed"), transform="cas_to_tas"),),
         "wind": (
             Source("WIND_COV", _plain("wind_x", "wind_y", "wind_z")),
@@ -515,8 +520,25 @@ def apply_transform(name: str | None, raw: np.ndarray, ctx: TransformContext) ->
         ind_m_s = np.interp(ctx.t_s, air.t_s, air.values[:, 1])
         ratio = np.where(ind_m_s > 1.0, true_m_s / np.where(ind_m_s > 1.0, ind_m_s, 1.0), 1.0)
         return ((raw[:, 0] + ind_m_s) * ratio)[:, None]
+    if name == "pressure_temperature_to_rho":
+        # MAVLink SCALED_PRESSURE: press_abs hPa; temperature_press_diff cdegC, 0 = not available
+        # (values 0 or 1 are reported as 1 cdegC)
+        p_pa = raw[:, 0] * 100.0
+        t_c = raw[:, 1] / 100.0
+        has_t = np.isfinite(t_c) & (np.abs(raw[:, 1]) > 1.5)
+        if np.mean(has_t) < 0.5:
+            ctx.warn("air density from the ISA temperature at the logged static pressure (SCALED_PRESSURE "
+                     "has no air temperature)")
+            return isa_density_from_pressure(p_pa)[:, None]
+        rho = p_pa / (R_AIR_J_KGK * (np.where(has_t, t_c, np.nan) + 273.15))
+        return rho[:, None]
     if name == "cas_to_tas":
         cas = raw[:, 0]
+        rho_series = (ctx.series or {}).get("rho")
+        if rho_series is not None and len(rho_series) > 1:
+            good = np.isfinite(rho_series.values[:, 0])
+            rho = np.interp(ctx.t_s, rho_series.t_s[good], rho_series.values[good, 0])
+            return np.column_stack([cas * np.sqrt(RHO0_KG_M3 / rho), cas])
         p = ctx.pressure
         if p is not None and len(p) > 1:
             pressure = np.interp(ctx.t_s, p.t_s, p.values[:, 0])

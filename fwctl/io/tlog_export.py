@@ -26,7 +26,9 @@ VFR_HUD                20     calibrated airspeed √(2 Δp/ρ₀), ground speed
 SCALED_PRESSURE        10     static/differential pressure (hPa), baro and air temperature
 SERVO_OUTPUT_RAW       50     MAIN1..8 PWM through PX4's output functions
                               (:mod:`fwctl.io.px4_outputs`)
-WIND_COV               10     the wind estimate (air-mass velocity, NED towards)
+WIND_COV               10     the wind estimate (air-mass velocity, NED towards), horizontal:
+                              wind_z = 0, as PX4's WIND_COV stream sends it (PX4 estimates
+                              no vertical wind)
 STATUSTEXT             event  the identification windows (``/log`` lines ``excite: ...``)
 PARAM_VALUE            once   PX4's output and allocation parameters at the start; INT32
                               values bytewise in the float, as PX4 sends them
@@ -102,7 +104,7 @@ def export_tlog(mcap_path: str | Path, aircraft: Aircraft, out_path: str | Path,
     acc = np.column_stack([s[f] for f in ("accel_x_m_s2", "accel_y_m_s2", "accel_z_m_s2")])
     pos = np.column_stack([s[f] for f in ("north_m", "east_m", "down_m")])
     vel = np.column_stack([s[f] for f in ("vn_m_s", "ve_m_s", "vd_m_s")])
-    wind = np.column_stack([s[f] for f in ("wind_n_m_s", "wind_e_m_s", "wind_d_m_s")])
+    wind = np.column_stack([s[f] for f in ("wind_n_m_s", "wind_e_m_s")])
     u = np.column_stack([s[f] for f in ("delta_t", "delta_e_rad", "delta_a_rad", "delta_r_rad")])
     params = px4_output_params(aircraft.has_rudder)
     controls = aircraft.actuator_map.px4.to_controls(u, aircraft.actuators)
@@ -190,7 +192,8 @@ def export_tlog(mcap_path: str | Path, aircraft: Aircraft, out_path: str | Path,
         ch = [int(x) for x in pwm[k]] + [0] * 8
         w.add(recv_us(boot[k]), mav.servo_output_raw_encode(us(k) & 0xFFFFFFFF, 0, *ch[:16]))
     for k in _pick(t, rates["WIND_COV"]):
-        w.add(recv_us(boot[k]), mav.wind_cov_encode(us(k), *wind[k], 0.5, 0.5, float(home[2] - pos[k, 2]), 0.7, 0.7))
+        w.add(recv_us(boot[k]), mav.wind_cov_encode(us(k), wind[k, 0], wind[k, 1], 0.0, 0.5, 0.5,
+                                                    float(home[2] - pos[k, 2]), 0.7, 0.7))
     if art.has(topics.LOG):
         for t_log, msg in art.messages(topics.LOG):
             text = str(msg.get("message", ""))

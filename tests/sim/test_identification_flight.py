@@ -21,6 +21,7 @@ from fwctl.sim.excitation import (ThrottleSteps, identification_program, mode_pu
                                   schedule_program, surface_amplitudes)
 from fwctl.sim.runner import identification_plan, simulate
 from fwctl.sim.sensors import AuxiliarySensors, isa_pressure_temperature
+from sysid.data import deflections_from_log
 
 R_AIR = 287.05287
 
@@ -179,18 +180,22 @@ def test_logs_read_back_against_the_flight(identification_files, aerosonde, fmt)
     ta = air.t_s + shift
     va = np.interp(ta, st["t_s"], st["airspeed_m_s"])
     assert np.sqrt(np.mean((air.values[:, 0] - va) ** 2)) < 0.45  # airspeed sensor 0.3 m/s
-    # servo -> surface mapping through the log's PX4 output parameters
+    # air density: the ULog's vehicle_air_data.rho; the tlog's from SCALED_PRESSURE's static pressure
+    # and air temperature (0.3 K noise: 0.1 %)
+    rho_true = float(np.median(art.table(topics.SENSORS)["rho_kg_m3"]))
+    assert np.allclose(log.series["rho"].values[:, 0], rho_true, rtol=5e-3)
+    # the wind estimate is horizontal, as PX4 logs and streams it (WIND_COV.wind_z = 0)
     if fmt == "tlog":
-        pwm = log.series["servo_pwm"]
-        tu = pwm.t_s + shift
-        u = aerosonde.actuator_map.px4.from_controls(controls_from_pwm(pwm.values, log.params), aerosonde.actuators)
-    else:
-        sv = log.series["servos"]
-        tu = sv.t_s + shift
-        roll = 0.5 * (sv.values[:, 1] - sv.values[:, 0])
-        motors = log.series["motors"]
-        c = np.column_stack([roll, sv.values[:, 2], sv.values[:, 3], np.interp(tu, motors.t_s, motors.values[:, 0])])
-        u = aerosonde.actuator_map.px4.from_controls(c, aerosonde.actuators)
+        assert np.all(log.series["wind"].values[:, 2] == 0.0)
+    # servo -> surface mapping as fwctl sysid does it: the log's PX4 output parameters (tlog:
+    # PWM_MAIN_FUNCn and the surfaces' torques; ULog: CA_SV_CS{i}_TYPE of actuator_servos)
+    tu, u, rudder = deflections_from_log(log, aerosonde, lambda text: None)
+    tu = tu + shift
+    assert rudder == aerosonde.has_rudder
+    if fmt == "tlog":  # the same as the output functions' own inverse
+        u_px4 = aerosonde.actuator_map.px4.from_controls(controls_from_pwm(log.series["servo_pwm"].values, log.params),
+                                                         aerosonde.actuators)
+        assert np.allclose(u, u_px4)
     u_true = np.column_stack([np.interp(tu, inp["t_s"], inp[f]) for f in topics.INPUT_FIELDS])
     assert np.ptp(u_true[:, INPUT.index("delta_e")]) > 0.1  # the doublets are in the data
     # PWM resolution 1 µs = 0.002 of the half range; the 1 ms clock offset of the tlog at steps
