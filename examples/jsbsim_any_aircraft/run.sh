@@ -61,9 +61,17 @@ open(sys.argv[2], 'w').write(aircraft_to_toml(load_aircraft(sys.argv[1]).scaled(
 #    Identification flight: the manoeuvres on top of the NMPC, on the identification circle (15 deg
 #    of bank at cruise), light Dryden turbulence, written as the PX4 ULog sysid reads.
 fwctl sim --aircraft "$OUT/plane.toml" --plant "jsbsim:$MODEL" --home "$HOME_LLA" --excite sequence \
-    --turbulence light --seed 1 --ulog "$OUT/identification.ulg" -o "$OUT/identification.mcap"
+    --turbulence light --seed 1 --ulog "$OUT/identification.ulg" --tlog "$OUT/identification.tlog" \
+    -o "$OUT/identification.mcap"
 fwctl sysid "$OUT/identification.ulg" --base "$OUT/base.toml" -o "$OUT/identified.toml" \
     --report "$OUT/sysid.mcap" | tee "$OUT/sysid.txt"
+#    The same identification from the ULog and the tlog, per coefficient against the converted file.
+fwctl sysid "$OUT/identification.ulg" --base "$OUT/base.toml" -o "$OUT/identified_ulog.toml" --format json \
+    > "$OUT/sysid_ulog.json" 2> /dev/null
+fwctl sysid "$OUT/identification.tlog" --base "$OUT/base.toml" -o "$OUT/identified_tlog.toml" --format json \
+    > "$OUT/sysid_tlog.json" 2> /dev/null
+"$PYTHON" "$HERE/coefficients.py" "$OUT/plane.toml" "$OUT/sysid_ulog.json" "$OUT/sysid_tlog.json" \
+    | tee "$OUT/coefficients.txt"
 : > "$OUT/chain.txt"
 for case in calm wind; do
     if [[ "$case" == calm ]]; then W="0,0,0"; else W="0,$WIND,0"; fi
