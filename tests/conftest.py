@@ -44,13 +44,6 @@ SHIPPED_AIRCRAFT = ("aerosonde", "aerosonde_simple", "advanced_plane", "c172p", 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Run the ``slow`` tests first (otherwise in collection order): the parallel workers then
-    end on short tests instead of one of them finishing a 2-minute flight alone. The order is
-    the same on every worker, as pytest-xdist requires."""
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
-
-
 def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
     if "shipped_aircraft" in metafunc.fixturenames:
         metafunc.parametrize("shipped_aircraft", SHIPPED_AIRCRAFT)
