@@ -224,10 +224,19 @@ def test_sysid_to_flight(tmp_path, run_example):
     assert pass_line == "PASS: the identified model flies within 1.5x of the true model's position RMSE"
 
 
-def test_jsbsim_any_aircraft(tmp_path, run_example, assert_png, score_rows):
-    """J3Cub converted from JSBSim and flown against JSBSim: the script's own thresholds passed
-    (exit 0); the numbers it printed are checked again here."""
-    proc = run_example("jsbsim_any_aircraft", tmp_path)
+CHAIN_LINE = re.compile(r"^(calm|wind): identified model ([0-9.]+) m, limit ([0-9.]+) x converted file's = ([0-9.]+) m$")
+
+
+def test_jsbsim_any_aircraft_and_the_sysid_chain(tmp_path, run_example, assert_png, score_rows):
+    """One run of the example on JSBSim's Cessna 172 (its default J3Cub is converted, trimmed and
+    replayed against JSBSim by tests/jsbsim): converted from JSBSim and flown against
+    JSBSim within the script's own thresholds (exit 0; its numbers are checked again here); then
+    the whole chain on an aircraft fwctl did not model (issue 12): a JSBSim identification flight
+    (ULog, light turbulence) -> fwctl sysid from a base 25 % off -> the identified file flies the
+    circle on JSBSim within 1.5x of the converted file's position RMSE. Measured with QUICK=1
+    (20 s flights): calm 1.09 m against 0.76 m (1.43x), wind 1.15 m against 0.82 m (1.41x); with
+    60 s flights 1.25x in both."""
+    proc = run_example("jsbsim_any_aircraft", tmp_path, timeout_s=600.0, MODEL="c172p", CHAIN="1")
     assert "flown on JSBSim within 3 m, 1 m/s and stall - 2 deg" in proc.stdout
     toml = (tmp_path / "plane.toml").read_text()
     assert "[actuator_map.jsbsim]" in toml and "JSBSim" in toml
@@ -240,19 +249,6 @@ def test_jsbsim_any_aircraft(tmp_path, run_example, assert_png, score_rows):
         assert metric(rows, "position_rmse [m]", col) < 3.0
         assert metric(rows, "airspeed_error_mean [m/s]", col) < 1.0
     assert_png(tmp_path / "plots" / "flight_wind" / "path_3d.png")
-
-
-
-CHAIN_LINE = re.compile(r"^(calm|wind): identified model ([0-9.]+) m, limit ([0-9.]+) x converted file's = ([0-9.]+) m$")
-
-
-def test_jsbsim_sysid_chain_on_the_cessna(tmp_path, run_example):
-    """The whole chain on an aircraft fwctl did not model (issue 12): a JSBSim c172p identification
-    flight (ULog, light turbulence) -> fwctl sysid from a base 25 % off -> the identified file
-    flies the circle on JSBSim within 1.5x of the converted file's position RMSE. Measured with
-    QUICK=1 (20 s flights): calm 1.09 m against 0.76 m (1.43x), wind 1.15 m against 0.82 m
-    (1.41x); with 60 s flights 1.25x in both."""
-    proc = run_example("jsbsim_any_aircraft", tmp_path, timeout_s=600.0, MODEL="c172p", CHAIN="1")
     assert "flies within 1.5x of the converted file's position RMSE" in proc.stdout
     assert (tmp_path / "identification.ulg").stat().st_size > 100_000
     ident = (tmp_path / "identified.toml").read_text()
