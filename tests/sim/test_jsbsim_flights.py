@@ -41,9 +41,14 @@ def fly_case(tmp_path, aircraft, plant_spec, shape, wind_fraction, turbulence, *
     return out, {k: v.value for k, v in m.items()}
 
 
+# The circle in steady air (calm and 30 % wind) is flown by the example's test with the same
+# aircraft, circle, wind and limits (tests/test_examples.py::test_jsbsim_any_aircraft_and_the_sysid_chain,
+# 20 s flights); here the circle in turbulence and the spiral in every wind, 60 s each.
+CASES = [("circle", "wind30_dryden")] + [("spiral", wind) for wind in WINDS]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("wind", list(WINDS))
-@pytest.mark.parametrize("shape", ["circle", "spiral"])
+@pytest.mark.parametrize(("shape", "wind"), CASES)
 def test_nmpc_with_the_converted_model_flies_jsbsim(tmp_path, shape, wind):
     ac = load_aircraft(MODEL)
     fraction, turbulence, rmse_max = WINDS[wind]
