@@ -73,19 +73,19 @@ fwctl sysid "$OUT/identification.tlog" --base "$OUT/base.toml" -o "$OUT/identifi
 "$PYTHON" "$HERE/coefficients.py" "$OUT/plane.toml" "$OUT/sysid_ulog.json" "$OUT/sysid_tlog.json" \
     | tee "$OUT/coefficients.txt"
 : > "$OUT/chain.txt"
+declare -A LIMITS
 for case in calm wind; do
     if [[ "$case" == calm ]]; then W="0,0,0"; else W="0,$WIND,0"; fi
     fwctl sim --plan "$OUT/plan.mcap" --aircraft "$OUT/identified.toml" --plant "jsbsim:$MODEL" --wind "$W" \
         --home "$HOME_LLA" --sampling wind-triangle --duration "$DURATION" -o "$OUT/flight_identified_$case.mcap"
     fwctl score "$OUT/flight_$case.mcap" --from 10 --format json > "$OUT/score_$case.json"
     fwctl score "$OUT/flight_identified_$case.mcap" --from 10 --format json > "$OUT/score_identified_$case.json"
-    LIMIT="$("$PYTHON" "$HERE/../sysid_to_flight/rmse_limit.py" "$OUT/score_$case.json" "$FACTOR")"
+    LIMITS[$case]="$("$PYTHON" "$HERE/../sysid_to_flight/rmse_limit.py" "$OUT/score_$case.json" "$FACTOR")"
     IDENT="$("$PYTHON" "$HERE/../sysid_to_flight/rmse_limit.py" "$OUT/score_identified_$case.json" 1)"
-    echo "$case: identified model ${IDENT} m, limit ${FACTOR} x converted file's = ${LIMIT} m" | tee -a "$OUT/chain.txt"
+    echo "$case: identified model ${IDENT} m, limit ${FACTOR} x converted file's = ${LIMITS[$case]} m" | tee -a "$OUT/chain.txt"
 done
 fwctl score "$OUT/flight_identified_calm.mcap" "$OUT/flight_identified_wind.mcap" --from 10 | tee "$OUT/score_identified.txt"
-for case in calm wind; do
-    LIMIT="$("$PYTHON" "$HERE/../sysid_to_flight/rmse_limit.py" "$OUT/score_$case.json" "$FACTOR")"
-    fwctl score "$OUT/flight_identified_$case.mcap" --from 10 --max-position-rmse "$LIMIT" > /dev/null
+for case in calm wind; do  # exit 3 when a case exceeds its limit (after the table above is written)
+    fwctl score "$OUT/flight_identified_$case.mcap" --from 10 --max-position-rmse "${LIMITS[$case]}" > /dev/null
 done
 echo "jsbsim_any_aircraft: the model identified from a JSBSim $MODEL flight flies within ${FACTOR}x of the converted file's position RMSE" | tee -a "$OUT/chain.txt"
