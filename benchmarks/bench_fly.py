@@ -7,6 +7,8 @@ The built-in mission (Aerosonde, 150 m circle, 22 m/s) in 8 m/s wind towards eas
 3. the same with 20 ms one-way latency (each direction) and 2 % packet loss (each direction);
 4. with ``--compensated-too``: case 3 again with ``--latency-compensation``.
 
+``--max-solve-time MS`` passes fly its NMPC time budget (default fly's: 60 % of the period).
+
 ``--plant jsbsim:c172p --aircraft c172p`` flies all of them on a JSBSim aircraft instead (the sim
 on the JSBSim plant, the vehicle ``fwctl sitl --plant jsbsim:c172p``) with the NMPC's model
 ``--aircraft`` and that aircraft's built-in mission.
@@ -59,8 +61,9 @@ def sim_case(tmp: Path, duration: float, options: list[str]) -> dict:
 
 
 def fly_case(tmp: Path, duration: float, latency_ms: float, loss: float, model: list[str], plant: list[str],
-             compensate: bool = False) -> dict:
-    """``model``: the ``--aircraft`` option of both sides; ``plant``: the vehicle's ``--plant``."""
+             compensate: bool = False, fly_options: tuple[str, ...] = ()) -> dict:
+    """``model``: the ``--aircraft`` option of both sides; ``plant``: the vehicle's ``--plant``;
+    ``fly_options``: more options of fly."""
     port = _port()
     out = tmp / f"fly_{latency_ms:g}_{loss:g}_{int(compensate)}.mcap"
     sitl = subprocess.Popen([FWCTL, "sitl", "--listen", f"udpin:127.0.0.1:{port}", "--wind", "0,8,0",
@@ -70,7 +73,7 @@ def fly_case(tmp: Path, duration: float, latency_ms: float, loss: float, model: 
     try:
         proc = subprocess.run([FWCTL, "fly", "--connect", f"udpout:127.0.0.1:{port}", "--takeover", "--duration",
                                str(duration), "--connect-timeout", "60", "--format", "json", "-o", str(out),
-                               *model, *(["--latency-compensation"] if compensate else [])],
+                               *model, *(["--latency-compensation"] if compensate else []), *fly_options],
                               capture_output=True, text=True, timeout=duration + 180)
     finally:
         sitl.send_signal(signal.SIGTERM)
@@ -86,6 +89,8 @@ def fly_case(tmp: Path, duration: float, latency_ms: float, loss: float, model: 
             "state_to_setpoint_p99_ms": rt.get("state_to_setpoint_p99_ms"),
             "solve_time_median_ms": result["solver"].get("solve_time_median_ms"),
             "solve_time_p99_ms": result["solver"].get("solve_time_p99_ms"),
+            "sqp_iterations_mean": result["solver"].get("sqp_iterations_mean"),
+            "not_converged": result["solver"].get("not_converged"),
             "setpoints_accepted": vehicle["setpoints_accepted"], "vehicle_overruns": vehicle["overruns"],
             "dropped_packets": vehicle["dropped_packets"], "steps": art.count("/fwctl/state")}
 
@@ -98,21 +103,26 @@ def main() -> int:
                     help="also fly the latency case with --latency-compensation")
     ap.add_argument("--aircraft", default=None, help="the NMPC's model (and the vehicle's rate loop and Hold)")
     ap.add_argument("--plant", default=None, help="the vehicle's plant, e.g. jsbsim:c172p (default: fwctl's)")
+    ap.add_argument("--max-solve-time", type=float, default=None,
+                    help="fly's --max-solve-time, ms (default: fly's own, a share of the control period)")
     args = ap.parse_args()
+    fly_options = ("--max-solve-time", str(args.max_solve_time)) if args.max_solve_time is not None else ()
     model = ["--aircraft", args.aircraft] if args.aircraft else []
     plant = ["--plant", args.plant] if args.plant else []
     with open("/proc/loadavg") as fh:
         load_before = fh.read().split()[:3]
     report = {"machine": describe_machine(), "load_average_before": load_before, "duration_s": args.duration,
+              "max_solve_time_ms": args.max_solve_time,
               "aircraft": args.aircraft or "default", "plant": args.plant or "builtin"}
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         t0 = time.monotonic()
         report["sim_rates"] = sim_case(tmp, args.duration, model + plant)
-        report["fly_clean"] = fly_case(tmp, args.duration, 0.0, 0.0, model, plant)
-        report["fly_20ms_2pct"] = fly_case(tmp, args.duration, 20.0, 0.02, model, plant)
+        report["fly_clean"] = fly_case(tmp, args.duration, 0.0, 0.0, model, plant, fly_options=fly_options)
+        report["fly_20ms_2pct"] = fly_case(tmp, args.duration, 20.0, 0.02, model, plant, fly_options=fly_options)
         if args.compensated_too:
-            report["fly_20ms_2pct_compensated"] = fly_case(tmp, args.duration, 20.0, 0.02, model, plant, compensate=True)
+            report["fly_20ms_2pct_compensated"] = fly_case(tmp, args.duration, 20.0, 0.02, model, plant, compensate=True,
+                                                           fly_options=fly_options)
         report["wall_s"] = time.monotonic() - t0
     base = report["sim_rates"]["position_rmse_m"]
     for key in ("fly_clean", "fly_20ms_2pct", "fly_20ms_2pct_compensated"):

@@ -13,7 +13,7 @@ import click
 
 from fwctl.cli.common import aircraft_option, check_output_file, emit, format_option, wind_option
 from fwctl.errors import ConfigError
-from fwctl.link.defaults import LATENCY_COMPENSATION
+from fwctl.link.defaults import LATENCY_COMPENSATION, SOLVE_BUDGET_SHARE
 from fwctl.plan.choices import SAMPLINGS
 from fwctl.sim.defaults import DEFAULT_AIRCRAFT
 
@@ -70,6 +70,10 @@ def _command_line() -> str:
 @click.option("--mode", type=click.Choice(["sqp", "rti"]), default=None, help="NMPC solve (as fwctl sim).")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None,
               help="NMPC weights/options TOML (as fwctl sim).")
+@click.option("--max-solve-time", "max_solve_time_ms", type=float, default=None,
+              help="Wall-time budget of one NMPC solve, ms: no SQP iteration starts after it and the latest "
+                   "iterate is sent, so that a slow solve does not cost the period [default: the config's "
+                   "max_solve_time_s, else 60 % of the control period].")
 @click.option("--connect-timeout", type=float, default=10.0, show_default=True,
               help="Give up when no vehicle heartbeat arrives within this, s.")
 @click.option("--busy-wait/--no-busy-wait", default=True, show_default=True,
@@ -84,7 +88,7 @@ def _command_line() -> str:
               help="Output MCAP file (opens in fwctl score and Foxglove like a sim flight).")
 @format_option
 def fly_command(url, plan_file, aircraft, duration, takeover, max_deviation, stale_state, max_fallbacks, frame,
-                rate_hz, sampling, mode, config_file, connect_timeout, busy_wait, latency_compensation, signing_key,
+                rate_hz, sampling, mode, config_file, max_solve_time_ms, connect_timeout, busy_wait, latency_compensation, signing_key,
                 output, fmt) -> None:
     """Fly a plan with the NMPC on a PX4 vehicle over MAVLink, in real time.
 
@@ -106,6 +110,12 @@ def fly_command(url, plan_file, aircraft, duration, takeover, max_deviation, sta
     cfg_nmpc = load_config(config_file)
     if mode is not None:
         cfg_nmpc = dataclasses.replace(cfg_nmpc, mode=mode)
+    if max_solve_time_ms is not None:
+        if not max_solve_time_ms > 0:
+            raise ConfigError(f"--max-solve-time must be positive, got {max_solve_time_ms:g} ms")
+        cfg_nmpc = dataclasses.replace(cfg_nmpc, max_solve_time_s=max_solve_time_ms / 1000.0)
+    elif cfg_nmpc.max_solve_time_s == math.inf:
+        cfg_nmpc = dataclasses.replace(cfg_nmpc, max_solve_time_s=SOLVE_BUDGET_SHARE / rate_hz)
     plan = _plan(plan_file, aircraft)
     cfg = FlyConfig(duration_s=duration, control_period_s=1.0 / rate_hz, takeover=takeover,
                     max_deviation_m=max_deviation, stale_state_s=stale_state, max_fallbacks=max_fallbacks,

@@ -27,8 +27,11 @@ least 2), ``mode`` "sqp" (to convergence) or "rti",
 curvature of the dynamics it leaves out, learnt from full steps between nearly feasible
 iterates and dropped whenever the line search has to shorten a step) or "gauss-newton",
 ``max_sqp_iterations`` 50, ``tol_primal`` 1e-6, ``tol_stationarity`` 1e-4 (absolute, on the
-Lagrangian gradient of the cost Σ‖·‖²), ``u_ref`` "reference" (the plan's nominal inputs) or
-"trim" (the paper's level-flight trim for all nodes).
+Lagrangian gradient of the cost Σ‖·‖²), ``max_solve_time_s`` inf (a wall-time budget of one
+step: no SQP iteration starts after it, the step returns its latest iterate with status
+"time_limit"; ``fwctl fly`` sets it from the control period, a simulation solves to convergence),
+``u_ref`` "reference" (the plan's nominal inputs) or "trim" (the paper's level-flight trim for all
+nodes).
 """
 
 from __future__ import annotations
@@ -85,6 +88,7 @@ class NMPCConfig:
     tol_primal: float = 1e-6
     tol_stationarity: float = 1e-4
     qp_max_iterations: int = 1000
+    max_solve_time_s: float = math.inf
     u_ref: str = DEFAULT_U_REF
     weights: Weights = field(default_factory=Weights)
 
@@ -150,9 +154,11 @@ def load_config(path: str | Path | None = None) -> NMPCConfig:
         value = getattr(cfg, key)
         if not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
             raise ConfigError(f"'{key}' must be a positive integer, got {value!r}", path=p)
-    for key in ("horizon_s", "tol_primal", "tol_stationarity"):
+    for key in ("horizon_s", "tol_primal", "tol_stationarity", "max_solve_time_s"):
         value = getattr(cfg, key)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+        finite = math.isfinite(value) or (key == "max_solve_time_s" and value == math.inf) if isinstance(
+            value, (int, float)) and not isinstance(value, bool) else False
+        if not (finite and value > 0):
             raise ConfigError(f"'{key}' must be a positive number, got {value!r}", path=p)
     if not (cfg.rk4_substeps == "auto" or (isinstance(cfg.rk4_substeps, int) and cfg.rk4_substeps >= 1)):
         raise ConfigError("'rk4_substeps' must be \"auto\" or a positive integer", path=p)

@@ -57,8 +57,9 @@ STATUS_CONVERGED = 0
 STATUS_MAX_ITER = 1
 STATUS_RTI = 2
 STATUS_QP_FAILED = 3
+STATUS_TIME_LIMIT = 4  # the step's wall-time budget (NMPCConfig.max_solve_time_s) ran out
 STATUS_NAMES = {STATUS_CONVERGED: "converged", STATUS_MAX_ITER: "max_iterations", STATUS_RTI: "rti",
-                STATUS_QP_FAILED: "qp_failed"}
+                STATUS_QP_FAILED: "qp_failed", STATUS_TIME_LIMIT: "time_limit"}
 _DAQP_EQUALITY = 5  # DAQP sense flags: ACTIVE | IMMUTABLE
 _DAQP_SOFT = 8
 _FULL_STEP_SMALL = 0.05  # input step (rad or throttle) below which the full step is always taken
@@ -312,6 +313,7 @@ class _Iterate:
     stat: float = math.nan
     failed: bool = False
     previous: tuple | None = None
+    deadline: float = math.inf  # time.perf_counter() after which no further iteration starts
 
 
 class NMPC:
@@ -517,11 +519,17 @@ class NMPC:
         from the shifted previous solution and run to convergence (``mode = "sqp"``), or one QP
         (``"rti"``). Each iteration: linearise and condense, apply the secant correction, test
         convergence, solve the QP, then take the step (unchecked when it is small, else by
-        line search) and adapt the damping."""
+        line search) and adapt the damping. With a wall-time budget
+        (``max_solve_time_s``) no iteration starts after it has run out: the step returns the
+        latest iterate with status ``time_limit`` (at least one QP step is always taken)."""
         t_start = time.perf_counter()
         x0 = np.asarray(x0, dtype=float)
         it = self._begin(x0, horizon, wind)
+        it.deadline = t_start + self.config.max_solve_time_s
         for _ in range(it.max_iter):
+            if it.sqp_iters and time.perf_counter() >= it.deadline:
+                it.status = STATUS_TIME_LIMIT
+                break
             H, g, red, G, a, cost_lin, gap_inf, gap_l1 = self._condense(it.X, it.U, it.Xr, it.Ur)
             H_gn = H
             if it.secant:

@@ -335,7 +335,8 @@ class OffboardFlight:
                                     "start_s_m": s0}
         run = FlightRun(aircraft=plan.aircraft, labels=lab, scenario=scenario,
                         nmpc={"horizon_steps": mpc.N, "horizon_s": ncfg.horizon_s, "rk4_substeps": mpc.substeps,
-                              "mode": ncfg.mode, "u_ref": ncfg.u_ref, "weights": ncfg.weights.__dict__},
+                              "mode": ncfg.mode, "u_ref": ncfg.u_ref, "max_solve_time_s": ncfg.max_solve_time_s,
+                              "weights": ncfg.weights.__dict__},
                         plan=plan.summary(), command_line=self.command_line)
         return FlyRecorder(self.output, run, plan.sample(), horizon_every=cfg.horizon_every,
                            pose_every=cfg.pose_every)

@@ -7,7 +7,7 @@ import pytest
 
 from fwctl.aircraft import load_aircraft
 from fwctl.control.config import NMPCConfig, load_config
-from fwctl.control.nmpc import NMPC, STATUS_CONVERGED, STATUS_RTI, Horizon
+from fwctl.control.nmpc import NMPC, STATUS_CONVERGED, STATUS_RTI, STATUS_TIME_LIMIT, Horizon
 from fwctl.control.reference import SteadyTrimReference
 from fwctl.errors import ConfigError
 from fwctl.model.dynamics import rk4_function
@@ -105,6 +105,26 @@ def test_rti_mode_does_one_qp(anchor):
     assert res.status == STATUS_RTI and res.sqp_iterations == 1
 
 
+def test_a_spent_time_budget_returns_the_latest_iterate_and_says_so(anchor):
+    """max_solve_time_s (fwctl fly's deadline): from an 11 m offset the SQP needs several
+    iterations; with a budget that is spent at once the step stops after its first QP step and
+    says so, and that iterate is the first iterate of the unbudgeted solve."""
+    ac, mpc, ref, wind = anchor
+    x = ref.state(0.0)
+    x[STATE.slice("p")] += [0.0, 10.0, -5.0]
+    hz = ref.horizon(0.0, mpc.N, mpc.dt)
+    mpc.reset()
+    full = mpc.step(x, hz, wind)
+    assert full.status == STATUS_CONVERGED and full.sqp_iterations >= 3
+    one_qp = NMPC(ac, dataclasses.replace(mpc.config, max_sqp_iterations=1))
+    first = one_qp.step(x, hz, wind)
+    budgeted = NMPC(ac, dataclasses.replace(mpc.config, max_solve_time_s=1e-9))
+    res = budgeted.step(x, hz, wind)
+    assert res.status == STATUS_TIME_LIMIT and res.sqp_iterations == 1 and not res.fallback
+    assert res.u == pytest.approx(first.u, abs=1e-12)
+    assert np.all(res.u >= budgeted.u_lo) and np.all(res.u <= budgeted.u_hi)
+
+
 def test_rate_bounds_are_respected_under_a_large_jump(anchor):
     ac, mpc, ref, wind = anchor
     hz = ref.horizon(0.0, mpc.N, mpc.dt)
@@ -194,6 +214,14 @@ def test_config_file_unknown_key_and_bad_values(tmp_path):
         load_config(p)
     p.write_text("hessian = 'gauss-newton'\n")
     assert load_config(p).hessian == "gauss-newton"
+    p.write_text("max_solve_time_s = 0.004\n")
+    assert load_config(p).max_solve_time_s == 0.004
+    p.write_text("max_solve_time_s = inf\n")
+    assert load_config(p).max_solve_time_s == float("inf")
+    for bad in ("0", "-1", "nan"):
+        p.write_text(f"max_solve_time_s = {bad}\n")
+        with pytest.raises(ConfigError, match="max_solve_time_s"):
+            load_config(p)
 
 
 def test_no_rudder_aircraft_keeps_rudder_at_zero():

@@ -58,3 +58,17 @@ def test_fly_checks_its_output_before_connecting(tmp_path, fwctl_cli, one_error_
     code, out, err = fwctl_cli("fly", "--connect", "udpin:127.0.0.1:0", "-o", out_file)
     assert code == 2 and out == ""
     one_error_line(err, "cannot write --output", str(out_file))
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan"])
+def test_fly_refuses_a_solve_budget_that_is_not_positive_before_connecting(tmp_path, fwctl_cli, one_error_line,
+                                                                            monkeypatch, value):
+    import fwctl.control.nmpc
+    import fwctl.link.protocol
+
+    monkeypatch.setattr(fwctl.link.protocol, "MavLink", _no_link)
+    monkeypatch.setattr(fwctl.control.nmpc, "NMPC", _no_link)
+    code, out, err = fwctl_cli("fly", "--connect", "udpin:127.0.0.1:0", "--max-solve-time", value,
+                               "-o", tmp_path / "f.mcap")
+    assert code != 0 and out == ""
+    one_error_line(err, "--max-solve-time")
