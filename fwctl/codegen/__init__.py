@@ -12,7 +12,9 @@ the NMPC, the flat inversion) are instead keyed by what builds them and a hash o
 sources (:func:`compiled_named`): a cached entry is then loaded with the interface recorded
 beside it, without building the Function (the symbolic work alone took ~1.5 s per process).
 Location: ``$FWCTL_CACHE_DIR`` or ``~/.cache/fwctl``. Libraries are written to a temporary name and renamed into place, so
-concurrent builds never load a half-written file. Beside each library ``<name>.so`` its SHA-256
+concurrent builds never load a half-written file; a process about to build an entry first takes
+an exclusive lock on ``<name>.so.lock`` and looks again, so that processes starting together (the
+test workers, a sweep's flights) compile each library once and the others wait for it. Beside each library ``<name>.so`` its SHA-256
 is kept in ``<name>.so.sha256``: an entry whose library does not match it (cut short or changed
 on disk, or written before the hash was kept) is rebuilt, and so is one that fails to load. Without a C compiler (or with
 ``FWCTL_NO_COMPILE=1``) the Function is used as is through CasADi's virtual machine: correct,
@@ -21,6 +23,7 @@ but slower; :func:`compiled_source` then returns None and its caller uses its Nu
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import hashlib
@@ -240,18 +243,40 @@ def _is_intact(lib: Path) -> bool:
 _LOAD_ERRORS = (OSError, RuntimeError, AttributeError)
 
 
+@contextlib.contextmanager
+def _build_lock(lib: Path):
+    """Hold an exclusive advisory lock on ``<lib>.lock`` (none where ``fcntl`` or the lock file is
+    unavailable: the atomic rename still keeps concurrent builds safe, only not single)."""
+    try:
+        import fcntl
+
+        fh = open(lib.with_name(lib.name + ".lock"), "a+b")
+    except (ImportError, OSError):
+        yield
+        return
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        yield
+    finally:
+        fh.close()  # releases the lock
+
+
 def _cached(lib: Path, build, load):
     """``(load(), was it cached)`` for the cache entry ``lib``: built by ``build()`` first unless
-    it is intact (:func:`_is_intact`); an intact entry that still fails to load is rebuilt once.
+    it is intact (:func:`_is_intact`), under the entry's build lock (another process may have
+    built it while this one waited); an intact entry that still fails to load is rebuilt once.
     SolverError (one line) when a freshly built library does not load."""
     cached = _is_intact(lib)
     if cached:
         logger.debug("compiled code from the cache: %s", lib)
     else:
-        logger.info("compiling %s (once: it is cached for the next runs)", lib.name)
-        t0 = time.perf_counter()
-        build()
-        logger.info("compiled %s in %.1f s", lib.name, time.perf_counter() - t0)
+        with _build_lock(lib):
+            cached = _is_intact(lib)
+            if not cached:
+                logger.info("compiling %s (once: it is cached for the next runs)", lib.name)
+                t0 = time.perf_counter()
+                build()
+                logger.info("compiled %s in %.1f s", lib.name, time.perf_counter() - t0)
     try:
         return load(), cached
     except _LOAD_ERRORS as exc:

@@ -204,3 +204,42 @@ def test_a_named_entry_loads_without_building_the_function(monkeypatch, tmp_path
         f, J = _function()(x, y)
         np.testing.assert_allclose(direct.output("f"), f.full(), rtol=1e-14)
         np.testing.assert_allclose(direct.output("J"), J.full(), rtol=1e-14)
+
+
+_CONCURRENT_BUILD = r"""
+import logging, sys, time
+from pathlib import Path
+import casadi as ca
+from fwctl.codegen import compiled_direct
+logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(message)s")
+x = ca.SX.sym("x", 40)
+f = ca.Function("fwctl_test_concurrent", [x], [ca.densify(ca.jacobian(ca.sin(x) * ca.sumsqr(x), x))])
+go = Path(sys.argv[1])
+while not go.exists():
+    time.sleep(0.001)
+direct, info = compiled_direct(f)
+print(info["cached"])
+"""
+
+
+@needs_cc
+def test_processes_starting_together_compile_a_library_once(tmp_path):
+    """Two processes that ask for the same missing library at the same moment: one compiles it,
+    the other waits on the entry's lock and loads the result (both used to compile it)."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    env = os.environ | {"FWCTL_CACHE_DIR": str(tmp_path / "cache")}
+    go = tmp_path / "go"
+    procs = [subprocess.Popen([sys.executable, "-c", _CONCURRENT_BUILD, str(go)], env=env, text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]
+    time.sleep(3.0)  # both imported and waiting
+    go.touch()
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert all(p.returncode == 0 for p in procs), outs
+    compiling = [line for _, err in outs for line in err.splitlines() if line.startswith("compiling ")]
+    assert len(compiling) == 1, outs
+    assert sorted(out.strip() for out, _ in outs) == ["False", "True"]
+    assert len(list((tmp_path / "cache").glob("fwctl_test_concurrent_*.so"))) == 1
