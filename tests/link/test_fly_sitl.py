@@ -187,7 +187,10 @@ def test_fly_takes_over_a_jsbsim_vehicle_and_tracks_its_built_in_mission(sitl, f
     circle this aircraft cannot turn (62° of bank), and fly found it 77 m off at takeover and handed
     it back at once. The RMSE bound is loose on purpose: this is a real-time flight, and while the
     suite's other worker runs, the vehicle, fly's busy loop and that worker share two cores (one
-    such run gave 6.0 m); the tracking figure on a quiet machine is benchmarks/bench_fly.py's."""
+    such run gave 6.0 m); the tracking figure on a quiet machine is benchmarks/bench_fly.py's.
+    Before fly's solve budget a CI run under load lost the aircraft here (52 m off 5.6 s after
+    takeover, 34 SQP iterations and 66 ms per solve when reproduced beside three busy processes);
+    with it that reproduction flew 8.4 m RMSE."""
     pytest.importorskip("jsbsim")
     vehicle, port = sitl("--aircraft", "c172p", "--plant", "jsbsim:c172p", ready=True)
     out = tmp_path / "jsbsim.mcap"
