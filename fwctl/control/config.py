@@ -156,9 +156,9 @@ def load_config(path: str | Path | None = None) -> NMPCConfig:
             raise ConfigError(f"'{key}' must be a positive integer, got {value!r}", path=p)
     for key in ("horizon_s", "tol_primal", "tol_stationarity", "max_solve_time_s"):
         value = getattr(cfg, key)
-        finite = math.isfinite(value) or (key == "max_solve_time_s" and value == math.inf) if isinstance(
-            value, (int, float)) and not isinstance(value, bool) else False
-        if not (finite and value > 0):
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        unbounded = key == "max_solve_time_s" and value == math.inf  # no time limit
+        if not (number and value > 0 and (math.isfinite(value) or unbounded)):
             raise ConfigError(f"'{key}' must be a positive number, got {value!r}", path=p)
     if not (cfg.rk4_substeps == "auto" or (isinstance(cfg.rk4_substeps, int) and cfg.rk4_substeps >= 1)):
         raise ConfigError("'rk4_substeps' must be \"auto\" or a positive integer", path=p)

@@ -313,7 +313,6 @@ class _Iterate:
     stat: float = math.nan
     failed: bool = False
     previous: tuple | None = None
-    deadline: float = math.inf  # time.perf_counter() after which no further iteration starts
 
 
 class NMPC:
@@ -525,9 +524,9 @@ class NMPC:
         t_start = time.perf_counter()
         x0 = np.asarray(x0, dtype=float)
         it = self._begin(x0, horizon, wind)
-        it.deadline = t_start + self.config.max_solve_time_s
+        deadline = t_start + self.config.max_solve_time_s  # no iteration starts after it
         for _ in range(it.max_iter):
-            if it.sqp_iters and time.perf_counter() >= it.deadline:
+            if it.sqp_iters and time.perf_counter() >= deadline:
                 it.status = STATUS_TIME_LIMIT
                 break
             H, g, red, G, a, cost_lin, gap_inf, gap_l1 = self._condense(it.X, it.U, it.Xr, it.Ur)
