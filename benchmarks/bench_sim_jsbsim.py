@@ -9,7 +9,8 @@ radius of a 30° bank at its cruise airspeed, wind-triangle sampling, 30 % of cr
 towards east, the whole ``fwctl sim`` pipeline (NMPC to convergence, sensors, MCAP recording)
 with the solver build cached; the plant is the built-in one (the model itself, 1 kHz) or JSBSim
 (``--plant``, its own step). Reported per plant: the wall time of the flight (median and max over
-the repeats; the first run warms the caches and is not counted) and the wall time of one
+the repeats; the first round warms the caches and is not counted; the two plants alternate in
+every round and the ratio is the median of the rounds' ratios) and the wall time of one
 ``plant.step`` call (median and p99 over every control period of the repeats), with the machine
 described.
 """
@@ -78,13 +79,17 @@ def main() -> None:
     print("\n| plant | plant step s | wall median s | wall max s | plant.step median ms | plant.step p99 ms "
           "| NMPC median ms |")
     print("|---|---|---|---|---|---|---|")
-    medians = {}
+    names = ("builtin", a.plant)
+    walls = {n: [] for n in names}
+    steps = {n: [] for n in names}
+    solver = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for name in ("builtin", a.plant):
-            dt = 0.001 if name == "builtin" else a.plant_dt
-            scn = Scenario(duration_s=a.duration, wind_ned=wind, sampling="wind-triangle", plant_dt_s=dt)
-            walls, steps, solver = [], [], None
-            for k in range(a.repeat + 1):  # the first run warms the build cache and is not counted
+        # the plants alternate within each repeat, so that a machine whose speed drifts (it does,
+        # by 2x within minutes on a shared host) shows in both alike; the ratio is taken per repeat
+        for k in range(a.repeat + 1):  # the first round warms the build caches and is not counted
+            for name in names:
+                dt = 0.001 if name == "builtin" else a.plant_dt
+                scn = Scenario(duration_s=a.duration, wind_ned=wind, sampling="wind-triangle", plant_dt_s=dt)
                 if name == "builtin":
                     inner = Plant(ac, np.zeros(STATE.size), dt_s=dt, period_s=scn.control_period_s)
                 else:
@@ -93,14 +98,17 @@ def main() -> None:
                 t0 = time.perf_counter()
                 out = simulate(plan, scn, Path(tmp) / f"{k}.mcap", plant=plant)
                 if k > 0:
-                    walls.append(time.perf_counter() - t0)
-                    steps += plant.step_s
-                    solver = out.solver
-            medians[name] = float(np.median(walls))
-            st = np.array(steps) * 1e3
-            print(f"| {name} | {dt:.6g} | {np.median(walls):.2f} | {max(walls):.2f} | {np.median(st):.3f} | "
-                  f"{np.percentile(st, 99):.3f} | {solver['solve_time_median_ms']:.3f} |")
-    ratio = medians[a.plant] / medians["builtin"]
+                    walls[name].append(time.perf_counter() - t0)
+                    steps[name] += plant.step_s
+                    solver[name] = out.solver
+    for name in names:
+        dt = 0.001 if name == "builtin" else a.plant_dt
+        st = np.array(steps[name]) * 1e3
+        print(f"| {name} | {dt:.6g} | {np.median(walls[name]):.2f} | {max(walls[name]):.2f} | {np.median(st):.3f} | "
+              f"{np.percentile(st, 99):.3f} | {solver[name]['solve_time_median_ms']:.3f} |")
+    pairs = np.array(walls[a.plant]) / np.array(walls["builtin"])
+    ratio = float(np.median(pairs))
+    print(f"\nper-repeat ratios {a.plant} / builtin: {', '.join(f'{r:.2f}' for r in pairs)}")
     print(f"\nwall-time ratio {a.plant} / builtin: {ratio:.2f} (target <= 1.5)")
 
 
