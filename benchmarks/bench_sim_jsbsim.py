@@ -80,6 +80,7 @@ def main() -> None:
           "| NMPC median ms |")
     print("|---|---|---|---|---|---|---|")
     names = ("builtin", a.plant)
+    dts = {"builtin": 0.001, a.plant: a.plant_dt}  # plant step, s
     walls = {n: [] for n in names}
     steps = {n: [] for n in names}
     solver = {}
@@ -88,7 +89,7 @@ def main() -> None:
         # by 2x within minutes on a shared host) shows in both alike; the ratio is taken per repeat
         for k in range(a.repeat + 1):  # the first round warms the build caches and is not counted
             for name in names:
-                dt = 0.001 if name == "builtin" else a.plant_dt
+                dt = dts[name]
                 scn = Scenario(duration_s=a.duration, wind_ned=wind, sampling="wind-triangle", plant_dt_s=dt)
                 if name == "builtin":
                     inner = Plant(ac, np.zeros(STATE.size), dt_s=dt, period_s=scn.control_period_s)
@@ -102,9 +103,8 @@ def main() -> None:
                     steps[name] += plant.step_s
                     solver[name] = out.solver
     for name in names:
-        dt = 0.001 if name == "builtin" else a.plant_dt
         st = np.array(steps[name]) * 1e3
-        print(f"| {name} | {dt:.6g} | {np.median(walls[name]):.2f} | {max(walls[name]):.2f} | {np.median(st):.3f} | "
+        print(f"| {name} | {dts[name]:.6g} | {np.median(walls[name]):.2f} | {max(walls[name]):.2f} | {np.median(st):.3f} | "
               f"{np.percentile(st, 99):.3f} | {solver[name]['solve_time_median_ms']:.3f} |")
     pairs = np.array(walls[a.plant]) / np.array(walls["builtin"])
     ratio = float(np.median(pairs))
